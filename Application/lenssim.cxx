@@ -1,0 +1,53 @@
+// lenssim: how a 3D scene looks through a spectacle lens. One executable,
+// one subcommand per job; `lenssim --help` lists them.
+#include "CommandInfo.h"
+#include "LensError.h"
+#include "LensSimVersion.h"
+
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+int main(int argc, char** argv)
+{
+  CLI::App app{ "lenssim " LENSSIM_VERSION
+                " - how a scene looks through a spectacle lens (PSF-grid lens models, "
+                "depth-dependent blur).\nLENS is builtin:NAME, or the path of a lens.json or of "
+                "the folder that holds it." };
+  app.set_version_flag("--version", "lenssim " LENSSIM_VERSION);
+  app.require_subcommand(1);
+  int exitCode = 0;
+  lenssim::addInfoCommand(app, exitCode);
+  try
+  {
+    app.parse(argc, argv);
+  }
+  catch (const CLI::CallForHelp& e)
+  {
+    return app.exit(e);
+  }
+  catch (const CLI::CallForAllHelp& e)
+  {
+    return app.exit(e);
+  }
+  catch (const CLI::CallForVersion& e)
+  {
+    return app.exit(e);
+  }
+  catch (const CLI::ParseError& e)
+  {
+    app.exit(e);
+    return 2; // usage error
+  }
+  catch (const lenssim::LensError& e)
+  {
+    std::cerr << "lenssim: error: " << e.what() << "\n";
+    return 1;
+  }
+  catch (const std::exception& e)
+  {
+    std::cerr << "lenssim: internal error: " << e.what() << "\n";
+    return 3;
+  }
+  return exitCode;
+}

@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.16)
+# VTK's Debian CMake config needs the C language enabled (it probes MPI_C).
+project(lenssim VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(LENSSIM_BUILD_TESTING "Build the test suite" ON)
+
+# --- Third-party libraries (Debian packages; see README "Libraries") -------
+find_package(PkgConfig REQUIRED)
+# OpenImageIO's exported CMake target names /usr/include/opencv4, which Debian
+# does not install with it: use its pkg-config module instead.
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(glm REQUIRED)
+find_package(TBB REQUIRED)
+find_package(Threads REQUIRED)
+# Debian's VTK config looks for MPI's C bindings; find them first.
+find_package(MPI COMPONENTS C)
+find_package(VTK 9.1 REQUIRED COMPONENTS
+  CommonCore CommonDataModel CommonExecutionModel CommonMisc
+  ImagingCore IOImage
+  RenderingCore RenderingOpenGL2 InteractionStyle RenderingFreeType
+  TestingRendering)
+
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/LensIO/LensSimVersion.h.in
+               ${CMAKE_CURRENT_BINARY_DIR}/generated/LensSimVersion.h @ONLY)
+
+add_subdirectory(LensIO)
+add_subdirectory(Filters)
+add_subdirectory(Application)
+
+if(LENSSIM_BUILD_TESTING)
+  enable_testing()
+  add_subdirectory(Testing)
+endif()

@@ -1,0 +1,20 @@
+# The numerical core: plain C++, no VTK types, tested directly.
+add_library(LensSimCore
+  Core/DisplayGeometry.cxx
+  Core/PixelPSF.cxx
+  Core/PSFMoments.cxx)
+target_include_directories(LensSimCore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/Core)
+target_link_libraries(LensSimCore PUBLIC LensIO TBB::tbb Threads::Threads)
+
+# VTK filters: thin adapters over the core.
+add_library(LensSimFilters
+  vtkPixelPSFSource.cxx)
+include(GenerateExportHeader)
+generate_export_header(LensSimFilters
+  BASE_NAME LensSimFilters
+  EXPORT_MACRO_NAME LENSSIMFILTERS_EXPORT
+  EXPORT_FILE_NAME ${PROJECT_BINARY_DIR}/generated/LensSimFiltersModule.h)
+target_include_directories(LensSimFilters PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
+target_link_libraries(LensSimFilters PUBLIC LensSimCore
+  VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel)
+vtk_module_autoinit(TARGETS LensSimFilters MODULES VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel)

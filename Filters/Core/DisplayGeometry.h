@@ -1,0 +1,23 @@
+#pragma once
+// Screen angles (Documentation/Conventions.md): an image W pixels wide with a
+// horizontal field of view F has square pixels of p = 2 tan(F/2) / W tangent
+// units and its principal point at the image centre.
+#include <cmath>
+
+namespace lenssim
+{
+struct DisplayGeometry
+{
+  int width = 0;      // pixels
+  int height = 0;     // pixels (0 where only the width matters)
+  double fovHDeg = 0; // full horizontal field of view, strictly between 0 and 180
+
+  double pixelTangent() const { return 2.0 * std::tan(fovHDeg * M_PI / 360.0) / width; }
+  // Tangent coordinates of pixel centre (col, row), row 0 at the top.
+  double xTangent(double col) const { return (col + 0.5 - width / 2.0) * pixelTangent(); }
+  double yTangent(double row) const { return (height / 2.0 - (row + 0.5)) * pixelTangent(); }
+};
+
+// Throws LensError when width, height or field of view are out of range.
+void validateDisplay(const DisplayGeometry& display);
+} // namespace lenssim

@@ -1,0 +1,17 @@
+#pragma once
+// Energy moments of a PSF picture, in samples, about the geometric centre.
+#include "ImageFile.h"
+
+namespace lenssim
+{
+struct PSFMoments
+{
+  double sum = 0;
+  double centroidX = 0; // samples right of the geometric centre
+  double centroidY = 0; // samples below the geometric centre (picture rows)
+  double rmsRadius = 0; // energy-weighted RMS distance from the centroid
+  double varianceX = 0, varianceY = 0;
+};
+
+PSFMoments psfMoments(const PlanarImage& psf, int channel);
+} // namespace lenssim

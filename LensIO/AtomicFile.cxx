@@ -1,0 +1,93 @@
+#include "AtomicFile.h"
+
+#include "LensError.h"
+
+#include <atomic>
+#include <filesystem>
+#include <unistd.h>
+
+namespace lenssim
+{
+namespace fs = std::filesystem;
+namespace
+{
+std::string uniqueSuffix()
+{
+  static std::atomic<unsigned> counter{ 0 };
+  return std::to_string(::getpid()) + "-" + std::to_string(counter++);
+}
+}
+
+AtomicFile::AtomicFile(std::string targetPath)
+  : mTarget(std::move(targetPath))
+{
+  fs::path t(mTarget);
+  fs::path tmp = t.parent_path() / ("." + t.stem().string() + ".tmp-" + uniqueSuffix() + t.extension().string());
+  mTemporary = tmp.string();
+}
+
+AtomicFile::~AtomicFile()
+{
+  if (!mCommitted)
+  {
+    std::error_code ec;
+    fs::remove(mTemporary, ec);
+  }
+}
+
+void AtomicFile::commit()
+{
+  std::error_code ec;
+  fs::rename(mTemporary, mTarget, ec);
+  if (ec)
+  {
+    throw LensError(mTarget + ": cannot move the finished file into place (" + ec.message() + ")");
+  }
+  mCommitted = true;
+}
+
+std::string stagingFolderFor(const std::string& target)
+{
+  fs::path t = fs::absolute(target).lexically_normal();
+  if (t.filename().empty())
+  {
+    t = t.parent_path();
+  }
+  return (t.parent_path() / ("." + t.filename().string() + ".tmp-" + uniqueSuffix())).string();
+}
+
+void replaceFolder(const std::string& staged, const std::string& target)
+{
+  std::error_code ec;
+  fs::path t = fs::absolute(target).lexically_normal();
+  if (t.filename().empty())
+  {
+    t = t.parent_path();
+  }
+  fs::path old;
+  if (fs::exists(t, ec))
+  {
+    old = t.parent_path() / ("." + t.filename().string() + ".old-" + uniqueSuffix());
+    fs::rename(t, old, ec);
+    if (ec)
+    {
+      throw LensError(target + ": cannot move the old folder aside (" + ec.message() + ")");
+    }
+  }
+  fs::rename(staged, t, ec);
+  if (ec)
+  {
+    if (!old.empty())
+    {
+      std::error_code ignored;
+      fs::rename(old, t, ignored);
+    }
+    throw LensError(target + ": cannot move the finished folder into place (" + ec.message() + ")");
+  }
+  if (!old.empty())
+  {
+    fs::remove_all(old, ec);
+  }
+}
+
+} // namespace lenssim

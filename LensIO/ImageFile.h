@@ -1,0 +1,62 @@
+#pragma once
+// Float images in memory and on disk, through OpenImageIO. Plain C++.
+//
+// In memory an image is planar and top-down (row 0 = top of the picture, as
+// in the file): data[(c * height + row) * width + col]. VTK images are
+// bottom-up; the flip happens once, in the VTK adapters.
+#include <cstddef>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace lenssim
+{
+struct PlanarImage
+{
+  int width = 0;
+  int height = 0;
+  int channels = 0;
+  std::vector<float> data;
+
+  PlanarImage() = default;
+  PlanarImage(int w, int h, int c)
+    : width(w), height(h), channels(c), data(static_cast<size_t>(w) * h * c, 0.0f)
+  {
+  }
+  size_t planeSize() const { return static_cast<size_t>(width) * height; }
+  float* channel(int c) { return data.data() + c * planeSize(); }
+  const float* channel(int c) const { return data.data() + c * planeSize(); }
+  float& at(int c, int row, int col) { return channel(c)[static_cast<size_t>(row) * width + col]; }
+  float at(int c, int row, int col) const
+  {
+    return channel(c)[static_cast<size_t>(row) * width + col];
+  }
+};
+
+struct ImageFileInfo
+{
+  std::string format;         // OpenImageIO's format name ("openexr", "png", ...)
+  int bitsPerSample = 32;     // of the stored samples
+  bool isFloat = true;        // stored as floating point
+  std::vector<std::string> channelNames;
+  int alphaChannel = -1;      // index of an alpha channel, or -1
+};
+
+// Largest width or height accepted from any image file, checked on the header
+// before any pixel is read, so a corrupt or hostile header cannot make the
+// program allocate gigabytes.
+constexpr int kMaxImageDimension = 32768;
+
+// Reads every channel of the first subimage as float (the stored numbers, no
+// colour conversion). Throws LensError naming the file on any failure.
+PlanarImage readImageFile(const std::string& path, ImageFileInfo* info = nullptr);
+
+// Writes an image; format by extension. EXR files are float32 with lossless
+// (zip) compression. `attributes` become string metadata. The file is written
+// under a temporary name beside the target and renamed, so a reader never
+// sees a half-written file. Throws LensError naming the file.
+void writeImageFile(const std::string& path, const PlanarImage& image,
+  const std::vector<std::string>& channelNames,
+  const std::map<std::string, std::string>& attributes = {});
+
+} // namespace lenssim

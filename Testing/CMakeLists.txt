@@ -1,0 +1,5 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+add_subdirectory(LensIO)
+add_subdirectory(Filters)
+add_subdirectory(Application)

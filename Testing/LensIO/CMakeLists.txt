@@ -1,0 +1,8 @@
+foreach(name TestLensModel TestLensManifest TestImageFile TestZemaxPSF TestAtomicFile)
+  add_executable(${name} ${name}.cxx)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
+  target_link_libraries(${name} PRIVATE LensIO GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "unit")
+endforeach()
+target_link_libraries(TestLensManifest PRIVATE PkgConfig::OIIO)
+target_link_libraries(TestImageFile PRIVATE PkgConfig::OIIO)
