@@ -1,1 +1,13 @@
+foreach(name TestPixelPSF TestPSFMoments TestDisplayGeometry)
+  add_executable(${name} Core/${name}.cxx)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
+  target_link_libraries(${name} PRIVATE LensSimCore GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "unit")
+endforeach()
 
+foreach(name TestvtkPixelPSFSource)
+  add_executable(${name} ${name}.cxx)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
+  target_link_libraries(${name} PRIVATE LensSimFilters GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "filter")
+endforeach()

@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# lenssim's one entry point for a fresh Debian 12 machine:
+#   ./bootstrap.sh run    install what is missing, build (Release), run the main job
+#   ./bootstrap.sh test   install what is missing, build, pass the whole test suite
+#   ./bootstrap.sh build  install what is missing, build
+# Needs root (or sudo) only when Debian packages are missing.
+set -euo pipefail
+cd "$(dirname "$0")"
+
+PACKAGES=(cmake g++ make pkg-config libvtk9-dev libopenimageio-dev libglm-dev libfftw3-dev
+  nlohmann-json3-dev libcli11-dev libtbb-dev libgtest-dev libbenchmark-dev xvfb xauth)
+BUILD_DIR=${LENSSIM_BUILD_DIR:-build}
+JOBS=${LENSSIM_JOBS:-$(nproc)}
+
+install_missing() {
+  local missing=()
+  for p in "${PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    echo "bootstrap: installing Debian packages: ${missing[*]}"
+    local sudo=""
+    [ "$(id -u)" -eq 0 ] || sudo="sudo"
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  fi
+}
+
+build() {
+  install_missing
+  cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake --build "$BUILD_DIR" -j "$JOBS"
+}
+
+case "${1:-run}" in
+  build)
+    build
+    ;;
+  run)
+    build
+    shift || true
+    # The main job: the built-in default lens, until rendering lands a sample
+    # lens from Data/ (the command stays the same).
+    "$BUILD_DIR/Application/lenssim" info Data/Lenses/paper --display 1024 --fov-h 40 "$@"
+    ;;
+  test)
+    build
+    log="$BUILD_DIR/ctest-output.log"
+    # Render tests need an X display; CI has none, so the suite runs under a
+    # private Xvfb. A test that still skipped (exit 125) fails the run.
+    set +e
+    if [ -z "${DISPLAY:-}" ] && command -v xvfb-run >/dev/null; then
+      xvfb-run -a -s "-screen 0 1280x1024x24" ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" 2>&1 | tee "$log"
+    else
+      ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" 2>&1 | tee "$log"
+    fi
+    rc=${PIPESTATUS[0]}
+    set -e
+    if grep -q -E "\*\*\*Skipped|Not Run" "$log"; then
+      echo "bootstrap: some tests were skipped (no display?); that counts as a failure" >&2
+      exit 1
+    fi
+    exit "$rc"
+    ;;
+  *)
+    echo "usage: $0 [run|test|build]" >&2
+    exit 2
+    ;;
+esac
