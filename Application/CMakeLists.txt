@@ -1,5 +1,7 @@
 add_library(LensSimApp STATIC
   CommandInfo.cxx
+  CommandMakeLens.cxx
+  Progress.cxx
   LensSource.cxx)
 target_include_directories(LensSimApp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(LensSimApp PUBLIC LensSimFilters CLI11::CLI11)

@@ -1,6 +1,7 @@
 // lenssim: how a 3D scene looks through a spectacle lens. One executable,
 // one subcommand per job; `lenssim --help` lists them.
 #include "CommandInfo.h"
+#include "CommandMakeLens.h"
 #include "LensError.h"
 #include "LensSimVersion.h"
 
@@ -18,6 +19,7 @@ int main(int argc, char** argv)
   app.require_subcommand(1);
   int exitCode = 0;
   lenssim::addInfoCommand(app, exitCode);
+  lenssim::addMakeLensCommand(app, exitCode);
   try
   {
     app.parse(argc, argv);

@@ -2,9 +2,14 @@
 add_library(LensSimCore
   Core/DisplayGeometry.cxx
   Core/PixelPSF.cxx
-  Core/PSFMoments.cxx)
+  Core/PSFMoments.cxx
+  Core/Zernike.cxx
+  Core/Refraction.cxx
+  Core/WavefrontPSF.cxx
+  Core/LensDesign.cxx
+  Core/LensGenerator.cxx)
 target_include_directories(LensSimCore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/Core)
-target_link_libraries(LensSimCore PUBLIC LensIO TBB::tbb Threads::Threads)
+target_link_libraries(LensSimCore PUBLIC LensIO TBB::tbb Threads::Threads glm::glm PkgConfig::FFTW3F)
 
 # VTK filters: thin adapters over the core.
 add_library(LensSimFilters
