@@ -14,9 +14,9 @@ int main(int argc, char** argv)
   CLI::App app{ "lenssim " LENSSIM_VERSION
                 " - how a scene looks through a spectacle lens (PSF-grid lens models, "
                 "depth-dependent blur).\nLENS is builtin:NAME, or the path of a lens.json or of "
-                "the folder that holds it." };
+                "the folder that holds it.\nBuilt-in lenses: builtin:progressive (default), builtin:paper, builtin:single-vision, builtin:eye." };
   app.set_version_flag("--version", "lenssim " LENSSIM_VERSION);
-  app.require_subcommand(1);
+  app.require_subcommand(0, 1);
   int exitCode = 0;
   lenssim::addInfoCommand(app, exitCode);
   lenssim::addMakeLensCommand(app, exitCode);
@@ -50,6 +50,12 @@ int main(int argc, char** argv)
   {
     std::cerr << "lenssim: internal error: " << e.what() << "\n";
     return 3;
+  }
+  if (app.get_subcommands().empty())
+  {
+    // No job given: say what there is to do.
+    std::cout << app.help();
+    return 0;
   }
   return exitCode;
 }

@@ -1,1 +1,48 @@
+# Command-line tests: lenssim as a user runs it, exit code and message.
+set(EXPECT ${CMAKE_CURRENT_SOURCE_DIR}/ExpectOutput.cmake)
+set(LENSSIM $<TARGET_FILE:lenssim>)
+set(DATA ${PROJECT_SOURCE_DIR}/Data)
 
+function(lenssim_cli_test name rc regex)
+  add_test(NAME cli.${name}
+    COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};${ARGN}" -DEXPECT_RC=${rc} "-DEXPECT_REGEX=${regex}"
+            -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
+  set_tests_properties(cli.${name} PROPERTIES LABELS "cli"
+    ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
+endfunction()
+
+lenssim_cli_test(help 0 "info.*make-lens" --help)
+lenssim_cli_test(no-subcommand-help 0 "Subcommands" )
+lenssim_cli_test(version 0 "lenssim [0-9]+\\.[0-9]+\\.[0-9]+" --version)
+lenssim_cli_test(unknown-subcommand 2 "" frobnicate)
+lenssim_cli_test(info-help 0 "--display.*--fov-h.*--psf-eps.*--psf-scale" info --help)
+lenssim_cli_test(info-sample 0 "RMS radius.*80x80" info ${DATA}/Lenses/paper)
+lenssim_cli_test(info-manifest-path 0 "lens:        paper" info ${DATA}/Lenses/paper/lens.json)
+lenssim_cli_test(info-json 0 "\"nodes\": \\[.*\"rms_radius_arcmin\"" info --json ${DATA}/Lenses/paper)
+lenssim_cli_test(info-display 0 "support 55 x 55 px" info ${DATA}/Lenses/paper --display 1024 --fov-h 40)
+lenssim_cli_test(info-display-uniform 0 "uniform scale.*support 49 x 49 px" info ${DATA}/Lenses/paper --display 1024 --fov-h 40 --psf-scale uniform)
+lenssim_cli_test(info-display-needs-fov 2 "--fov-h" info ${DATA}/Lenses/paper --display 1024)
+lenssim_cli_test(info-fov-out-of-range 2 "fov-h" info ${DATA}/Lenses/paper --display 1024 --fov-h 180)
+lenssim_cli_test(info-builtin 0 "lens:        eye" info builtin:eye)
+lenssim_cli_test(info-builtin-unknown 1 "no built-in lens named 'nope' \\(built-in lenses: progressive, paper" info builtin:nope)
+lenssim_cli_test(info-missing 1 "lens manifest not found" info /nonexistent/lens)
+lenssim_cli_test(make-lens-help 0 "--pupil-mm.*--rgb.*--zernike.*--h-angles.*--add" make-lens --help)
+lenssim_cli_test(make-lens-no-out 2 "--out" make-lens paper)
+lenssim_cli_test(make-lens-bad-preset 2 "PRESET" make-lens toric --out x)
+lenssim_cli_test(make-lens-too-small 1 "does not fit a 40-sample PSF.*--psf-size" make-lens paper --psf-size 40 --out too-small)
+lenssim_cli_test(make-lens-rgb-and-wavelength 1 "contradict" make-lens eye --rgb --wavelength-nm 500 --out x)
+lenssim_cli_test(make-lens-eye 0 "1 x 1 x 7 nodes" make-lens eye --out eye-lens)
+
+# The committed corpus of bad lens models: each folder's expected.txt holds
+# the message (a regular expression) that `lenssim info` must print, with
+# exit code 1.
+file(GLOB bad_cases LIST_DIRECTORIES true ${PROJECT_SOURCE_DIR}/Testing/Data/BadLenses/*)
+foreach(dir ${bad_cases})
+  if(IS_DIRECTORY ${dir})
+    get_filename_component(case ${dir} NAME)
+    add_test(NAME badlens.${case}
+      COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};info;${dir}" -DEXPECT_RC=1 -DEXPECT_FILE=${dir}/expected.txt
+              -P ${EXPECT})
+    set_tests_properties(badlens.${case} PROPERTIES LABELS "badinput")
+  endif()
+endforeach()

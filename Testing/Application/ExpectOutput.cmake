@@ -1,0 +1,22 @@
+# Runs one command and checks its exit code and output, for CLI tests:
+#   cmake -DCMD="a;b;c" -DEXPECT_RC=1 -DEXPECT_REGEX="..." [-DREJECT_REGEX="..."] [-DWORKDIR=dir] -P ExpectOutput.cmake
+# EXPECT_REGEX may also be read from a file with -DEXPECT_FILE=path (first line).
+if(DEFINED EXPECT_FILE)
+  file(STRINGS "${EXPECT_FILE}" lines LIMIT_COUNT 1)
+  list(GET lines 0 EXPECT_REGEX)
+endif()
+if(NOT DEFINED WORKDIR)
+  set(WORKDIR ".")
+endif()
+execute_process(COMMAND ${CMD} WORKING_DIRECTORY "${WORKDIR}" RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+set(all "${out}${err}")
+message("${all}")
+if(NOT "${rc}" STREQUAL "${EXPECT_RC}")
+  message(FATAL_ERROR "exit code ${rc}, expected ${EXPECT_RC}")
+endif()
+if(DEFINED EXPECT_REGEX AND NOT all MATCHES "${EXPECT_REGEX}")
+  message(FATAL_ERROR "output does not match: ${EXPECT_REGEX}")
+endif()
+if(DEFINED REJECT_REGEX AND all MATCHES "${REJECT_REGEX}")
+  message(FATAL_ERROR "output matches what it must not: ${REJECT_REGEX}")
+endif()
