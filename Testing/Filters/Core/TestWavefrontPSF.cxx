@@ -85,8 +85,9 @@ TEST(WavefrontPSF, LargeDefocusGivesTheGeometricDisk)
     PlanarImage p = computePSF(w, 550, { pitch, 111, 111 }, PSFModel::Diffraction);
     const double r84 = encircledRadius(p, 0.84) * pitch;
     const double expected = std::sqrt(0.84) * 4e-3 * std::abs(E) / 2;
-    // Diffraction spreads the edge of the disk outward a little: measured
-    // about +1% here; the bound is the 5%.
+    // Diffraction pulls the 84% radius in by about 3% at 3 D (the defocused
+    // pupil's Fresnel rings put more light near the centre; measured -3.3%,
+    // see Documentation/Optics.md); the bound is the 5%.
     EXPECT_NEAR(r84, expected, 0.05 * expected) << E;
     EXPECT_NEAR(total(p), 1.0, 1e-5);
   }
