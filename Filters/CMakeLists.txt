@@ -7,9 +7,10 @@ add_library(LensSimCore
   Core/Refraction.cxx
   Core/WavefrontPSF.cxx
   Core/LensDesign.cxx
-  Core/LensGenerator.cxx)
+  Core/LensGenerator.cxx
+  Core/DepthDependentConvolution.cxx)
 target_include_directories(LensSimCore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/Core)
-target_link_libraries(LensSimCore PUBLIC LensIO TBB::tbb Threads::Threads glm::glm PkgConfig::FFTW3F)
+target_link_libraries(LensSimCore PUBLIC LensIO TBB::tbb Threads::Threads glm::glm PkgConfig::FFTW3F Eigen3::Eigen)
 
 # VTK filters: thin adapters over the core.
 add_library(LensSimFilters

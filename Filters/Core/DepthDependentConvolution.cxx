@@ -1,0 +1,975 @@
+#include "DepthDependentConvolution.h"
+
+#include "LensError.h"
+
+#include <Eigen/Dense>
+#include <fftw3.h>
+#include <tbb/parallel_for.h>
+#include <tbb/info.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <complex>
+#include <limits>
+
+namespace lenssim
+{
+namespace
+{
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0)
+{
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+inline int clampi(int v, int lo, int hi)
+{
+  return v < lo ? lo : (v > hi ? hi : v);
+}
+
+// Sizes FFTW handles fast: even, 2^a 3^b 5^c 7^d.
+int fftFriendly(int n)
+{
+  for (int m = std::max(n, 8);; ++m)
+  {
+    if (m % 2)
+      continue;
+    int r = m;
+    for (int f : { 2, 3, 5, 7 })
+      while (r % f == 0)
+        r /= f;
+    if (r == 1)
+      return m;
+  }
+}
+
+struct FFTPlans
+{
+  int n = 0;
+  fftwf_plan forward = nullptr;  // r2c
+  fftwf_plan backward = nullptr; // c2r
+};
+
+// FFTW planning is not thread-safe; plans are made once per size and run
+// with the new-array interface on buffers from fftwf_alloc (same alignment).
+FFTPlans plansFor(int n)
+{
+  static std::mutex mutex;
+  static std::map<int, FFTPlans> cache;
+  std::lock_guard<std::mutex> lock(mutex);
+  auto it = cache.find(n);
+  if (it != cache.end())
+    return it->second;
+  float* r = fftwf_alloc_real(static_cast<size_t>(n) * n);
+  fftwf_complex* c = fftwf_alloc_complex(static_cast<size_t>(n) * (n / 2 + 1));
+  FFTPlans p;
+  p.n = n;
+  p.forward = fftwf_plan_dft_r2c_2d(n, n, r, c, FFTW_ESTIMATE);
+  p.backward = fftwf_plan_dft_c2r_2d(n, n, c, r, FFTW_ESTIMATE);
+  fftwf_free(r);
+  fftwf_free(c);
+  cache[n] = p;
+  return p;
+}
+
+template <typename T>
+struct FFTWBuffer
+{
+  T* p = nullptr;
+  explicit FFTWBuffer(size_t n) { p = static_cast<T*>(fftwf_malloc(sizeof(T) * n)); }
+  ~FFTWBuffer() { fftwf_free(p); }
+  FFTWBuffer(const FFTWBuffer&) = delete;
+  FFTWBuffer& operator=(const FFTWBuffer&) = delete;
+};
+
+// Per-frame weights: separable angle weights per column and row, depth
+// weights per pixel.
+struct FrameWeights
+{
+  int W = 0, H = 0, nh = 1, nv = 1;
+  std::vector<AxisWeight> col, row, depth;
+  std::vector<uint8_t> band; // layered: depth band per pixel
+
+  void expand(int c, int r, NodeWeights& out) const
+  {
+    c = clampi(c, 0, W - 1);
+    r = clampi(r, 0, H - 1);
+    const AxisWeight& h = col[c];
+    const AxisWeight& v = row[r];
+    const AxisWeight& d = depth[static_cast<size_t>(r) * W + c];
+    out.count = 0;
+    for (int e = 0; e < 2; ++e)
+    {
+      const float wd = e ? d.t : 1.0f - d.t;
+      if (wd == 0.0f)
+        continue;
+      for (int b = 0; b < 2; ++b)
+      {
+        const float wv = b ? v.t : 1.0f - v.t;
+        if (wv == 0.0f)
+          continue;
+        for (int a = 0; a < 2; ++a)
+        {
+          const float wh = a ? h.t : 1.0f - h.t;
+          if (wh == 0.0f)
+            continue;
+          out.node[out.count] = ((d.i0 + e) * nv + (v.i0 + b)) * nh + (h.i0 + a);
+          out.weight[out.count] = wh * wv * wd;
+          ++out.count;
+        }
+      }
+    }
+  }
+};
+
+struct Tile
+{
+  int x0, y0, w, h;
+};
+
+// Layered compositing ends by dividing the premultiplied colour by the
+// accumulated coverage: where a blurred foreground edge lets the view through
+// to a hole in the layer behind (the unknown background behind it), the
+// visible colours fill in, so a constant image stays constant.
+inline float normaliseCoverage(float premultiplied, float coverage)
+{
+  return coverage > 1e-6f ? premultiplied / coverage : premultiplied;
+}
+} // namespace
+
+const char* blurMethodName(BlurMethod m)
+{
+  switch (m)
+  {
+    case BlurMethod::Auto:
+      return "auto";
+    case BlurMethod::Direct:
+      return "direct";
+    case BlurMethod::FFT:
+      return "fft";
+    case BlurMethod::LowRank:
+      return "lowrank";
+  }
+  return "?";
+}
+
+const char* blurModeName(BlurMode m)
+{
+  switch (m)
+  {
+    case BlurMode::Gather:
+      return "gather";
+    case BlurMode::Scatter:
+      return "scatter";
+    case BlurMode::Layered:
+      return "layered";
+  }
+  return "?";
+}
+
+BlurMethod parseBlurMethod(const std::string& s)
+{
+  for (BlurMethod m : { BlurMethod::Auto, BlurMethod::Direct, BlurMethod::FFT, BlurMethod::LowRank })
+    if (s == blurMethodName(m))
+      return m;
+  throw LensError("--method '" + s + "': expected auto, direct, fft or lowrank");
+}
+
+BlurMode parseBlurMode(const std::string& s)
+{
+  for (BlurMode m : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
+    if (s == blurModeName(m))
+      return m;
+  throw LensError("--mode '" + s + "': expected gather, scatter or layered");
+}
+
+AxisWeight axisWeight(const std::vector<double>& nodes, double x)
+{
+  AxisWeight a;
+  const int n = static_cast<int>(nodes.size());
+  if (n == 1)
+  {
+    a.clamped = x != nodes[0];
+    return a;
+  }
+  if (!(x > nodes.front())) // below, at the first node, or NaN
+  {
+    a.clamped = x < nodes.front();
+    return a;
+  }
+  if (x >= nodes.back())
+  {
+    a.i0 = n - 1;
+    a.clamped = x > nodes.back();
+    return a;
+  }
+  const int i = static_cast<int>(std::upper_bound(nodes.begin(), nodes.end(), x) - nodes.begin()) - 1;
+  a.i0 = i;
+  a.t = static_cast<float>((x - nodes[i]) / (nodes[i + 1] - nodes[i]));
+  if (a.t >= 1.0f) // rounding right below the next node
+  {
+    a.i0 = i + 1;
+    a.t = 0.0f;
+  }
+  return a;
+}
+
+double depthCoordinate(DepthAxis axis, float d)
+{
+  if (axis == DepthAxis::DistanceM)
+    return d; // +inf clamps to the farthest plane
+  return std::isinf(d) ? 0.0 : 1.0 / static_cast<double>(d);
+}
+
+void zDepthToDistance(PlanarImage& depth, const DisplayGeometry& display)
+{
+  for (int r = 0; r < depth.height; ++r)
+  {
+    const double yt = display.yTangent(r);
+    for (int c = 0; c < depth.width; ++c)
+    {
+      const double xt = display.xTangent(c);
+      float& z = depth.at(0, r, c);
+      z = static_cast<float>(z * std::sqrt(1 + xt * xt + yt * yt));
+    }
+  }
+}
+
+void validateDepth(const PlanarImage& depth, int width, int height, const std::string& label)
+{
+  if (depth.channels != 1)
+    throw LensError(label + ": expected a one-channel depth map, found " + std::to_string(depth.channels) +
+      " channels");
+  if (depth.width != width || depth.height != height)
+    throw LensError(label + ": depth map is " + std::to_string(depth.width) + " x " + std::to_string(depth.height) +
+      ", the colour image " + std::to_string(width) + " x " + std::to_string(height) + "; they must match");
+  for (int r = 0; r < height; ++r)
+    for (int c = 0; c < width; ++c)
+    {
+      const float d = depth.at(0, r, c);
+      if (std::isnan(d) || !(d > 0.0f))
+        throw LensError(label + ": depth at pixel (row " + std::to_string(r) + ", col " + std::to_string(c) +
+          ") is " + std::to_string(d) + "; depths are distances in metres > 0 (inf for optical infinity)");
+    }
+}
+
+// ---------------------------------------------------------------------------
+struct DepthDependentConvolution::Impl
+{
+  const PixelPSFGrid& g;
+  DisplayGeometry display;
+  int Sw, Sh, Rx, Ry, Cp;
+  // Tiles and transforms.
+  int N = 0;
+  std::vector<Tile> tiles;
+  // Kernels: the grid's nodes, or the lowrank basis. Spectra are prepared on
+  // first use, once per lens and display, and reused across frames.
+  bool lowRank = false;
+  int K = 0;                                 // basis terms (lowrank)
+  std::vector<std::vector<float>> basis;     // [cp * K + k] -> Sh * Sw picture
+  std::vector<std::vector<double>> coeff;    // [cp] -> node * K + k
+  std::vector<std::vector<std::complex<float>>> spectra; // [kernel * Cp + cp]
+  std::unique_ptr<std::once_flag[]> spectrumOnce;
+  std::vector<int> colNodeAngle, rowNodeAngle;
+
+  Impl(const PixelPSFGrid& grid, const DisplayGeometry& d)
+    : g(grid), display(d), Sw(grid.width), Sh(grid.height), Rx(grid.radiusX()), Ry(grid.radiusY()),
+      Cp(grid.channels)
+  {
+  }
+
+  size_t kernelCount() const { return lowRank ? static_cast<size_t>(K) : g.nodeCount(); }
+
+  const float* kernel(size_t k, int cp) const
+  {
+    return lowRank ? basis[cp * K + k].data() : g.psf(k, cp);
+  }
+
+  const std::vector<std::complex<float>>& spectrum(size_t k, int cp)
+  {
+    const size_t idx = k * Cp + cp;
+    std::call_once(spectrumOnce[idx], [&] {
+      const FFTPlans p = plansFor(N);
+      FFTWBuffer<float> in(static_cast<size_t>(N) * N);
+      std::fill(in.p, in.p + static_cast<size_t>(N) * N, 0.0f);
+      const float* psf = kernel(k, cp);
+      // Kernel centre at index 0, wrapped: K[(kr mod N), (kc mod N)] =
+      // PSF(Ry + kr, Rx + kc). Scaled by 1/N^2 for the unnormalised inverse.
+      const float scale = 1.0f / (static_cast<float>(N) * N);
+      for (int r = 0; r < Sh; ++r)
+        for (int c = 0; c < Sw; ++c)
+        {
+          const int kr = ((r - Ry) % N + N) % N, kc = ((c - Rx) % N + N) % N;
+          in.p[static_cast<size_t>(kr) * N + kc] = psf[static_cast<size_t>(r) * Sw + c] * scale;
+        }
+      std::vector<std::complex<float>> out(static_cast<size_t>(N) * (N / 2 + 1));
+      fftwf_execute_dft_r2c(p.forward, in.p, reinterpret_cast<fftwf_complex*>(out.data()));
+      spectra[idx] = std::move(out);
+    });
+    return spectra[idx];
+  }
+
+  void prepareKernels()
+  {
+    spectra.assign(kernelCount() * Cp, {});
+    spectrumOnce.reset(new std::once_flag[kernelCount() * Cp]);
+  }
+
+  // Tiles aligned to the grid's angular cells, each no larger than the
+  // transform allows.
+  void planTiles(int tileW, int tileH)
+  {
+    auto segments = [](const std::vector<int>& cuts, int n, int maxLen) {
+      std::vector<int> b{ 0 };
+      for (int c : cuts)
+        if (c > b.back() && c < n)
+          b.push_back(c);
+      b.push_back(n);
+      std::vector<std::pair<int, int>> seg;
+      for (size_t i = 0; i + 1 < b.size(); ++i)
+      {
+        const int len = b[i + 1] - b[i];
+        const int pieces = (len + maxLen - 1) / maxLen;
+        for (int p = 0; p < pieces; ++p)
+        {
+          const int s = b[i] + static_cast<int>(static_cast<long long>(len) * p / pieces);
+          const int e = b[i] + static_cast<int>(static_cast<long long>(len) * (p + 1) / pieces);
+          seg.emplace_back(s, e - s);
+        }
+      }
+      return seg;
+    };
+    std::vector<int> colCuts, rowCuts;
+    for (double h : g.hAnglesDeg)
+    {
+      // First column whose direction is at or right of the node.
+      const double xt = std::tan(h * M_PI / 180);
+      colCuts.push_back(static_cast<int>(std::ceil(xt / display.pixelTangent() + display.width / 2.0 - 0.5)));
+    }
+    for (double v : g.vAnglesDeg)
+    {
+      const double yt = std::tan(v * M_PI / 180);
+      rowCuts.push_back(static_cast<int>(std::floor(display.height / 2.0 - yt / display.pixelTangent() - 0.5)) + 1);
+    }
+    std::sort(rowCuts.begin(), rowCuts.end());
+    tiles.clear();
+    for (const auto& [y0, h] : segments(rowCuts, display.height, tileH))
+      for (const auto& [x0, w] : segments(colCuts, display.width, tileW))
+        tiles.push_back({ x0, y0, w, h });
+  }
+};
+
+DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const PixelPSFGrid> grid,
+  const DisplayGeometry& display, const BlurOptions& options)
+  : mGrid(std::move(grid)), mDisplay(display), mOptions(options)
+{
+  validateDisplay(display);
+  if (display.height < 1)
+    throw LensError("display height must be at least 1 pixel");
+  if (!mGrid || mGrid->nodeCount() == 0)
+    throw LensError("no pixel PSFs");
+  mImpl = std::make_unique<Impl>(*mGrid, display);
+  Impl& I = *mImpl;
+  const double pixels = static_cast<double>(display.width) * display.height;
+
+  // The transform size: the cheapest of a few candidates by a cost model
+  // (FFT ~ N^2 log N per transform, about (C + C n) transforms per tile with
+  // n nodes in a tile: 8 at most in gather).
+  int bestN = options.fftSize;
+  double bestCost = std::numeric_limits<double>::infinity();
+  const int Smax = std::max(I.Sw, I.Sh);
+  if (bestN == 0)
+  {
+    for (int n : { 32, 48, 64, 80, 96, 128, 160, 192, 256, 320, 384, 512, 640, 768, 1024 })
+    {
+      if (n < Smax + 8)
+        continue;
+      I.N = n;
+      I.planTiles(n - I.Sw + 1, n - I.Sh + 1);
+      const double cost = I.tiles.size() * 9.0 * n * n * std::log2(static_cast<double>(n));
+      if (cost < bestCost)
+      {
+        bestCost = cost;
+        bestN = n;
+      }
+    }
+    if (bestN == 0)
+      bestN = fftFriendly(2 * Smax);
+  }
+  else if (bestN < Smax + 1 || bestN % 2)
+  {
+    throw LensError("FFT tile size " + std::to_string(bestN) + ": must be even and larger than the PSF support (" +
+      std::to_string(Smax) + ")");
+  }
+  I.N = bestN;
+  I.planTiles(I.N - I.Sw + 1, I.N - I.Sh + 1);
+  bestCost = I.tiles.size() * 9.0 * I.N * I.N * std::log2(static_cast<double>(I.N));
+
+  mMethod = options.method;
+  if (mMethod == BlurMethod::Auto)
+  {
+    // Direct costs about (weights + channels) multiply-adds per PSF sample
+    // and pixel, vectorised 8 wide; the FFT model above is in the same units
+    // (about 3 ns per N^2 log N unit vs 0.125 ns per direct multiply-add here).
+    const double direct = pixels * I.Sw * I.Sh * 11.0 * 0.125;
+    const double fft = bestCost * 0.35;
+    mMethod = direct <= fft ? BlurMethod::Direct : BlurMethod::FFT;
+  }
+  if (mMethod == BlurMethod::LowRank)
+  {
+    if (options.rank < 1)
+      throw LensError("--rank " + std::to_string(options.rank) + ": expected at least 1");
+    I.lowRank = true;
+    const size_t n = mGrid->nodeCount();
+    I.K = static_cast<int>(std::min<size_t>(options.rank, n));
+    const size_t S = static_cast<size_t>(I.Sw) * I.Sh;
+    I.basis.assign(static_cast<size_t>(I.Cp) * I.K, std::vector<float>(S));
+    I.coeff.assign(I.Cp, std::vector<double>(n * I.K));
+    mLowRankBound = 0;
+    for (int cp = 0; cp < I.Cp; ++cp)
+    {
+      // SVD through the Gram matrix of the PSFs (n x n, n = nodes): the
+      // left singular vectors are its eigenvectors.
+      Eigen::MatrixXd M(n, S);
+      for (size_t k = 0; k < n; ++k)
+      {
+        const float* p = mGrid->psf(k, cp);
+        for (size_t i = 0; i < S; ++i)
+          M(k, i) = p[i];
+      }
+      Eigen::MatrixXd G = M * M.transpose();
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(G);
+      double channelBound = 0;
+      Eigen::MatrixXd B(I.K, S);
+      for (int k = 0; k < I.K; ++k)
+      {
+        const int col = static_cast<int>(n) - 1 - k; // eigenvalues ascend
+        const double sigma2 = std::max(es.eigenvalues()(col), 0.0);
+        Eigen::VectorXd u = es.eigenvectors().col(col);
+        if (sigma2 <= 1e-30)
+        {
+          B.row(k).setZero();
+          continue;
+        }
+        B.row(k) = (M.transpose() * u / std::sqrt(sigma2)).transpose();
+        for (size_t i = 0; i < S; ++i)
+          I.basis[cp * I.K + k][i] = static_cast<float>(B(k, i));
+      }
+      // Coefficients by projection (exact least squares on the orthonormal basis).
+      Eigen::MatrixXd A = M * B.transpose(); // n x K
+      for (size_t c = 0; c < n; ++c)
+      {
+        double l1 = 0;
+        Eigen::RowVectorXd approx = A.row(c) * B;
+        for (size_t i = 0; i < S; ++i)
+          l1 += std::abs(M(c, i) - approx(i));
+        channelBound = std::max(channelBound, l1);
+        for (int k = 0; k < I.K; ++k)
+          I.coeff[cp][c * I.K + k] = A(c, k);
+      }
+      // Float basis and rounding add a little: a margin of 1e-5.
+      mLowRankBound = std::max(mLowRankBound, channelBound + 1e-5);
+    }
+  }
+  I.prepareKernels();
+}
+
+DepthDependentConvolution::~DepthDependentConvolution() = default;
+
+namespace
+{
+// Clamped access to a colour channel.
+struct Channel
+{
+  const float* p;
+  int W, H;
+  float at(int r, int c) const { return p[static_cast<size_t>(clampi(r, 0, H - 1)) * W + clampi(c, 0, W - 1)]; }
+};
+} // namespace
+
+PlanarImage DepthDependentConvolution::apply(
+  const PlanarImage& color, const PlanarImage& depth, BlurStats* stats, int threads) const
+{
+  const auto t0 = Clock::now();
+  Impl& I = *mImpl;
+  const PixelPSFGrid& g = *mGrid;
+  const int W = mDisplay.width, H = mDisplay.height;
+  if (color.width != W || color.height != H)
+    throw LensError("colour image is " + std::to_string(color.width) + " x " + std::to_string(color.height) +
+      ", the display " + std::to_string(W) + " x " + std::to_string(H));
+  if (color.channels < 1)
+    throw LensError("colour image has no channels");
+  validateDepth(depth, W, H, "depth");
+  const int C = std::max(color.channels, I.Cp);
+
+  // --- weights --------------------------------------------------------------
+  FrameWeights fw;
+  fw.W = W;
+  fw.H = H;
+  fw.nh = static_cast<int>(g.nh());
+  fw.nv = static_cast<int>(g.nv());
+  fw.col.resize(W);
+  fw.row.resize(H);
+  fw.depth.resize(static_cast<size_t>(W) * H);
+  size_t angleClamped = 0, depthClamped = 0;
+  std::vector<char> colClamped(W), rowClamped(H);
+  for (int c = 0; c < W; ++c)
+  {
+    fw.col[c] = axisWeight(g.hAnglesDeg, std::atan(mDisplay.xTangent(c)) * 180 / M_PI);
+    colClamped[c] = fw.col[c].clamped;
+  }
+  for (int r = 0; r < H; ++r)
+  {
+    fw.row[r] = axisWeight(g.vAnglesDeg, std::atan(mDisplay.yTangent(r)) * 180 / M_PI);
+    rowClamped[r] = fw.row[r].clamped;
+  }
+  std::vector<char> planeUsed(g.nd(), 0);
+  const bool layered = mOptions.mode == BlurMode::Layered;
+  if (layered)
+    fw.band.resize(static_cast<size_t>(W) * H);
+  for (int r = 0; r < H; ++r)
+    for (int c = 0; c < W; ++c)
+    {
+      const double z = depthCoordinate(g.depthAxis, depth.at(0, r, c));
+      AxisWeight& a = fw.depth[static_cast<size_t>(r) * W + c];
+      a = axisWeight(g.depths, z);
+      depthClamped += a.clamped;
+      angleClamped += colClamped[c] || rowClamped[r];
+      planeUsed[a.i0] = 1;
+      if (a.t > 0)
+        planeUsed[a.i0 + 1] = 1;
+      if (layered)
+        fw.band[static_cast<size_t>(r) * W + c] =
+          static_cast<uint8_t>(std::upper_bound(g.depths.begin(), g.depths.end(), z) - g.depths.begin());
+    }
+  const double weightsSeconds = since(t0);
+  const auto t1 = Clock::now();
+
+  PlanarImage out(W, H, C);
+  std::vector<char> nodeUsed(g.nodeCount(), 0);
+  std::mutex usedMutex;
+
+  auto runParallel = [&](size_t n, const std::function<void(size_t)>& body) {
+    // Batches keep progress and abort responsive.
+    const size_t batch = std::max<size_t>(1, n / 20);
+    for (size_t b0 = 0; b0 < n; b0 += batch)
+    {
+      const size_t b1 = std::min(n, b0 + batch);
+      if (mParallelFor)
+        mParallelFor(b0, b1, body);
+      else
+      {
+        // More threads than cores only adds TBB warnings; the bits do not
+        // depend on it either way.
+        const int cores = tbb::info::default_concurrency();
+        tbb::task_arena arena(threads > 0 ? std::min(threads, cores) : tbb::task_arena::automatic);
+        arena.execute([&] { tbb::parallel_for(b0, b1, [&](size_t i) { body(i); }); });
+      }
+      if (mProgress && !mProgress(static_cast<double>(b1) / n))
+        throw BlurAborted();
+    }
+  };
+
+  const int Sw = I.Sw, Sh = I.Sh, Rx = I.Rx, Ry = I.Ry;
+  const bool fwdScatter = mOptions.mode != BlurMode::Gather;
+  // Layered bands, composited back to front: far bands first.
+  const int nBands = static_cast<int>(g.nd()) + 1;
+  std::vector<int> bandOrder;
+  for (int b = 0; b < nBands; ++b)
+    bandOrder.push_back(g.depthAxis == DepthAxis::DistanceM ? nBands - 1 - b : b);
+
+  if (mMethod == BlurMethod::Direct)
+  {
+    // Padded, clamped colour planes and flipped node PSFs make the inner
+    // loop a contiguous dot product.
+    const int PW = W + Sw - 1, PH = H + Sh - 1;
+    std::vector<std::vector<float>> padded(C, std::vector<float>(static_cast<size_t>(PW) * PH));
+    for (int ch = 0; ch < C; ++ch)
+    {
+      Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
+      for (int r = 0; r < PH; ++r)
+        for (int c = 0; c < PW; ++c)
+          padded[ch][static_cast<size_t>(r) * PW + c] = src.at(r - Ry, c - Rx);
+    }
+    const size_t S = static_cast<size_t>(Sw) * Sh;
+    std::vector<float> flipped(g.nodeCount() * I.Cp * S);
+    for (size_t k = 0; k < g.nodeCount(); ++k)
+      for (int cp = 0; cp < I.Cp; ++cp)
+      {
+        const float* p = g.psf(k, cp);
+        float* f = flipped.data() + (k * I.Cp + cp) * S;
+        for (size_t i = 0; i < S; ++i)
+          f[i] = p[S - 1 - i];
+      }
+    auto dot = [&](const float* kernel, const std::vector<float>& plane, int r, int c) {
+      double acc = 0;
+      for (int i = 0; i < Sh; ++i)
+      {
+        const float* k = kernel + static_cast<size_t>(i) * Sw;
+        const float* p = plane.data() + static_cast<size_t>(r + i) * PW + c;
+        float row = 0.0f;
+        for (int j = 0; j < Sw; ++j)
+          row += k[j] * p[j];
+        acc += row;
+      }
+      return acc;
+    };
+
+    if (!fwdScatter)
+    {
+      // The paper's gather: per pixel the 8 enclosing PSFs are interpolated,
+      // then the interpolated PSF is convolved with the neighbourhood.
+      runParallel(static_cast<size_t>(H), [&](size_t rr) {
+        const int r = static_cast<int>(rr);
+        std::vector<float> psf(I.Cp * S);
+        NodeWeights nw;
+        std::vector<char> localUsed(g.nodeCount(), 0);
+        for (int c = 0; c < W; ++c)
+        {
+          fw.expand(c, r, nw);
+          std::fill(psf.begin(), psf.end(), 0.0f);
+          for (int k = 0; k < nw.count; ++k)
+          {
+            localUsed[nw.node[k]] = 1;
+            const float w = nw.weight[k];
+            for (int cp = 0; cp < I.Cp; ++cp)
+            {
+              const float* f = flipped.data() + (static_cast<size_t>(nw.node[k]) * I.Cp + cp) * S;
+              float* d = psf.data() + cp * S;
+              for (size_t i = 0; i < S; ++i)
+                d[i] += w * f[i];
+            }
+          }
+          for (int ch = 0; ch < C; ++ch)
+            out.at(ch, r, c) = static_cast<float>(dot(psf.data() + std::min(ch, I.Cp - 1) * S, padded[ch], r, c));
+        }
+        std::lock_guard<std::mutex> lock(usedMutex);
+        for (size_t k = 0; k < nodeUsed.size(); ++k)
+          nodeUsed[k] |= localUsed[k];
+      });
+    }
+    else
+    {
+      // Scatter: each source spreads by its own PSF (sources beyond the
+      // border are the clamped edge pixels, with their depth and direction).
+      // Computed per receiving pixel, so each output is written once.
+      // Layered runs this per depth band with the band's coverage and
+      // composites back to front.
+      const int bands = layered ? nBands : 1;
+      std::vector<std::vector<float>> accum(C, std::vector<float>(static_cast<size_t>(W) * H, 0.0f));
+      std::vector<std::vector<float>> accumA(layered ? C : 0, std::vector<float>(static_cast<size_t>(W) * H, 0.0f));
+      for (int bi = 0; bi < bands; ++bi)
+      {
+        const int band = layered ? bandOrder[bi] : -1;
+        runParallel(static_cast<size_t>(H), [&](size_t rr) {
+          const int r = static_cast<int>(rr);
+          NodeWeights nw;
+          std::vector<double> L(C), A(I.Cp);
+          for (int c = 0; c < W; ++c)
+          {
+            std::fill(L.begin(), L.end(), 0.0);
+            std::fill(A.begin(), A.end(), 0.0);
+            for (int i = 0; i < Sh; ++i)
+            {
+              const int sr = r - (i - Ry); // source row for PSF row i
+              for (int j = 0; j < Sw; ++j)
+              {
+                const int sc = c - (j - Rx);
+                const int cr = clampi(sr, 0, H - 1), cc = clampi(sc, 0, W - 1);
+                if (layered && fw.band[static_cast<size_t>(cr) * W + cc] != band)
+                  continue;
+                fw.expand(cc, cr, nw);
+                for (int cp = 0; cp < I.Cp; ++cp)
+                {
+                  double p = 0;
+                  for (int k = 0; k < nw.count; ++k)
+                    p += nw.weight[k] * g.psf(nw.node[k], cp)[static_cast<size_t>(i) * Sw + j];
+                  A[cp] += p;
+                  for (int ch = cp; ch < C; ch += (I.Cp == 1 ? 1 : C))
+                    L[ch] += p * color.at(std::min(ch, color.channels - 1), cr, cc);
+                }
+              }
+            }
+            for (int ch = 0; ch < C; ++ch)
+            {
+              float& o = accum[ch][static_cast<size_t>(r) * W + c];
+              if (layered)
+              {
+                const double a = std::clamp(A[std::min(ch, I.Cp - 1)], 0.0, 1.0);
+                float& oa = accumA[ch][static_cast<size_t>(r) * W + c];
+                o = static_cast<float>(L[ch] + (1.0 - a) * o);
+                oa = static_cast<float>(a + (1.0 - a) * oa);
+              }
+              else
+                o = static_cast<float>(L[ch]);
+            }
+          }
+        });
+      }
+      for (int ch = 0; ch < C; ++ch)
+        for (size_t i = 0; i < accum[ch].size(); ++i)
+          out.channel(ch)[i] = layered ? normaliseCoverage(accum[ch][i], accumA[ch][i]) : accum[ch][i];
+      // Nodes used: those of every pixel (sources include the clamped edges).
+      NodeWeights nw;
+      for (int r = 0; r < H; ++r)
+        for (int c = 0; c < W; ++c)
+        {
+          fw.expand(c, r, nw);
+          for (int k = 0; k < nw.count; ++k)
+            nodeUsed[nw.node[k]] = 1;
+        }
+    }
+  }
+  else
+  {
+    // --- tiled FFT: exact (fft) or low-rank ----------------------------------
+    const int N = I.N;
+    const size_t NN = static_cast<size_t>(N) * N, NC = static_cast<size_t>(N) * (N / 2 + 1);
+    const FFTPlans plans = plansFor(N);
+    const bool lowRank = I.lowRank;
+    const int K = I.K;
+    std::vector<std::vector<float>> layerAccum;
+    if (layered)
+      layerAccum.assign(C, std::vector<float>(static_cast<size_t>(W) * H, 0.0f));
+
+    runParallel(I.tiles.size(), [&](size_t ti) {
+      const Tile t = I.tiles[ti];
+      const int bw = t.w + Sw - 1, bh = t.h + Sh - 1; // block with its apron
+      FFTWBuffer<float> real(NN);
+      FFTWBuffer<fftwf_complex> spec(NC);
+      std::vector<std::vector<std::complex<float>>> F;
+      std::vector<char> localUsed(g.nodeCount(), 0);
+      // Expanded weights of the block's pixels (clamped sources for scatter,
+      // the tile itself for gather).
+      const int ex0 = fwdScatter ? t.x0 - Rx : t.x0, ey0 = fwdScatter ? t.y0 - Ry : t.y0;
+      const int ew = fwdScatter ? bw : t.w, eh = fwdScatter ? bh : t.h;
+      std::vector<NodeWeights> nws(static_cast<size_t>(ew) * eh);
+      std::vector<char> present(g.nodeCount(), 0);
+      std::vector<int> nodes;
+      for (int r = 0; r < eh; ++r)
+        for (int c = 0; c < ew; ++c)
+        {
+          NodeWeights& nw = nws[static_cast<size_t>(r) * ew + c];
+          fw.expand(ex0 + c, ey0 + r, nw);
+          for (int k = 0; k < nw.count; ++k)
+            if (!present[nw.node[k]])
+            {
+              present[nw.node[k]] = 1;
+              nodes.push_back(nw.node[k]);
+            }
+        }
+      std::sort(nodes.begin(), nodes.end()); // a fixed order: same bits whatever the schedule
+      for (int n : nodes)
+        localUsed[n] = 1;
+      // Kernel list and, per kernel and PSF channel, the weight of each
+      // expanded pixel.
+      const size_t nk = lowRank ? static_cast<size_t>(K) : nodes.size();
+      auto weightOf = [&](size_t ki, int cp, const NodeWeights& nw) {
+        double w = 0;
+        if (lowRank)
+        {
+          for (int k = 0; k < nw.count; ++k)
+            w += nw.weight[k] * I.coeff[cp][static_cast<size_t>(nw.node[k]) * K + ki];
+        }
+        else
+        {
+          for (int k = 0; k < nw.count; ++k)
+            if (nw.node[k] == nodes[ki])
+              w += nw.weight[k];
+        }
+        return static_cast<float>(w);
+      };
+      auto kernelIndex = [&](size_t ki) { return lowRank ? ki : static_cast<size_t>(nodes[ki]); };
+      auto multiplyInto = [&](const std::complex<float>* a, const std::vector<std::complex<float>>& k,
+                            std::complex<float>* dst, bool accumulate) {
+        for (size_t i = 0; i < NC; ++i)
+          dst[i] = accumulate ? dst[i] + a[i] * k[i] : a[i] * k[i];
+      };
+      auto toComplex = [](fftwf_complex* p) { return reinterpret_cast<std::complex<float>*>(p); };
+
+      if (!fwdScatter)
+      {
+        // Gather: one forward transform per colour channel, then per kernel
+        // one inverse per channel, weighted by the receiving pixels.
+        F.assign(C, std::vector<std::complex<float>>(NC));
+        for (int ch = 0; ch < C; ++ch)
+        {
+          Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
+          std::fill(real.p, real.p + NN, 0.0f);
+          for (int r = 0; r < bh; ++r)
+            for (int c = 0; c < bw; ++c)
+              real.p[static_cast<size_t>(r) * N + c] = src.at(t.y0 - Ry + r, t.x0 - Rx + c);
+          fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
+          std::copy(toComplex(spec.p), toComplex(spec.p) + NC, F[ch].begin());
+        }
+        std::vector<float> acc(static_cast<size_t>(C) * t.w * t.h, 0.0f);
+        std::vector<float> wmap(static_cast<size_t>(t.w) * t.h);
+        for (size_t ki = 0; ki < nk; ++ki)
+        {
+          for (int ch = 0; ch < C; ++ch)
+          {
+            const int cp = std::min(ch, I.Cp - 1);
+            if (ch == 0 || I.Cp > 1)
+              for (size_t p = 0; p < wmap.size(); ++p)
+                wmap[p] = weightOf(ki, cp, nws[p]);
+            multiplyInto(F[ch].data(), I.spectrum(kernelIndex(ki), cp), toComplex(spec.p), false);
+            fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
+            float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
+            for (int r = 0; r < t.h; ++r)
+            {
+              const float* src = real.p + static_cast<size_t>(r + Ry) * N + Rx;
+              const float* w = wmap.data() + static_cast<size_t>(r) * t.w;
+              float* d = a + static_cast<size_t>(r) * t.w;
+              for (int c = 0; c < t.w; ++c)
+                d[c] += w[c] * src[c];
+            }
+          }
+        }
+        for (int ch = 0; ch < C; ++ch)
+          for (int r = 0; r < t.h; ++r)
+            for (int c = 0; c < t.w; ++c)
+              out.at(ch, t.y0 + r, t.x0 + c) =
+                std::max(0.0f, acc[(static_cast<size_t>(ch) * t.h + r) * t.w + c]);
+      }
+      else
+      {
+        // Scatter: per kernel one forward transform of the weighted sources
+        // per channel, products summed in the frequency domain, one inverse
+        // per channel. Layered: per depth band with its coverage.
+        const int bands = layered ? nBands : 1;
+        std::vector<std::vector<std::complex<float>>> accL(C, std::vector<std::complex<float>>(NC));
+        std::vector<std::vector<std::complex<float>>> accA(layered ? I.Cp : 0, std::vector<std::complex<float>>(NC));
+        std::vector<float> result(static_cast<size_t>(C) * t.w * t.h, 0.0f);
+        std::vector<float> resultA(layered ? result.size() : 0, 0.0f);
+        std::vector<float> bandMask(static_cast<size_t>(bw) * bh, 1.0f);
+        for (int bi = 0; bi < bands; ++bi)
+        {
+          const int band = layered ? bandOrder[bi] : -1;
+          if (layered)
+          {
+            bool any = false;
+            for (int r = 0; r < bh; ++r)
+              for (int c = 0; c < bw; ++c)
+              {
+                const int cr = clampi(ey0 + r, 0, H - 1), cc = clampi(ex0 + c, 0, W - 1);
+                const bool in = fw.band[static_cast<size_t>(cr) * W + cc] == band;
+                bandMask[static_cast<size_t>(r) * bw + c] = in ? 1.0f : 0.0f;
+                any |= in;
+              }
+            if (!any)
+              continue;
+          }
+          for (auto& a : accL)
+            std::fill(a.begin(), a.end(), std::complex<float>(0));
+          for (auto& a : accA)
+            std::fill(a.begin(), a.end(), std::complex<float>(0));
+          std::vector<float> wmap(static_cast<size_t>(bw) * bh);
+          for (size_t ki = 0; ki < nk; ++ki)
+          {
+            for (int cp = 0; cp < I.Cp; ++cp)
+            {
+              bool nonzero = false;
+              for (size_t p = 0; p < wmap.size(); ++p)
+              {
+                wmap[p] = weightOf(ki, cp, nws[p]) * bandMask[p];
+                nonzero |= wmap[p] != 0.0f;
+              }
+              if (!nonzero)
+                continue;
+              const auto& ks = I.spectrum(kernelIndex(ki), cp);
+              for (int ch = cp; ch < C; ch += (I.Cp == 1 ? 1 : C))
+              {
+                Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
+                std::fill(real.p, real.p + NN, 0.0f);
+                for (int r = 0; r < bh; ++r)
+                  for (int c = 0; c < bw; ++c)
+                    real.p[static_cast<size_t>(r) * N + c] =
+                      wmap[static_cast<size_t>(r) * bw + c] * src.at(ey0 + r, ex0 + c);
+                fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
+                multiplyInto(toComplex(spec.p), ks, accL[ch].data(), true);
+              }
+              if (layered)
+              {
+                std::fill(real.p, real.p + NN, 0.0f);
+                for (int r = 0; r < bh; ++r)
+                  for (int c = 0; c < bw; ++c)
+                    real.p[static_cast<size_t>(r) * N + c] = wmap[static_cast<size_t>(r) * bw + c];
+                fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
+                multiplyInto(toComplex(spec.p), ks, accA[cp].data(), true);
+              }
+            }
+          }
+          std::vector<float> coverage;
+          if (layered)
+          {
+            coverage.assign(static_cast<size_t>(I.Cp) * t.w * t.h, 0.0f);
+            for (int cp = 0; cp < I.Cp; ++cp)
+            {
+              std::copy(accA[cp].begin(), accA[cp].end(), toComplex(spec.p));
+              fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
+              for (int r = 0; r < t.h; ++r)
+                for (int c = 0; c < t.w; ++c)
+                  coverage[(static_cast<size_t>(cp) * t.h + r) * t.w + c] =
+                    std::clamp(real.p[static_cast<size_t>(r + Ry) * N + c + Rx], 0.0f, 1.0f);
+            }
+          }
+          for (int ch = 0; ch < C; ++ch)
+          {
+            std::copy(accL[ch].begin(), accL[ch].end(), toComplex(spec.p));
+            fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
+            for (int r = 0; r < t.h; ++r)
+              for (int c = 0; c < t.w; ++c)
+              {
+                const float L = std::max(0.0f, real.p[static_cast<size_t>(r + Ry) * N + c + Rx]);
+                const size_t at = (static_cast<size_t>(ch) * t.h + r) * t.w + c;
+                float& o = result[at];
+                if (layered)
+                {
+                  const float a = coverage[(static_cast<size_t>(std::min(ch, I.Cp - 1)) * t.h + r) * t.w + c];
+                  o = L + (1.0f - a) * o;
+                  resultA[at] = a + (1.0f - a) * resultA[at];
+                }
+                else
+                  o = L;
+              }
+          }
+        }
+        for (int ch = 0; ch < C; ++ch)
+          for (int r = 0; r < t.h; ++r)
+            for (int c = 0; c < t.w; ++c)
+            {
+              const size_t at = (static_cast<size_t>(ch) * t.h + r) * t.w + c;
+              out.at(ch, t.y0 + r, t.x0 + c) = layered ? normaliseCoverage(result[at], resultA[at]) : result[at];
+            }
+      }
+      std::lock_guard<std::mutex> lock(usedMutex);
+      for (size_t k = 0; k < nodeUsed.size(); ++k)
+        nodeUsed[k] |= localUsed[k];
+    });
+  }
+
+  if (stats)
+  {
+    stats->method = mMethod;
+    stats->weightsSeconds = weightsSeconds;
+    stats->convolveSeconds = since(t1);
+    stats->totalSeconds = since(t0);
+    stats->clampedAngleShare = static_cast<double>(angleClamped) / (static_cast<double>(W) * H);
+    stats->clampedDepthShare = static_cast<double>(depthClamped) / (static_cast<double>(W) * H);
+    stats->nodesUsed = static_cast<size_t>(std::count(nodeUsed.begin(), nodeUsed.end(), 1));
+    stats->planesUsed.clear();
+    for (size_t d = 0; d < planeUsed.size(); ++d)
+      if (planeUsed[d])
+        stats->planesUsed.push_back(d);
+    stats->tiles = mMethod == BlurMethod::Direct ? 0 : I.tiles.size();
+    stats->fftSize = mMethod == BlurMethod::Direct ? 0 : I.N;
+    stats->rank = I.lowRank ? I.K : 0;
+    stats->lowRankErrorBound = mLowRankBound;
+  }
+  return out;
+}
+
+} // namespace lenssim

@@ -1,0 +1,155 @@
+#pragma once
+// The depth-dependent convolution of paper section 4: every output pixel is
+// blurred with the PSF interpolated trilinearly (horizontal angle, vertical
+// angle, depth) from the pixel PSF grid. Plain C++.
+//
+// Methods (Documentation/Convolution.md):
+//  - direct: the paper's algorithm as written (per pixel: the 8 enclosing
+//    PSFs, trilinear interpolation, convolution). The reference.
+//  - fft: the same result through the linear decomposition
+//    I = sum_c w_c (color conv PSF_c), on tiles aligned to the angular grid
+//    cells, only the nodes whose weight is non-zero in a tile, with PSF
+//    spectra prepared once and reused across frames.
+//  - lowrank: a K-term PSF basis (SVD of the grid, per channel), K FFT
+//    convolutions; an approximation with a stated error bound.
+// Modes: gather (the paper's: PSF of the receiving pixel), scatter (PSF of the
+// source pixel), layered (depth bands composited back to front).
+#include "DisplayGeometry.h"
+#include "PixelPSF.h"
+
+#include <array>
+#include <functional>
+#include <stdexcept>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace lenssim
+{
+enum class BlurMethod
+{
+  Auto,
+  Direct,
+  FFT,
+  LowRank
+};
+enum class BlurMode
+{
+  Gather,
+  Scatter,
+  Layered
+};
+const char* blurMethodName(BlurMethod m);
+const char* blurModeName(BlurMode m);
+BlurMethod parseBlurMethod(const std::string& s); // throws LensError
+BlurMode parseBlurMode(const std::string& s);
+
+struct BlurOptions
+{
+  BlurMethod method = BlurMethod::Auto;
+  BlurMode mode = BlurMode::Gather;
+  int rank = 8;     // lowrank: basis terms per channel
+  int fftSize = 0;  // 0 = choose; else the tile transform size (even)
+};
+
+// What a frame used and how long each stage took.
+struct BlurStats
+{
+  BlurMethod method = BlurMethod::Direct; // the method that ran (auto resolved)
+  double weightsSeconds = 0;
+  double convolveSeconds = 0;
+  double totalSeconds = 0;
+  double clampedAngleShare = 0; // pixels whose direction lies outside the grid's angles
+  double clampedDepthShare = 0; // pixels whose depth lies outside the grid's depths
+  size_t nodesUsed = 0;         // distinct nodes with non-zero weight somewhere
+  std::vector<size_t> planesUsed;
+  size_t tiles = 0;
+  int fftSize = 0;
+  int rank = 0;
+  double lowRankErrorBound = 0; // lowrank: max |error| / max |colour| bound
+};
+
+// Clamped trilinear weights of pixels in the grid (brief section 1).
+struct AxisWeight
+{
+  int i0 = 0;     // node index
+  float t = 0.0f; // weight of node i0 + 1; 1 - t for node i0
+  bool clamped = false;
+};
+AxisWeight axisWeight(const std::vector<double>& nodes, double x);
+// A pixel's depth coordinate on the grid's depth axis: metres, or diopters
+// (1 / distance, 0 at infinity).
+double depthCoordinate(DepthAxis axis, float distanceM);
+
+// Up to 8 (node, weight) pairs of one pixel.
+struct NodeWeights
+{
+  int count = 0;
+  std::array<int, 8> node{};
+  std::array<float, 8> weight{};
+};
+
+// Converts a z-depth map (distance along the view axis) into distance along
+// each pixel's ray, in place: d = z sqrt(1 + xt^2 + yt^2).
+void zDepthToDistance(PlanarImage& depth, const DisplayGeometry& display);
+
+// Checks a depth map against the colour image: one channel, same size, every
+// value > 0 (inf allowed), no NaN. Throws LensError naming `label` and the
+// first bad pixel.
+void validateDepth(const PlanarImage& depth, int width, int height, const std::string& label);
+
+struct BlurAborted : std::runtime_error
+{
+  BlurAborted() : std::runtime_error("blur aborted") {}
+};
+
+class DepthDependentConvolution
+{
+public:
+  // `display` must match the frames' size (width x height) and field of view.
+  DepthDependentConvolution(std::shared_ptr<const PixelPSFGrid> grid, const DisplayGeometry& display,
+    const BlurOptions& options);
+  ~DepthDependentConvolution();
+
+  // Blurs one frame: colour (linear, any channel count; with a 3-channel PSF
+  // grid a 1-channel image becomes 3), depth (distance along the ray, m).
+  // `threads` 0 = all cores. The output is the same bit for bit whatever the
+  // thread count.
+  PlanarImage apply(const PlanarImage& color, const PlanarImage& depth, BlurStats* stats = nullptr,
+    int threads = 0) const;
+
+  // The method auto resolves to, for this grid and display.
+  BlurMethod resolvedMethod() const { return mMethod; }
+  const PixelPSFGrid& grid() const { return *mGrid; }
+  const DisplayGeometry& display() const { return mDisplay; }
+  // Lowrank: the bound on |error| / max|colour| (sum of the largest L1
+  // residual of any node's PSF, per channel maximum).
+  double lowRankErrorBound() const { return mLowRankBound; }
+
+  // Progress and abort: called between batches of tiles or rows with the
+  // fraction done; returning false abandons the frame (apply then throws
+  // BlurAborted).
+  void setProgressCallback(std::function<bool(double)> cb) { mProgress = std::move(cb); }
+
+  // How the work items of one batch run in parallel: the default uses TBB
+  // (limited to `threads`); the VTK filter plugs in vtkSMPTools. Items write
+  // disjoint outputs, so any scheduler gives the same bits.
+  using ParallelFor = std::function<void(size_t begin, size_t end, const std::function<void(size_t)>& body)>;
+  void setParallelFor(ParallelFor pf) { mParallelFor = std::move(pf); }
+
+  struct Impl;
+
+private:
+  std::shared_ptr<const PixelPSFGrid> mGrid;
+  DisplayGeometry mDisplay;
+  BlurOptions mOptions;
+  BlurMethod mMethod;
+  double mLowRankBound = 0;
+  std::function<bool(double)> mProgress;
+  ParallelFor mParallelFor;
+  std::unique_ptr<Impl> mImpl;
+};
+
+} // namespace lenssim

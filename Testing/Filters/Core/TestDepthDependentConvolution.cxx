@@ -1,0 +1,459 @@
+// The engine against the independent brute-force reference (ReferenceBlur.h)
+// and against closed-form cases.
+#include "DepthDependentConvolution.h"
+#include "LensError.h"
+#include "ReferenceBlur.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+using namespace lenssim;
+
+namespace
+{
+struct Case
+{
+  std::shared_ptr<PixelPSFGrid> grid;
+  reference::Grid ref;
+  DisplayGeometry display;
+};
+
+// A random grid of asymmetric random PSFs (odd support sw x sh) over the
+// field of a W x H display.
+Case randomCase(std::mt19937& rng, int W, int H, double fov, int nh, int nv, int nd, int sw, int sh,
+  int channels, DepthAxis axis)
+{
+  std::uniform_real_distribution<double> u(0, 1);
+  Case k;
+  k.display = { W, H, fov };
+  auto g = std::make_shared<PixelPSFGrid>();
+  const double half = fov / 2;
+  auto axisOf = [&](int n, double lo, double hi) {
+    std::vector<double> a;
+    for (int i = 0; i < n; ++i)
+      a.push_back(n == 1 ? (lo + hi) / 2 : lo + (hi - lo) * (i + 0.3 * u(rng)) / (n - 0.7));
+    return a;
+  };
+  g->hAnglesDeg = axisOf(nh, -half * 0.8, half * 0.8);
+  g->vAnglesDeg = axisOf(nv, -half * 0.6, half * 0.6);
+  g->depthAxis = axis;
+  g->depths = axis == DepthAxis::DistanceM ? axisOf(nd, 0.5, 4.0) : axisOf(nd, 0.2, 2.5);
+  g->width = sw;
+  g->height = sh;
+  g->channels = channels;
+  const size_t n = static_cast<size_t>(nh) * nv * nd;
+  g->psfs.resize(n);
+  g->scaleX.assign(n, 1);
+  g->scaleY.assign(n, 1);
+  g->energyKept.assign(n, 1);
+  k.ref.h = g->hAnglesDeg;
+  k.ref.v = g->vAnglesDeg;
+  k.ref.d = g->depths;
+  k.ref.vergence = axis == DepthAxis::VergenceD;
+  k.ref.w = sw;
+  k.ref.hgt = sh;
+  for (size_t node = 0; node < n; ++node)
+  {
+    PlanarImage p(sw, sh, channels);
+    for (int c = 0; c < channels; ++c)
+    {
+      double s = 0;
+      for (int i = 0; i < sw * sh; ++i)
+        s += p.channel(c)[i] = static_cast<float>(std::pow(u(rng), 3));
+      for (int i = 0; i < sw * sh; ++i)
+        p.channel(c)[i] = static_cast<float>(p.channel(c)[i] / s);
+    }
+    g->psfs[node] = p;
+  }
+  k.grid = g;
+  return k;
+}
+
+reference::Grid refChannel(const Case& k, int c)
+{
+  reference::Grid r = k.ref;
+  for (const auto& p : k.grid->psfs)
+    r.psf.emplace_back(p.channel(c), p.channel(c) + p.planeSize());
+  return r;
+}
+
+PlanarImage randomImage(std::mt19937& rng, int W, int H, int C, double lo = 0, double hi = 1)
+{
+  std::uniform_real_distribution<double> u(lo, hi);
+  PlanarImage img(W, H, C);
+  for (float& v : img.data)
+    v = static_cast<float>(u(rng));
+  return img;
+}
+
+PlanarImage randomDepth(std::mt19937& rng, int W, int H)
+{
+  std::uniform_real_distribution<double> u(0, 1);
+  PlanarImage d(W, H, 1);
+  for (float& v : d.data)
+  {
+    const double x = u(rng);
+    // Beyond both ends, on planes, between, and infinity.
+    v = x < 0.05 ? INFINITY : static_cast<float>(0.1 + 6 * u(rng));
+  }
+  return d;
+}
+
+reference::Image refImage(const PlanarImage& img, int c)
+{
+  reference::Image r{ img.width, img.height, {} };
+  for (size_t i = 0; i < img.planeSize(); ++i)
+    r.px.push_back(img.channel(c)[i]);
+  return r;
+}
+
+double maxAbs(const PlanarImage& img)
+{
+  double m = 0;
+  for (float v : img.data)
+    m = std::max(m, static_cast<double>(std::abs(v)));
+  return m;
+}
+} // namespace
+
+TEST(DepthDependentConvolution, AgreesWithBruteForceReference)
+{
+  std::mt19937 rng(1234);
+  int cases = 0;
+  for (DepthAxis axis : { DepthAxis::DistanceM, DepthAxis::VergenceD })
+  {
+    for (int trial = 0; trial < 4; ++trial)
+    {
+      const int W = 23 + trial * 5, H = 17 + trial * 3;
+      const int nh = 1 + trial % 3, nv = 1 + (trial + 1) % 3, nd = 1 + (trial + 2) % 3;
+      const int sw = 3 + 2 * (trial % 3), sh = 5 + 2 * ((trial + 1) % 2);
+      const int channels = trial == 3 ? 3 : 1;
+      Case k = randomCase(rng, W, H, 30 + 10 * trial, nh, nv, nd, sw, sh, channels, axis);
+      PlanarImage color = randomImage(rng, W, H, 3);
+      PlanarImage depth = randomDepth(rng, W, H);
+      const reference::Image rdepth = refImage(depth, 0);
+      for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter })
+      {
+        std::vector<reference::Image> expected;
+        for (int c = 0; c < 3; ++c)
+          expected.push_back(reference::blur(refChannel(k, channels == 3 ? c : 0), refImage(color, c), rdepth,
+            k.display.fovHDeg, mode == BlurMode::Scatter));
+        for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT, BlurMethod::Auto })
+        {
+          BlurOptions o;
+          o.method = method;
+          o.mode = mode;
+          DepthDependentConvolution engine(k.grid, k.display, o);
+          BlurStats stats;
+          PlanarImage out = engine.apply(color, depth, &stats);
+          ASSERT_EQ(out.channels, 3);
+          const double peak = maxAbs(color);
+          double worst = 0;
+          for (int c = 0; c < 3; ++c)
+            for (size_t i = 0; i < out.planeSize(); ++i)
+              worst = std::max(worst, std::abs(out.channel(c)[i] - expected[c].px[i]));
+          EXPECT_LT(worst, 1e-5 * peak) << depthAxisName(axis) << " trial " << trial << " "
+                                        << blurModeName(mode) << " " << blurMethodName(method);
+          EXPECT_GT(stats.clampedDepthShare, 0.0); // the random depths go beyond the planes
+          ++cases;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(cases, 48);
+}
+
+TEST(DepthDependentConvolution, SingleBrightPixelDrawsThePSFInPlace)
+{
+  std::mt19937 rng(7);
+  Case k = randomCase(rng, 31, 25, 20, 1, 1, 1, 7, 5, 1, DepthAxis::DistanceM);
+  // An L-shaped PSF: its orientation cannot be mistaken.
+  PlanarImage& p = k.grid->psfs[0];
+  std::fill(p.data.begin(), p.data.end(), 0.0f);
+  p.at(0, 0, 6) = 0.5f;  // top right: light lands up and right of the source
+  p.at(0, 2, 3) = 0.25f; // centre
+  p.at(0, 4, 0) = 0.25f; // bottom left
+  PlanarImage color(31, 25, 1);
+  color.at(0, 12, 15) = 1.0f;
+  PlanarImage depth(31, 25, 1);
+  std::fill(depth.data.begin(), depth.data.end(), 1.0f);
+  for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT })
+    for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
+    {
+      BlurOptions o;
+      o.method = method;
+      o.mode = mode;
+      PlanarImage out = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth);
+      EXPECT_NEAR(out.at(0, 12 - 2, 15 + 3), 0.5, 1e-6) << blurMethodName(method) << blurModeName(mode);
+      EXPECT_NEAR(out.at(0, 12, 15), 0.25, 1e-6);
+      EXPECT_NEAR(out.at(0, 12 + 2, 15 - 3), 0.25, 1e-6);
+      double total = 0;
+      for (float v : out.data)
+        total += v;
+      EXPECT_NEAR(total, 1.0, 1e-5);
+    }
+}
+
+// Gather and layered keep a constant image constant (borders clamp). Scatter
+// does not where PSF sizes vary (it conserves each source's energy instead);
+// with identical PSFs it does (IdenticalPSFsEqualOneOrdinaryConvolution).
+TEST(DepthDependentConvolution, ConstantImageStaysConstant)
+{
+  std::mt19937 rng(99);
+  Case k = randomCase(rng, 40, 30, 50, 3, 2, 3, 9, 7, 3, DepthAxis::VergenceD);
+  PlanarImage color(40, 30, 3);
+  std::fill(color.data.begin(), color.data.end(), 0.7f);
+  PlanarImage depth = randomDepth(rng, 40, 30);
+  for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT })
+    for (BlurMode mode : { BlurMode::Gather, BlurMode::Layered })
+    {
+      BlurOptions o;
+      o.method = method;
+      o.mode = mode;
+      PlanarImage out = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth);
+      for (float v : out.data)
+        ASSERT_NEAR(v, 0.7, 1e-5) << blurMethodName(method) << " " << blurModeName(mode);
+    }
+}
+
+TEST(DepthDependentConvolution, IdenticalPSFsEqualOneOrdinaryConvolution)
+{
+  std::mt19937 rng(5);
+  Case k = randomCase(rng, 37, 29, 40, 3, 3, 2, 9, 9, 1, DepthAxis::DistanceM);
+  for (auto& p : k.grid->psfs)
+    p = k.grid->psfs[0];
+  PlanarImage color = randomImage(rng, 37, 29, 1);
+  PlanarImage depth = randomDepth(rng, 37, 29);
+  // Ordinary convolution with clamped borders, written out.
+  const PlanarImage& psf = k.grid->psfs[0];
+  PlanarImage expected(37, 29, 1);
+  for (int r = 0; r < 29; ++r)
+    for (int c = 0; c < 37; ++c)
+    {
+      double s = 0;
+      for (int i = 0; i < 9; ++i)
+        for (int j = 0; j < 9; ++j)
+        {
+          const int sr = std::clamp(r - (i - 4), 0, 28), sc = std::clamp(c - (j - 4), 0, 36);
+          s += psf.at(0, i, j) * color.at(0, sr, sc);
+        }
+      expected.at(0, r, c) = static_cast<float>(s);
+    }
+  for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT, BlurMethod::LowRank })
+    for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter })
+    {
+      BlurOptions o;
+      o.method = method;
+      o.mode = mode;
+      o.rank = 1; // one basis term holds identical PSFs exactly
+      PlanarImage out = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth);
+      for (size_t i = 0; i < out.data.size(); ++i)
+        ASSERT_NEAR(out.data[i], expected.data[i], 1e-5) << blurMethodName(method) << " " << blurModeName(mode);
+    }
+}
+
+TEST(DepthDependentConvolution, DepthsBeyondTheGridClamp)
+{
+  std::mt19937 rng(11);
+  for (DepthAxis axis : { DepthAxis::DistanceM, DepthAxis::VergenceD })
+  {
+    Case k = randomCase(rng, 21, 19, 30, 2, 2, 3, 5, 5, 1, axis);
+    PlanarImage color = randomImage(rng, 21, 19, 1);
+    auto blurAt = [&](float d) {
+      PlanarImage depth(21, 19, 1);
+      std::fill(depth.data.begin(), depth.data.end(), d);
+      BlurOptions o;
+      o.method = BlurMethod::Direct;
+      BlurStats s;
+      PlanarImage out = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth, &s);
+      return std::make_pair(out, s);
+    };
+    const auto& z = k.grid->depths;
+    const bool v = axis == DepthAxis::VergenceD;
+    // Nearest plane: largest distance coordinate is farthest for metres,
+    // nearest for diopters.
+    const float nearPlane = static_cast<float>(v ? 1.0 / z.back() : z.front());
+    const float farPlane = static_cast<float>(v ? 1.0 / z.front() : z.back());
+    auto [nearOut, ns] = blurAt(nearPlane);
+    auto [tooNear, ts] = blurAt(nearPlane * 0.25f);
+    auto [farOut, fs] = blurAt(farPlane);
+    auto [infOut, is] = blurAt(v ? INFINITY : farPlane * 10);
+    EXPECT_EQ(ns.clampedDepthShare, 0.0);
+    EXPECT_EQ(ts.clampedDepthShare, 1.0);
+    for (size_t i = 0; i < nearOut.data.size(); ++i)
+    {
+      EXPECT_NEAR(nearOut.data[i], tooNear.data[i], 1e-6);
+      EXPECT_NEAR(farOut.data[i], infOut.data[i], 1e-6);
+    }
+  }
+}
+
+TEST(DepthDependentConvolution, LowRankErrorFallsWithKAndStaysWithinItsBound)
+{
+  std::mt19937 rng(3);
+  Case k = randomCase(rng, 48, 40, 40, 3, 3, 2, 11, 11, 1, DepthAxis::VergenceD);
+  PlanarImage color = randomImage(rng, 48, 40, 1, 0, 2);
+  PlanarImage depth = randomDepth(rng, 48, 40);
+  BlurOptions exact;
+  exact.method = BlurMethod::Direct;
+  const PlanarImage ref = DepthDependentConvolution(k.grid, k.display, exact).apply(color, depth);
+  // The bound holds at every K; the error itself falls over coarse steps
+  // (the maximum need not fall at every single K).
+  double previous = INFINITY;
+  for (int K : { 1, 4, 12, 18 })
+  {
+    BlurOptions o;
+    o.method = BlurMethod::LowRank;
+    o.rank = K;
+    DepthDependentConvolution engine(k.grid, k.display, o);
+    BlurStats s;
+    const PlanarImage out = engine.apply(color, depth, &s);
+    double err = 0, sq = 0;
+    for (size_t i = 0; i < out.data.size(); ++i)
+    {
+      const double e = std::abs(out.data[i] - ref.data[i]);
+      err = std::max(err, e);
+      sq += e * e;
+    }
+    const double rms = std::sqrt(sq / out.data.size());
+    const double bound = s.lowRankErrorBound * maxAbs(color);
+    EXPECT_LE(err, bound) << K;
+    EXPECT_LT(rms, previous) << K;
+    previous = rms;
+    if (K == 18)
+      EXPECT_LT(err, 1e-4); // all 18 nodes: exact to rounding
+  }
+}
+
+TEST(DepthDependentConvolution, SameBitsWhateverTheThreads)
+{
+  std::mt19937 rng(17);
+  Case k = randomCase(rng, 120, 90, 50, 4, 3, 3, 15, 13, 3, DepthAxis::VergenceD);
+  PlanarImage color = randomImage(rng, 120, 90, 3);
+  PlanarImage depth = randomDepth(rng, 120, 90);
+  for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT, BlurMethod::LowRank })
+    for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
+    {
+      BlurOptions o;
+      o.method = method;
+      o.mode = mode;
+      DepthDependentConvolution engine(k.grid, k.display, o);
+      const PlanarImage one = engine.apply(color, depth, nullptr, 1);
+      const PlanarImage two = engine.apply(color, depth, nullptr, 2);
+      const PlanarImage many = engine.apply(color, depth, nullptr, 7);
+      EXPECT_EQ(one.data, two.data) << blurMethodName(method) << " " << blurModeName(mode);
+      EXPECT_EQ(one.data, many.data) << blurMethodName(method) << " " << blurModeName(mode);
+    }
+}
+
+namespace
+{
+// Two planes: a bright square on a dark background, at different depths.
+struct Occlusion
+{
+  std::shared_ptr<PixelPSFGrid> grid;
+  DisplayGeometry display{ 64, 64, 30 };
+  PlanarImage color{ 64, 64, 1 }, depth{ 64, 64, 1 };
+  Occlusion(bool blurredForeground)
+  {
+    grid = std::make_shared<PixelPSFGrid>();
+    grid->hAnglesDeg = { 0 };
+    grid->vAnglesDeg = { 0 };
+    grid->depthAxis = DepthAxis::DistanceM;
+    grid->depths = { 1.0, 5.0 };
+    grid->width = grid->height = 15;
+    grid->channels = 1;
+    PlanarImage delta(15, 15, 1), box(15, 15, 1);
+    delta.at(0, 7, 7) = 1;
+    for (float& v : box.data)
+      v = 1.0f / 225;
+    grid->psfs = blurredForeground ? std::vector<PlanarImage>{ box, delta } : std::vector<PlanarImage>{ delta, box };
+    for (int r = 0; r < 64; ++r)
+      for (int c = 0; c < 64; ++c)
+      {
+        const bool square = r >= 24 && r < 40 && c >= 24 && c < 40;
+        color.at(0, r, c) = square ? 1.0f : 0.0f;
+        depth.at(0, r, c) = square ? 1.0f : 5.0f; // the square is the foreground
+      }
+  }
+  PlanarImage blur(BlurMode mode, BlurMethod method) const
+  {
+    BlurOptions o;
+    o.mode = mode;
+    o.method = method;
+    return DepthDependentConvolution(grid, display, o).apply(color, depth);
+  }
+};
+} // namespace
+
+TEST(DepthDependentConvolution, LayeredKeepsASharpForegroundOutOfTheBlurredBackground)
+{
+  Occlusion scene(false); // sharp square in front of a blurred background
+  for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT })
+  {
+    const PlanarImage gather = scene.blur(BlurMode::Gather, method);
+    const PlanarImage layered = scene.blur(BlurMode::Layered, method);
+    // Two pixels outside the square's edge: gather smears the square into
+    // the background, layered does not.
+    EXPECT_GT(gather.at(0, 32, 41), 0.2);
+    EXPECT_LT(layered.at(0, 32, 41), 1e-5);
+    // The square itself stays sharp in both.
+    EXPECT_NEAR(layered.at(0, 32, 32), 1.0, 1e-5);
+    EXPECT_NEAR(layered.at(0, 32, 39), 1.0, 1e-5);
+  }
+}
+
+TEST(DepthDependentConvolution, LayeredSpreadsABlurredForegroundOverWhatLiesBehind)
+{
+  Occlusion scene(true); // blurred square in front of a sharp background
+  for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT })
+  {
+    const PlanarImage gather = scene.blur(BlurMode::Gather, method);
+    const PlanarImage layered = scene.blur(BlurMode::Layered, method);
+    // Just outside the square the background is sharp (a delta): gather
+    // leaves it dark, layered lets the foreground's blur spill over it.
+    EXPECT_LT(gather.at(0, 32, 41), 1e-5);
+    EXPECT_GT(layered.at(0, 32, 41), 0.2);
+    EXPECT_NEAR(layered.at(0, 32, 41), 6.0 / 15.0, 1e-4); // 6 of the 15 box columns cover the square
+  }
+}
+
+TEST(DepthDependentConvolution, BadInputsAreErrors)
+{
+  std::mt19937 rng(1);
+  Case k = randomCase(rng, 10, 8, 30, 1, 1, 2, 3, 3, 1, DepthAxis::DistanceM);
+  DepthDependentConvolution engine(k.grid, k.display, {});
+  PlanarImage color(10, 8, 3);
+  PlanarImage depth(10, 8, 1);
+  std::fill(depth.data.begin(), depth.data.end(), 1.0f);
+  depth.at(0, 3, 4) = NAN;
+  try
+  {
+    engine.apply(color, depth);
+    FAIL();
+  }
+  catch (const LensError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("row 3, col 4"), std::string::npos) << e.what();
+  }
+  depth.at(0, 3, 4) = 0.0f;
+  EXPECT_THROW(engine.apply(color, depth), LensError);
+  depth.at(0, 3, 4) = -1.0f;
+  EXPECT_THROW(engine.apply(color, depth), LensError);
+  PlanarImage small(9, 8, 1);
+  EXPECT_THROW(engine.apply(color, small), LensError);
+  EXPECT_THROW(parseBlurMethod("fast"), LensError);
+  EXPECT_THROW(parseBlurMode("over"), LensError);
+}
+
+TEST(DepthDependentConvolution, ZDepthConvertsAlongTheRay)
+{
+  DisplayGeometry d{ 4, 2, 90 };
+  PlanarImage z(4, 2, 1);
+  std::fill(z.data.begin(), z.data.end(), 2.0f);
+  zDepthToDistance(z, d);
+  // Pixel (0, 0): xt = -0.75, yt = 0.25.
+  EXPECT_NEAR(z.at(0, 0, 0), 2.0 * std::sqrt(1 + 0.5625 + 0.0625), 1e-6);
+}
