@@ -1,4 +1,5 @@
 add_library(LensSimApp STATIC
+  CommandApply.cxx
   CommandInfo.cxx
   CommandMakeLens.cxx
   Progress.cxx

@@ -1,5 +1,6 @@
 // lenssim: how a 3D scene looks through a spectacle lens. One executable,
 // one subcommand per job; `lenssim --help` lists them.
+#include "CommandApply.h"
 #include "CommandInfo.h"
 #include "CommandMakeLens.h"
 #include "LensError.h"
@@ -18,6 +19,11 @@ int main(int argc, char** argv)
   app.set_version_flag("--version", "lenssim " LENSSIM_VERSION);
   app.require_subcommand(0, 1);
   int exitCode = 0;
+  // The command line as typed, for the metadata of every output.
+  std::string commandLine;
+  for (int i = 0; i < argc; ++i)
+    commandLine += (i ? " " : "") + std::string(argv[i]);
+  lenssim::addApplyCommand(app, exitCode, commandLine);
   lenssim::addInfoCommand(app, exitCode);
   lenssim::addMakeLensCommand(app, exitCode);
   try

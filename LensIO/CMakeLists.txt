@@ -1,6 +1,7 @@
 # LensIO: the lens model, its file format and image files. No VTK.
 add_library(LensIO
   AtomicFile.cxx
+  ColorImage.cxx
   ImageFile.cxx
   LensManifest.cxx
   LensModel.cxx

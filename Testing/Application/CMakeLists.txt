@@ -46,3 +46,23 @@ foreach(dir ${bad_cases})
     set_tests_properties(badlens.${case} PROPERTIES LABELS "badinput")
   endif()
 endforeach()
+
+foreach(name TestCommandApply)
+  add_executable(${name} ${name}.cxx)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
+  target_link_libraries(${name} PRIVATE LensSimApp PkgConfig::OIIO GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "app"
+    ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
+endforeach()
+
+# apply through the executable: messages and exit codes.
+set(IMG ${DATA}/Images)
+lenssim_cli_test(apply-help 0 "--method.*--mode.*--psf-scale.*--depth-kind" apply --help)
+lenssim_cli_test(apply-testcard 0 "method fft, mode gather.*nodes used" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out testcard-blurred.png)
+lenssim_cli_test(apply-layered 0 "mode layered" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --mode layered --out testcard-layered.exr)
+lenssim_cli_test(apply-lowrank 0 "rank 4, error bound" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --method lowrank --rank 4 --out testcard-lowrank.exr)
+lenssim_cli_test(apply-size-mismatch 1 "depth map is 320 x 240.*must match" apply --lens builtin:paper --color ${DATA}/Lenses/paper/psf_h0_v0_d1.exr --depth ${IMG}/testcard-depth.exr --fov-h 20 --out x.exr)
+lenssim_cli_test(apply-color-as-depth 1 "depth map has one channel" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard.png --fov-h 20 --out x.exr)
+lenssim_cli_test(apply-bad-fov 2 "fov-h" apply --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 200 --out x.exr)
+lenssim_cli_test(apply-missing-color 2 "File does not exist" apply --color nope.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out x.exr)
+lenssim_cli_test(apply-overwrite-input 1 "never overwrites its inputs" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out ${IMG}/testcard.png)

@@ -1,0 +1,39 @@
+#pragma once
+// Colour and depth images as the product reads and writes them
+// (Documentation/Conventions.md, "Sample encoding"): integer colour samples
+// are sRGB, decoded on read and encoded on write; float samples are linear;
+// depth is always linear.
+#include "ImageFile.h"
+
+#include <map>
+#include <string>
+
+namespace lenssim
+{
+struct ColorImageInfo
+{
+  bool srgb = false;       // integer samples, decoded from sRGB
+  bool alphaDropped = false;
+  int bitsPerSample = 32;
+  int fileChannels = 0;
+};
+
+double srgbToLinear(double v);
+double linearToSrgb(double v);
+
+// Reads a colour image into linear light: 1 (grey) or 3 (RGB) channels; an
+// alpha channel is dropped (and said so in `info`); 2 channels are grey +
+// alpha. Throws LensError naming the file.
+PlanarImage readColorImage(const std::string& path, ColorImageInfo* info = nullptr);
+
+// Reads a one-channel depth map (metres, linear). Throws LensError.
+PlanarImage readDepthImage(const std::string& path);
+
+// Writes linear colour by extension: .exr and .tif/.tiff as float32 linear,
+// others (.png, .jpg) 8-bit sRGB. Write-then-rename.
+void writeColorImage(const std::string& path, const PlanarImage& linear,
+  const std::map<std::string, std::string>& metadata = {});
+
+// True if the file format for this path stores linear floats.
+bool isLinearFloatFormat(const std::string& path);
+} // namespace lenssim
