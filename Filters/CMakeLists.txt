@@ -14,6 +14,7 @@ target_link_libraries(LensSimCore PUBLIC LensIO TBB::tbb Threads::Threads glm::g
 
 # VTK filters: thin adapters over the core.
 add_library(LensSimFilters
+  vtkDepthDependentConvolution.cxx
   vtkPixelPSFSource.cxx)
 include(GenerateExportHeader)
 generate_export_header(LensSimFilters
@@ -22,5 +23,5 @@ generate_export_header(LensSimFilters
   EXPORT_FILE_NAME ${PROJECT_BINARY_DIR}/generated/LensSimFiltersModule.h)
 target_include_directories(LensSimFilters PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(LensSimFilters PUBLIC LensSimCore
-  VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel)
+  VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel VTK::ImagingCore)
 vtk_module_autoinit(TARGETS LensSimFilters MODULES VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel)

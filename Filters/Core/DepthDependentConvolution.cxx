@@ -319,8 +319,9 @@ struct DepthDependentConvolution::Impl
   }
 
   // Tiles aligned to the grid's angular cells, each no larger than the
-  // transform allows.
-  void planTiles(int tileW, int tileH)
+  // transform allows, covering the region (x0, y0, w, h) of the display;
+  // tile coordinates are relative to the region.
+  std::vector<Tile> planTiles(int tileW, int tileH, int rx0, int ry0, int rw, int rh) const
   {
     auto segments = [](const std::vector<int>& cuts, int n, int maxLen) {
       std::vector<int> b{ 0 };
@@ -355,10 +356,15 @@ struct DepthDependentConvolution::Impl
       rowCuts.push_back(static_cast<int>(std::floor(display.height / 2.0 - yt / display.pixelTangent() - 0.5)) + 1);
     }
     std::sort(rowCuts.begin(), rowCuts.end());
-    tiles.clear();
-    for (const auto& [y0, h] : segments(rowCuts, display.height, tileH))
-      for (const auto& [x0, w] : segments(colCuts, display.width, tileW))
-        tiles.push_back({ x0, y0, w, h });
+    for (int& c : colCuts)
+      c -= rx0;
+    for (int& r : rowCuts)
+      r -= ry0;
+    std::vector<Tile> out;
+    for (const auto& [y0, h] : segments(rowCuts, rh, tileH))
+      for (const auto& [x0, w] : segments(colCuts, rw, tileW))
+        out.push_back({ x0, y0, w, h });
+    return out;
   }
 };
 
@@ -388,7 +394,7 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
       if (n < Smax + 8)
         continue;
       I.N = n;
-      I.planTiles(n - I.Sw + 1, n - I.Sh + 1);
+      I.tiles = I.planTiles(n - I.Sw + 1, n - I.Sh + 1, 0, 0, display.width, display.height);
       const double cost = I.tiles.size() * 9.0 * n * n * std::log2(static_cast<double>(n));
       if (cost < bestCost)
       {
@@ -405,7 +411,7 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
       std::to_string(Smax) + ")");
   }
   I.N = bestN;
-  I.planTiles(I.N - I.Sw + 1, I.N - I.Sh + 1);
+  I.tiles = I.planTiles(I.N - I.Sw + 1, I.N - I.Sh + 1, 0, 0, display.width, display.height);
   bestCost = I.tiles.size() * 9.0 * I.N * I.N * std::log2(static_cast<double>(I.N));
 
   mMethod = options.method;
@@ -493,13 +499,21 @@ struct Channel
 PlanarImage DepthDependentConvolution::apply(
   const PlanarImage& color, const PlanarImage& depth, BlurStats* stats, int threads) const
 {
+  return applyRegion(color, depth, 0, 0, stats, threads);
+}
+
+PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, const PlanarImage& depth, int ox,
+  int oy, BlurStats* stats, int threads) const
+{
   const auto t0 = Clock::now();
   Impl& I = *mImpl;
   const PixelPSFGrid& g = *mGrid;
-  const int W = mDisplay.width, H = mDisplay.height;
-  if (color.width != W || color.height != H)
-    throw LensError("colour image is " + std::to_string(color.width) + " x " + std::to_string(color.height) +
-      ", the display " + std::to_string(W) + " x " + std::to_string(H));
+  const int W = color.width, H = color.height;
+  if (ox < 0 || oy < 0 || W < 1 || H < 1 || ox + W > mDisplay.width || oy + H > mDisplay.height)
+    throw LensError("colour image region " + std::to_string(W) + " x " + std::to_string(H) + " at (" +
+      std::to_string(ox) + ", " + std::to_string(oy) + ") does not fit the display " +
+      std::to_string(mDisplay.width) + " x " + std::to_string(mDisplay.height));
+  const bool whole = ox == 0 && oy == 0 && W == mDisplay.width && H == mDisplay.height;
   if (color.channels < 1)
     throw LensError("colour image has no channels");
   validateDepth(depth, W, H, "depth");
@@ -518,12 +532,12 @@ PlanarImage DepthDependentConvolution::apply(
   std::vector<char> colClamped(W), rowClamped(H);
   for (int c = 0; c < W; ++c)
   {
-    fw.col[c] = axisWeight(g.hAnglesDeg, std::atan(mDisplay.xTangent(c)) * 180 / M_PI);
+    fw.col[c] = axisWeight(g.hAnglesDeg, std::atan(mDisplay.xTangent(ox + c)) * 180 / M_PI);
     colClamped[c] = fw.col[c].clamped;
   }
   for (int r = 0; r < H; ++r)
   {
-    fw.row[r] = axisWeight(g.vAnglesDeg, std::atan(mDisplay.yTangent(r)) * 180 / M_PI);
+    fw.row[r] = axisWeight(g.vAnglesDeg, std::atan(mDisplay.yTangent(oy + r)) * 180 / M_PI);
     rowClamped[r] = fw.row[r].clamped;
   }
   std::vector<char> planeUsed(g.nd(), 0);
@@ -549,6 +563,7 @@ PlanarImage DepthDependentConvolution::apply(
   const auto t1 = Clock::now();
 
   PlanarImage out(W, H, C);
+  size_t tilesUsed = 0;
   std::vector<char> nodeUsed(g.nodeCount(), 0);
   std::mutex usedMutex;
 
@@ -735,8 +750,12 @@ PlanarImage DepthDependentConvolution::apply(
     if (layered)
       layerAccum.assign(C, std::vector<float>(static_cast<size_t>(W) * H, 0.0f));
 
-    runParallel(I.tiles.size(), [&](size_t ti) {
-      const Tile t = I.tiles[ti];
+    const std::vector<Tile> regionTiles =
+      whole ? std::vector<Tile>() : I.planTiles(N - Sw + 1, N - Sh + 1, ox, oy, W, H);
+    const std::vector<Tile>& tiles = whole ? I.tiles : regionTiles;
+    tilesUsed = tiles.size();
+    runParallel(tiles.size(), [&](size_t ti) {
+      const Tile t = tiles[ti];
       const int bw = t.w + Sw - 1, bh = t.h + Sh - 1; // block with its apron
       FFTWBuffer<float> real(NN);
       FFTWBuffer<fftwf_complex> spec(NC);
@@ -964,7 +983,7 @@ PlanarImage DepthDependentConvolution::apply(
     for (size_t d = 0; d < planeUsed.size(); ++d)
       if (planeUsed[d])
         stats->planesUsed.push_back(d);
-    stats->tiles = mMethod == BlurMethod::Direct ? 0 : I.tiles.size();
+    stats->tiles = tilesUsed;
     stats->fftSize = mMethod == BlurMethod::Direct ? 0 : I.N;
     stats->rank = I.lowRank ? I.K : 0;
     stats->lowRankErrorBound = mLowRankBound;

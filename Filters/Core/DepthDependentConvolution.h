@@ -119,6 +119,13 @@ public:
   // thread count.
   PlanarImage apply(const PlanarImage& color, const PlanarImage& depth, BlurStats* stats = nullptr,
     int threads = 0) const;
+  // The same for a region of the display: colour and depth hold the pixels
+  // from (ox, oy) on; every pixel of the region is computed, colour clamping
+  // at the region's border. Pixels at least the PSF radius inside it (or
+  // whose region border is the image border) equal the whole-frame result:
+  // that is how the VTK filter serves padded update extents.
+  PlanarImage applyRegion(const PlanarImage& color, const PlanarImage& depth, int ox, int oy,
+    BlurStats* stats = nullptr, int threads = 0) const;
 
   // The method auto resolves to, for this grid and display.
   BlurMethod resolvedMethod() const { return mMethod; }

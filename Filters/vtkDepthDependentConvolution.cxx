@@ -1,0 +1,239 @@
+#include "vtkDepthDependentConvolution.h"
+
+#include "ColorImage.h"
+#include "LensError.h"
+
+#include <vtkDataArray.h>
+#include <vtkImageData.h>
+#include <vtkInformation.h>
+#include <vtkInformationVector.h>
+#include <vtkObjectFactory.h>
+#include <vtkPointData.h>
+#include <vtkSMPTools.h>
+#include <vtkStreamingDemandDrivenPipeline.h>
+
+#include <algorithm>
+#include <cmath>
+
+vtkStandardNewMacro(vtkDepthDependentConvolution);
+
+vtkDepthDependentConvolution::vtkDepthDependentConvolution()
+{
+  this->SetNumberOfInputPorts(2);
+  this->SetNumberOfOutputPorts(1);
+}
+
+vtkDepthDependentConvolution::~vtkDepthDependentConvolution() = default;
+
+void vtkDepthDependentConvolution::SetLens(std::shared_ptr<const lenssim::LensModel> lens)
+{
+  if (lens != this->Lens)
+  {
+    this->Lens = std::move(lens);
+    this->Modified();
+  }
+}
+
+void vtkDepthDependentConvolution::PrintSelf(ostream& os, vtkIndent indent)
+{
+  this->Superclass::PrintSelf(os, indent);
+  os << indent << "Lens: " << (this->Lens ? this->Lens->name : std::string("(none)")) << "\n";
+  os << indent << "FieldOfViewH: " << this->FieldOfViewH << "\n";
+  os << indent << "Method: " << lenssim::blurMethodName(static_cast<lenssim::BlurMethod>(this->Method)) << "\n";
+  os << indent << "Mode: " << lenssim::blurModeName(static_cast<lenssim::BlurMode>(this->Mode)) << "\n";
+  os << indent << "Rank: " << this->Rank << "\n";
+  os << indent << "EnergyThreshold: " << this->EnergyThreshold << "\n";
+  os << indent << "PSFScale: " << (this->PSFScale ? "uniform" : "local") << "\n";
+  os << indent << "DepthKind: " << (this->DepthKind ? "z" : "distance") << "\n";
+}
+
+int vtkDepthDependentConvolution::FillInputPortInformation(int port, vtkInformation* info)
+{
+  info->Set(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkImageData");
+  (void)port;
+  return 1;
+}
+
+int vtkDepthDependentConvolution::RequestInformation(
+  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  // The output has the colour input's extent and scalar type.
+  vtkInformation* inColor = inputVector[0]->GetInformationObject(0);
+  vtkInformation* outInfo = outputVector->GetInformationObject(0);
+  int extent[6];
+  inColor->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), extent);
+  outInfo->Set(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), extent, 6);
+  return 1;
+}
+
+int vtkDepthDependentConvolution::RequestUpdateExtent(
+  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  vtkInformation* outInfo = outputVector->GetInformationObject(0);
+  int ext[6], whole[6];
+  outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_EXTENT(), ext);
+  vtkInformation* inColor = inputVector[0]->GetInformationObject(0);
+  inColor->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), whole);
+  // Pad by the PSF support (known once the engine exists; else the whole
+  // extent, which the first execution needs anyway to size the PSFs).
+  int rx = whole[1] - whole[0], ry = whole[3] - whole[2];
+  if (this->Grid && this->EngineTime >= this->GetMTime())
+  {
+    rx = this->Grid->radiusX();
+    ry = this->Grid->radiusY();
+  }
+  int padded[6] = { std::max(whole[0], ext[0] - rx), std::min(whole[1], ext[1] + rx),
+    std::max(whole[2], ext[2] - ry), std::min(whole[3], ext[3] + ry), whole[4], whole[5] };
+  for (int port = 0; port < 2; ++port)
+    inputVector[port]->GetInformationObject(0)->Set(vtkStreamingDemandDrivenPipeline::UPDATE_EXTENT(), padded, 6);
+  return 1;
+}
+
+void vtkDepthDependentConvolution::PrepareEngine(int width, int height)
+{
+  if (this->Engine && this->EngineTime >= this->GetMTime() && this->EngineSize[0] == width &&
+    this->EngineSize[1] == height)
+    return;
+  lenssim::DisplayGeometry display{ width, height, this->FieldOfViewH };
+  lenssim::PixelPSFOptions po;
+  po.eps = this->EnergyThreshold;
+  po.scale = this->PSFScale ? lenssim::PSFScale::Uniform : lenssim::PSFScale::Local;
+  this->Grid = std::make_shared<lenssim::PixelPSFGrid>(lenssim::makePixelPSFs(*this->Lens, display, po));
+  lenssim::BlurOptions bo;
+  bo.method = static_cast<lenssim::BlurMethod>(this->Method);
+  bo.mode = static_cast<lenssim::BlurMode>(this->Mode);
+  bo.rank = this->Rank;
+  this->Engine = std::make_unique<lenssim::DepthDependentConvolution>(this->Grid, display, bo);
+  this->Engine->setParallelFor([](size_t b, size_t e, const std::function<void(size_t)>& body) {
+    vtkSMPTools::For(static_cast<vtkIdType>(b), static_cast<vtkIdType>(e), [&](vtkIdType i0, vtkIdType i1) {
+      for (vtkIdType i = i0; i < i1; ++i)
+        body(static_cast<size_t>(i));
+    });
+  });
+  this->EngineTime = this->GetMTime();
+  this->EngineSize[0] = width;
+  this->EngineSize[1] = height;
+}
+
+int vtkDepthDependentConvolution::RequestData(
+  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  vtkImageData* color = vtkImageData::GetData(inputVector[0]);
+  vtkImageData* depth = vtkImageData::GetData(inputVector[1]);
+  vtkImageData* out = vtkImageData::GetData(outputVector);
+  if (!this->Lens)
+  {
+    vtkErrorMacro("No lens set.");
+    return 0;
+  }
+  if (!color || !depth || !color->GetPointData()->GetScalars() || !depth->GetPointData()->GetScalars())
+  {
+    vtkErrorMacro("Both inputs (colour on port 0, depth on port 1) need point scalars.");
+    return 0;
+  }
+  int whole[6], cExt[6], dExt[6], outExt[6];
+  inputVector[0]->GetInformationObject(0)->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), whole);
+  color->GetExtent(cExt);
+  depth->GetExtent(dExt);
+  outputVector->GetInformationObject(0)->Get(vtkStreamingDemandDrivenPipeline::UPDATE_EXTENT(), outExt);
+  // The region both inputs hold (each may hold more than was asked).
+  int inExt[6] = { std::max(cExt[0], dExt[0]), std::min(cExt[1], dExt[1]), std::max(cExt[2], dExt[2]),
+    std::min(cExt[3], dExt[3]), 0, 0 };
+  if (inExt[0] > outExt[0] || inExt[1] < outExt[1] || inExt[2] > outExt[2] || inExt[3] < outExt[3])
+  {
+    vtkErrorMacro("Colour and depth inputs do not cover the requested extent.");
+    return 0;
+  }
+  vtkDataArray* cs = color->GetPointData()->GetScalars();
+  vtkDataArray* ds = depth->GetPointData()->GetScalars();
+  if (ds->GetNumberOfComponents() != 1)
+  {
+    vtkErrorMacro("Depth needs one component, found " << ds->GetNumberOfComponents());
+    return 0;
+  }
+  const int W = whole[1] - whole[0] + 1, H = whole[3] - whole[2] + 1;
+  const int w = inExt[1] - inExt[0] + 1, h = inExt[3] - inExt[2] + 1;
+  const int comps = cs->GetNumberOfComponents();
+  const bool srgb = cs->GetDataType() == VTK_UNSIGNED_CHAR;
+  const bool alpha = comps == 2 || comps == 4;
+  const int colorComps = alpha ? comps - 1 : comps;
+  try
+  {
+    this->PrepareEngine(W, H);
+    // VTK rows run bottom-up; pictures top-down: row r of the picture is
+    // VTK j = top - r.
+    lenssim::PlanarImage c(w, h, colorComps), d(w, h, 1);
+    for (int r = 0; r < h; ++r)
+    {
+      const int j = inExt[3] - r;
+      for (int i = 0; i < w; ++i)
+      {
+        const vtkIdType id = static_cast<vtkIdType>(j - cExt[2]) * (cExt[1] - cExt[0] + 1) + (inExt[0] + i - cExt[0]);
+        const vtkIdType did = static_cast<vtkIdType>(j - dExt[2]) * (dExt[1] - dExt[0] + 1) + (inExt[0] + i - dExt[0]);
+        for (int k = 0; k < colorComps; ++k)
+        {
+          const double v = cs->GetComponent(id, k);
+          c.at(k, r, i) = static_cast<float>(srgb ? lenssim::srgbToLinear(v / 255.0) : v);
+        }
+        double z = ds->GetComponent(did, 0);
+        if (z >= VTK_FLOAT_MAX)
+          z = INFINITY;
+        d.at(0, r, i) = static_cast<float>(z);
+      }
+    }
+    const lenssim::DisplayGeometry display{ W, H, this->FieldOfViewH };
+    const int ox = inExt[0] - whole[0], oy = whole[3] - inExt[3];
+    if (this->DepthKind == 1)
+    {
+      for (int r = 0; r < h; ++r)
+        for (int i = 0; i < w; ++i)
+        {
+          const double xt = display.xTangent(ox + i), yt = display.yTangent(oy + r);
+          d.at(0, r, i) = static_cast<float>(d.at(0, r, i) * std::sqrt(1 + xt * xt + yt * yt));
+        }
+    }
+    this->Engine->setProgressCallback([this](double f) {
+      this->UpdateProgress(f);
+      return !this->GetAbortExecute();
+    });
+    lenssim::PlanarImage blurred = this->Engine->applyRegion(c, d, ox, oy, &this->LastStats);
+
+    out->SetExtent(outExt);
+    out->AllocateScalars(cs->GetDataType(), comps);
+    vtkDataArray* os = out->GetPointData()->GetScalars();
+    os->SetName(cs->GetName() ? cs->GetName() : "Blurred");
+    const int ow = outExt[1] - outExt[0] + 1;
+    for (int j = outExt[2]; j <= outExt[3]; ++j)
+    {
+      const int r = inExt[3] - j;
+      for (int i = outExt[0]; i <= outExt[1]; ++i)
+      {
+        const vtkIdType oid = static_cast<vtkIdType>(j - outExt[2]) * ow + (i - outExt[0]);
+        const vtkIdType iid = static_cast<vtkIdType>(j - cExt[2]) * (cExt[1] - cExt[0] + 1) + (i - cExt[0]);
+        for (int k = 0; k < comps; ++k)
+        {
+          double v;
+          if (k < colorComps)
+          {
+            v = blurred.at(std::min(k, blurred.channels - 1), r, i - inExt[0]);
+            if (srgb)
+              v = std::round(lenssim::linearToSrgb(v) * 255.0);
+          }
+          else
+            v = cs->GetComponent(iid, k); // alpha passes through
+          os->SetComponent(oid, k, v);
+        }
+      }
+    }
+  }
+  catch (const lenssim::BlurAborted&)
+  {
+    return 1;
+  }
+  catch (const lenssim::LensError& e)
+  {
+    vtkErrorMacro(<< e.what());
+    return 0;
+  }
+  return 1;
+}

@@ -1,0 +1,177 @@
+#include "LensGenerator.h"
+#include "TestLenses.h"
+#include "vtkDepthDependentConvolution.h"
+
+#include <vtkCallbackCommand.h>
+#include <vtkCommand.h>
+#include <vtkFloatArray.h>
+#include <vtkImageData.h>
+#include <vtkImageShiftScale.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkStreamingDemandDrivenPipeline.h>
+#include <vtkUnsignedCharArray.h>
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+using namespace lenssim;
+
+namespace
+{
+// Colour (VTK bottom-up) and the same as a picture (top-down).
+struct Frame
+{
+  vtkNew<vtkImageData> color, depth;
+  PlanarImage picture, depthPicture;
+  Frame(int W, int H, int type)
+    : picture(W, H, 3), depthPicture(W, H, 1)
+  {
+    std::mt19937 rng(42);
+    std::uniform_real_distribution<double> u(0, 1);
+    color->SetDimensions(W, H, 1);
+    color->AllocateScalars(type, 3);
+    depth->SetDimensions(W, H, 1);
+    depth->AllocateScalars(VTK_FLOAT, 1);
+    for (int j = 0; j < H; ++j)
+      for (int i = 0; i < W; ++i)
+      {
+        const int r = H - 1 - j;
+        for (int k = 0; k < 3; ++k)
+        {
+          const double v = type == VTK_UNSIGNED_CHAR ? std::floor(u(rng) * 256) : u(rng);
+          color->SetScalarComponentFromDouble(i, j, 0, k, v);
+          picture.at(k, r, i) = static_cast<float>(v);
+        }
+        const float z = static_cast<float>(0.3 + 3.0 * i / W);
+        depth->SetScalarComponentFromFloat(i, j, 0, 0, z);
+        depthPicture.at(0, r, i) = z;
+      }
+  }
+};
+
+std::shared_ptr<LensModel> smallProgressive()
+{
+  LensGeneratorOptions o;
+  o.hAnglesDeg = { -20, 0, 20 };
+  o.vAnglesDeg = { -15, 0, 15 };
+  o.depths = { 0, 1.5, 3 };
+  o.pitchArcmin = 3;
+  return std::make_shared<LensModel>(generateLens(o));
+}
+} // namespace
+
+TEST(vtkDepthDependentConvolution, MatchesTheCoreWithTheRowFlip)
+{
+  auto lens = smallProgressive();
+  Frame f(96, 64, VTK_FLOAT);
+  vtkNew<vtkDepthDependentConvolution> filter;
+  filter->SetColorInputData(f.color);
+  filter->SetDepthInputData(f.depth);
+  filter->SetLens(lens);
+  filter->SetFieldOfViewH(50);
+  filter->SetMethod(2);
+  filter->Update();
+  vtkImageData* out = filter->GetOutput();
+
+  DisplayGeometry display{ 96, 64, 50 };
+  auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(*lens, display, {}));
+  BlurOptions o;
+  o.method = BlurMethod::FFT;
+  const PlanarImage expected = DepthDependentConvolution(grid, display, o).apply(f.picture, f.depthPicture);
+  for (int j = 0; j < 64; ++j)
+    for (int i = 0; i < 96; ++i)
+      for (int k = 0; k < 3; ++k)
+        ASSERT_FLOAT_EQ(out->GetScalarComponentAsFloat(i, j, 0, k), expected.at(k, 63 - j, i));
+  EXPECT_GT(filter->GetLastStats().nodesUsed, 0u);
+  EXPECT_EQ(filter->GetPixelPSFGrid()->width, grid->width);
+}
+
+TEST(vtkDepthDependentConvolution, PaddedUpdateExtentGivesTheWholeFrameResult)
+{
+  auto lens = smallProgressive();
+  Frame f(120, 80, VTK_FLOAT);
+  // Upstream filters that produce only the extent asked of them.
+  vtkNew<vtkImageShiftScale> colorUp, depthUp;
+  colorUp->SetInputData(f.color);
+  depthUp->SetInputData(f.depth);
+  vtkNew<vtkDepthDependentConvolution> filter;
+  filter->SetColorInputConnection(colorUp->GetOutputPort());
+  filter->SetDepthInputConnection(depthUp->GetOutputPort());
+  filter->SetLens(lens);
+  filter->SetFieldOfViewH(60);
+  filter->Update();
+  vtkNew<vtkImageData> whole;
+  whole->DeepCopy(filter->GetOutput());
+  const int rx = filter->GetPixelPSFGrid()->radiusX(), ry = filter->GetPixelPSFGrid()->radiusY();
+  // A piece in the middle, asked for on its own.
+  f.color->Modified();
+  int piece[6] = { 40, 79, 20, 49, 0, 0 };
+  filter->UpdateExtent(piece);
+  int upstream[6];
+  colorUp->GetOutput()->GetExtent(upstream);
+  EXPECT_EQ(upstream[0], 40 - rx); // padded by the PSF support, no more
+  EXPECT_EQ(upstream[1], 79 + rx);
+  EXPECT_EQ(upstream[2], 20 - ry);
+  EXPECT_EQ(upstream[3], 49 + ry);
+  vtkImageData* part = filter->GetOutput();
+  int ext[6];
+  part->GetExtent(ext);
+  EXPECT_EQ(ext[0], 40);
+  EXPECT_EQ(ext[3], 49);
+  for (int j = piece[2]; j <= piece[3]; ++j)
+    for (int i = piece[0]; i <= piece[1]; ++i)
+      for (int k = 0; k < 3; ++k)
+        ASSERT_NEAR(part->GetScalarComponentAsFloat(i, j, 0, k), whole->GetScalarComponentAsFloat(i, j, 0, k), 1e-6);
+}
+
+TEST(vtkDepthDependentConvolution, UnsignedCharIsSRGBInAndOut)
+{
+  auto lens = smallProgressive();
+  Frame f(64, 48, VTK_UNSIGNED_CHAR);
+  vtkNew<vtkDepthDependentConvolution> filter;
+  filter->SetColorInputData(f.color);
+  filter->SetDepthInputData(f.depth);
+  filter->SetLens(lens);
+  filter->SetFieldOfViewH(40);
+  filter->Update();
+  EXPECT_EQ(filter->GetOutput()->GetScalarType(), VTK_UNSIGNED_CHAR);
+  // A constant grey stays the same grey.
+  for (int j = 0; j < 48; ++j)
+    for (int i = 0; i < 64; ++i)
+      for (int k = 0; k < 3; ++k)
+        f.color->SetScalarComponentFromDouble(i, j, 0, k, 100);
+  f.color->Modified();
+  filter->Update();
+  for (int j = 0; j < 48; ++j)
+    for (int i = 0; i < 64; ++i)
+      ASSERT_EQ(filter->GetOutput()->GetScalarComponentAsDouble(i, j, 0, 1), 100);
+}
+
+TEST(vtkDepthDependentConvolution, KnobsAndLensReexecuteAndProgressIsReported)
+{
+  auto lens = smallProgressive();
+  Frame f(64, 48, VTK_FLOAT);
+  vtkNew<vtkDepthDependentConvolution> filter;
+  filter->SetColorInputData(f.color);
+  filter->SetDepthInputData(f.depth);
+  filter->SetLens(lens);
+  int progressEvents = 0;
+  vtkNew<vtkCallbackCommand> cb;
+  cb->SetClientData(&progressEvents);
+  cb->SetCallback([](vtkObject*, unsigned long, void* data, void*) { ++*static_cast<int*>(data); });
+  filter->AddObserver(vtkCommand::ProgressEvent, cb);
+  filter->Update();
+  EXPECT_GT(progressEvents, 1);
+  const vtkMTimeType t = filter->GetOutput()->GetMTime();
+  filter->Update();
+  EXPECT_EQ(filter->GetOutput()->GetMTime(), t); // nothing changed: no re-execution
+  filter->SetMode(2);
+  filter->Update();
+  EXPECT_GT(filter->GetOutput()->GetMTime(), t);
+  const vtkMTimeType t2 = filter->GetOutput()->GetMTime();
+  filter->SetLens(std::make_shared<LensModel>(test::gaussianLens(2, 2, 2, 9)));
+  filter->Update();
+  EXPECT_GT(filter->GetOutput()->GetMTime(), t2);
+}
