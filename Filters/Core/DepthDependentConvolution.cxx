@@ -4,6 +4,9 @@
 
 #include <Eigen/Dense>
 #include <fftw3.h>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 #include <tbb/parallel_for.h>
 #include <tbb/info.h>
 #include <tbb/task_arena.h>
@@ -67,8 +70,10 @@ FFTPlans plansFor(int n)
   fftwf_complex* c = fftwf_alloc_complex(static_cast<size_t>(n) * (n / 2 + 1));
   FFTPlans p;
   p.n = n;
-  p.forward = fftwf_plan_dft_r2c_2d(n, n, r, c, FFTW_ESTIMATE);
-  p.backward = fftwf_plan_dft_c2r_2d(n, n, c, r, FFTW_ESTIMATE);
+  // FFTW_MEASURE: planning takes a fraction of a second once per size and
+  // the transforms run markedly faster than with estimated plans.
+  p.forward = fftwf_plan_dft_r2c_2d(n, n, r, c, FFTW_MEASURE);
+  p.backward = fftwf_plan_dft_c2r_2d(n, n, c, r, FFTW_MEASURE);
   fftwf_free(r);
   fftwf_free(c);
   cache[n] = p;
@@ -493,6 +498,23 @@ struct Channel
   const float* p;
   int W, H;
   float at(int r, int c) const { return p[static_cast<size_t>(clampi(r, 0, H - 1)) * W + clampi(c, 0, W - 1)]; }
+  // Row r (clamped) from column c0 on, n values with clamping at both ends,
+  // into dst: the block fill of the tiled transforms.
+  void copyRow(int r, int c0, int n, float* dst) const
+  {
+    const float* row = p + static_cast<size_t>(clampi(r, 0, H - 1)) * W;
+    int i = 0;
+    for (; i < n && c0 + i < 0; ++i)
+      dst[i] = row[0];
+    const int inside = std::min(n, W - c0) - i;
+    if (inside > 0)
+    {
+      std::copy(row + c0 + i, row + c0 + i + inside, dst + i);
+      i += inside;
+    }
+    for (; i < n; ++i)
+      dst[i] = row[W - 1];
+  }
 };
 } // namespace
 
@@ -568,8 +590,10 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
   std::mutex usedMutex;
 
   auto runParallel = [&](size_t n, const std::function<void(size_t)>& body) {
-    // Batches keep progress and abort responsive.
-    const size_t batch = std::max<size_t>(1, n / 20);
+    // Batches keep progress and abort responsive: about ten of them, each
+    // large enough to keep every core busy.
+    const size_t cores = static_cast<size_t>(tbb::info::default_concurrency());
+    const size_t batch = std::max<size_t>((n + 9) / 10, 4 * cores);
     for (size_t b0 = 0; b0 < n; b0 += batch)
     {
       const size_t b1 = std::min(n, b0 + batch);
@@ -765,47 +789,109 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
       // the tile itself for gather).
       const int ex0 = fwdScatter ? t.x0 - Rx : t.x0, ey0 = fwdScatter ? t.y0 - Ry : t.y0;
       const int ew = fwdScatter ? bw : t.w, eh = fwdScatter ? bh : t.h;
-      std::vector<NodeWeights> nws(static_cast<size_t>(ew) * eh);
+      const size_t npix = static_cast<size_t>(ew) * eh;
       std::vector<char> present(g.nodeCount(), 0);
       std::vector<int> nodes;
-      for (int r = 0; r < eh; ++r)
-        for (int c = 0; c < ew; ++c)
-        {
-          NodeWeights& nw = nws[static_cast<size_t>(r) * ew + c];
-          fw.expand(ex0 + c, ey0 + r, nw);
-          for (int k = 0; k < nw.count; ++k)
-            if (!present[nw.node[k]])
+      // Low-rank weights mix every node, so they are summed once for all
+      // basis terms: lowMaps[(ki * Cp + cp) * npix + p].
+      std::vector<float> lowMaps(lowRank ? static_cast<size_t>(K) * I.Cp * npix : 0, 0.0f);
+      {
+        NodeWeights nw;
+        for (int r = 0; r < eh; ++r)
+          for (int c = 0; c < ew; ++c)
+          {
+            fw.expand(ex0 + c, ey0 + r, nw);
+            for (int k = 0; k < nw.count; ++k)
             {
-              present[nw.node[k]] = 1;
-              nodes.push_back(nw.node[k]);
+              if (!present[nw.node[k]])
+              {
+                present[nw.node[k]] = 1;
+                nodes.push_back(nw.node[k]);
+              }
+              if (lowRank)
+              {
+                const size_t p = static_cast<size_t>(r) * ew + c;
+                for (int cp = 0; cp < I.Cp; ++cp)
+                {
+                  const double* a = I.coeff[cp].data() + static_cast<size_t>(nw.node[k]) * K;
+                  for (int ki = 0; ki < K; ++ki)
+                    lowMaps[(static_cast<size_t>(ki) * I.Cp + cp) * npix + p] +=
+                      static_cast<float>(nw.weight[k] * a[ki]);
+                }
+              }
             }
-        }
+          }
+      }
       std::sort(nodes.begin(), nodes.end()); // a fixed order: same bits whatever the schedule
       for (int n : nodes)
         localUsed[n] = 1;
       // Kernel list and, per kernel and PSF channel, the weight of each
       // expanded pixel.
       const size_t nk = lowRank ? static_cast<size_t>(K) : nodes.size();
-      auto weightOf = [&](size_t ki, int cp, const NodeWeights& nw) {
-        double w = 0;
+      // Weight maps over the expanded pixels. A node's weight is the product
+      // of its column, row and depth factors, filled in one sequential pass
+      // per node.
+      std::vector<float> nodeMap(lowRank ? 0 : npix), colFactor(ew);
+      auto factor = [](const AxisWeight& a, int idx) {
+        return (a.i0 == idx ? 1.0f - a.t : 0.0f) + (a.i0 + 1 == idx ? a.t : 0.0f);
+      };
+      size_t mappedKernel = static_cast<size_t>(-1);
+      auto weightMap = [&](size_t ki, int cp) -> const float* {
         if (lowRank)
+          return lowMaps.data() + (ki * I.Cp + cp) * npix;
+        if (mappedKernel == ki)
+          return nodeMap.data();
+        const int node = nodes[ki];
+        const int hc = node % fw.nh, vc = (node / fw.nh) % fw.nv, dc = node / (fw.nh * fw.nv);
+        for (int c = 0; c < ew; ++c)
+          colFactor[c] = factor(fw.col[clampi(ex0 + c, 0, W - 1)], hc);
+        for (int r = 0; r < eh; ++r)
         {
-          for (int k = 0; k < nw.count; ++k)
-            w += nw.weight[k] * I.coeff[cp][static_cast<size_t>(nw.node[k]) * K + ki];
+          const int cr = clampi(ey0 + r, 0, H - 1);
+          const float rowFactor = factor(fw.row[cr], vc);
+          float* dst = nodeMap.data() + static_cast<size_t>(r) * ew;
+          if (rowFactor == 0.0f)
+          {
+            std::fill(dst, dst + ew, 0.0f);
+            continue;
+          }
+          const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(cr) * W;
+          for (int c = 0; c < ew; ++c)
+            dst[c] = colFactor[c] == 0.0f ? 0.0f
+                                          : rowFactor * colFactor[c] * factor(depthRow[clampi(ex0 + c, 0, W - 1)], dc);
         }
-        else
-        {
-          for (int k = 0; k < nw.count; ++k)
-            if (nw.node[k] == nodes[ki])
-              w += nw.weight[k];
-        }
-        return static_cast<float>(w);
+        mappedKernel = ki;
+        return nodeMap.data();
       };
       auto kernelIndex = [&](size_t ki) { return lowRank ? ki : static_cast<size_t>(nodes[ki]); };
+      // Complex products on interleaved float pairs, two at a time with SSE2
+      // (std::complex's operator* goes through a NaN-checking library call
+      // without -ffast-math, several times slower).
       auto multiplyInto = [&](const std::complex<float>* a, const std::vector<std::complex<float>>& k,
                             std::complex<float>* dst, bool accumulate) {
-        for (size_t i = 0; i < NC; ++i)
-          dst[i] = accumulate ? dst[i] + a[i] * k[i] : a[i] * k[i];
+        const float* x = reinterpret_cast<const float*>(a);
+        const float* y = reinterpret_cast<const float*>(k.data());
+        float* d = reinterpret_cast<float*>(dst);
+        size_t i = 0;
+#ifdef __SSE2__
+        const __m128 sign = _mm_set_ps(1.0f, -1.0f, 1.0f, -1.0f);
+        for (; i + 4 <= 2 * NC; i += 4)
+        {
+          const __m128 av = _mm_loadu_ps(x + i), bv = _mm_loadu_ps(y + i);
+          const __m128 bre = _mm_shuffle_ps(bv, bv, _MM_SHUFFLE(2, 2, 0, 0));
+          const __m128 bim = _mm_shuffle_ps(bv, bv, _MM_SHUFFLE(3, 3, 1, 1));
+          const __m128 asw = _mm_shuffle_ps(av, av, _MM_SHUFFLE(2, 3, 0, 1));
+          const __m128 prod = _mm_add_ps(_mm_mul_ps(av, bre), _mm_mul_ps(_mm_mul_ps(asw, bim), sign));
+          _mm_storeu_ps(d + i, accumulate ? _mm_add_ps(_mm_loadu_ps(d + i), prod) : prod);
+        }
+#endif
+        for (; i < 2 * NC; i += 2)
+        {
+          const float re = x[i] * y[i] - x[i + 1] * y[i + 1];
+          const float im = x[i] * y[i + 1] + x[i + 1] * y[i];
+          d[i] = accumulate ? d[i] + re : re;
+          d[i + 1] = accumulate ? d[i + 1] + im : im;
+        }
       };
       auto toComplex = [](fftwf_complex* p) { return reinterpret_cast<std::complex<float>*>(p); };
 
@@ -819,28 +905,24 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
           Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
           std::fill(real.p, real.p + NN, 0.0f);
           for (int r = 0; r < bh; ++r)
-            for (int c = 0; c < bw; ++c)
-              real.p[static_cast<size_t>(r) * N + c] = src.at(t.y0 - Ry + r, t.x0 - Rx + c);
+            src.copyRow(t.y0 - Ry + r, t.x0 - Rx, bw, real.p + static_cast<size_t>(r) * N);
           fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
           std::copy(toComplex(spec.p), toComplex(spec.p) + NC, F[ch].begin());
         }
         std::vector<float> acc(static_cast<size_t>(C) * t.w * t.h, 0.0f);
-        std::vector<float> wmap(static_cast<size_t>(t.w) * t.h);
         for (size_t ki = 0; ki < nk; ++ki)
         {
           for (int ch = 0; ch < C; ++ch)
           {
             const int cp = std::min(ch, I.Cp - 1);
-            if (ch == 0 || I.Cp > 1)
-              for (size_t p = 0; p < wmap.size(); ++p)
-                wmap[p] = weightOf(ki, cp, nws[p]);
+            const float* wmap = weightMap(ki, cp);
             multiplyInto(F[ch].data(), I.spectrum(kernelIndex(ki), cp), toComplex(spec.p), false);
             fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
             float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
             for (int r = 0; r < t.h; ++r)
             {
               const float* src = real.p + static_cast<size_t>(r + Ry) * N + Rx;
-              const float* w = wmap.data() + static_cast<size_t>(r) * t.w;
+              const float* w = wmap + static_cast<size_t>(r) * t.w;
               float* d = a + static_cast<size_t>(r) * t.w;
               for (int c = 0; c < t.w; ++c)
                 d[c] += w[c] * src[c];
@@ -891,9 +973,10 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
             for (int cp = 0; cp < I.Cp; ++cp)
             {
               bool nonzero = false;
+              const float* wk = weightMap(ki, cp);
               for (size_t p = 0; p < wmap.size(); ++p)
               {
-                wmap[p] = weightOf(ki, cp, nws[p]) * bandMask[p];
+                wmap[p] = wk[p] * bandMask[p];
                 nonzero |= wmap[p] != 0.0f;
               }
               if (!nonzero)

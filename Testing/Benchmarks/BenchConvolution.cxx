@@ -1,0 +1,215 @@
+// Google Benchmark: the convolution engine's methods side by side in one run
+// (issue figures are ratios within one run). Not a test: run by hand,
+//   build/Testing/Benchmarks/BenchConvolution --benchmark_repetitions=5
+// RGB float images throughout.
+#include "DepthDependentConvolution.h"
+#include "LensGenerator.h"
+#include "LensSource.h"
+
+#include <benchmark/benchmark.h>
+#include <fftw3.h>
+
+#include <cmath>
+#include <map>
+#include <memory>
+#include <random>
+
+using namespace lenssim;
+
+namespace
+{
+// A grid of pixel PSFs of size S x S (odd): defocus-like disks whose radius
+// varies over the grid, so no two nodes are alike.
+std::shared_ptr<PixelPSFGrid> diskGrid(int nh, int nv, int nd, int S, double fov)
+{
+  auto g = std::make_shared<PixelPSFGrid>();
+  for (int i = 0; i < nh; ++i)
+    g->hAnglesDeg.push_back(nh == 1 ? 0 : -fov / 2 + fov * i / (nh - 1));
+  for (int i = 0; i < nv; ++i)
+    g->vAnglesDeg.push_back(nv == 1 ? 0 : -fov / 2 + fov * i / (nv - 1));
+  g->depthAxis = DepthAxis::VergenceD;
+  for (int i = 0; i < nd; ++i)
+    g->depths.push_back(i * 3.5 / std::max(1, nd - 1));
+  g->width = g->height = S;
+  g->channels = 1;
+  const size_t n = static_cast<size_t>(nh) * nv * nd;
+  g->scaleX.assign(n, 1);
+  g->scaleY.assign(n, 1);
+  g->energyKept.assign(n, 1);
+  for (size_t k = 0; k < n; ++k)
+  {
+    PlanarImage p(S, S, 1);
+    const double R = (S / 2) * (0.35 + 0.65 * ((k * 7919) % 13) / 12.0);
+    double sum = 0;
+    for (int r = 0; r < S; ++r)
+      for (int c = 0; c < S; ++c)
+      {
+        const double d = std::hypot(r - S / 2, c - S / 2);
+        const double v = d <= R ? 1.0 + 0.2 * std::cos(d) : 0.0;
+        p.at(0, r, c) = static_cast<float>(v);
+        sum += v;
+      }
+    for (float& v : p.data)
+      v = static_cast<float>(v / sum);
+    g->psfs.push_back(p);
+  }
+  return g;
+}
+
+PlanarImage randomColor(int W, int H)
+{
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<float> u(0, 1);
+  PlanarImage img(W, H, 3);
+  for (float& v : img.data)
+    v = u(rng);
+  return img;
+}
+
+// Depth ramping from `nearM` at the left edge to `farM` at the right.
+PlanarImage rampDepth(int W, int H, double nearM, double farM)
+{
+  PlanarImage d(W, H, 1);
+  for (int r = 0; r < H; ++r)
+    for (int c = 0; c < W; ++c)
+      d.at(0, r, c) = static_cast<float>(nearM + (farM - nearM) * c / (W - 1.0));
+  return d;
+}
+
+struct Setup
+{
+  std::shared_ptr<PixelPSFGrid> grid;
+  DisplayGeometry display;
+  PlanarImage color, depth;
+};
+
+Setup& setup(const std::string& which, int size)
+{
+  static std::map<std::string, Setup> cache;
+  const std::string key = which + std::to_string(size);
+  auto it = cache.find(key);
+  if (it != cache.end())
+    return it->second;
+  Setup s;
+  if (which == "grid332")
+  {
+    // 3 x 3 x 2 grid of 80 x 80 pixel PSFs (81, odd), 40 degree field.
+    s.display = { size, size, 40 };
+    s.grid = diskGrid(3, 3, 2, 81, 40);
+    s.depth = rampDepth(size, size, 0.3, 6.0);
+  }
+  else if (which == "grid998")
+  {
+    // 9 x 9 x 8 grid of 80 x 80 PSFs over a 60 degree field, depth ramp
+    // 0.3 m (left) to 6 m (right).
+    s.display = { size, size, 60 };
+    s.grid = diskGrid(9, 9, 8, 81, 60);
+    s.depth = rampDepth(size, size, 0.3, 6.0);
+  }
+  else if (which == "paper")
+  {
+    s.display = { size, size, 40 };
+    const LensModel lens = loadLens("builtin:paper", nullptr);
+    s.grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, s.display, {}));
+    s.depth = rampDepth(size, size, 0.5, 6.0);
+  }
+  s.color = randomColor(size, size);
+  return cache[key] = std::move(s);
+}
+
+void run(benchmark::State& state, const std::string& which, BlurMethod method, BlurMode mode = BlurMode::Gather)
+{
+  const int size = static_cast<int>(state.range(0));
+  Setup& s = setup(which, size);
+  BlurOptions o;
+  o.method = method;
+  o.mode = mode;
+  DepthDependentConvolution engine(s.grid, s.display, o);
+  BlurStats stats;
+  engine.apply(s.color, s.depth, &stats); // spectra prepared once per lens and display
+  for (auto _ : state)
+  {
+    PlanarImage out = engine.apply(s.color, s.depth);
+    benchmark::DoNotOptimize(out.data.data());
+  }
+  const double pixels = static_cast<double>(size) * size;
+  state.counters["us_per_pixel"] = benchmark::Counter(pixels, benchmark::Counter::kIsIterationInvariantRate |
+      benchmark::Counter::kInvert);
+  state.counters["psf_px"] = s.grid->width;
+  state.counters["tiles"] = static_cast<double>(stats.tiles);
+  state.counters["fft_n"] = stats.fftSize;
+  state.counters["nodes"] = static_cast<double>(stats.nodesUsed);
+}
+
+// The reference: one spatially invariant convolution of the same RGB image
+// with one PSF of the same support, by whole-image FFT (FFTW r2c/c2r).
+void invariantFFT(benchmark::State& state, const std::string& which)
+{
+  const int size = static_cast<int>(state.range(0));
+  Setup& s = setup(which, size);
+  const int S = s.grid->width;
+  // A size FFTW handles fast (2^a 3^b 5^c 7^d), as the engine uses.
+  int n = size + S;
+  for (;; ++n)
+  {
+    int r = n;
+    for (int f : { 2, 3, 5, 7 })
+      while (r % f == 0)
+        r /= f;
+    if (r == 1 && n % 2 == 0)
+      break;
+  }
+  float* in = fftwf_alloc_real(static_cast<size_t>(n) * n);
+  fftwf_complex* spec = fftwf_alloc_complex(static_cast<size_t>(n) * (n / 2 + 1));
+  fftwf_complex* kern = fftwf_alloc_complex(static_cast<size_t>(n) * (n / 2 + 1));
+  fftwf_plan f = fftwf_plan_dft_r2c_2d(n, n, in, spec, FFTW_MEASURE);
+  fftwf_plan b = fftwf_plan_dft_c2r_2d(n, n, spec, in, FFTW_MEASURE);
+  std::fill(in, in + static_cast<size_t>(n) * n, 0.0f);
+  const float* p = s.grid->psf(0, 0);
+  for (int r = 0; r < S; ++r)
+    for (int c = 0; c < S; ++c)
+      in[static_cast<size_t>((r - S / 2 + n) % n) * n + (c - S / 2 + n) % n] = p[r * S + c];
+  fftwf_execute_dft_r2c(f, in, kern);
+  PlanarImage out(size, size, 3);
+  for (auto _ : state)
+  {
+    for (int ch = 0; ch < 3; ++ch)
+    {
+      std::fill(in, in + static_cast<size_t>(n) * n, 0.0f);
+      for (int r = 0; r < size; ++r)
+        std::copy(s.color.channel(ch) + static_cast<size_t>(r) * size, s.color.channel(ch) + static_cast<size_t>(r + 1) * size,
+          in + static_cast<size_t>(r) * n);
+      fftwf_execute_dft_r2c(f, in, spec);
+      for (size_t i = 0; i < static_cast<size_t>(n) * (n / 2 + 1); ++i)
+      {
+        const float re = spec[i][0] * kern[i][0] - spec[i][1] * kern[i][1];
+        const float im = spec[i][0] * kern[i][1] + spec[i][1] * kern[i][0];
+        spec[i][0] = re;
+        spec[i][1] = im;
+      }
+      fftwf_execute_dft_c2r(b, spec, in);
+      for (int r = 0; r < size; ++r)
+        std::copy(in + static_cast<size_t>(r) * n, in + static_cast<size_t>(r) * n + size,
+          out.channel(ch) + static_cast<size_t>(r) * size);
+    }
+    benchmark::DoNotOptimize(out.data.data());
+  }
+  fftwf_destroy_plan(f);
+  fftwf_destroy_plan(b);
+  fftwf_free(in);
+  fftwf_free(spec);
+  fftwf_free(kern);
+}
+} // namespace
+
+BENCHMARK_CAPTURE(run, grid332_direct, std::string("grid332"), BlurMethod::Direct)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(run, grid332_fft, std::string("grid332"), BlurMethod::FFT)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(invariantFFT, grid332_invariant, std::string("grid332"))->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run, grid998_direct, std::string("grid998"), BlurMethod::Direct)->Arg(1024)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(run, grid998_fft, std::string("grid998"), BlurMethod::FFT)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(invariantFFT, grid998_invariant, std::string("grid998"))->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run, paper_direct, std::string("paper"), BlurMethod::Direct)->Arg(1024)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(run, paper_fft, std::string("paper"), BlurMethod::FFT)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(invariantFFT, paper_invariant, std::string("paper"))->Arg(1024)->Unit(benchmark::kMillisecond);
+
+BENCHMARK_MAIN();

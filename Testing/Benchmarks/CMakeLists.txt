@@ -1,0 +1,4 @@
+# Benchmarks: built with the tests, run by hand (never timed in CTest).
+find_package(benchmark REQUIRED)
+add_executable(BenchConvolution BenchConvolution.cxx)
+target_link_libraries(BenchConvolution PRIVATE LensSimApp benchmark::benchmark)
