@@ -28,7 +28,9 @@ find_package(MPI COMPONENTS C)
 find_package(VTK 9.1 REQUIRED COMPONENTS
   CommonCore CommonDataModel CommonExecutionModel CommonMisc
   ImagingCore IOImage
-  RenderingCore RenderingOpenGL2 InteractionStyle RenderingFreeType
+  RenderingCore RenderingOpenGL2 InteractionStyle RenderingFreeType RenderingAnnotation
+  RenderingContextOpenGL2 IOImport IOGeometry IOPLY IOXML ChartsCore ViewsContext2D
+  FiltersCore FiltersSources FiltersGeneral CommonTransforms CommonMath
   TestingRendering)
 
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/LensIO/LensSimVersion.h.in

@@ -2,10 +2,21 @@ add_library(LensSimApp STATIC
   CommandApply.cxx
   CommandInfo.cxx
   CommandMakeLens.cxx
+  CommandRender.cxx
+  HeadlessDisplay.cxx
+  Scenes.cxx
+  Simulator.cxx
+  Views.cxx
   Progress.cxx
   LensSource.cxx)
 target_include_directories(LensSimApp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(LensSimApp PUBLIC LensSimFilters CLI11::CLI11)
+find_package(X11 REQUIRED)
+target_link_libraries(LensSimApp PUBLIC LensSimFilters CLI11::CLI11 X11::X11
+  VTK::RenderingCore VTK::RenderingOpenGL2 VTK::RenderingFreeType VTK::RenderingAnnotation VTK::InteractionStyle
+  VTK::IOImport VTK::IOGeometry VTK::IOPLY VTK::IOXML VTK::ImagingCore VTK::RenderingContextOpenGL2
+  VTK::FiltersSources VTK::FiltersGeneral VTK::FiltersCore VTK::CommonTransforms VTK::CommonMath)
+vtk_module_autoinit(TARGETS LensSimApp MODULES VTK::RenderingOpenGL2 VTK::RenderingFreeType VTK::InteractionStyle
+  VTK::RenderingContextOpenGL2)
 
 add_executable(lenssim lenssim.cxx)
 target_link_libraries(lenssim PRIVATE LensSimApp)

@@ -3,6 +3,7 @@
 #include "CommandApply.h"
 #include "CommandInfo.h"
 #include "CommandMakeLens.h"
+#include "CommandRender.h"
 #include "LensError.h"
 #include "LensSimVersion.h"
 
@@ -26,6 +27,7 @@ int main(int argc, char** argv)
   lenssim::addApplyCommand(app, exitCode, commandLine);
   lenssim::addInfoCommand(app, exitCode);
   lenssim::addMakeLensCommand(app, exitCode);
+  lenssim::addRenderCommand(app, exitCode, commandLine);
   try
   {
     app.parse(argc, argv);

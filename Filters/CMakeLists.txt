@@ -8,14 +8,17 @@ add_library(LensSimCore
   Core/WavefrontPSF.cxx
   Core/LensDesign.cxx
   Core/LensGenerator.cxx
-  Core/DepthDependentConvolution.cxx)
+  Core/DepthDependentConvolution.cxx
+  Core/DepthBuffer.cxx
+  Core/PSFMosaic.cxx)
 target_include_directories(LensSimCore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/Core)
 target_link_libraries(LensSimCore PUBLIC LensIO TBB::tbb Threads::Threads glm::glm PkgConfig::FFTW3F Eigen3::Eigen)
 
 # VTK filters: thin adapters over the core.
 add_library(LensSimFilters
   vtkDepthDependentConvolution.cxx
-  vtkPixelPSFSource.cxx)
+  vtkPixelPSFSource.cxx
+  vtkZBufferToDistance.cxx)
 include(GenerateExportHeader)
 generate_export_header(LensSimFilters
   BASE_NAME LensSimFilters
@@ -23,5 +26,5 @@ generate_export_header(LensSimFilters
   EXPORT_FILE_NAME ${PROJECT_BINARY_DIR}/generated/LensSimFiltersModule.h)
 target_include_directories(LensSimFilters PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(LensSimFilters PUBLIC LensSimCore
-  VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel VTK::ImagingCore)
+  VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel VTK::ImagingCore VTK::RenderingCore)
 vtk_module_autoinit(TARGETS LensSimFilters MODULES VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel)

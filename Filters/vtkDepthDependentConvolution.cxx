@@ -45,6 +45,7 @@ void vtkDepthDependentConvolution::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "EnergyThreshold: " << this->EnergyThreshold << "\n";
   os << indent << "PSFScale: " << (this->PSFScale ? "uniform" : "local") << "\n";
   os << indent << "DepthKind: " << (this->DepthKind ? "z" : "distance") << "\n";
+  os << indent << "OutputLinearFloat: " << this->OutputLinearFloat << "\n";
 }
 
 int vtkDepthDependentConvolution::FillInputPortInformation(int port, vtkInformation* info)
@@ -199,7 +200,8 @@ int vtkDepthDependentConvolution::RequestData(
     lenssim::PlanarImage blurred = this->Engine->applyRegion(c, d, ox, oy, &this->LastStats);
 
     out->SetExtent(outExt);
-    out->AllocateScalars(cs->GetDataType(), comps);
+    const bool encode = srgb && !this->OutputLinearFloat;
+    out->AllocateScalars(this->OutputLinearFloat ? VTK_FLOAT : cs->GetDataType(), comps);
     vtkDataArray* os = out->GetPointData()->GetScalars();
     os->SetName(cs->GetName() ? cs->GetName() : "Blurred");
     const int ow = outExt[1] - outExt[0] + 1;
@@ -216,11 +218,15 @@ int vtkDepthDependentConvolution::RequestData(
           if (k < colorComps)
           {
             v = blurred.at(std::min(k, blurred.channels - 1), r, i - inExt[0]);
-            if (srgb)
+            if (encode)
               v = std::round(lenssim::linearToSrgb(v) * 255.0);
           }
           else
+          {
             v = cs->GetComponent(iid, k); // alpha passes through
+            if (srgb && this->OutputLinearFloat)
+              v /= 255.0;
+          }
           os->SetComponent(oid, k, v);
         }
       }

@@ -58,6 +58,12 @@ public:
   void SetDepthKindToDistance() { this->SetDepthKind(0); }
   void SetDepthKindToZ() { this->SetDepthKind(1); }
 
+  // Output float linear light whatever the input type (default off: the
+  // output has the colour input's type, unsigned char encoded as sRGB again).
+  vtkSetMacro(OutputLinearFloat, vtkTypeBool);
+  vtkGetMacro(OutputLinearFloat, vtkTypeBool);
+  vtkBooleanMacro(OutputLinearFloat, vtkTypeBool);
+
   // What the last execution used (nodes, planes, time, clamped shares).
   const lenssim::BlurStats& GetLastStats() const { return this->LastStats; }
   // The pixel PSFs in use (null before the first execution).
@@ -80,6 +86,7 @@ protected:
   double EnergyThreshold = 1e-4;
   int PSFScale = 0;
   int DepthKind = 0;
+  vtkTypeBool OutputLinearFloat = 0;
 
 private:
   vtkDepthDependentConvolution(const vtkDepthDependentConvolution&) = delete;

@@ -1,0 +1,204 @@
+#include "CommandRender.h"
+
+#include "AtomicFile.h"
+#include "ColorImage.h"
+#include "HeadlessDisplay.h"
+#include "LensError.h"
+#include "LensManifest.h"
+#include "LensSimVersion.h"
+#include "Views.h"
+#include "vtkDepthDependentConvolution.h"
+
+#include <vtkCamera.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+namespace lenssim
+{
+namespace
+{
+void parseTriple(const std::string& text, const std::string& option, double out[3])
+{
+  std::stringstream s(text);
+  std::string item;
+  int n = 0;
+  while (std::getline(s, item, ','))
+  {
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (n >= 3 || item.empty() || *end != '\0' || !std::isfinite(v))
+      throw LensError(option + " '" + text + "': expected x,y,z in metres");
+    out[n++] = v;
+  }
+  if (n != 3)
+    throw LensError(option + " '" + text + "': expected x,y,z in metres");
+}
+
+Json inf2null(double v)
+{
+  return std::isfinite(v) ? Json(v) : Json(nullptr);
+}
+} // namespace
+
+void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
+{
+  cmd->add_option("--scene", r.sim.scene.scene,
+    "builtin:optometry (default: reading card at 40 cm, screen at 70 cm, chart at 5 m), builtin:cubes,\n"
+    "or a model file: glTF/GLB, OBJ (+MTL), PLY, STL, 3DS, VTP");
+  cmd->add_option("--lens", r.sim.lens, "LENS: builtin:NAME, a lens.json or its folder (default builtin:progressive)");
+  cmd->add_option("--size", r.size, "image size WxH in pixels (default 768x768)");
+  cmd->add_option("--fov-h", r.sim.fovH, "horizontal field of view in degrees (default 60)");
+  cmd->add_option("--eye", r.eye, "viewpoint x,y,z in metres (the eye's centre of rotation; default the scene's)");
+  cmd->add_option("--look", r.look, "point looked at, x,y,z in metres (default the scene's)");
+  cmd->add_option("--method", r.sim.method, "auto | direct | fft | lowrank (see `lenssim apply --help`)")
+    ->check(CLI::IsMember({ "auto", "direct", "fft", "lowrank" }));
+  cmd->add_option("--mode", r.sim.mode, "gather | scatter | layered")->check(CLI::IsMember({ "gather", "scatter", "layered" }));
+  cmd->add_option("--rank", r.sim.rank, "lowrank: basis terms (default 8)")->check(CLI::Range(1, 100000));
+  cmd->add_option("--psf-eps", r.sim.eps, "fraction of PSF energy the pixel support may drop (default 1e-4)")
+    ->check(CLI::Range(0.0, 0.999999));
+  cmd->add_option("--psf-scale", r.sim.psfScale, "local | uniform")->check(CLI::IsMember({ "local", "uniform" }));
+  cmd->add_option("--units", r.sim.scene.units, "imported models: m | cm | mm | in (default m)")
+    ->check(CLI::IsMember({ "m", "cm", "mm", "in" }));
+  cmd->add_option("--scale", r.sim.scene.scale, "imported models: metres per model unit (instead of --units)");
+  cmd->add_option("--up", r.sim.scene.up, "imported models: their up axis x|y|z|-x|-y|-z (default y)")
+    ->check(CLI::IsMember({ "x", "y", "z", "-x", "-y", "-z" }));
+  cmd->add_option("--distance-m", r.sim.scene.distanceM,
+       "imported models: distance of their nearest point ahead of the eye (default 1 m)")
+    ->check(CLI::Range(0.05, 1000.0));
+}
+
+void finishSimulatorOptions(RenderRequest& r)
+{
+  if (!r.size.empty())
+  {
+    const auto x = r.size.find('x');
+    char* end = nullptr;
+    const long w = x == std::string::npos ? -1 : std::strtol(r.size.substr(0, x).c_str(), &end, 10);
+    const bool okW = x != std::string::npos && *end == '\0';
+    const long h = x == std::string::npos ? -1 : std::strtol(r.size.substr(x + 1).c_str(), &end, 10);
+    if (!okW || *end != '\0' || w < 16 || h < 16 || w > 8192 || h > 8192)
+      throw LensError("--size '" + r.size + "': expected WxH, 16 to 8192 pixels a side");
+    r.sim.width = static_cast<int>(w);
+    r.sim.height = static_cast<int>(h);
+  }
+  if (!r.eye.empty())
+  {
+    parseTriple(r.eye, "--eye", r.sim.eye);
+    r.sim.eyeGiven = true;
+  }
+  if (!r.look.empty())
+  {
+    parseTriple(r.look, "--look", r.sim.look);
+    r.sim.lookGiven = true;
+  }
+}
+
+std::string runRender(RenderRequest r, const std::string& commandLine)
+{
+  namespace fs = std::filesystem;
+  finishSimulatorOptions(r);
+  const auto t0 = std::chrono::steady_clock::now();
+  HeadlessDisplay display;
+  std::vector<std::string> warnings;
+  Simulator sim(r.sim, &warnings);
+  for (const auto& w : warnings)
+    std::cerr << "warning: " << w << "\n";
+  const SimulatorFrame& f = sim.renderFrame();
+  Views views(sim);
+  views.update();
+
+  // Everything is written into a staging folder, then moved into place.
+  const std::string staged = stagingFolderFor(r.out);
+  std::error_code ec;
+  fs::create_directories(staged, ec);
+  if (ec)
+    throw LensError(r.out + ": cannot create the output folder (" + ec.message() + ")");
+  try
+  {
+    const std::map<std::string, std::string> md = { { "Software", "lenssim " LENSSIM_VERSION },
+      { "ImageDescription", commandLine }, { "lenssim:command_line", commandLine },
+      { "lenssim:version", LENSSIM_VERSION } };
+    auto path = [&](const char* name) { return (fs::path(staged) / name).string(); };
+    writeImageFile(path("original.png"), f.originalSRGB, { "R", "G", "B" }, md);
+    writeColorImage(path("blurred.png"), f.blurred, md);
+    writeColorImage(path("blurred.exr"), f.blurred, md);
+    writeImageFile(path("depth.exr"), f.depth, { "Z" }, md);
+    writeImageFile(path("depth-bands.png"), views.snapshot(views.depthBands(), r.sim.width, r.sim.height),
+      { "R", "G", "B" }, md);
+    writeImageFile(path("psf-slices.png"), views.snapshot(views.psfSlices(), std::max(r.sim.width, 640),
+      std::max(r.sim.height * 2 / 3, 420)), { "R", "G", "B" }, md);
+
+    const auto grid = sim.blurFilter()->GetPixelPSFGrid();
+    Json s = Json::object();
+    s["tool"] = "lenssim";
+    s["version"] = LENSSIM_VERSION;
+    s["command_line"] = commandLine;
+    s["scene"] = { { "name", sim.sceneInfo().name }, { "description", sim.sceneInfo().description },
+      { "depth_range_m", { f.nearestM, f.farthestM } } };
+    double pos[3], fp[3];
+    sim.camera()->GetPosition(pos);
+    sim.camera()->GetFocalPoint(fp);
+    s["camera"] = { { "eye_m", { pos[0], pos[1], pos[2] } }, { "look_m", { fp[0], fp[1], fp[2] } },
+      { "fov_h_deg", r.sim.fovH }, { "size_px", { r.sim.width, r.sim.height } },
+      { "clipping_range_m", { f.clippingRange[0], f.clippingRange[1] } } };
+    s["lens"] = { { "spec", r.sim.lens }, { "name", sim.lens()->name }, { "description", sim.lens()->description },
+      { "grid", { sim.lens()->nh(), sim.lens()->nv(), sim.lens()->nd() } },
+      { "depth_axis", depthAxisName(sim.lens()->depthAxis) }, { "depths", sim.lens()->depths } };
+    Json planes = Json::array();
+    for (size_t p : f.stats.planesUsed)
+      planes.push_back(p);
+    s["blur"] = { { "method", blurMethodName(f.stats.method) }, { "mode", r.sim.mode },
+      { "psf_support_px", { grid->width, grid->height } }, { "psf_eps", r.sim.eps },
+      { "psf_scale", r.sim.psfScale }, { "nodes_used", f.stats.nodesUsed }, { "nodes_total", grid->nodeCount() },
+      { "planes_used", planes }, { "tiles", f.stats.tiles }, { "fft_size", f.stats.fftSize },
+      { "share_outside_angles", f.stats.clampedAngleShare }, { "share_outside_depths", f.stats.clampedDepthShare } };
+    if (f.stats.method == BlurMethod::LowRank)
+      s["blur"]["lowrank_error_bound"] = f.stats.lowRankErrorBound;
+    s["time_s"] = { { "render", f.renderSeconds }, { "capture", f.captureSeconds }, { "depth", f.depthSeconds },
+      { "blur", f.blurSeconds }, { "frame", f.totalSeconds } };
+    s["display"] = { { "private_xvfb", display.started() } };
+    {
+      std::ofstream out(path("summary.json"));
+      out << s.dump(2) << "\n";
+      if (!out)
+        throw LensError(r.out + "/summary.json: writing failed");
+    }
+    replaceFolder(staged, r.out);
+  }
+  catch (...)
+  {
+    fs::remove_all(staged, ec);
+    throw;
+  }
+  std::ostringstream line;
+  line << std::fixed << std::setprecision(3) << "render: wrote " << r.out << "/ (original, blurred, depth, depth-bands, "
+       << "psf-slices, summary.json): scene " << sim.sceneInfo().name << " through " << sim.lens()->name << ", "
+       << r.sim.width << "x" << r.sim.height << " at " << r.sim.fovH << " deg; depths " << f.nearestM << " to "
+       << f.farthestM << " m; " << blurMethodName(f.stats.method) << "/" << r.sim.mode << ", support "
+       << sim.blurFilter()->GetPixelPSFGrid()->width << " px" << "; frame " << f.totalSeconds << " s (render " << f.renderSeconds << ", capture "
+       << f.captureSeconds << ", depth " << f.depthSeconds << ", blur " << f.blurSeconds << "); total "
+       << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s";
+  return line.str();
+}
+
+void addRenderCommand(CLI::App& app, int& exitCode, const std::string& commandLine)
+{
+  auto r = std::make_shared<RenderRequest>();
+  CLI::App* cmd = app.add_subcommand("render",
+    "Render a scene headless through a lens and write original.png, blurred.png, blurred.exr (linear),\n"
+    "depth.exr (metres), depth-bands.png, psf-slices.png and summary.json into --out. Without an X display\n"
+    "lenssim starts a private Xvfb for the run.");
+  addSimulatorOptions(cmd, *r);
+  cmd->add_option("--out", r->out, "output folder (default ./lenssim-out; replaced whole)");
+  cmd->callback([r, &exitCode, commandLine]() {
+    std::cout << runRender(*r, commandLine) << "\n";
+    exitCode = 0;
+  });
+}
+} // namespace lenssim

@@ -1,0 +1,174 @@
+#include "Simulator.h"
+
+#include "ColorImage.h"
+#include "LensError.h"
+#include "LensSource.h"
+#include "vtkDepthDependentConvolution.h"
+#include "vtkZBufferToDistance.h"
+
+#include <vtkCamera.h>
+#include <vtkDataArray.h>
+#include <vtkImageData.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderer.h>
+#include <vtkWindowToImageFilter.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+namespace lenssim
+{
+namespace
+{
+double since(std::chrono::steady_clock::time_point t)
+{
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+// VTK image (bottom-up) to picture (top-down), components / scale.
+PlanarImage toPicture(vtkImageData* img, double scale)
+{
+  int dims[3];
+  img->GetDimensions(dims);
+  vtkDataArray* a = img->GetPointData()->GetScalars();
+  const int C = a->GetNumberOfComponents();
+  PlanarImage p(dims[0], dims[1], C);
+  for (int j = 0; j < dims[1]; ++j)
+    for (int i = 0; i < dims[0]; ++i)
+      for (int k = 0; k < C; ++k)
+        p.at(k, dims[1] - 1 - j, i) = static_cast<float>(a->GetComponent(static_cast<vtkIdType>(j) * dims[0] + i, k) * scale);
+  return p;
+}
+} // namespace
+
+struct Simulator::Pipeline
+{
+  vtkNew<vtkRenderWindow> window;
+  vtkNew<vtkRenderer> renderer;
+  vtkNew<vtkWindowToImageFilter> color;
+  vtkNew<vtkWindowToImageFilter> zbuffer;
+  vtkNew<vtkZBufferToDistance> distance;
+  vtkNew<vtkDepthDependentConvolution> blur;
+};
+
+Simulator::Simulator(const SimulatorOptions& o, std::vector<std::string>* warnings)
+  : mOptions(o), mP(std::make_unique<Pipeline>())
+{
+  if (o.width < 16 || o.height < 16 || o.width > 8192 || o.height > 8192)
+    throw LensError("--size " + std::to_string(o.width) + "x" + std::to_string(o.height) +
+      ": expected 16 to 8192 pixels a side");
+  if (!(o.fovH > 1 && o.fovH < 170))
+    throw LensError("--fov-h " + std::to_string(o.fovH) + ": expected 1 to 170 degrees");
+  mLens = std::make_shared<LensModel>(loadLens(o.lens, warnings));
+  Pipeline& P = *mP;
+  P.window->SetOffScreenRendering(o.offScreen ? 1 : 0);
+  P.window->SetSize(o.width, o.height);
+  P.window->SetMultiSamples(0); // the z-buffer must be the scene's own depth
+  P.window->AddRenderer(P.renderer);
+  mScene = buildScene(o.scene, P.renderer, P.window);
+  vtkCamera* cam = P.renderer->GetActiveCamera();
+  const double* eye = o.eyeGiven ? o.eye : mScene.eye;
+  const double* look = o.lookGiven ? o.look : mScene.look;
+  if (std::hypot(look[0] - eye[0], look[1] - eye[1], look[2] - eye[2]) < 1e-9)
+    throw LensError("--eye and --look are the same point");
+  cam->SetPosition(eye[0], eye[1], eye[2]);
+  cam->SetFocalPoint(look[0], look[1], look[2]);
+  cam->SetViewUp(0, 1, 0);
+  cam->SetUseHorizontalViewAngle(1);
+  cam->SetViewAngle(o.fovH);
+
+  P.color->SetInput(P.window);
+  P.color->SetInputBufferTypeToRGB();
+  P.color->ReadFrontBufferOff();
+  P.color->ShouldRerenderOff();
+  P.zbuffer->SetInput(P.window);
+  P.zbuffer->SetInputBufferTypeToZBuffer();
+  P.zbuffer->ReadFrontBufferOff();
+  P.zbuffer->ShouldRerenderOff();
+  P.distance->SetInputConnection(P.zbuffer->GetOutputPort());
+  P.distance->SetCamera(cam);
+  P.blur->SetColorInputConnection(P.color->GetOutputPort());
+  P.blur->SetDepthInputConnection(P.distance->GetOutputPort());
+  P.blur->SetLens(mLens);
+  P.blur->SetFieldOfViewH(o.fovH);
+  P.blur->SetMethod(static_cast<int>(parseBlurMethod(o.method)));
+  P.blur->SetMode(static_cast<int>(parseBlurMode(o.mode)));
+  P.blur->SetRank(o.rank);
+  P.blur->SetEnergyThreshold(o.eps);
+  P.blur->SetPSFScale(o.psfScale == "uniform" ? 1 : 0);
+  P.blur->OutputLinearFloatOn();
+}
+
+Simulator::~Simulator() = default;
+
+vtkRenderWindow* Simulator::sceneWindow() const
+{
+  return mP->window;
+}
+vtkRenderer* Simulator::sceneRenderer() const
+{
+  return mP->renderer;
+}
+vtkCamera* Simulator::camera() const
+{
+  return mP->renderer->GetActiveCamera();
+}
+vtkDepthDependentConvolution* Simulator::blurFilter() const
+{
+  return mP->blur;
+}
+
+const SimulatorFrame& Simulator::renderFrame()
+{
+  Pipeline& P = *mP;
+  const auto t0 = std::chrono::steady_clock::now();
+  // A clipping range tight around the scene: depth resolution falls as z^2.
+  P.renderer->ResetCameraClippingRange();
+  vtkCamera* cam = camera();
+  double range[2];
+  cam->GetClippingRange(range);
+  range[0] = std::max(range[0] * 0.98, 1e-3);
+  range[1] *= 1.02;
+  cam->SetClippingRange(range);
+  P.window->Render();
+  mFrame.renderSeconds = since(t0);
+  mFrame.clippingRange[0] = range[0];
+  mFrame.clippingRange[1] = range[1];
+
+  auto t1 = std::chrono::steady_clock::now();
+  P.color->Modified();
+  P.zbuffer->Modified();
+  P.color->Update();
+  P.zbuffer->Update();
+  mFrame.captureSeconds = since(t1);
+  t1 = std::chrono::steady_clock::now();
+  P.distance->Update();
+  mFrame.depthSeconds = since(t1);
+  t1 = std::chrono::steady_clock::now();
+  P.blur->Update();
+  mFrame.blurSeconds = since(t1);
+  mFrame.totalSeconds = since(t0);
+  mFrame.stats = P.blur->GetLastStats();
+
+  mFrame.originalSRGB = toPicture(P.color->GetOutput(), 1.0 / 255.0);
+  mFrame.original = mFrame.originalSRGB;
+  for (float& v : mFrame.original.data)
+    v = static_cast<float>(srgbToLinear(v));
+  mFrame.depth = toPicture(P.distance->GetOutput(), 1.0);
+  mFrame.blurred = toPicture(P.blur->GetOutput(), 1.0);
+  mFrame.nearestM = std::numeric_limits<double>::infinity();
+  mFrame.farthestM = 0;
+  for (float d : mFrame.depth.data)
+    if (std::isfinite(d))
+    {
+      mFrame.nearestM = std::min(mFrame.nearestM, static_cast<double>(d));
+      mFrame.farthestM = std::max(mFrame.farthestM, static_cast<double>(d));
+    }
+  if (!std::isfinite(mFrame.nearestM))
+    throw LensError("the scene has nothing visible from this viewpoint (check --eye and --look)");
+  return mFrame;
+}
+} // namespace lenssim

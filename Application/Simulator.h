@@ -1,0 +1,79 @@
+#pragma once
+// The simulator's VTK pipeline (paper figures 6 to 10): scene, its own render
+// window, colour (vtkWindowToImageFilter) and z-buffer, vtkZBufferToDistance,
+// the pixel PSFs and vtkDepthDependentConvolution. Each frame renders the
+// scene with a clipping range set tight around it, captures colour and depth
+// from the scene's own window, and blurs.
+#include "DepthDependentConvolution.h"
+#include "Scenes.h"
+
+#include <vtkSmartPointer.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+class vtkCamera;
+class vtkDepthDependentConvolution;
+class vtkRenderWindow;
+class vtkRenderer;
+class vtkWindowToImageFilter;
+class vtkZBufferToDistance;
+
+namespace lenssim
+{
+struct SimulatorOptions
+{
+  SceneOptions scene;
+  std::string lens = "builtin:progressive";
+  int width = 768, height = 768;
+  double fovH = 60;
+  bool eyeGiven = false, lookGiven = false;
+  double eye[3] = { 0, 0, 0 }, look[3] = { 0, 0, -1 };
+  std::string method = "auto", mode = "gather";
+  int rank = 8;
+  double eps = 1e-4;
+  std::string psfScale = "local";
+  bool offScreen = true;
+};
+
+struct SimulatorFrame
+{
+  PlanarImage originalSRGB;  // as rendered, 8-bit sRGB values / 255
+  PlanarImage original;      // linear light
+  PlanarImage depth;         // metres along each ray, inf = background
+  PlanarImage blurred;       // linear light
+  BlurStats stats;
+  double clippingRange[2] = { 0, 0 };
+  double renderSeconds = 0, captureSeconds = 0, depthSeconds = 0, blurSeconds = 0, totalSeconds = 0;
+  double nearestM = 0, farthestM = 0; // of the geometry in this frame (finite depths)
+};
+
+class Simulator
+{
+public:
+  Simulator(const SimulatorOptions& options, std::vector<std::string>* warnings);
+  ~Simulator();
+
+  // Renders, captures and blurs one frame with the current camera.
+  const SimulatorFrame& renderFrame();
+  const SimulatorFrame& lastFrame() const { return mFrame; }
+
+  vtkRenderWindow* sceneWindow() const;
+  vtkRenderer* sceneRenderer() const;
+  vtkCamera* camera() const;
+  vtkDepthDependentConvolution* blurFilter() const;
+  std::shared_ptr<const LensModel> lens() const { return mLens; }
+  const SceneInfo& sceneInfo() const { return mScene; }
+  const SimulatorOptions& options() const { return mOptions; }
+  DisplayGeometry display() const { return { mOptions.width, mOptions.height, mOptions.fovH }; }
+
+private:
+  SimulatorOptions mOptions;
+  std::shared_ptr<LensModel> mLens;
+  SceneInfo mScene;
+  SimulatorFrame mFrame;
+  struct Pipeline;
+  std::unique_ptr<Pipeline> mP;
+};
+} // namespace lenssim

@@ -1,0 +1,62 @@
+#pragma once
+// The simulator's four views (paper figures 6 to 10): original, blurred,
+// depth-band map (figure 9 generalised, with a legend naming the planes) and
+// PSF slices (the grid's PSFs at one depth plane laid out by angle, a slice
+// through the angle-depth volume by vtkImageReslice, and the interpolated
+// PSF at a picked pixel). Each view is a vtkRenderer: the window of
+// `lenssim view` shows all four in viewports, `lenssim render` renders each
+// alone to a PNG.
+#include "Simulator.h"
+
+#include <vtkSmartPointer.h>
+
+#include <string>
+
+class vtkImageActor;
+class vtkImageData;
+class vtkLegendBoxActor;
+class vtkRenderer;
+class vtkTextActor;
+
+namespace lenssim
+{
+// A picture (top-down) as a VTK unsigned char RGB image (bottom-up); linear
+// pictures are sRGB-encoded, `encoded` ones taken as they are.
+vtkSmartPointer<vtkImageData> pictureToVTK(const PlanarImage& picture, bool encoded);
+// The depth-band picture: one colour per band of the lens's depth planes.
+PlanarImage depthBandPicture(const PlanarImage& depth, const LensModel& lens);
+// Legend lines, nearest band first.
+std::vector<std::string> depthBandLabels(const LensModel& lens);
+
+class Views
+{
+public:
+  explicit Views(Simulator& simulator);
+  ~Views();
+
+  // Refreshes every view from the simulator's last frame.
+  void update();
+  vtkRenderer* original() const;
+  vtkRenderer* blurred() const;
+  vtkRenderer* depthBands() const;
+  vtkRenderer* psfSlices() const;
+
+  // The depth plane shown in the PSF view, and the pixel whose
+  // interpolated PSF it shows (picture coordinates).
+  void setPlane(int plane);
+  int plane() const { return mPlane; }
+  void setPickedPixel(int col, int row);
+  void setStatusText(const std::string& text);
+
+  // Renders one view alone, offscreen, into a picture (8-bit sRGB / 255).
+  PlanarImage snapshot(vtkRenderer* view, int width, int height);
+
+private:
+  void updatePSFView();
+  Simulator& mSim;
+  int mPlane = 0;
+  int mPickCol = -1, mPickRow = -1;
+  struct Parts;
+  std::unique_ptr<Parts> mParts;
+};
+} // namespace lenssim

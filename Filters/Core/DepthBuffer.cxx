@@ -1,0 +1,75 @@
+#include "DepthBuffer.h"
+
+#include "LensError.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace lenssim
+{
+double zBufferToViewZ(double d, const ClippingRange& c, bool parallel)
+{
+  if (d >= 1.0)
+    return std::numeric_limits<double>::infinity();
+  if (parallel)
+    return c.nearM + d * (c.farM - c.nearM);
+  return c.nearM * c.farM / (c.farM - d * (c.farM - c.nearM));
+}
+
+PlanarImage zBufferToDistance(
+  const PlanarImage& zb, const DisplayGeometry& display, const ClippingRange& clip, bool parallel)
+{
+  if (!(clip.nearM > 0 && clip.farM > clip.nearM && std::isfinite(clip.farM)))
+    throw LensError("clipping range (" + std::to_string(clip.nearM) + ", " + std::to_string(clip.farM) +
+      ") m: expected 0 < near < far");
+  PlanarImage out(zb.width, zb.height, 1);
+  for (int r = 0; r < zb.height; ++r)
+  {
+    const double yt = display.yTangent(r);
+    for (int c = 0; c < zb.width; ++c)
+    {
+      const double xt = display.xTangent(c);
+      const double z = zBufferToViewZ(zb.at(0, r, c), clip, parallel);
+      out.at(0, r, c) = static_cast<float>(parallel ? z : z * std::sqrt(1 + xt * xt + yt * yt));
+    }
+  }
+  return out;
+}
+
+int depthBand(double distanceM, const std::vector<double>& depths, bool vergenceAxis)
+{
+  // In distance order: planes sorted by distance, near to far.
+  std::vector<double> planes;
+  for (double d : depths)
+    planes.push_back(vergenceAxis ? (d > 0 ? 1.0 / d : std::numeric_limits<double>::infinity()) : d);
+  std::sort(planes.begin(), planes.end());
+  return static_cast<int>(std::upper_bound(planes.begin(), planes.end(), distanceM) - planes.begin()) -
+    (distanceM >= planes.back() && std::isinf(planes.back()) ? 1 : 0);
+}
+
+void depthBandColor(int band, int bands, double rgb[3])
+{
+  if (band <= 0)
+  {
+    rgb[0] = 0.15;
+    rgb[1] = 0.3;
+    rgb[2] = 1.0; // nearer than the nearest plane: blue
+    return;
+  }
+  if (band >= bands - 1)
+  {
+    rgb[0] = 1.0;
+    rgb[1] = 0.15;
+    rgb[2] = 0.1; // beyond the farthest: red
+    return;
+  }
+  // Between planes: hues from cyan through green to yellow, alternating
+  // light and dark so that neighbouring bands stay apart.
+  const double t = bands > 3 ? (band - 1.0) / (bands - 3.0) : 0.5;
+  const double shade = (band % 2) ? 1.0 : 0.62;
+  rgb[0] = shade * (0.05 + 0.9 * t);
+  rgb[1] = shade * 0.9;
+  rgb[2] = shade * (0.85 - 0.8 * t);
+}
+} // namespace lenssim
