@@ -3,6 +3,7 @@ add_library(LensSimApp STATIC
   CommandInfo.cxx
   CommandMakeLens.cxx
   CommandRender.cxx
+  CommandView.cxx
   HeadlessDisplay.cxx
   Scenes.cxx
   Simulator.cxx

@@ -11,6 +11,7 @@
 
 #include <vtkCamera.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -109,7 +110,31 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
   Simulator sim(r.sim, &warnings);
   for (const auto& w : warnings)
     std::cerr << "warning: " << w << "\n";
-  const SimulatorFrame& f = sim.renderFrame();
+  // A pan of `frames` frames (the last one is written) measures the
+  // interactive frame rate: the first frame pays for shader compilation and
+  // the PSF spectra, the others are what an interactive session sees.
+  if (r.frames < 1 || r.frames > 100000)
+    throw LensError("--frames " + std::to_string(r.frames) + ": expected 1 to 100000");
+  std::vector<double> tRender, tCapture, tDepth, tBlur, tFrame;
+  for (int i = 0; i < r.frames; ++i)
+  {
+    if (i > 0)
+      sim.camera()->Yaw(i % 40 < 20 ? 0.25 : -0.25);
+    const SimulatorFrame& fr = sim.renderFrame();
+    if (i > 0 || r.frames == 1)
+    {
+      tRender.push_back(fr.renderSeconds);
+      tCapture.push_back(fr.captureSeconds);
+      tDepth.push_back(fr.depthSeconds);
+      tBlur.push_back(fr.blurSeconds);
+      tFrame.push_back(fr.totalSeconds);
+    }
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  const SimulatorFrame& f = sim.lastFrame();
   Views views(sim);
   views.update();
 
@@ -160,8 +185,9 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
       { "share_outside_angles", f.stats.clampedAngleShare }, { "share_outside_depths", f.stats.clampedDepthShare } };
     if (f.stats.method == BlurMethod::LowRank)
       s["blur"]["lowrank_error_bound"] = f.stats.lowRankErrorBound;
-    s["time_s"] = { { "render", f.renderSeconds }, { "capture", f.captureSeconds }, { "depth", f.depthSeconds },
-      { "blur", f.blurSeconds }, { "frame", f.totalSeconds } };
+    s["time_s"] = { { "render", median(tRender) }, { "capture", median(tCapture) }, { "depth", median(tDepth) },
+      { "blur", median(tBlur) }, { "frame", median(tFrame) }, { "frames_timed", tFrame.size() },
+      { "statistic", r.frames > 1 ? "median over the frames after the first" : "the only frame" } };
     s["display"] = { { "private_xvfb", display.started() } };
     {
       std::ofstream out(path("summary.json"));
@@ -181,8 +207,9 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
        << "psf-slices, summary.json): scene " << sim.sceneInfo().name << " through " << sim.lens()->name << ", "
        << r.sim.width << "x" << r.sim.height << " at " << r.sim.fovH << " deg; depths " << f.nearestM << " to "
        << f.farthestM << " m; " << blurMethodName(f.stats.method) << "/" << r.sim.mode << ", support "
-       << sim.blurFilter()->GetPixelPSFGrid()->width << " px" << "; frame " << f.totalSeconds << " s (render " << f.renderSeconds << ", capture "
-       << f.captureSeconds << ", depth " << f.depthSeconds << ", blur " << f.blurSeconds << "); total "
+       << sim.blurFilter()->GetPixelPSFGrid()->width << " px" << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "
+       << median(tRender) << ", capture " << median(tCapture) << ", depth " << median(tDepth) << ", blur "
+       << median(tBlur) << "); total "
        << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s";
   return line.str();
 }
@@ -196,6 +223,8 @@ void addRenderCommand(CLI::App& app, int& exitCode, const std::string& commandLi
     "lenssim starts a private Xvfb for the run.");
   addSimulatorOptions(cmd, *r);
   cmd->add_option("--out", r->out, "output folder (default ./lenssim-out; replaced whole)");
+  cmd->add_option("--frames", r->frames,
+    "render a camera pan of N frames and report median stage times (the frame rate); the last is written");
   cmd->callback([r, &exitCode, commandLine]() {
     std::cout << runRender(*r, commandLine) << "\n";
     exitCode = 0;

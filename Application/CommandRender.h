@@ -12,6 +12,7 @@ struct RenderRequest
   SimulatorOptions sim;
   std::string out = "lenssim-out";
   std::string eye, look, size;
+  int frames = 1; // more: a camera pan of that many frames, median stage times reported
 };
 
 // Options shared by render and view (scene, lens, size, camera, method).

@@ -4,6 +4,7 @@
 #include "CommandInfo.h"
 #include "CommandMakeLens.h"
 #include "CommandRender.h"
+#include "CommandView.h"
 #include "LensError.h"
 #include "LensSimVersion.h"
 
@@ -16,7 +17,7 @@ int main(int argc, char** argv)
   CLI::App app{ "lenssim " LENSSIM_VERSION
                 " - how a scene looks through a spectacle lens (PSF-grid lens models, "
                 "depth-dependent blur).\nLENS is builtin:NAME, or the path of a lens.json or of "
-                "the folder that holds it.\nBuilt-in lenses: builtin:progressive (default), builtin:paper, builtin:single-vision, builtin:eye." };
+                "the folder that holds it.\nBuilt-in lenses: builtin:progressive (default), builtin:paper, builtin:single-vision, builtin:eye.\nWithout a subcommand, lenssim renders the built-in optometry scene through builtin:progressive into ./lenssim-out/." };
   app.set_version_flag("--version", "lenssim " LENSSIM_VERSION);
   app.require_subcommand(0, 1);
   int exitCode = 0;
@@ -28,6 +29,7 @@ int main(int argc, char** argv)
   lenssim::addInfoCommand(app, exitCode);
   lenssim::addMakeLensCommand(app, exitCode);
   lenssim::addRenderCommand(app, exitCode, commandLine);
+  lenssim::addViewCommand(app, exitCode, commandLine);
   try
   {
     app.parse(argc, argv);
@@ -61,8 +63,18 @@ int main(int argc, char** argv)
   }
   if (app.get_subcommands().empty())
   {
-    // No job given: say what there is to do.
-    std::cout << app.help();
+    // The main job: the built-in default scene through the built-in default
+    // lens, into ./lenssim-out/.
+    try
+    {
+      std::cout << lenssim::runRender(lenssim::RenderRequest{}, commandLine) << "\n";
+      std::cout << "lenssim: see lenssim-out/ (and `lenssim --help` for everything else)\n";
+    }
+    catch (const lenssim::LensError& e)
+    {
+      std::cerr << "lenssim: error: " << e.what() << "\n";
+      return 1;
+    }
     return 0;
   }
   return exitCode;
