@@ -8,13 +8,15 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 PACKAGES=(cmake g++ make pkg-config libvtk9-dev libopenimageio-dev libglm-dev libfftw3-dev libeigen3-dev
-  nlohmann-json3-dev libcli11-dev libtbb-dev libgtest-dev libbenchmark-dev xvfb xauth)
+  nlohmann-json3-dev libcli11-dev libtbb-dev libgtest-dev libbenchmark-dev libx11-dev xvfb xauth)
+# Only the test suite needs these (real models to import).
+TEST_PACKAGES=(assimp-testmodels)
 BUILD_DIR=${LENSSIM_BUILD_DIR:-build}
 JOBS=${LENSSIM_JOBS:-$(nproc)}
 
 install_missing() {
   local missing=()
-  for p in "${PACKAGES[@]}"; do
+  for p in "$@"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   if [ ${#missing[@]} -gt 0 ]; then
@@ -27,30 +29,32 @@ install_missing() {
 }
 
 build() {
-  install_missing
   cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
   cmake --build "$BUILD_DIR" -j "$JOBS"
 }
 
 case "${1:-run}" in
   build)
+    install_missing "${PACKAGES[@]}"
     build
     ;;
   run)
+    install_missing "${PACKAGES[@]}"
     build
     shift || true
-    # The main job: the built-in default lens, until rendering lands a sample
-    # lens from Data/ (the command stays the same).
-    "$BUILD_DIR/Application/lenssim" info Data/Lenses/paper --display 1024 --fov-h 40 "$@"
+    # The main job: the built-in optometry scene through the built-in
+    # progressive lens, into ./lenssim-out/ (a private Xvfb if no display).
+    "$BUILD_DIR/Application/lenssim" "$@"
     ;;
   test)
+    install_missing "${PACKAGES[@]}" "${TEST_PACKAGES[@]}"
     build
     log="$BUILD_DIR/ctest-output.log"
     # Render tests need an X display; CI has none, so the suite runs under a
     # private Xvfb. A test that still skipped (exit 125) fails the run.
     set +e
     if [ -z "${DISPLAY:-}" ] && command -v xvfb-run >/dev/null; then
-      xvfb-run -a -s "-screen 0 1280x1024x24" ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" 2>&1 | tee "$log"
+      xvfb-run -a -s "-screen 0 1600x1200x24" ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" 2>&1 | tee "$log"
     else
       ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" 2>&1 | tee "$log"
     fi

@@ -10,7 +10,9 @@
 #include <vtkGLTFImporter.h>
 #include <vtkImageData.h>
 #include <vtkLinearExtrusionFilter.h>
+#include <vtkMapper.h>
 #include <vtkMath.h>
+#include <vtkMatrix4x4.h>
 #include <vtkNew.h>
 #include <vtkOBJImporter.h>
 #include <vtkPLYReader.h>
@@ -258,6 +260,32 @@ void buildCubes(vtkRenderer* ren, SceneInfo& info)
   ren->AddActor(planeActor(o, p1, p2, checkerTexture(2, fa, fb), 12));
 }
 
+// Smallest distance of any vertex from the origin (the default eye), with
+// every actor's transform applied.
+double nearestVertexDistance(vtkRenderer* ren)
+{
+  double best = std::numeric_limits<double>::infinity();
+  vtkActorCollection* actors = ren->GetActors();
+  actors->InitTraversal();
+  for (vtkActor* a = actors->GetNextActor(); a; a = actors->GetNextActor())
+  {
+    auto* pd = a->GetMapper() ? vtkPolyData::SafeDownCast(a->GetMapper()->GetInputAsDataSet()) : nullptr;
+    if (!pd || !pd->GetPoints())
+      continue;
+    vtkNew<vtkMatrix4x4> m;
+    a->GetMatrix(m);
+    for (vtkIdType i = 0; i < pd->GetNumberOfPoints(); ++i)
+    {
+      double p[4] = { 0, 0, 0, 1 };
+      pd->GetPoint(i, p);
+      double q[4];
+      m->MultiplyPoint(p, q);
+      best = std::min(best, std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]));
+    }
+  }
+  return best;
+}
+
 std::string lower(std::string s)
 {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char ch) { return std::tolower(ch); });
@@ -285,7 +313,8 @@ void importFile(const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* win, S
       const fs::path mtl = fs::path(path).replace_extension(".mtl");
       if (fs::exists(mtl, ec))
         obj->SetFileNameMTL(mtl.string().c_str());
-      obj->SetTexturePath(fs::path(path).parent_path().string().c_str());
+      // A trailing separator: vtkOBJImporter appends texture names to it.
+      obj->SetTexturePath((fs::absolute(path).parent_path().string() + "/").c_str());
       importer = obj;
     }
     else if (ext == ".3ds")
@@ -303,7 +332,14 @@ void importFile(const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* win, S
     }
     importer->SetRenderWindow(win);
     // The importer fills the window's first renderer: ours.
-    importer->Update();
+    try
+    {
+      importer->Update();
+    }
+    catch (const std::exception& e)
+    {
+      throw LensError("--scene " + path + ": the importer failed (" + e.what() + ")");
+    }
     // Importers may add lights and cameras of their own; lenssim sets the camera.
   }
   else
@@ -373,15 +409,38 @@ void importFile(const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* win, S
     t->RotateX(180);
   else if (o.up != "y")
     throw LensError("--up '" + o.up + "': expected x, y, z, -x, -y or -z");
+  // Importers place the parts of a model with each actor's own matrix (glTF
+  // nodes): keep it, and apply units, up axis and placement after it.
   vtkActorCollection* actors = ren->GetActors();
   actors->InitTraversal();
   for (vtkActor* a = actors->GetNextActor(); a; a = actors->GetNextActor())
-    a->SetUserTransform(t);
+  {
+    vtkNew<vtkTransform> each;
+    each->PostMultiply();
+    if (vtkMatrix4x4* own = a->GetUserMatrix())
+    {
+      vtkNew<vtkMatrix4x4> copy;
+      copy->DeepCopy(own);
+      each->Concatenate(copy);
+    }
+    each->Concatenate(t);
+    a->SetUserTransform(each);
+  }
   double b[6];
   ren->ComputeVisiblePropBounds(b);
   if (!vtkMath::AreBoundsInitialized(b))
     throw LensError("--scene " + path + ": nothing visible");
   t->Translate(-(b[0] + b[1]) / 2, -(b[2] + b[3]) / 2, -o.distanceM - b[5]);
+  // The bounding box's front face is nearer than the model's nearest point
+  // unless the model is a box: move it until its nearest vertex is at the
+  // distance asked (a few steps converge: the shift acts along the view axis).
+  for (int step = 0; step < 6; ++step)
+  {
+    const double nearest = nearestVertexDistance(ren);
+    if (!std::isfinite(nearest) || std::abs(nearest - o.distanceM) < 1e-4 * o.distanceM)
+      break;
+    t->Translate(0, 0, nearest - o.distanceM);
+  }
   info.look[0] = 0;
   info.look[1] = 0;
   info.look[2] = -o.distanceM - (b[5] - b[4]) / 2;

@@ -12,7 +12,6 @@ function(lenssim_cli_test name rc regex)
 endfunction()
 
 lenssim_cli_test(help 0 "info.*make-lens" --help)
-lenssim_cli_test(no-subcommand-help 0 "Subcommands" )
 lenssim_cli_test(version 0 "lenssim [0-9]+\\.[0-9]+\\.[0-9]+" --version)
 lenssim_cli_test(unknown-subcommand 2 "" frobnicate)
 lenssim_cli_test(info-help 0 "--display.*--fov-h.*--psf-eps.*--psf-scale" info --help)
@@ -66,3 +65,49 @@ lenssim_cli_test(apply-color-as-depth 1 "depth map has one channel" apply --lens
 lenssim_cli_test(apply-bad-fov 2 "fov-h" apply --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 200 --out x.exr)
 lenssim_cli_test(apply-missing-color 2 "File does not exist" apply --color nope.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out x.exr)
 lenssim_cli_test(apply-overwrite-input 1 "never overwrites its inputs" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out ${IMG}/testcard.png)
+
+# Tests that render (VTK regression tests against Testing/Data/Baseline/):
+# skipped (125) without an X display.
+find_package(X11 REQUIRED)
+foreach(name TestViews)
+  add_executable(${name} ${name}.cxx ${PROJECT_SOURCE_DIR}/Testing/RenderTestMain.cxx)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
+  target_link_libraries(${name} PRIVATE LensSimApp GTest::gtest X11::X11 VTK::IOImage VTK::ImagingCore)
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "display" SKIP_RETURN_CODE 125
+    ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
+endforeach()
+
+# render and view through the executable (they start a private Xvfb where no
+# display is reachable; the view test gives it none on purpose).
+lenssim_cli_test(render-help 0 "--scene.*--lens.*--size.*--eye.*--look.*--out" render --help)
+lenssim_cli_test(view-help 0 "shift\\+click" view --help)
+lenssim_cli_test(render-cubes 0 "scene cubes through paper.*depths 0\\.[0-9]+ to [0-9.]+ m" render --scene builtin:cubes --lens builtin:paper --size 128x96 --out render-cubes)
+lenssim_cli_test(render-unknown-scene 1 "no built-in scene of that name \\(built-in scenes: optometry, cubes\\)" render --scene builtin:moon --out x)
+lenssim_cli_test(render-missing-file 1 "no such file" render --scene /nonexistent.obj --out x)
+lenssim_cli_test(render-bad-size 1 "--size '10x10'" render --size 10x10 --out x)
+lenssim_cli_test(render-bad-eye 1 "--eye '1,2'" render --eye 1,2 --out x)
+lenssim_cli_test(render-nothing-visible 1 "nothing visible" render --scene builtin:cubes --look 0,0,1 --size 64x64 --out x)
+add_test(NAME cli.view-without-display
+  COMMAND ${CMAKE_COMMAND} -E env DISPLAY=:98765 ${CMAKE_COMMAND} "-DCMD=${LENSSIM};view" -DEXPECT_RC=1
+          "-DEXPECT_REGEX=no X display reachable" -P ${EXPECT})
+add_test(NAME cli.view-screenshot
+  COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};view;--size;128x128;--frames;2;--screenshot;view.png" -DEXPECT_RC=0
+          "-DEXPECT_REGEX=saved view.png after 2 frame" -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
+add_test(NAME cli.default-job
+  COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM}" -DEXPECT_RC=0 "-DEXPECT_REGEX=scene optometry through progressive"
+          -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
+set_tests_properties(cli.view-without-display cli.view-screenshot cli.default-job PROPERTIES LABELS "cli"
+  ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
+
+# Imported real models (Debian's assimp-testmodels; bootstrap.sh installs it).
+set(ASSIMP /usr/share/assimp/models)
+foreach(entry "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb|mm" "OBJ/WusonOBJ.obj|m" "PLY/Wuson.ply|m"
+              "STL/Spider_binary.stl|cm" "3DS/fels.3ds|m")
+  string(REPLACE "|" ";" parts "${entry}")
+  list(GET parts 0 model)
+  list(GET parts 1 units)
+  get_filename_component(short ${model} NAME_WE)
+  # The nearest vertex is placed at 1 m; a face can come a little nearer.
+  lenssim_cli_test(import-${short} 0 "render: wrote.*depths (0\\.9[7-9]|1\\.0[0-2])[0-9]* to [0-9.]+ m" render --scene ${ASSIMP}/${model}
+    --units ${units} --size 128x128 --out import-${short})
+endforeach()

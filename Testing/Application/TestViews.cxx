@@ -1,0 +1,102 @@
+// VTK regression tests of the four views on the built-in scenes, against
+// baselines in Testing/Data/Baseline/ (see BaselineCompare.h).
+#include "BaselineCompare.h"
+#include "ColorImage.h"
+#include "LensSource.h"
+#include "Views.h"
+#include "vtkDepthDependentConvolution.h"
+
+#include <vtkImageData.h>
+
+#include <gtest/gtest.h>
+
+using namespace lenssim;
+
+namespace
+{
+void checkScene(const std::string& scene, const std::string& lens)
+{
+  SimulatorOptions o;
+  o.scene.scene = "builtin:" + scene;
+  o.lens = "builtin:" + lens;
+  o.width = o.height = 256;
+  Simulator sim(o, nullptr);
+  const SimulatorFrame& f = sim.renderFrame();
+  EXPECT_GT(f.farthestM, f.nearestM);
+  Views views(sim);
+  views.update();
+  const std::string base = "view-" + scene + "-" + lens + "-";
+  EXPECT_EQ(test::compareWithBaseline(views.snapshot(views.original(), 256, 256), base + "original"), "");
+  EXPECT_EQ(test::compareWithBaseline(views.snapshot(views.blurred(), 256, 256), base + "blurred"), "");
+  EXPECT_EQ(test::compareWithBaseline(views.snapshot(views.depthBands(), 256, 256), base + "depth-bands"), "");
+  EXPECT_EQ(test::compareWithBaseline(views.snapshot(views.psfSlices(), 480, 320), base + "psf-slices"), "");
+}
+} // namespace
+
+TEST(Views, OptometryThroughTheProgressiveLens)
+{
+  checkScene("optometry", "progressive");
+}
+
+TEST(Views, CubesThroughThePaperLens)
+{
+  checkScene("cubes", "paper");
+}
+
+TEST(Views, BlurredDiffersFromOriginalWhereTheLensBlurs)
+{
+  SimulatorOptions o;
+  o.scene.scene = "builtin:cubes";
+  o.lens = "builtin:paper";
+  o.width = o.height = 128;
+  Simulator sim(o, nullptr);
+  const SimulatorFrame& f = sim.renderFrame();
+  // The far cube (5 m, right of centre) is blurred by 5 D; the near one (1 m)
+  // is seen with perfect vision.
+  double farDiff = 0, nearDiff = 0;
+  int farN = 0, nearN = 0;
+  for (int r = 0; r < 128; ++r)
+    for (int c = 0; c < 128; ++c)
+    {
+      const double d = f.depth.at(0, r, c);
+      const double diff = std::abs(f.blurred.at(1, r, c) - f.original.at(1, r, c));
+      if (d > 4.0 && d < 7.0)
+        farDiff += diff, ++farN;
+      else if (d < 1.2)
+        nearDiff += diff, ++nearN;
+    }
+  ASSERT_GT(farN, 100);
+  ASSERT_GT(nearN, 100);
+  EXPECT_GT(farDiff / farN, 5 * nearDiff / nearN);
+}
+
+// A filter test that needs no rendering, against a baseline too: the test
+// card through the paper lens.
+TEST(FilterBaselines, TestCardThroughThePaperLens)
+{
+  const PlanarImage color = readColorImage(std::string(LENSSIM_SOURCE_DIR) + "/Data/Images/testcard.png");
+  const PlanarImage depth = readDepthImage(std::string(LENSSIM_SOURCE_DIR) + "/Data/Images/testcard-depth.exr");
+  auto toVTKFloat = [](const PlanarImage& p) {
+    vtkNew<vtkImageData> img;
+    img->SetDimensions(p.width, p.height, 1);
+    img->AllocateScalars(VTK_FLOAT, p.channels);
+    for (int j = 0; j < p.height; ++j)
+      for (int i = 0; i < p.width; ++i)
+        for (int k = 0; k < p.channels; ++k)
+          img->SetScalarComponentFromFloat(i, j, 0, k, p.at(k, p.height - 1 - j, i));
+    return vtkSmartPointer<vtkImageData>(img);
+  };
+  vtkNew<vtkDepthDependentConvolution> f;
+  f->SetColorInputData(toVTKFloat(color));
+  f->SetDepthInputData(toVTKFloat(depth));
+  f->SetLens(std::make_shared<LensModel>(loadLens("builtin:paper", nullptr)));
+  f->SetFieldOfViewH(20);
+  f->Update();
+  vtkImageData* out = f->GetOutput();
+  PlanarImage picture(color.width, color.height, 3);
+  for (int j = 0; j < color.height; ++j)
+    for (int i = 0; i < color.width; ++i)
+      for (int k = 0; k < 3; ++k)
+        picture.at(k, color.height - 1 - j, i) = static_cast<float>(linearToSrgb(out->GetScalarComponentAsFloat(i, j, 0, k)));
+  EXPECT_EQ(test::compareWithBaseline(picture, "filter-testcard-paper"), "");
+}

@@ -1,0 +1,25 @@
+// main() of tests that render: Debian's VTK renders through GLX, so they need
+// an X display. Without one they exit 125, which CTest reports as skipped
+// (SKIP_RETURN_CODE); .ci/run runs the suite under Xvfb and fails on skips.
+#include <gtest/gtest.h>
+// After gtest: Xlib defines macros (None, Bool) that clash with it.
+#include <X11/Xlib.h>
+
+#include <cstdlib>
+#include <cstdio>
+
+int main(int argc, char** argv)
+{
+  ::testing::InitGoogleTest(&argc, argv);
+  if (::testing::GTEST_FLAG(list_tests))
+    return RUN_ALL_TESTS();
+  const char* display = std::getenv("DISPLAY");
+  Display* d = display ? XOpenDisplay(display) : nullptr;
+  if (!d)
+  {
+    std::printf("no X display reachable: render test skipped\n");
+    return 125;
+  }
+  XCloseDisplay(d);
+  return RUN_ALL_TESTS();
+}
