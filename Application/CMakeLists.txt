@@ -5,6 +5,7 @@ add_library(LensSimApp STATIC
   CommandRender.cxx
   CommandView.cxx
   HeadlessDisplay.cxx
+  PowerMaps.cxx
   Scenes.cxx
   Simulator.cxx
   Views.cxx

@@ -3,6 +3,7 @@
 #include "LensError.h"
 #include "LensGenerator.h"
 #include "LensManifest.h"
+#include "PowerMaps.h"
 #include "Progress.h"
 
 #include <chrono>
@@ -102,7 +103,7 @@ LensGeneratorOptions toOptions(const MakeLensCli& c, CLI::App& cmd)
 }
 } // namespace
 
-void addMakeLensCommand(CLI::App& app, int& exitCode)
+void addMakeLensCommand(CLI::App& app, int& exitCode, const std::string& commandLine)
 {
   auto c = std::make_shared<MakeLensCli>();
   CLI::App* cmd = app.add_subcommand("make-lens",
@@ -171,7 +172,9 @@ void addMakeLensCommand(CLI::App& app, int& exitCode)
        "reference point): build the grid of a measured lens instead of a preset")
     ->check(CLI::ExistingFile)
     ->group(g);
-  cmd->callback([c, cmd, &exitCode]() {
+  cmd->add_option("--maps", c->maps,
+    "also write maps of mean add power and cylinder across the lens (iso-lines every 0.5 D) as PNG into DIR");
+  cmd->callback([c, cmd, &exitCode, commandLine]() {
     if (c->preset.empty() && c->powerMap.empty())
       throw LensError("make-lens needs a PRESET (paper, single-vision, progressive, eye) or --power-map FILE");
     LensGeneratorOptions o = toOptions(*c, *cmd);
@@ -190,6 +193,8 @@ void addMakeLensCommand(CLI::App& app, int& exitCode)
               << lens.nd() << " nodes, PSFs " << lens.psfs.back().width << " x " << lens.psfs.back().height
               << " at " << *lens.psfPitchArcmin << " arcmin, " << lens.channels() << " channel(s), in " << s
               << " s\n";
+    if (!c->maps.empty())
+      std::cout << writePowerMaps(o, c->maps, commandLine) << "\n";
     exitCode = 0;
   });
 }

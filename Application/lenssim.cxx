@@ -27,7 +27,7 @@ int main(int argc, char** argv)
     commandLine += (i ? " " : "") + std::string(argv[i]);
   lenssim::addApplyCommand(app, exitCode, commandLine);
   lenssim::addInfoCommand(app, exitCode);
-  lenssim::addMakeLensCommand(app, exitCode);
+  lenssim::addMakeLensCommand(app, exitCode, commandLine);
   lenssim::addRenderCommand(app, exitCode, commandLine);
   lenssim::addViewCommand(app, exitCode, commandLine);
   try

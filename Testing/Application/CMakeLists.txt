@@ -111,3 +111,5 @@ foreach(entry "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb|mm" "OBJ/Wu
   lenssim_cli_test(import-${short} 0 "render: wrote.*depths (0\\.9[7-9]|1\\.0[0-2])[0-9]* to [0-9.]+ m" render --scene ${ASSIMP}/${model}
     --units ${units} --size 128x128 --out import-${short})
 endforeach()
+lenssim_cli_test(make-lens-maps 0 "mean-add.png, cylinder.png.*max add 2 D" make-lens progressive --h-angles 0 --v-angles 0 --depths 0 --out maps-lens --maps maps)
+lenssim_cli_test(make-lens-maps-eye 1 "has no spectacle lens design to map" make-lens eye --out eye-maps-lens --maps eye-maps)

@@ -2,3 +2,5 @@
 find_package(benchmark REQUIRED)
 add_executable(BenchConvolution BenchConvolution.cxx)
 target_link_libraries(BenchConvolution PRIVATE LensSimApp benchmark::benchmark)
+add_executable(BenchLensGenerator BenchLensGenerator.cxx)
+target_link_libraries(BenchLensGenerator PRIVATE LensSimCore benchmark::benchmark)

@@ -1,0 +1,175 @@
+#include "PowerMaps.h"
+
+#include "AtomicFile.h"
+#include "HeadlessDisplay.h"
+#include "ImageFile.h"
+#include "LensError.h"
+#include "LensSimVersion.h"
+
+#include <vtkActor.h>
+#include <vtkCamera.h>
+#include <vtkContourFilter.h>
+#include <vtkDoubleArray.h>
+#include <vtkImageActor.h>
+#include <vtkImageData.h>
+#include <vtkImageMapToColors.h>
+#include <vtkImageMapper3D.h>
+#include <vtkLookupTable.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkPolyDataMapper.h>
+#include <vtkProperty.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderer.h>
+#include <vtkScalarBarActor.h>
+#include <vtkTextActor.h>
+#include <vtkTextProperty.h>
+#include <vtkWindowToImageFilter.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace lenssim
+{
+namespace
+{
+// One map rendered to a picture: the field, its colour map, iso-lines every
+// 0.5 D, a legend and a title. Image x, y are lens millimetres (wearer's view).
+PlanarImage renderMap(vtkImageData* field, double maxValue, const std::string& title)
+{
+  vtkNew<vtkLookupTable> lut;
+  lut->SetRange(0, std::max(0.5, maxValue));
+  lut->SetHueRange(0.66, 0.0);
+  lut->Build();
+  vtkNew<vtkImageMapToColors> colors;
+  colors->SetInputData(field);
+  colors->SetLookupTable(lut);
+  vtkNew<vtkImageActor> image;
+  image->GetMapper()->SetInputConnection(colors->GetOutputPort());
+  vtkNew<vtkContourFilter> iso;
+  iso->SetInputData(field);
+  const int levels = static_cast<int>(std::floor(std::max(0.5, maxValue) / 0.5));
+  for (int i = 1; i <= levels; ++i)
+    iso->SetValue(i - 1, 0.5 * i);
+  vtkNew<vtkPolyDataMapper> isoMapper;
+  isoMapper->SetInputConnection(iso->GetOutputPort());
+  isoMapper->ScalarVisibilityOff();
+  vtkNew<vtkActor> lines;
+  lines->SetMapper(isoMapper);
+  lines->GetProperty()->SetColor(0, 0, 0);
+  lines->GetProperty()->SetLineWidth(1.5);
+  lines->SetPosition(0, 0, 0.01);
+  vtkNew<vtkScalarBarActor> bar;
+  bar->SetLookupTable(lut);
+  bar->SetTitle("D");
+  bar->SetNumberOfLabels(std::min(9, levels + 1));
+  bar->SetPosition(0.86, 0.1);
+  bar->SetWidth(0.12);
+  bar->SetHeight(0.8);
+  vtkNew<vtkTextActor> text;
+  text->SetInput(title.c_str());
+  text->GetTextProperty()->SetFontSize(18);
+  text->GetTextProperty()->SetColor(0, 0, 0);
+  text->SetPosition(10, 10);
+  vtkNew<vtkRenderer> ren;
+  ren->SetBackground(1, 1, 1);
+  ren->AddActor(image);
+  ren->AddActor(lines);
+  ren->AddViewProp(bar);
+  ren->AddViewProp(text);
+  ren->SetViewport(0, 0, 1, 1);
+  vtkNew<vtkRenderWindow> win;
+  win->SetOffScreenRendering(1);
+  win->SetSize(700, 600);
+  win->AddRenderer(ren);
+  double b[6];
+  field->GetBounds(b);
+  vtkCamera* cam = ren->GetActiveCamera();
+  cam->ParallelProjectionOn();
+  const double cx = (b[0] + b[1]) / 2 + (b[1] - b[0]) * 0.07, cy = (b[2] + b[3]) / 2;
+  cam->SetFocalPoint(cx, cy, 0);
+  cam->SetPosition(cx, cy, 100);
+  cam->SetViewUp(0, 1, 0);
+  cam->SetParallelScale((b[3] - b[2]) * 0.56);
+  ren->ResetCameraClippingRange();
+  win->Render();
+  vtkNew<vtkWindowToImageFilter> grab;
+  grab->SetInput(win);
+  grab->ReadFrontBufferOff();
+  grab->Update();
+  vtkImageData* img = grab->GetOutput();
+  int d[3];
+  img->GetDimensions(d);
+  PlanarImage p(d[0], d[1], 3);
+  for (int j = 0; j < d[1]; ++j)
+    for (int i = 0; i < d[0]; ++i)
+      for (int k = 0; k < 3; ++k)
+        p.at(k, d[1] - 1 - j, i) = img->GetScalarComponentAsFloat(i, j, 0, k) / 255.0f;
+  return p;
+}
+} // namespace
+
+std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir, const std::string& commandLine)
+{
+  namespace fs = std::filesystem;
+  if (o.preset == LensPreset::Paper || o.preset == LensPreset::Eye)
+    throw LensError(std::string("--maps: preset '") + lensPresetName(o.preset) + "' has no spectacle lens design to map");
+  const auto design = makeDesign(o);
+  const double lever = o.vertexMm + o.rotationCentreMm;
+  const double fc = o.preset == LensPreset::SingleVision ? 0.0 : 4.0;
+  // The lens area the gaze sweeps: 40 x 40 mm about the prism reference point.
+  const int n = 161;
+  const double half = 20.0;
+  vtkNew<vtkImageData> meanAdd, cylinder;
+  for (vtkImageData* f : { meanAdd.GetPointer(), cylinder.GetPointer() })
+  {
+    f->SetDimensions(n, n, 1);
+    f->SetOrigin(-half, -half, 0);
+    f->SetSpacing(2 * half / (n - 1), 2 * half / (n - 1), 1);
+    f->AllocateScalars(VTK_DOUBLE, 1);
+  }
+  std::ostringstream csv;
+  csv << "x_mm,y_mm,mean_add_D,cylinder_D,axis_deg\n";
+  double maxAdd = 0, maxCyl = 0;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i)
+    {
+      const double x = -half + 2 * half * i / (n - 1), y = -half + 2 * half * j / (n - 1);
+      const glm::dmat2 P = design->zonePower(x / lever, (y - fc) / lever);
+      const SphereCylinder rx = plusCylinder(P);
+      const double se = rx.sphere + rx.cylinder / 2;
+      meanAdd->SetScalarComponentFromDouble(i, j, 0, 0, se);
+      cylinder->SetScalarComponentFromDouble(i, j, 0, 0, rx.cylinder);
+      maxAdd = std::max(maxAdd, se);
+      maxCyl = std::max(maxCyl, rx.cylinder);
+      if (i % 4 == 0 && j % 4 == 0)
+        csv << x << "," << y << "," << se << "," << rx.cylinder << "," << rx.axisDeg << "\n";
+    }
+  HeadlessDisplay display;
+  const std::string staged = stagingFolderFor(dir);
+  fs::create_directories(staged);
+  try
+  {
+    const std::map<std::string, std::string> md = { { "Software", "lenssim " LENSSIM_VERSION },
+      { "lenssim:command_line", commandLine } };
+    writeImageFile((fs::path(staged) / "mean-add.png").string(),
+      renderMap(meanAdd, maxAdd, "mean add power (D), lens mm, wearer's view"), { "R", "G", "B" }, md);
+    writeImageFile((fs::path(staged) / "cylinder.png").string(),
+      renderMap(cylinder, maxCyl, "cylinder (D), lens mm, wearer's view"), { "R", "G", "B" }, md);
+    std::ofstream(fs::path(staged) / "power-maps.csv") << csv.str();
+    replaceFolder(staged, dir);
+  }
+  catch (...)
+  {
+    std::error_code ec;
+    fs::remove_all(staged, ec);
+    throw;
+  }
+  std::ostringstream s;
+  s << "make-lens: wrote " << dir << "/mean-add.png, cylinder.png, power-maps.csv (max add " << maxAdd
+    << " D, max cylinder " << maxCyl << " D over 40 x 40 mm)";
+  return s.str();
+}
+} // namespace lenssim
