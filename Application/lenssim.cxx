@@ -1,6 +1,7 @@
 // lenssim: how a 3D scene looks through a spectacle lens. One executable,
 // one subcommand per job; `lenssim --help` lists them.
 #include "CommandApply.h"
+#include "CommandBench.h"
 #include "CommandInfo.h"
 #include "CommandMakeLens.h"
 #include "CommandRender.h"
@@ -26,6 +27,7 @@ int main(int argc, char** argv)
   for (int i = 0; i < argc; ++i)
     commandLine += (i ? " " : "") + std::string(argv[i]);
   lenssim::addApplyCommand(app, exitCode, commandLine);
+  lenssim::addBenchCommand(app, exitCode, commandLine);
   lenssim::addInfoCommand(app, exitCode);
   lenssim::addMakeLensCommand(app, exitCode, commandLine);
   lenssim::addRenderCommand(app, exitCode, commandLine);

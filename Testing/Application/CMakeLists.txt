@@ -113,3 +113,5 @@ foreach(entry "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb|mm" "OBJ/Wu
 endforeach()
 lenssim_cli_test(make-lens-maps 0 "mean-add.png, cylinder.png.*max add 2 D" make-lens progressive --h-angles 0 --v-angles 0 --depths 0 --out maps-lens --maps maps)
 lenssim_cli_test(make-lens-maps-eye 1 "has no spectacle lens design to map" make-lens eye --out eye-maps-lens --maps eye-maps)
+lenssim_cli_test(bench-tiny 0 "fft +gather.*lowrank.*wrote bench-out/bench.csv and pareto.png" bench --sizes 64 --repetitions 1 --out bench-out)
+lenssim_cli_test(bench-bad-size 1 "--sizes: each size 32 to 4096" bench --sizes 8 --out bench-out)

@@ -1,0 +1,284 @@
+#include "CommandBench.h"
+
+#include "AtomicFile.h"
+#include "ColorImage.h"
+#include "HeadlessDisplay.h"
+#include "LensError.h"
+#include "LensGenerator.h"
+#include "LensSimVersion.h"
+#include "Simulator.h"
+#include "vtkDepthDependentConvolution.h"
+
+#include <vtkAxis.h>
+#include <vtkChartXY.h>
+#include <vtkContextScene.h>
+#include <vtkContextView.h>
+#include <vtkFloatArray.h>
+#include <vtkImageData.h>
+#include <vtkNew.h>
+#include <vtkPen.h>
+#include <vtkPlot.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderer.h>
+#include <vtkTable.h>
+#include <vtkTextProperty.h>
+#include <vtkWindowToImageFilter.h>
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <sstream>
+
+namespace lenssim
+{
+namespace
+{
+struct BenchCli
+{
+  std::string lens = "builtin:progressive";
+  std::string scene = "builtin:optometry";
+  std::string sizes = "256,512,1024";
+  bool quick = false;
+  std::string out = "lenssim-bench";
+  int repetitions = 5;
+};
+
+struct Row
+{
+  std::string scene;
+  int size = 0;
+  std::string method, mode, knob;
+  double medianS = 0, speedup = 0, maxErr = 0, rmsErr = 0, bound = -1;
+  double peakRssMB = 0;
+  size_t nodes = 0;
+};
+
+double peakRssMB()
+{
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss / 1024.0;
+}
+
+void errors(const PlanarImage& a, const PlanarImage& ref, double& maxErr, double& rms)
+{
+  double peak = 0, sq = 0;
+  maxErr = 0;
+  for (float v : ref.data)
+    peak = std::max(peak, static_cast<double>(v));
+  for (size_t i = 0; i < a.data.size(); ++i)
+  {
+    const double e = std::abs(static_cast<double>(a.data[i]) - ref.data[i]);
+    maxErr = std::max(maxErr, e);
+    sq += e * e;
+  }
+  // Relative to the reference image's peak.
+  maxErr /= peak > 0 ? peak : 1;
+  rms = std::sqrt(sq / a.data.size()) / (peak > 0 ? peak : 1);
+}
+
+// The Pareto picture: error against time, one series per method (VTK charts).
+void plot(const std::vector<Row>& rows, const std::string& path, const std::string& commandLine)
+{
+  vtkNew<vtkContextView> view;
+  view->GetRenderWindow()->SetOffScreenRendering(1);
+  view->GetRenderWindow()->SetSize(900, 600);
+  view->GetRenderer()->SetBackground(1, 1, 1);
+  vtkNew<vtkChartXY> chart;
+  view->GetScene()->AddItem(chart);
+  chart->SetShowLegend(true);
+  chart->SetTitle("error against time (each point one method, mode and knob)");
+  chart->GetAxis(vtkAxis::BOTTOM)->SetTitle("log10 time (s)");
+  chart->GetAxis(vtkAxis::LEFT)->SetTitle("log10 max error / peak (exact: -8)");
+  std::map<std::string, std::vector<const Row*>> series;
+  for (const Row& r : rows)
+    series[r.method + " " + r.mode].push_back(&r);
+  const double colors[][3] = { { 0.1, 0.3, 0.8 }, { 0.85, 0.3, 0.1 }, { 0.1, 0.6, 0.2 }, { 0.6, 0.1, 0.6 },
+    { 0.4, 0.4, 0.4 }, { 0.9, 0.6, 0.0 }, { 0.0, 0.6, 0.7 }, { 0.5, 0.3, 0.0 } };
+  int k = 0;
+  std::vector<vtkSmartPointer<vtkTable>> keep;
+  for (const auto& [name, pts] : series)
+  {
+    auto table = vtkSmartPointer<vtkTable>::New();
+    vtkNew<vtkFloatArray> x, y;
+    x->SetName("time");
+    y->SetName(name.c_str());
+    table->AddColumn(x);
+    table->AddColumn(y);
+    table->SetNumberOfRows(static_cast<vtkIdType>(pts.size()));
+    for (size_t i = 0; i < pts.size(); ++i)
+    {
+      table->SetValue(static_cast<vtkIdType>(i), 0, std::log10(std::max(1e-6, pts[i]->medianS)));
+      table->SetValue(static_cast<vtkIdType>(i), 1, std::log10(std::max(1e-8, pts[i]->maxErr)));
+    }
+    vtkPlot* p = chart->AddPlot(vtkChart::POINTS);
+    p->SetInputData(table, 0, 1);
+    const double* c = colors[k++ % 8];
+    p->SetColor(static_cast<unsigned char>(255 * c[0]), static_cast<unsigned char>(255 * c[1]),
+      static_cast<unsigned char>(255 * c[2]), 255);
+    p->SetWidth(2.0);
+    keep.push_back(table);
+  }
+  view->GetRenderWindow()->Render();
+  vtkNew<vtkWindowToImageFilter> grab;
+  grab->SetInput(view->GetRenderWindow());
+  grab->ReadFrontBufferOff();
+  grab->Update();
+  vtkImageData* img = grab->GetOutput();
+  int d[3];
+  img->GetDimensions(d);
+  PlanarImage pic(d[0], d[1], 3);
+  for (int j = 0; j < d[1]; ++j)
+    for (int i = 0; i < d[0]; ++i)
+      for (int c = 0; c < 3; ++c)
+        pic.at(c, d[1] - 1 - j, i) = img->GetScalarComponentAsFloat(i, j, 0, c) / 255.0f;
+  writeImageFile(path, pic, { "R", "G", "B" }, { { "Software", "lenssim " LENSSIM_VERSION },
+    { "lenssim:command_line", commandLine } });
+}
+} // namespace
+
+void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLine)
+{
+  auto c = std::make_shared<BenchCli>();
+  CLI::App* cmd = app.add_subcommand("bench",
+    "Measure the speed/accuracy trade: every method and mode over sizes and knobs (eps, low-rank K) on a\n"
+    "built-in scene; a table (median time, speed-up and max/RMS error against direct, peak memory) as CSV\n"
+    "and a picture of error against time. --quick takes about a minute.");
+  cmd->add_option("--lens", c->lens, "LENS (default builtin:progressive)");
+  cmd->add_option("--scene", c->scene, "scene (default builtin:optometry)");
+  cmd->add_option("--sizes", c->sizes, "square image sizes, comma list (default 256,512,1024)");
+  cmd->add_flag("--quick", c->quick, "256 and 512 only, 3 repetitions");
+  cmd->add_option("--repetitions", c->repetitions, "timed runs per entry, the median is reported (default 5)")
+    ->check(CLI::Range(1, 1000));
+  cmd->add_option("--out", c->out, "output folder for bench.csv and pareto.png (default ./lenssim-bench)");
+  cmd->callback([c, &exitCode, commandLine]() {
+    namespace fs = std::filesystem;
+    std::vector<int> sizes;
+    if (c->quick)
+    {
+      sizes = { 256, 512 };
+      c->repetitions = std::min(c->repetitions, 3);
+    }
+    else
+      for (double v : parseAxisList(c->sizes, "--sizes"))
+      {
+        if (v < 32 || v > 4096)
+          throw LensError("--sizes: each size 32 to 4096 pixels");
+        sizes.push_back(static_cast<int>(v));
+      }
+    HeadlessDisplay display;
+    std::vector<Row> rows;
+    for (int size : sizes)
+    {
+      SimulatorOptions so;
+      so.scene.scene = c->scene;
+      so.lens = c->lens;
+      so.width = so.height = size;
+      Simulator sim(so, nullptr);
+      const SimulatorFrame& f = sim.renderFrame();
+      const PlanarImage color = f.original, depth = f.depth;
+      const DisplayGeometry disp = sim.display();
+      struct Config
+      {
+        BlurMethod method;
+        BlurMode mode;
+        int rank;
+        double eps;
+      };
+      std::vector<Config> configs;
+      for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
+      {
+        configs.push_back({ BlurMethod::Direct, mode, 0, 1e-4 });
+        configs.push_back({ BlurMethod::FFT, mode, 0, 1e-4 });
+      }
+      configs.push_back({ BlurMethod::FFT, BlurMode::Gather, 0, 0.0 });
+      configs.push_back({ BlurMethod::FFT, BlurMode::Gather, 0, 1e-2 });
+      for (int K : { 2, 4, 8, 16 })
+        configs.push_back({ BlurMethod::LowRank, BlurMode::Gather, K, 1e-4 });
+      std::map<std::pair<int, int>, PlanarImage> reference; // (mode, eps*1e6) -> direct output
+      std::map<int, double> directTime;
+      for (const Config& cf : configs)
+      {
+        auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(*sim.lens(), disp, { cf.eps, PSFScale::Local }));
+        BlurOptions bo;
+        bo.method = cf.method;
+        bo.mode = cf.mode;
+        bo.rank = cf.rank;
+        DepthDependentConvolution engine(grid, disp, bo);
+        BlurStats stats;
+        PlanarImage out = engine.apply(color, depth, &stats); // warm: spectra, plans
+        const int reps = cf.method == BlurMethod::Direct ? std::max(1, c->repetitions / 2) : c->repetitions;
+        std::vector<double> times;
+        for (int i = 0; i < reps; ++i)
+        {
+          const auto t0 = std::chrono::steady_clock::now();
+          out = engine.apply(color, depth, &stats);
+          times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        }
+        std::sort(times.begin(), times.end());
+        Row r;
+        r.scene = c->scene;
+        r.size = size;
+        r.method = blurMethodName(cf.method);
+        r.mode = blurModeName(cf.mode);
+        std::ostringstream knob;
+        knob << "eps=" << cf.eps;
+        if (cf.method == BlurMethod::LowRank)
+          knob << " K=" << cf.rank;
+        r.knob = knob.str();
+        r.medianS = times[times.size() / 2];
+        r.nodes = stats.nodesUsed;
+        r.peakRssMB = peakRssMB();
+        const int modeKey = static_cast<int>(cf.mode);
+        if (cf.method == BlurMethod::Direct)
+        {
+          reference[{ modeKey, 100 }] = out;
+          directTime[modeKey] = r.medianS;
+        }
+        // Errors against direct in the same mode at the default eps.
+        auto it = reference.find({ modeKey, 100 });
+        if (it != reference.end())
+          errors(out, it->second, r.maxErr, r.rmsErr);
+        r.speedup = directTime.count(modeKey) ? directTime[modeKey] / r.medianS : 0;
+        if (cf.method == BlurMethod::LowRank)
+          r.bound = stats.lowRankErrorBound;
+        rows.push_back(r);
+        std::cerr << "bench: " << size << " " << r.method << " " << r.mode << " " << r.knob << ": "
+                  << r.medianS * 1000 << " ms\n";
+      }
+    }
+    const std::string staged = stagingFolderFor(c->out);
+    fs::create_directories(staged);
+    std::ostringstream csv, table;
+    csv << "scene,size_px,method,mode,knobs,median_time_s,speedup_vs_direct,max_error_rel_peak,rms_error_rel_peak,"
+           "lowrank_bound_rel_max_colour,nodes_used,peak_memory_MB\n";
+    table << std::left << std::setw(6) << "size" << std::setw(9) << "method" << std::setw(9) << "mode"
+          << std::setw(16) << "knobs" << std::right << std::setw(12) << "median ms" << std::setw(10) << "speed-up"
+          << std::setw(12) << "max err" << std::setw(12) << "rms err" << std::setw(9) << "peak MB" << "\n";
+    for (const Row& r : rows)
+    {
+      csv << r.scene << "," << r.size << "," << r.method << "," << r.mode << "," << r.knob << "," << r.medianS
+          << "," << r.speedup << "," << r.maxErr << "," << r.rmsErr << "," << (r.bound >= 0 ? std::to_string(r.bound) : "")
+          << "," << r.nodes << "," << r.peakRssMB << "\n";
+      table << std::left << std::setw(6) << r.size << std::setw(9) << r.method << std::setw(9) << r.mode
+            << std::setw(16) << r.knob << std::right << std::fixed << std::setprecision(2) << std::setw(12)
+            << r.medianS * 1000 << std::setw(10) << std::setprecision(1) << r.speedup << std::scientific
+            << std::setprecision(1) << std::setw(12) << r.maxErr << std::setw(12) << r.rmsErr << std::fixed
+            << std::setprecision(0) << std::setw(9) << r.peakRssMB << "\n";
+    }
+    std::ofstream(fs::path(staged) / "bench.csv") << csv.str();
+    plot(rows, (fs::path(staged) / "pareto.png").string(), commandLine);
+    replaceFolder(staged, c->out);
+    std::cout << table.str() << "bench: wrote " << c->out << "/bench.csv and pareto.png (errors relative to the "
+              << "direct result's peak, same mode)\n";
+    exitCode = 0;
+  });
+}
+} // namespace lenssim
