@@ -263,6 +263,12 @@ LensModel parseLensManifest(const std::string& text, const std::string& label,
     throw LensError(label + ": not valid JSON at " + lineColumn(text, e.byte ? e.byte - 1 : 0) +
       " (" + e.what() + ")");
   }
+  catch (const nlohmann::json::exception& e)
+  {
+    // Valid syntax the parser still refuses, such as a number beyond the
+    // range of a double (found by FuzzManifest).
+    throw LensError(label + ": not usable JSON (" + std::string(e.what()) + ")");
+  }
   if (!j.is_object())
   {
     throw LensError(label + ": expected a JSON object at the top level, found " + j.type_name());
