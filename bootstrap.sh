@@ -3,14 +3,16 @@
 #   ./bootstrap.sh run    install what is missing, build (Release), run the main job
 #   ./bootstrap.sh test   install what is missing, build, pass the whole test suite
 #   ./bootstrap.sh build  install what is missing, build
+#   ./bootstrap.sh sanitize  the whole suite under ASan and UBSan (slow)
 # Needs root (or sudo) only when Debian packages are missing.
 set -euo pipefail
 cd "$(dirname "$0")"
 
 PACKAGES=(cmake g++ make pkg-config libvtk9-dev libopenimageio-dev libglm-dev libfftw3-dev libeigen3-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev libgtest-dev libbenchmark-dev libx11-dev xvfb xauth)
-# Only the test suite needs these (real models to import).
-TEST_PACKAGES=(assimp-testmodels)
+# Only the test suite needs these: real models to import, clang and its
+# libFuzzer runtime for the fuzzers.
+TEST_PACKAGES=(assimp-testmodels clang libclang-rt-14-dev)
 BUILD_DIR=${LENSSIM_BUILD_DIR:-build}
 JOBS=${LENSSIM_JOBS:-$(nproc)}
 
@@ -64,10 +66,26 @@ case "${1:-run}" in
       echo "bootstrap: some tests were skipped (no display?); that counts as a failure" >&2
       exit 1
     fi
-    exit "$rc"
+    [ "$rc" -eq 0 ] || exit "$rc"
+    # The libFuzzer harnesses (clang, ASan, UBSan), a short fixed time each.
+    Testing/Fuzz/run.sh "${LENSSIM_FUZZ_SECONDS:-20}"
+    ;;
+  sanitize)
+    # The whole test suite built with AddressSanitizer and
+    # UndefinedBehaviorSanitizer (GCC), under Xvfb; Mesa and X11 leaks are
+    # suppressed (Testing/sanitizer-suppressions.txt says why).
+    install_missing "${PACKAGES[@]}" "${TEST_PACKAGES[@]}"
+    cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer" \
+      -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
+    cmake --build build-asan -j "$JOBS"
+    export LSAN_OPTIONS="suppressions=$PWD/Testing/sanitizer-suppressions.txt:print_suppressions=0"
+    export ASAN_OPTIONS="detect_leaks=1:fast_unwind_on_malloc=0"
+    export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$PWD/Testing/sanitizer-suppressions-ubsan.txt"
+    xvfb-run -a -s "-screen 0 1600x1200x24" ctest --test-dir build-asan --output-on-failure -j "$JOBS" -E "^Bench"
     ;;
   *)
-    echo "usage: $0 [run|test|build]" >&2
+    echo "usage: $0 [run|test|build|sanitize]" >&2
     exit 2
     ;;
 esac

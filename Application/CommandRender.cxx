@@ -79,11 +79,14 @@ void finishSimulatorOptions(RenderRequest& r)
   if (!r.size.empty())
   {
     const auto x = r.size.find('x');
-    char* end = nullptr;
-    const long w = x == std::string::npos ? -1 : std::strtol(r.size.substr(0, x).c_str(), &end, 10);
-    const bool okW = x != std::string::npos && *end == '\0';
-    const long h = x == std::string::npos ? -1 : std::strtol(r.size.substr(x + 1).c_str(), &end, 10);
-    if (!okW || *end != '\0' || w < 16 || h < 16 || w > 8192 || h > 8192)
+    // Named strings: strtol's end pointer must not outlive what it points into.
+    const std::string ws = x == std::string::npos ? std::string() : r.size.substr(0, x);
+    const std::string hs = x == std::string::npos ? std::string() : r.size.substr(x + 1);
+    char* endW = nullptr;
+    char* endH = nullptr;
+    const long w = ws.empty() ? -1 : std::strtol(ws.c_str(), &endW, 10);
+    const long h = hs.empty() ? -1 : std::strtol(hs.c_str(), &endH, 10);
+    if (!endW || !endH || *endW != '\0' || *endH != '\0' || w < 16 || h < 16 || w > 8192 || h > 8192)
       throw LensError("--size '" + r.size + "': expected WxH, 16 to 8192 pixels a side");
     r.sim.width = static_cast<int>(w);
     r.sim.height = static_cast<int>(h);

@@ -2,6 +2,7 @@
 add_library(LensSimCore
   Core/DisplayGeometry.cxx
   Core/PixelPSF.cxx
+  Core/FFTWPlans.cxx
   Core/PSFMoments.cxx
   Core/Zernike.cxx
   Core/Refraction.cxx

@@ -1,5 +1,6 @@
 #include "DepthDependentConvolution.h"
 
+#include "FFTWPlans.h"
 #include "LensError.h"
 
 #include <Eigen/Dense>
@@ -33,51 +34,17 @@ inline int clampi(int v, int lo, int hi)
   return v < lo ? lo : (v > hi ? hi : v);
 }
 
-// Sizes FFTW handles fast: even, 2^a 3^b 5^c 7^d.
-int fftFriendly(int n)
-{
-  for (int m = std::max(n, 8);; ++m)
-  {
-    if (m % 2)
-      continue;
-    int r = m;
-    for (int f : { 2, 3, 5, 7 })
-      while (r % f == 0)
-        r /= f;
-    if (r == 1)
-      return m;
-  }
-}
-
 struct FFTPlans
 {
-  int n = 0;
   fftwf_plan forward = nullptr;  // r2c
   fftwf_plan backward = nullptr; // c2r
 };
 
-// FFTW planning is not thread-safe; plans are made once per size and run
-// with the new-array interface on buffers from fftwf_alloc (same alignment).
+// Measured plans: planning takes a fraction of a second once per size and
+// the transforms run markedly faster than with estimated plans.
 FFTPlans plansFor(int n)
 {
-  static std::mutex mutex;
-  static std::map<int, FFTPlans> cache;
-  std::lock_guard<std::mutex> lock(mutex);
-  auto it = cache.find(n);
-  if (it != cache.end())
-    return it->second;
-  float* r = fftwf_alloc_real(static_cast<size_t>(n) * n);
-  fftwf_complex* c = fftwf_alloc_complex(static_cast<size_t>(n) * (n / 2 + 1));
-  FFTPlans p;
-  p.n = n;
-  // FFTW_MEASURE: planning takes a fraction of a second once per size and
-  // the transforms run markedly faster than with estimated plans.
-  p.forward = fftwf_plan_dft_r2c_2d(n, n, r, c, FFTW_MEASURE);
-  p.backward = fftwf_plan_dft_c2r_2d(n, n, c, r, FFTW_MEASURE);
-  fftwf_free(r);
-  fftwf_free(c);
-  cache[n] = p;
-  return p;
+  return { fftwPlan(FFTKind::RealToComplex2D, n, true), fftwPlan(FFTKind::ComplexToReal2D, n, true) };
 }
 
 template <typename T>
@@ -408,7 +375,7 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
       }
     }
     if (bestN == 0)
-      bestN = fftFriendly(2 * Smax);
+      bestN = fftFriendlySize(2 * Smax);
   }
   else if (bestN < Smax + 1 || bestN % 2)
   {

@@ -431,7 +431,8 @@ ZernikeCoefficients parseZernikeList(const std::string& text)
   {
     const auto eq = item.find('=');
     char* end = nullptr;
-    const long j = eq == std::string::npos ? -1 : std::strtol(item.substr(0, eq).c_str(), &end, 10);
+    const std::string index = eq == std::string::npos ? std::string() : item.substr(0, eq); // outlives `end`
+    const long j = index.empty() ? -1 : std::strtol(index.c_str(), &end, 10);
     if (eq == std::string::npos || j < 0 || j > 65 || *end != '\0')
       throw LensError("--zernike '" + text + "': expected j=um pairs with OSA indices 0 to 65, e.g. 7=0.2,12=0.1");
     const std::string v = item.substr(eq + 1);

@@ -2,66 +2,19 @@
 
 #include "LensError.h"
 
+#include "FFTWPlans.h"
+
 #include <fftw3.h>
 
 #include <algorithm>
 #include <cmath>
 #include <complex>
-#include <map>
 #include <memory>
-#include <mutex>
 
 namespace lenssim
 {
 namespace
 {
-// FFTW plans are made once per size (planning is not thread-safe, execution
-// with the new-array interface is).
-struct PlanCache
-{
-  std::mutex mutex;
-  std::map<int, fftwf_plan> plans;
-  ~PlanCache()
-  {
-    for (auto& p : plans)
-      fftwf_destroy_plan(p.second);
-  }
-  fftwf_plan get(int n)
-  {
-    std::lock_guard<std::mutex> lock(mutex);
-    auto it = plans.find(n);
-    if (it != plans.end())
-      return it->second;
-    fftwf_complex* tmp = fftwf_alloc_complex(static_cast<size_t>(n) * n);
-    fftwf_plan p = fftwf_plan_dft_2d(n, n, tmp, tmp, FFTW_FORWARD, FFTW_ESTIMATE);
-    fftwf_free(tmp);
-    plans[n] = p;
-    return p;
-  }
-};
-
-PlanCache& planCache()
-{
-  static PlanCache cache;
-  return cache;
-}
-
-// Sizes FFTW handles fast: 2^a 3^b 5^c 7^d.
-int fftFriendly(int n)
-{
-  for (int m = std::max(n, 8);; ++m)
-  {
-    if (m % 2)
-      continue;
-    int r = m;
-    for (int f : { 2, 3, 5, 7 })
-      while (r % f == 0)
-        r /= f;
-    if (r == 1)
-      return m;
-  }
-}
-
 struct Aberration
 {
   const Wavefront& w;
@@ -170,7 +123,7 @@ PlanarImage computePSF(const Wavefront& w, double wavelengthNm, const PSFSamplin
     // some diffraction spread, or light wraps around into the picture.
     const double blur = geometricBlurDiameterRad(w) / fine;
     const double spread = 8 * (lambda / D) / fine;
-    const int N = fftFriendly(static_cast<int>(std::ceil(std::max(wf, hf) + blur + spread)));
+    const int N = fftFriendlySize(static_cast<int>(std::ceil(std::max(wf, hf) + blur + spread)));
     if (N > 8192)
     {
       throw LensError("PSF: the transform would need " + std::to_string(N) + "^2 samples; use a coarser "
@@ -205,7 +158,7 @@ PlanarImage computePSF(const Wavefront& w, double wavelengthNm, const PSFSamplin
     }
     // fftw_execute_dft with the cached plan's size; FFTW requires the same
     // alignment as at planning, which fftwf_alloc guarantees.
-    fftwf_execute_dft(planCache().get(N), buf, buf);
+    fftwf_execute_dft(fftwPlan(FFTKind::Complex2DForward, N, false), buf, buf);
     // FFTW's first index is the slowest: buf[iy * N + ix], iy along y.
     auto intensity = [&](int ux, int uy) {
       const int ix = ((ux % N) + N) % N, iy = ((uy % N) + N) % N;

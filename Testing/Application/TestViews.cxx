@@ -10,6 +10,11 @@
 
 #include <gtest/gtest.h>
 
+#include <vtkCamera.h>
+
+#include <fstream>
+#include <unistd.h>
+
 using namespace lenssim;
 
 namespace
@@ -99,4 +104,48 @@ TEST(FilterBaselines, TestCardThroughThePaperLens)
       for (int k = 0; k < 3; ++k)
         picture.at(k, color.height - 1 - j, i) = static_cast<float>(linearToSrgb(out->GetScalarComponentAsFloat(i, j, 0, k)));
   EXPECT_EQ(test::compareWithBaseline(picture, "filter-testcard-paper"), "");
+}
+
+namespace
+{
+// Resident memory of this process in MB (Linux).
+double residentMB()
+{
+  std::ifstream statm("/proc/self/statm");
+  long pages = 0, resident = 0;
+  statm >> pages >> resident;
+  return resident * (sysconf(_SC_PAGESIZE) / 1048576.0);
+}
+} // namespace
+
+// The stress run: 1000 frames of the interactive pipeline with the camera
+// moving, memory flat (no growth beyond 5% after the first 100 frames, which
+// fill caches, spectra and driver pools). Under AddressSanitizer the
+// quarantine grows memory by design, so there the leak check is the
+// sanitizer's own at exit.
+TEST(Stress, ThousandMovingFramesKeepMemoryFlat)
+{
+  SimulatorOptions o;
+  o.scene.scene = "builtin:cubes";
+  o.lens = "builtin:paper";
+  o.width = 96;
+  o.height = 72;
+  Simulator sim(o, nullptr);
+  Views views(sim);
+  double after100 = 0;
+  for (int i = 0; i < 1000; ++i)
+  {
+    sim.camera()->Yaw((i % 200) < 100 ? 0.2 : -0.2);
+    sim.camera()->Pitch((i % 50) < 25 ? 0.05 : -0.05);
+    sim.renderFrame();
+    views.update();
+    if (i == 99)
+      after100 = residentMB();
+  }
+  const double end = residentMB();
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "memory " << after100 << " -> " << end << " MB (not judged under ASan)";
+#else
+  EXPECT_LT(end, after100 * 1.05) << after100 << " MB after 100 frames, " << end << " MB after 1000";
+#endif
 }

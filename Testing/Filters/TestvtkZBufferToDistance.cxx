@@ -88,6 +88,7 @@ TEST(vtkZBufferToDistance, BackgroundIsInfinity)
   vtkNew<vtkRenderWindow> win;
   win->SetOffScreenRendering(1);
   win->SetSize(64, 64);
+  win->SetMultiSamples(0); // the z-buffer of a multisampled window is not the scene's depth
   vtkNew<vtkRenderer> ren;
   win->AddRenderer(ren);
   addPlane(ren, -0.1, 0.1, 1.0);

@@ -1,0 +1,75 @@
+#include "FFTWPlans.h"
+
+#include <algorithm>
+#include <map>
+#include <mutex>
+#include <tuple>
+
+namespace lenssim
+{
+namespace
+{
+struct PlanRegistry
+{
+  std::mutex mutex;
+  std::map<std::tuple<int, int, bool>, fftwf_plan> plans;
+  ~PlanRegistry()
+  {
+    for (auto& p : plans)
+      fftwf_destroy_plan(p.second);
+    fftwf_cleanup();
+  }
+};
+
+PlanRegistry& registry()
+{
+  static PlanRegistry r;
+  return r;
+}
+} // namespace
+
+fftwf_plan fftwPlan(FFTKind kind, int n, bool measure)
+{
+  PlanRegistry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  const auto key = std::make_tuple(static_cast<int>(kind), n, measure);
+  auto it = r.plans.find(key);
+  if (it != r.plans.end())
+    return it->second;
+  const unsigned flags = measure ? FFTW_MEASURE : FFTW_ESTIMATE;
+  const size_t nn = static_cast<size_t>(n) * n, nc = static_cast<size_t>(n) * (n / 2 + 1);
+  fftwf_plan p = nullptr;
+  if (kind == FFTKind::Complex2DForward)
+  {
+    fftwf_complex* c = fftwf_alloc_complex(nn);
+    p = fftwf_plan_dft_2d(n, n, c, c, FFTW_FORWARD, flags);
+    fftwf_free(c);
+  }
+  else
+  {
+    float* re = fftwf_alloc_real(nn);
+    fftwf_complex* c = fftwf_alloc_complex(nc);
+    p = kind == FFTKind::RealToComplex2D ? fftwf_plan_dft_r2c_2d(n, n, re, c, flags)
+                                         : fftwf_plan_dft_c2r_2d(n, n, c, re, flags);
+    fftwf_free(re);
+    fftwf_free(c);
+  }
+  r.plans[key] = p;
+  return p;
+}
+
+int fftFriendlySize(int n)
+{
+  for (int m = std::max(n, 8);; ++m)
+  {
+    if (m % 2)
+      continue;
+    int rest = m;
+    for (int f : { 2, 3, 5, 7 })
+      while (rest % f == 0)
+        rest /= f;
+    if (rest == 1)
+      return m;
+  }
+}
+} // namespace lenssim

@@ -1,0 +1,25 @@
+#pragma once
+// FFTW plans shared by the core (wavefront-to-PSF and the convolution
+// engine). Planning is not thread-safe and costs time, so plans are made once
+// per size and kind, under a lock, and executed with FFTW's new-array
+// interface on buffers from fftwf_malloc (the alignment they were planned
+// with). At exit every plan is destroyed and FFTW's planner memory released.
+#include <fftw3.h>
+
+namespace lenssim
+{
+enum class FFTKind
+{
+  Complex2DForward, // c2c, in place
+  RealToComplex2D,  // r2c
+  ComplexToReal2D   // c2r
+};
+
+// The plan for an n x n transform of that kind. `measure` asks FFTW to time
+// candidate algorithms once (fast transforms for the engine); otherwise the
+// plan is estimated (the generator's sizes vary per PSF).
+fftwf_plan fftwPlan(FFTKind kind, int n, bool measure);
+
+// Sizes FFTW handles fast: even, 2^a 3^b 5^c 7^d, at least `n`.
+int fftFriendlySize(int n);
+} // namespace lenssim
