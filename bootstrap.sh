@@ -56,7 +56,7 @@ case "${1:-run}" in
     # private Xvfb. A test that still skipped (exit 125) fails the run.
     set +e
     if [ -z "${DISPLAY:-}" ] && command -v xvfb-run >/dev/null; then
-      xvfb-run -a -s "-screen 0 1600x1200x24" ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" 2>&1 | tee "$log"
+      xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" 2>&1 | tee "$log"
     else
       ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS" 2>&1 | tee "$log"
     fi
@@ -82,7 +82,7 @@ case "${1:-run}" in
     export LSAN_OPTIONS="suppressions=$PWD/Testing/sanitizer-suppressions.txt:print_suppressions=0"
     export ASAN_OPTIONS="detect_leaks=1:fast_unwind_on_malloc=0"
     export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$PWD/Testing/sanitizer-suppressions-ubsan.txt"
-    xvfb-run -a -s "-screen 0 1600x1200x24" ctest --test-dir build-asan --output-on-failure -j "$JOBS" -E "^Bench"
+    xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" ctest --test-dir build-asan --output-on-failure -j "$JOBS" -E "^Bench"
     ;;
   *)
     echo "usage: $0 [run|test|build|sanitize]" >&2

@@ -10,6 +10,7 @@ add_library(LensSimApp STATIC
   Scenes.cxx
   Simulator.cxx
   Views.cxx
+  WindowCapture.cxx
   Progress.cxx
   LensSource.cxx)
 target_include_directories(LensSimApp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -7,6 +7,7 @@
 #include "LensGenerator.h"
 #include "LensSimVersion.h"
 #include "Simulator.h"
+#include "WindowCapture.h"
 #include "vtkDepthDependentConvolution.h"
 
 #include <vtkAxis.h>
@@ -22,7 +23,6 @@
 #include <vtkRenderer.h>
 #include <vtkTable.h>
 #include <vtkTextProperty.h>
-#include <vtkWindowToImageFilter.h>
 
 #include <sys/resource.h>
 
@@ -127,19 +127,7 @@ void plot(const std::vector<Row>& rows, const std::string& path, const std::stri
     keep.push_back(table);
   }
   view->GetRenderWindow()->Render();
-  vtkNew<vtkWindowToImageFilter> grab;
-  grab->SetInput(view->GetRenderWindow());
-  grab->ReadFrontBufferOff();
-  grab->Update();
-  vtkImageData* img = grab->GetOutput();
-  int d[3];
-  img->GetDimensions(d);
-  PlanarImage pic(d[0], d[1], 3);
-  for (int j = 0; j < d[1]; ++j)
-    for (int i = 0; i < d[0]; ++i)
-      for (int c = 0; c < 3; ++c)
-        pic.at(c, d[1] - 1 - j, i) = img->GetScalarComponentAsFloat(i, j, 0, c) / 255.0f;
-  writeImageFile(path, pic, { "R", "G", "B" }, { { "Software", "lenssim " LENSSIM_VERSION },
+  writeImageFile(path, captureWindow(view->GetRenderWindow()), { "R", "G", "B" }, { { "Software", "lenssim " LENSSIM_VERSION },
     { "lenssim:command_line", commandLine } });
 }
 } // namespace

@@ -6,6 +6,7 @@
 #include "LensError.h"
 #include "LensSimVersion.h"
 #include "Views.h"
+#include "WindowCapture.h"
 #include "vtkDepthDependentConvolution.h"
 
 #include <vtkCallbackCommand.h>
@@ -17,7 +18,6 @@
 #include <vtkRenderWindow.h>
 #include <vtkRenderWindowInteractor.h>
 #include <vtkRenderer.h>
-#include <vtkWindowToImageFilter.h>
 
 #include <iomanip>
 #include <iostream>
@@ -59,18 +59,7 @@ struct ViewSession
 
   void saveScreenshot()
   {
-    vtkNew<vtkWindowToImageFilter> grab;
-    grab->SetInput(window);
-    grab->ReadFrontBufferOff();
-    grab->Update();
-    vtkImageData* img = grab->GetOutput();
-    int d[3];
-    img->GetDimensions(d);
-    PlanarImage p(d[0], d[1], 3);
-    for (int j = 0; j < d[1]; ++j)
-      for (int i = 0; i < d[0]; ++i)
-        for (int k = 0; k < 3; ++k)
-          p.at(k, d[1] - 1 - j, i) = img->GetScalarComponentAsFloat(i, j, 0, k) / 255.0f;
+    const PlanarImage p = captureWindow(window);
     const std::string name = "lenssim-screenshot-" + std::to_string(++screenshots) + ".png";
     writeImageFile(name, p, { "R", "G", "B" },
       { { "Software", "lenssim " LENSSIM_VERSION }, { "lenssim:command_line", commandLine } });
@@ -220,19 +209,7 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
         session.frame();
       }
       session.frame();
-      vtkNew<vtkWindowToImageFilter> grab;
-      grab->SetInput(window);
-      grab->ReadFrontBufferOff();
-      grab->Update();
-      vtkImageData* img = grab->GetOutput();
-      int d[3];
-      img->GetDimensions(d);
-      PlanarImage p(d[0], d[1], 3);
-      for (int j = 0; j < d[1]; ++j)
-        for (int i = 0; i < d[0]; ++i)
-          for (int k = 0; k < 3; ++k)
-            p.at(k, d[1] - 1 - j, i) = img->GetScalarComponentAsFloat(i, j, 0, k) / 255.0f;
-      writeImageFile(*script, p, { "R", "G", "B" },
+      writeImageFile(*script, captureWindow(window), { "R", "G", "B" },
         { { "Software", "lenssim " LENSSIM_VERSION }, { "lenssim:command_line", commandLine } });
       std::cout << "view: saved " << *script << " after " << r->frames << " frame(s); last frame "
                 << sim.lastFrame().totalSeconds << " s\n";

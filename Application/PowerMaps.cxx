@@ -5,6 +5,7 @@
 #include "ImageFile.h"
 #include "LensError.h"
 #include "LensSimVersion.h"
+#include "WindowCapture.h"
 
 #include <vtkActor.h>
 #include <vtkCamera.h>
@@ -24,7 +25,6 @@
 #include <vtkScalarBarActor.h>
 #include <vtkTextActor.h>
 #include <vtkTextProperty.h>
-#include <vtkWindowToImageFilter.h>
 
 #include <cmath>
 #include <filesystem>
@@ -95,19 +95,7 @@ PlanarImage renderMap(vtkImageData* field, double maxValue, const std::string& t
   cam->SetParallelScale((b[3] - b[2]) * 0.56);
   ren->ResetCameraClippingRange();
   win->Render();
-  vtkNew<vtkWindowToImageFilter> grab;
-  grab->SetInput(win);
-  grab->ReadFrontBufferOff();
-  grab->Update();
-  vtkImageData* img = grab->GetOutput();
-  int d[3];
-  img->GetDimensions(d);
-  PlanarImage p(d[0], d[1], 3);
-  for (int j = 0; j < d[1]; ++j)
-    for (int i = 0; i < d[0]; ++i)
-      for (int k = 0; k < 3; ++k)
-        p.at(k, d[1] - 1 - j, i) = img->GetScalarComponentAsFloat(i, j, 0, k) / 255.0f;
-  return p;
+  return captureWindow(win);
 }
 } // namespace
 

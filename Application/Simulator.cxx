@@ -4,6 +4,7 @@
 #include "LensError.h"
 #include "LensSource.h"
 #include "vtkDepthDependentConvolution.h"
+#include "WindowCapture.h"
 #include "vtkZBufferToDistance.h"
 
 #include <vtkCamera.h>
@@ -28,20 +29,6 @@ double since(std::chrono::steady_clock::time_point t)
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
-// VTK image (bottom-up) to picture (top-down), components / scale.
-PlanarImage toPicture(vtkImageData* img, double scale)
-{
-  int dims[3];
-  img->GetDimensions(dims);
-  vtkDataArray* a = img->GetPointData()->GetScalars();
-  const int C = a->GetNumberOfComponents();
-  PlanarImage p(dims[0], dims[1], C);
-  for (int j = 0; j < dims[1]; ++j)
-    for (int i = 0; i < dims[0]; ++i)
-      for (int k = 0; k < C; ++k)
-        p.at(k, dims[1] - 1 - j, i) = static_cast<float>(a->GetComponent(static_cast<vtkIdType>(j) * dims[0] + i, k) * scale);
-  return p;
-}
 } // namespace
 
 struct Simulator::Pipeline
@@ -153,12 +140,12 @@ const SimulatorFrame& Simulator::renderFrame()
   mFrame.totalSeconds = since(t0);
   mFrame.stats = P.blur->GetLastStats();
 
-  mFrame.originalSRGB = toPicture(P.color->GetOutput(), 1.0 / 255.0);
+  mFrame.originalSRGB = vtkImageToPicture(P.color->GetOutput(), 1.0 / 255.0);
   mFrame.original = mFrame.originalSRGB;
   for (float& v : mFrame.original.data)
     v = static_cast<float>(srgbToLinear(v));
-  mFrame.depth = toPicture(P.distance->GetOutput(), 1.0);
-  mFrame.blurred = toPicture(P.blur->GetOutput(), 1.0);
+  mFrame.depth = vtkImageToPicture(P.distance->GetOutput(), 1.0);
+  mFrame.blurred = vtkImageToPicture(P.blur->GetOutput(), 1.0);
   mFrame.nearestM = std::numeric_limits<double>::infinity();
   mFrame.farthestM = 0;
   for (float d : mFrame.depth.data)

@@ -3,6 +3,7 @@
 #include "ColorImage.h"
 #include "DepthBuffer.h"
 #include "PSFMosaic.h"
+#include "WindowCapture.h"
 #include "vtkDepthDependentConvolution.h"
 
 #include <vtkCamera.h>
@@ -22,7 +23,6 @@
 #include <vtkTextActor.h>
 #include <vtkTextProperty.h>
 #include <vtkUnsignedCharArray.h>
-#include <vtkWindowToImageFilter.h>
 
 #include <algorithm>
 #include <cmath>
@@ -351,18 +351,7 @@ PlanarImage Views::snapshot(vtkRenderer* view, int width, int height)
     fitImage(view, actor->GetInput());
   }
   win->Render();
-  vtkNew<vtkWindowToImageFilter> grab;
-  grab->SetInput(win);
-  grab->ReadFrontBufferOff();
-  grab->Update();
-  vtkImageData* img = grab->GetOutput();
-  int dims[3];
-  img->GetDimensions(dims);
-  PlanarImage p(dims[0], dims[1], 3);
-  for (int j = 0; j < dims[1]; ++j)
-    for (int i = 0; i < dims[0]; ++i)
-      for (int k = 0; k < 3; ++k)
-        p.at(k, dims[1] - 1 - j, i) = img->GetScalarComponentAsFloat(i, j, 0, k) / 255.0f;
+  PlanarImage p = captureWindow(win);
   win->RemoveRenderer(view);
   return p;
 }

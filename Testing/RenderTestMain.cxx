@@ -20,6 +20,10 @@ int main(int argc, char** argv)
     std::printf("no X display reachable: render test skipped\n");
     return 125;
   }
+  // Kept open until the tests end: an X server started without -noreset
+  // resets when its last client leaves, and a window opened during the reset
+  // fails ("bad X server connection"), which made these tests flaky.
+  const int rc = RUN_ALL_TESTS();
   XCloseDisplay(d);
-  return RUN_ALL_TESTS();
+  return rc;
 }

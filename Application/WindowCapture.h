@@ -1,0 +1,15 @@
+#pragma once
+// VTK images and render windows as pictures (top-down planar, the core's
+// layout): the one place that flips VTK's bottom-up rows for the application.
+#include "ImageFile.h"
+
+class vtkImageData;
+class vtkRenderWindow;
+
+namespace lenssim
+{
+// Every component of the image's scalars times `scale`.
+PlanarImage vtkImageToPicture(vtkImageData* image, double scale = 1.0);
+// The window's back buffer, RGB, 8-bit values / 255 (sRGB as displayed).
+PlanarImage captureWindow(vtkRenderWindow* window);
+} // namespace lenssim
