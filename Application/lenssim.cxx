@@ -8,6 +8,7 @@
 #include "CommandView.h"
 #include "LensError.h"
 #include "LensSimVersion.h"
+#include "MemoryLimit.h"
 
 #include <CLI/CLI.hpp>
 
@@ -22,6 +23,12 @@ int main(int argc, char** argv)
   app.set_version_flag("--version", "lenssim " LENSSIM_VERSION);
   app.require_subcommand(0, 1);
   int exitCode = 0;
+  // A memory limit for every subcommand, given before or after its name.
+  app.fallthrough();
+  app.add_option_function<double>("--max-memory",
+       [](double mb) { lenssim::setMemoryLimitBytes(static_cast<size_t>(mb * 1048576.0)); },
+       "memory a run may use, MB (default 80% of physical memory); larger jobs are refused up front")
+    ->check(CLI::Range(1.0, 1e9));
   // The command line as typed, for the metadata of every output.
   std::string commandLine;
   for (int i = 0; i < argc; ++i)

@@ -5,6 +5,7 @@ add_library(LensIO
   ImageFile.cxx
   LensManifest.cxx
   LensModel.cxx
+  MemoryLimit.cxx
   ZemaxPSF.cxx)
 target_include_directories(LensIO PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}

@@ -2,6 +2,7 @@
 
 #include "AtomicFile.h"
 #include "LensError.h"
+#include "MemoryLimit.h"
 
 #include <OpenImageIO/imageio.h>
 
@@ -48,6 +49,9 @@ PlanarImage readImageFile(const std::string& path, ImageFileInfo* info)
       " channels; expected at most 4");
   }
   const int w = spec.width, h = spec.height, c = spec.nchannels;
+  // Read interleaved, then kept planar: twice the pixels as floats.
+  checkMemory(2.0 * w * h * c * sizeof(float), path + ": reading a " + std::to_string(w) + " x " + std::to_string(h) +
+    " x " + std::to_string(c) + " image");
   std::vector<float> interleaved(static_cast<size_t>(w) * h * c);
   if (!in->read_image(0, 0, 0, c, OIIO::TypeDesc::FLOAT, interleaved.data()))
   {

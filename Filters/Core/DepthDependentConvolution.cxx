@@ -2,6 +2,7 @@
 
 #include "FFTWPlans.h"
 #include "LensError.h"
+#include "MemoryLimit.h"
 
 #include <Eigen/Dense>
 #include <fftw3.h>
@@ -457,6 +458,34 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
 
 DepthDependentConvolution::~DepthDependentConvolution() = default;
 
+double DepthDependentConvolution::estimateBytes(int channels, int threads) const
+{
+  const Impl& I = *mImpl;
+  const double px = static_cast<double>(mDisplay.width) * mDisplay.height;
+  const int C = std::max(channels, I.Cp);
+  const int cores = tbb::info::default_concurrency();
+  const int T = threads > 0 ? std::min(threads, cores) : cores;
+  // Input copies, output, depth and the per-pixel weights and bands.
+  double bytes = px * (4.0 * (2 * C + 1) + sizeof(AxisWeight) + 1) + 8.0 * (mDisplay.width + mDisplay.height) * sizeof(AxisWeight);
+  const double S = static_cast<double>(I.Sw) * I.Sh;
+  if (mMethod == BlurMethod::Direct)
+  {
+    bytes += 4.0 * C * (mDisplay.width + I.Sw) * (mDisplay.height + I.Sh); // padded planes
+    bytes += 4.0 * mGrid->nodeCount() * I.Cp * S;                              // flipped PSFs
+    bytes += 4.0 * C * px;                                                  // scatter accumulators
+  }
+  else
+  {
+    const double NN = static_cast<double>(I.N) * I.N, NC = static_cast<double>(I.N) * (I.N / 2 + 1);
+    bytes += 8.0 * NC * I.Cp * I.kernelCount(); // every spectrum, at worst
+    // Per thread: transform buffers, the colour spectra or accumulators, the
+    // weight maps of a tile and its results.
+    const double nk = I.lowRank ? I.K * I.Cp : 16.0;
+    bytes += T * (4.0 * NN + 8.0 * NC * (2 * C + I.Cp) + 4.0 * NN * (nk + 2 * C + 2));
+  }
+  return bytes;
+}
+
 namespace
 {
 // Clamped access to a colour channel.
@@ -507,6 +536,8 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     throw LensError("colour image has no channels");
   validateDepth(depth, W, H, "depth");
   const int C = std::max(color.channels, I.Cp);
+  checkMemory(estimateBytes(color.channels, threads),
+    "blurring a " + std::to_string(W) + " x " + std::to_string(H) + " frame (" + blurMethodName(mMethod) + ")");
 
   // --- weights --------------------------------------------------------------
   FrameWeights fw;

@@ -127,6 +127,12 @@ public:
   PlanarImage applyRegion(const PlanarImage& color, const PlanarImage& depth, int ox, int oy,
     BlurStats* stats = nullptr, int threads = 0) const;
 
+  // About how many bytes apply() needs for a frame of the display's size with
+  // `channels` colour channels on `threads` threads (0 = all cores),
+  // spectra included. apply() refuses up front when it exceeds the memory
+  // limit (LensIO/MemoryLimit.h).
+  double estimateBytes(int channels, int threads = 0) const;
+
   // The method auto resolves to, for this grid and display.
   BlurMethod resolvedMethod() const { return mMethod; }
   const PixelPSFGrid& grid() const { return *mGrid; }

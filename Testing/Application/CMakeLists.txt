@@ -115,3 +115,4 @@ lenssim_cli_test(make-lens-maps 0 "mean-add.png, cylinder.png.*max add 2 D" make
 lenssim_cli_test(make-lens-maps-eye 1 "has no spectacle lens design to map" make-lens eye --out eye-maps-lens --maps eye-maps)
 lenssim_cli_test(bench-tiny 0 "fft +gather.*lowrank.*wrote bench-out/bench.csv and pareto.png" bench --sizes 64 --repetitions 1 --out bench-out)
 lenssim_cli_test(bench-bad-size 1 "--sizes: each size 32 to 4096" bench --sizes 8 --out bench-out)
+lenssim_cli_test(apply-max-memory 1 "blurring a 320 x 240 frame .* needs about [0-9]+ MB, more than the limit of 4 MB \\(--max-memory" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out mm.png --max-memory 4)

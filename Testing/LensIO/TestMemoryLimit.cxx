@@ -1,0 +1,34 @@
+#include "ImageFile.h"
+#include "LensError.h"
+#include "MemoryLimit.h"
+#include "TestLenses.h"
+
+#include <gtest/gtest.h>
+
+using namespace lenssim;
+
+TEST(MemoryLimit, RefusesUpFrontWithTheEstimateAndTheLimit)
+{
+  const size_t saved = memoryLimitBytes();
+  EXPECT_GT(saved, size_t(64) << 20); // a real default
+  setMemoryLimitBytes(size_t(100) << 20);
+  EXPECT_NO_THROW(checkMemory(50.0 * 1048576, "x"));
+  try
+  {
+    checkMemory(300.0 * 1048576, "blurring a frame");
+    FAIL();
+  }
+  catch (const LensError& e)
+  {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("blurring a frame needs about 300 MB, more than the limit of 100 MB"), std::string::npos) << m;
+  }
+  // Image headers are checked before their pixels are allocated.
+  test::TempDir dir;
+  PlanarImage img(512, 512, 3);
+  writeImageFile(dir.str("big.exr"), img, { "R", "G", "B" });
+  setMemoryLimitBytes(size_t(4) << 20); // 512 x 512 x 3 floats, twice, is 6 MB
+  EXPECT_THROW(readImageFile(dir.str("big.exr")), LensError);
+  setMemoryLimitBytes(saved);
+  EXPECT_NO_THROW(readImageFile(dir.str("big.exr")));
+}
