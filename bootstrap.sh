@@ -80,7 +80,9 @@ case "${1:-run}" in
       -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
     cmake --build build-asan -j "$JOBS"
     export LSAN_OPTIONS="suppressions=$PWD/Testing/sanitizer-suppressions.txt:print_suppressions=0"
-    export ASAN_OPTIONS="detect_leaks=1:fast_unwind_on_malloc=0"
+    # (fast_unwind_on_malloc=0 would deadlock in libgcc when llvmpipe JIT-registers
+    # its frames, so the default fast unwinder it is.)
+    export ASAN_OPTIONS="detect_leaks=1"
     export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$PWD/Testing/sanitizer-suppressions-ubsan.txt"
     xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" ctest --test-dir build-asan --output-on-failure -j "$JOBS" -E "^Bench"
     ;;

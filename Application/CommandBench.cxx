@@ -179,6 +179,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         BlurMode mode;
         int rank;
         double eps;
+        bool prune = true;
       };
       std::vector<Config> configs;
       for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
@@ -186,6 +187,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         configs.push_back({ BlurMethod::Direct, mode, 0, 1e-4 });
         configs.push_back({ BlurMethod::FFT, mode, 0, 1e-4 });
       }
+      configs.push_back({ BlurMethod::FFT, BlurMode::Gather, 0, 1e-4, false }); // what pruning saves
       configs.push_back({ BlurMethod::FFT, BlurMode::Gather, 0, 0.0 });
       configs.push_back({ BlurMethod::FFT, BlurMode::Gather, 0, 1e-2 });
       for (int K : { 2, 4, 8, 16 })
@@ -199,6 +201,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         bo.method = cf.method;
         bo.mode = cf.mode;
         bo.rank = cf.rank;
+        bo.prune = cf.prune;
         DepthDependentConvolution engine(grid, disp, bo);
         BlurStats stats;
         PlanarImage out = engine.apply(color, depth, &stats); // warm: spectra, plans
@@ -220,6 +223,8 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         knob << "eps=" << cf.eps;
         if (cf.method == BlurMethod::LowRank)
           knob << " K=" << cf.rank;
+        if (!cf.prune)
+          knob << " unpruned";
         r.knob = knob.str();
         r.medianS = times[times.size() / 2];
         r.nodes = stats.nodesUsed;

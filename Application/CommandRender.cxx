@@ -183,6 +183,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
       planes.push_back(p);
     s["blur"] = { { "method", blurMethodName(f.stats.method) }, { "mode", r.sim.mode },
       { "psf_support_px", { grid->width, grid->height } }, { "psf_eps", r.sim.eps },
+      { "psf_crop_error_bound_rel_max_colour", psfCropErrorBound(r.sim.eps) },
       { "psf_scale", r.sim.psfScale }, { "nodes_used", f.stats.nodesUsed }, { "nodes_total", grid->nodeCount() },
       { "planes_used", planes }, { "tiles", f.stats.tiles }, { "fft_size", f.stats.fftSize },
       { "share_outside_angles", f.stats.clampedAngleShare }, { "share_outside_depths", f.stats.clampedDepthShare } };

@@ -820,6 +820,13 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
             }
           }
       }
+      if (!mOptions.prune)
+      {
+        // Unpruned: every node of the grid, whether its weight is zero here or not.
+        nodes.resize(g.nodeCount());
+        for (size_t k = 0; k < nodes.size(); ++k)
+          nodes[k] = static_cast<int>(k);
+      }
       std::sort(nodes.begin(), nodes.end()); // a fixed order: same bits whatever the schedule
       for (int n : nodes)
         localUsed[n] = 1;

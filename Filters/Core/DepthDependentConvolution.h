@@ -52,7 +52,20 @@ struct BlurOptions
   BlurMode mode = BlurMode::Gather;
   int rank = 8;     // lowrank: basis terms per channel
   int fftSize = 0;  // 0 = choose; else the tile transform size (even)
+  // Model only what the frame requires: transform only the nodes whose
+  // weight is non-zero somewhere in a tile (default). Off, every node of the
+  // grid is transformed in every tile: the same result, for measuring what
+  // pruning saves and testing that it is exact.
+  bool prune = true;
 };
+
+// The bound on what the PSF energy threshold costs: cropping drops at most
+// eps of each PSF's energy and renormalises, so the kernels move by at most
+// 2 eps in L1 and the blurred image by at most 2 eps * max|colour|.
+inline double psfCropErrorBound(double eps)
+{
+  return 2.0 * eps;
+}
 
 // What a frame used and how long each stage took.
 struct BlurStats

@@ -3,6 +3,7 @@
 #include "DepthDependentConvolution.h"
 #include "LensError.h"
 #include "ReferenceBlur.h"
+#include "TestLenses.h"
 
 #include <gtest/gtest.h>
 
@@ -456,4 +457,57 @@ TEST(DepthDependentConvolution, ZDepthConvertsAlongTheRay)
   zDepthToDistance(z, d);
   // Pixel (0, 0): xt = -0.75, yt = 0.25.
   EXPECT_NEAR(z.at(0, 0, 0), 2.0 * std::sqrt(1 + 0.5625 + 0.0625), 1e-6);
+}
+
+// Model only what the scene requires: pruning the nodes with zero weight is
+// exact (within 1e-6 of the peak), and the energy threshold's error stays
+// within the bound the tool states (2 eps max|colour|) on random scenes.
+TEST(DepthDependentConvolution, PruningIsExactAndTheEpsBoundHolds)
+{
+  std::mt19937 rng(21);
+  for (int trial = 0; trial < 3; ++trial)
+  {
+    Case k = randomCase(rng, 70, 50, 50, 3, 3, 3, 11, 9, 1, DepthAxis::VergenceD);
+    PlanarImage color = randomImage(rng, 70, 50, 3, 0, 4);
+    PlanarImage depth = randomDepth(rng, 70, 50);
+    for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
+    {
+      BlurOptions pruned, full;
+      pruned.method = full.method = BlurMethod::FFT;
+      pruned.mode = full.mode = mode;
+      full.prune = false;
+      BlurStats ps, fs;
+      const PlanarImage a = DepthDependentConvolution(k.grid, k.display, pruned).apply(color, depth, &ps);
+      const PlanarImage b = DepthDependentConvolution(k.grid, k.display, full).apply(color, depth, &fs);
+      const double peak = maxAbs(b);
+      for (size_t i = 0; i < a.data.size(); ++i)
+        ASSERT_NEAR(a.data[i], b.data[i], 1e-6 * peak) << blurModeName(mode);
+      EXPECT_LE(ps.nodesUsed, fs.nodesUsed);
+    }
+  }
+  // eps: build pixel PSFs from a lens with wide, faint-tailed PSFs at eps = 0
+  // and eps > 0 and compare the blurs.
+  LensModel lens = test::gaussianLens(3, 3, 2, 41);
+  for (auto& p : lens.psfs)
+  {
+    for (float& v : p.data)
+      v += 2e-5f;
+    checkAndNormalisePSF(p, "tail");
+  }
+  const DisplayGeometry d{ 80, 60, 4 }; // 3 arcmin pixels: the 61 arcmin PSFs span about 20
+  PlanarImage color = randomImage(rng, 80, 60, 1, 0, 3);
+  PlanarImage depth = randomDepth(rng, 80, 60);
+  auto exact = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
+  const PlanarImage ref = DepthDependentConvolution(exact, d, {}).apply(color, depth);
+  for (double eps : { 1e-3, 1e-2, 5e-2 })
+  {
+    auto cropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { eps, PSFScale::Local }));
+    EXPECT_LT(cropped->width, exact->width) << eps;
+    const PlanarImage out = DepthDependentConvolution(cropped, d, {}).apply(color, depth);
+    double err = 0;
+    for (size_t i = 0; i < out.data.size(); ++i)
+      err = std::max(err, static_cast<double>(std::abs(out.data[i] - ref.data[i])));
+    EXPECT_LE(err, psfCropErrorBound(eps) * maxAbs(color)) << eps;
+    EXPECT_GT(err, 0.0) << eps; // the crop changed something: the bound is not vacuous here
+  }
 }
