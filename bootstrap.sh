@@ -67,8 +67,9 @@ case "${1:-run}" in
       exit 1
     fi
     [ "$rc" -eq 0 ] || exit "$rc"
-    # The libFuzzer harnesses (clang, ASan, UBSan), a short fixed time each.
-    Testing/Fuzz/run.sh "${LENSSIM_FUZZ_SECONDS:-20}"
+    # The libFuzzer harnesses (clang, ASan, UBSan): a fixed seed and number
+    # of inputs each (about 20 s), the same every run.
+    Testing/Fuzz/run.sh
     ;;
   sanitize)
     # The whole test suite built with AddressSanitizer and
@@ -80,11 +81,22 @@ case "${1:-run}" in
       -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
     cmake --build build-asan -j "$JOBS"
     export LSAN_OPTIONS="suppressions=$PWD/Testing/sanitizer-suppressions.txt:print_suppressions=0"
+    export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$PWD/Testing/sanitizer-suppressions-ubsan.txt"
     # (fast_unwind_on_malloc=0 would deadlock in libgcc when llvmpipe JIT-registers
     # its frames, so the default fast unwinder it is.)
-    export ASAN_OPTIONS="detect_leaks=1"
-    export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$PWD/Testing/sanitizer-suppressions-ubsan.txt"
-    xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" ctest --test-dir build-asan --output-on-failure -j "$JOBS" -E "^Bench"
+    # Tests that render run with leak detection off: llvmpipe's JIT-compiled
+    # shaders allocate from code that has no module for a suppression to
+    # name. Everything else runs with it on; memory growth while rendering
+    # is what the 1000-frame stress test measures.
+    set +e
+    ASAN_OPTIONS="detect_leaks=1" xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" \
+      ctest --test-dir build-asan --output-on-failure -j "$JOBS" -E "^Bench" -LE "display|cli"
+    rc1=$?
+    ASAN_OPTIONS="detect_leaks=0" xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" \
+      ctest --test-dir build-asan --output-on-failure -j "$JOBS" -L "display|cli"
+    rc2=$?
+    set -e
+    [ "$rc1" -eq 0 ] && [ "$rc2" -eq 0 ]
     ;;
   *)
     echo "usage: $0 [run|test|build|sanitize]" >&2

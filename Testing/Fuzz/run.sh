@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer harnesses (clang, ASan, UBSan) and runs each for
-# SECONDS seconds (default 20) on its committed seed corpus. CI runs it with
-# the default; for a long run: Testing/Fuzz/run.sh 3600.
+# Builds the libFuzzer harnesses (clang, ASan, UBSan) and runs each on its
+# committed seed corpus. Without an argument (CI): a fixed seed and a fixed
+# number of inputs each, about 20 s, the same inputs every time, so that a
+# green run stays green. With SECONDS: random seeds for that long each, for
+# hunting: Testing/Fuzz/run.sh 3600.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-SECONDS_EACH=${1:-20}
+SECONDS_EACH=${1:-}
 cmake -S Testing/Fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang >/dev/null
 cmake --build build-fuzz -j "$(nproc)" >/dev/null
 export LSAN_OPTIONS=suppressions=$PWD/Testing/Fuzz/lsan.supp
@@ -15,12 +17,27 @@ for pair in FuzzManifest:manifest FuzzZemax:zemax FuzzImage:image; do
   corpus=${pair##*:}
   work=build-fuzz/corpus-$corpus
   mkdir -p "$work"
-  echo "fuzz: $name for ${SECONDS_EACH}s"
+  if [ -n "$SECONDS_EACH" ]; then
+    limits="-max_total_time=$SECONDS_EACH"
+    echo "fuzz: $name for ${SECONDS_EACH}s"
+  else
+    case $name in
+      FuzzManifest) runs=200000 ;;
+      FuzzZemax) runs=4000 ;;
+      *) runs=300 ;;
+    esac
+    limits="-seed=1 -runs=$runs"
+    # Fresh working corpus each time: only the committed seeds, so the run is
+    # reproducible.
+    rm -rf "$work"
+    mkdir -p "$work"
+    echo "fuzz: $name, $runs inputs from seed 1"
+  fi
   # Full allocation stacks for the image fuzzer, so that the OpenImageIO
   # suppressions can match them (slower, hence not for the others).
   opts=""
   [ "$name" = FuzzImage ] && opts="fast_unwind_on_malloc=0"
-  if ! (cd build-fuzz && ASAN_OPTIONS=$opts ./"$name" -max_total_time="$SECONDS_EACH" -rss_limit_mb=4096 -timeout=10 \
+  if ! (cd build-fuzz && ASAN_OPTIONS=$opts ./"$name" $limits -rss_limit_mb=4096 -timeout=10 \
         "../$work" "../Testing/Fuzz/corpus/$corpus" > "$name.log" 2>&1); then
     echo "fuzz: $name FAILED; the end of its log:" >&2
     tail -40 "build-fuzz/$name.log" >&2

@@ -502,7 +502,8 @@ TEST(DepthDependentConvolution, PruningIsExactAndTheEpsBoundHolds)
   for (double eps : { 1e-3, 1e-2, 5e-2 })
   {
     auto cropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { eps, PSFScale::Local }));
-    EXPECT_LT(cropped->width, exact->width) << eps;
+    EXPECT_LT(cropped->width, exact->width) << eps << ": supports " << cropped->width << " and " << exact->width
+                                            << " px, pixel PSF scale " << exact->scaleX[0];
     const PlanarImage out = DepthDependentConvolution(cropped, d, {}).apply(color, depth);
     double err = 0;
     for (size_t i = 0; i < out.data.size(); ++i)
