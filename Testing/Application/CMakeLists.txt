@@ -116,3 +116,23 @@ lenssim_cli_test(make-lens-maps-eye 1 "has no spectacle lens design to map" make
 lenssim_cli_test(bench-tiny 0 "fft +gather.*lowrank.*wrote bench-out/bench.csv and pareto.png" bench --sizes 64 --repetitions 1 --out bench-out)
 lenssim_cli_test(bench-bad-size 1 "--sizes: each size 32 to 4096" bench --sizes 8 --out bench-out)
 lenssim_cli_test(apply-max-memory 1 "blurring a 320 x 240 frame .* needs about [0-9]+ MB, more than the limit of 4 MB \\(--max-memory" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out mm.png --max-memory 4)
+
+# The committed corpus of bad colour images and depth maps (cases.txt).
+file(STRINGS ${PROJECT_SOURCE_DIR}/Testing/Data/BadImages/cases.txt bad_images REGEX "^[^#]")
+foreach(line ${bad_images})
+  string(REPLACE "|" ";" parts "${line}")
+  list(GET parts 0 file)
+  list(GET parts 1 kind)
+  list(GET parts 2 regex)
+  set(bad ${PROJECT_SOURCE_DIR}/Testing/Data/BadImages/${file})
+  if(kind STREQUAL "depth")
+    set(args "apply;--lens;builtin:paper;--color;${IMG}/testcard.png;--depth;${bad};--fov-h;20;--out;bad-out.png")
+  else()
+    set(args "apply;--lens;builtin:paper;--color;${bad};--depth;${IMG}/testcard-depth.exr;--fov-h;20;--out;bad-out.png")
+  endif()
+  add_test(NAME badimage.${file}
+    COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};${args}" -DEXPECT_RC=1 "-DEXPECT_REGEX=${regex}"
+            -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
+  set_tests_properties(badimage.${file} PROPERTIES LABELS "badinput"
+    ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
+endforeach()
