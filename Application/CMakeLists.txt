@@ -5,6 +5,7 @@ add_library(LensSimApp STATIC
   CommandMakeLens.cxx
   CommandRender.cxx
   CommandView.cxx
+  GroundTruth.cxx
   HeadlessDisplay.cxx
   PowerMaps.cxx
   Scenes.cxx

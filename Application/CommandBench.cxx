@@ -2,6 +2,7 @@
 
 #include "AtomicFile.h"
 #include "ColorImage.h"
+#include "GroundTruth.h"
 #include "HeadlessDisplay.h"
 #include "LensError.h"
 #include "LensGenerator.h"
@@ -48,6 +49,17 @@ struct BenchCli
   bool quick = false;
   std::string out = "lenssim-bench";
   int repetitions = 5;
+  bool groundTruth = true;
+  int samples = 128;
+  double focusM = 1.0;
+};
+
+// One mode's error against the accumulation ground truth.
+struct TruthRow
+{
+  int size = 0;
+  std::string mode;
+  double maxErr = 0, rmsErr = 0;
 };
 
 struct Row
@@ -82,6 +94,28 @@ void errors(const PlanarImage& a, const PlanarImage& ref, double& maxErr, double
   // Relative to the reference image's peak.
   maxErr /= peak > 0 ? peak : 1;
   rms = std::sqrt(sq / a.data.size()) / (peak > 0 ? peak : 1);
+}
+
+// The same away from the image border (`margin` pixels): there the PSF
+// methods clamp colour while the ground truth sees past the frame.
+void interiorErrors(const PlanarImage& a, const PlanarImage& ref, int margin, double& maxErr, double& rms)
+{
+  double peak = 0, sq = 0;
+  size_t n = 0;
+  maxErr = 0;
+  for (float v : ref.data)
+    peak = std::max(peak, static_cast<double>(v));
+  for (int ch = 0; ch < a.channels; ++ch)
+    for (int r = margin; r < a.height - margin; ++r)
+      for (int c = margin; c < a.width - margin; ++c)
+      {
+        const double e = std::abs(static_cast<double>(a.at(ch, r, c)) - ref.at(ch, r, c));
+        maxErr = std::max(maxErr, e);
+        sq += e * e;
+        ++n;
+      }
+  maxErr /= peak > 0 ? peak : 1;
+  rms = n ? std::sqrt(sq / n) / (peak > 0 ? peak : 1) : 0;
 }
 
 // The Pareto picture: error against time, one series per method (VTK charts).
@@ -146,6 +180,12 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
   cmd->add_option("--repetitions", c->repetitions, "timed runs per entry, the median is reported (default 5)")
     ->check(CLI::Range(1, 1000));
   cmd->add_option("--out", c->out, "output folder for bench.csv and pareto.png (default ./lenssim-bench)");
+  cmd->add_flag("!--no-ground-truth", c->groundTruth,
+    "skip the occlusion-correct ground truth (accumulation over the pupil, the eye alone, geometric optics)");
+  cmd->add_option("--samples", c->samples, "ground truth: pupil points (default 128; --quick 64)")
+    ->check(CLI::Range(1, 100000));
+  cmd->add_option("--focus-m", c->focusM, "ground truth: the distance the eye is focused at (default 1 m)")
+    ->check(CLI::Range(0.1, 1000.0));
   cmd->callback([c, &exitCode, commandLine]() {
     namespace fs = std::filesystem;
     std::vector<int> sizes;
@@ -153,6 +193,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     {
       sizes = { 256, 512 };
       c->repetitions = std::min(c->repetitions, 3);
+      c->samples = std::min(c->samples, 64);
     }
     else
       for (double v : parseAxisList(c->sizes, "--sizes"))
@@ -163,6 +204,9 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
       }
     HeadlessDisplay display;
     std::vector<Row> rows;
+    std::vector<TruthRow> truth;
+    const std::string staged = stagingFolderFor(c->out);
+    fs::create_directories(staged);
     for (int size : sizes)
     {
       SimulatorOptions so;
@@ -247,8 +291,48 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
                   << r.medianS * 1000 << " ms\n";
       }
     }
-    const std::string staged = stagingFolderFor(c->out);
-    fs::create_directories(staged);
+    // Ground truth for defocus with occlusion: the eye alone focused at
+    // --focus-m, accumulation over the pupil against each mode with geometric
+    // PSFs of the same optics.
+    if (c->groundTruth)
+    {
+      for (int size : sizes)
+      {
+        GroundTruthOptions go;
+        go.samples = c->samples;
+        go.focusM = c->focusM;
+        SimulatorOptions so;
+        so.scene.scene = c->scene;
+        so.width = so.height = size;
+        const double pixelArcmin = 2 * std::tan(so.fovH * M_PI / 360) / size * 180 * 60 / M_PI;
+        so.lensModel = std::make_shared<const LensModel>(
+          generateLens(eyeLensForGroundTruth(go, 3.5, std::max(0.25, pixelArcmin / 2))));
+        Simulator sim(so, nullptr);
+        const SimulatorFrame& f = sim.renderFrame();
+        const PlanarImage color = f.original, depth = f.depth;
+        const PlanarImage gt = renderGroundTruth(sim, go);
+        writeColorImage((fs::path(staged) / ("groundtruth-" + std::to_string(size) + ".png")).string(), gt);
+        auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(*so.lensModel, sim.display(), { 1e-4, PSFScale::Local }));
+        for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
+        {
+          BlurOptions bo;
+          bo.method = BlurMethod::FFT;
+          bo.mode = mode;
+          const PlanarImage out = DepthDependentConvolution(grid, sim.display(), bo).apply(color, depth);
+          TruthRow t;
+          t.size = size;
+          t.mode = blurModeName(mode);
+          interiorErrors(out, gt, grid->radiusX() + 1, t.maxErr, t.rmsErr);
+          truth.push_back(t);
+          // Where they differ: |mode - truth|, 10x, as a picture.
+          PlanarImage diff(out.width, out.height, 3);
+          for (size_t i = 0; i < diff.data.size(); ++i)
+            diff.data[i] = std::min(1.0f, 10.0f * std::abs(out.data[i] - gt.data[i]));
+          writeColorImage((fs::path(staged) / ("truth-diff-" + t.mode + "-" + std::to_string(size) + ".png")).string(), diff);
+          std::cerr << "bench: ground truth " << size << " " << t.mode << ": max " << t.maxErr << " rms " << t.rmsErr << "\n";
+        }
+      }
+    }
     std::ostringstream csv, table;
     csv << "scene,size_px,method,mode,knobs,median_time_s,speedup_vs_direct,max_error_rel_peak,rms_error_rel_peak,"
            "lowrank_bound_rel_max_colour,nodes_used,peak_memory_MB\n";
@@ -267,6 +351,20 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
             << std::setprecision(0) << std::setw(9) << r.peakRssMB << "\n";
     }
     std::ofstream(fs::path(staged) / "bench.csv") << csv.str();
+    if (!truth.empty())
+    {
+      std::ostringstream tcsv;
+      tcsv << "size_px,mode,max_error_rel_peak,rms_error_rel_peak\n";
+      table << "\nagainst the ground truth (the eye alone focused at " << c->focusM << " m, " << c->samples
+            << " pupil points, geometric PSFs every 1/8 D; errors away from the border):\n";
+      for (const TruthRow& t : truth)
+      {
+        tcsv << t.size << "," << t.mode << "," << t.maxErr << "," << t.rmsErr << "\n";
+        table << std::left << std::setw(6) << t.size << std::setw(9) << t.mode << std::right << std::scientific
+              << std::setprecision(2) << " max " << t.maxErr << "  rms " << t.rmsErr << "\n";
+      }
+      std::ofstream(fs::path(staged) / "ground-truth.csv") << tcsv.str();
+    }
     plot(rows, (fs::path(staged) / "pareto.png").string(), commandLine);
     replaceFolder(staged, c->out);
     std::cout << table.str() << "bench: wrote " << c->out << "/bench.csv and pareto.png (errors relative to the "

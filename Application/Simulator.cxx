@@ -49,7 +49,7 @@ Simulator::Simulator(const SimulatorOptions& o, std::vector<std::string>* warnin
       ": expected 16 to 8192 pixels a side");
   if (!(o.fovH > 1 && o.fovH < 170))
     throw LensError("--fov-h " + std::to_string(o.fovH) + ": expected 1 to 170 degrees");
-  mLens = std::make_shared<LensModel>(loadLens(o.lens, warnings));
+  mLens = o.lensModel ? o.lensModel : std::make_shared<const LensModel>(loadLens(o.lens, warnings));
   Pipeline& P = *mP;
   P.window->SetOffScreenRendering(o.offScreen ? 1 : 0);
   P.window->SetSize(o.width, o.height);

@@ -26,6 +26,7 @@ struct SimulatorOptions
 {
   SceneOptions scene;
   std::string lens = "builtin:progressive";
+  std::shared_ptr<const LensModel> lensModel; // when set, used instead of `lens`
   int width = 768, height = 768;
   double fovH = 60;
   bool eyeGiven = false, lookGiven = false;
@@ -70,7 +71,7 @@ public:
 
 private:
   SimulatorOptions mOptions;
-  std::shared_ptr<LensModel> mLens;
+  std::shared_ptr<const LensModel> mLens;
   SceneInfo mScene;
   SimulatorFrame mFrame;
   struct Pipeline;

@@ -171,8 +171,8 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
     throw LensError("--accommodation-D " + fmt(o.accommodationD) + ": expected 0 to 20 D");
   if (o.fixationM && !(*o.fixationM > (o.vertexMm + o.rotationCentreMm) * 1e-3))
     throw LensError("--focus fixed:" + fmt(*o.fixationM) + ": the fixation point must lie beyond the lens");
-  if (!(o.vertexMm >= 0 && o.vertexMm <= 40) || !(o.rotationCentreMm >= 5 && o.rotationCentreMm <= 25))
-    throw LensError("--vertex-mm expects 0 to 40 mm, --rotation-centre-mm 5 to 25 mm");
+  if (!(o.vertexMm >= 0 && o.vertexMm <= 40) || !(o.rotationCentreMm >= 0 && o.rotationCentreMm <= 25))
+    throw LensError("--vertex-mm expects 0 to 40 mm, --rotation-centre-mm 0 to 25 mm");
 
   const PresetDefaults def = presetDefaults(o);
   LensModel m;
