@@ -54,6 +54,36 @@ struct BenchCli
   double focusM = 1.0;
 };
 
+// The grid with only every `step`-th depth plane (and the last): fewer
+// planes, cheaper and less exact.
+PixelPSFGrid thinPlanes(const PixelPSFGrid& g, int step)
+{
+  std::vector<size_t> keep;
+  for (size_t d = 0; d < g.nd(); d += step)
+    keep.push_back(d);
+  if (keep.back() != g.nd() - 1)
+    keep.push_back(g.nd() - 1);
+  PixelPSFGrid t = g;
+  t.depths.clear();
+  t.psfs.clear();
+  t.scaleX.clear();
+  t.scaleY.clear();
+  t.energyKept.clear();
+  for (size_t d : keep)
+    t.depths.push_back(g.depths[d]);
+  for (size_t d : keep)
+    for (size_t v = 0; v < g.nv(); ++v)
+      for (size_t h = 0; h < g.nh(); ++h)
+      {
+        const size_t n = g.nodeIndex(h, v, d);
+        t.psfs.push_back(g.psfs[n]);
+        t.scaleX.push_back(g.scaleX[n]);
+        t.scaleY.push_back(g.scaleY[n]);
+        t.energyKept.push_back(g.energyKept[n]);
+      }
+  return t;
+}
+
 // One mode's error against the accumulation ground truth.
 struct TruthRow
 {
@@ -224,6 +254,9 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         int rank;
         double eps;
         bool prune = true;
+        int fftSize = 0;   // tile transform size (0 = chosen)
+        int threads = 0;   // 0 = all cores
+        int planeStep = 1; // use every planeStep-th depth plane (and the last)
       };
       std::vector<Config> configs;
       for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
@@ -234,6 +267,11 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
       configs.push_back({ BlurMethod::FFT, BlurMode::Gather, 0, 1e-4, false }); // what pruning saves
       configs.push_back({ BlurMethod::FFT, BlurMode::Gather, 0, 0.0 });
       configs.push_back({ BlurMethod::FFT, BlurMode::Gather, 0, 1e-2 });
+      // Tile size, threads and the number of depth planes used.
+      for (int n : { 128, 256, 512 })
+        configs.push_back({ BlurMethod::FFT, BlurMode::Gather, 0, 1e-4, true, n });
+      configs.push_back({ BlurMethod::FFT, BlurMode::Gather, 0, 1e-4, true, 0, 1 });
+      configs.push_back({ BlurMethod::FFT, BlurMode::Gather, 0, 1e-4, true, 0, 0, 2 });
       for (int K : { 2, 4, 8, 16 })
         configs.push_back({ BlurMethod::LowRank, BlurMode::Gather, K, 1e-4 });
       std::map<std::pair<int, int>, PlanarImage> reference; // (mode, eps*1e6) -> direct output
@@ -241,20 +279,27 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
       for (const Config& cf : configs)
       {
         auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(*sim.lens(), disp, { cf.eps, PSFScale::Local }));
+        if (cf.planeStep > 1)
+          grid = std::make_shared<PixelPSFGrid>(thinPlanes(*grid, cf.planeStep));
+        if (cf.fftSize && cf.fftSize < std::max(grid->width, grid->height) + 8)
+          continue; // a transform that cannot hold the support
+        if (cf.fftSize && cf.fftSize > 2 * size)
+          continue;
         BlurOptions bo;
         bo.method = cf.method;
         bo.mode = cf.mode;
         bo.rank = cf.rank;
         bo.prune = cf.prune;
+        bo.fftSize = cf.fftSize;
         DepthDependentConvolution engine(grid, disp, bo);
         BlurStats stats;
-        PlanarImage out = engine.apply(color, depth, &stats); // warm: spectra, plans
+        PlanarImage out = engine.apply(color, depth, &stats, cf.threads); // warm: spectra, plans
         const int reps = cf.method == BlurMethod::Direct ? std::max(1, c->repetitions / 2) : c->repetitions;
         std::vector<double> times;
         for (int i = 0; i < reps; ++i)
         {
           const auto t0 = std::chrono::steady_clock::now();
-          out = engine.apply(color, depth, &stats);
+          out = engine.apply(color, depth, &stats, cf.threads);
           times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         }
         std::sort(times.begin(), times.end());
@@ -269,6 +314,12 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
           knob << " K=" << cf.rank;
         if (!cf.prune)
           knob << " unpruned";
+        if (cf.fftSize)
+          knob << " N=" << cf.fftSize;
+        if (cf.threads)
+          knob << " threads=" << cf.threads;
+        if (cf.planeStep > 1)
+          knob << " planes/" << cf.planeStep;
         r.knob = knob.str();
         r.medianS = times[times.size() / 2];
         r.nodes = stats.nodesUsed;

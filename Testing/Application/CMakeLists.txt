@@ -136,3 +136,7 @@ foreach(line ${bad_images})
   set_tests_properties(badimage.${file} PROPERTIES LABELS "badinput"
     ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
 endforeach()
+
+add_test(NAME cli.kill-midway COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/KillMidway.sh $<TARGET_FILE:lenssim>)
+set_tests_properties(cli.kill-midway PROPERTIES LABELS "cli"
+  ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
