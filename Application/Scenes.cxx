@@ -138,7 +138,6 @@ vtkSmartPointer<vtkActor> boxActor(double cx, double cy, double cz, double sx, d
 
 const double kWhite[3] = { 0.95, 0.95, 0.92 };
 const double kBlack[3] = { 0.02, 0.02, 0.02 };
-const double kGrey[3] = { 0.55, 0.55, 0.55 };
 
 void buildOptometry(vtkRenderer* ren, SceneInfo& info)
 {
@@ -245,7 +244,6 @@ void buildOptometry(vtkRenderer* ren, SceneInfo& info)
     const double woodA[3] = { 0.55, 0.38, 0.22 }, woodB[3] = { 0.48, 0.32, 0.18 };
     ren->AddActor(planeActor(o, p1, p2, checkerTexture(16, woodA, woodB), 1));
   }
-  (void)kGrey;
 }
 
 void buildCubes(vtkRenderer* ren, SceneInfo& info)

@@ -105,7 +105,6 @@ struct Views::Parts
   ImageView original, blurred, bands, psf;
   vtkNew<vtkLegendBoxActor> legend;
   vtkNew<vtkTextActor> status;
-  std::vector<vtkSmartPointer<vtkTextActor>> psfLabels;
 };
 
 namespace

@@ -40,6 +40,18 @@ std::string planeScene(const test::TempDir& dir)
   return dir.str("plane.stl");
 }
 
+// The plane 1 m ahead, 96 x 96 pixels over 30 degrees, the eye alone.
+SimulatorOptions planeAtOneMetre(const test::TempDir& dir)
+{
+  SimulatorOptions so;
+  so.scene.scene = planeScene(dir);
+  so.scene.distanceM = 1.0;
+  so.lens = "builtin:eye";
+  so.width = so.height = 96;
+  so.fovH = 30;
+  return so;
+}
+
 double rms(const PlanarImage& a, const PlanarImage& b)
 {
   double s = 0;
@@ -52,13 +64,7 @@ double rms(const PlanarImage& a, const PlanarImage& b)
 TEST(GroundTruth, APlaneAtTheFocusDistanceStaysSharp)
 {
   test::TempDir dir;
-  SimulatorOptions so;
-  so.scene.scene = planeScene(dir);
-  so.scene.distanceM = 1.0;
-  so.lens = "builtin:eye";
-  so.width = so.height = 96;
-  so.fovH = 30;
-  Simulator sim(so, nullptr);
+  Simulator sim(planeAtOneMetre(dir), nullptr);
   const SimulatorFrame& f = sim.renderFrame();
   GroundTruthOptions go;
   go.focusM = 1.0;
@@ -70,13 +76,7 @@ TEST(GroundTruth, APlaneAtTheFocusDistanceStaysSharp)
 TEST(GroundTruth, APlaneOutOfFocusEqualsOneConvolutionWithTheDefocusDisk)
 {
   test::TempDir dir;
-  SimulatorOptions so;
-  so.scene.scene = planeScene(dir);
-  so.scene.distanceM = 1.0;
-  so.lens = "builtin:eye";
-  so.width = so.height = 96;
-  so.fovH = 30;
-  Simulator sim(so, nullptr);
+  Simulator sim(planeAtOneMetre(dir), nullptr);
   const SimulatorFrame& f = sim.renderFrame();
   GroundTruthOptions go;
   go.focusM = 0.5; // 1 D of defocus for the plane at 1 m: a disk 4 mrad across

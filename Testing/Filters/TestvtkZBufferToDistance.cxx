@@ -10,6 +10,7 @@
 #include <vtkPolyDataMapper.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
+#include <vtkSmartPointer.h>
 #include <vtkWindowToImageFilter.h>
 
 #include <gtest/gtest.h>
@@ -30,6 +31,20 @@ void addPlane(vtkRenderer* ren, double x0, double x1, double z)
   vtkNew<vtkActor> a;
   a->SetMapper(m);
   ren->AddActor(a);
+}
+// The z-buffer of a rendered window converted by the filter, with the
+// window's camera.
+vtkSmartPointer<vtkZBufferToDistance> distanceOf(vtkRenderWindow* win, vtkCamera* cam)
+{
+  auto zb = vtkSmartPointer<vtkWindowToImageFilter>::New();
+  zb->SetInput(win);
+  zb->SetInputBufferTypeToZBuffer();
+  zb->ReadFrontBufferOff();
+  auto dist = vtkSmartPointer<vtkZBufferToDistance>::New();
+  dist->SetInputConnection(zb->GetOutputPort());
+  dist->SetCamera(cam);
+  dist->Update();
+  return dist;
 }
 } // namespace
 
@@ -55,14 +70,7 @@ TEST(vtkZBufferToDistance, RecoversPlanesAt40cm70cmAnd5m)
     cam->SetViewAngle(horizontalAngle ? 60 : 2 * std::atan(t * 200 / 300) * 180 / M_PI);
     ren->ResetCameraClippingRange();
     win->Render();
-    vtkNew<vtkWindowToImageFilter> zb;
-    zb->SetInput(win);
-    zb->SetInputBufferTypeToZBuffer();
-    zb->ReadFrontBufferOff();
-    vtkNew<vtkZBufferToDistance> dist;
-    dist->SetInputConnection(zb->GetOutputPort());
-    dist->SetCamera(cam);
-    dist->Update();
+    auto dist = distanceOf(win, cam);
     EXPECT_NEAR(dist->GetFieldOfViewH(), 60.0, 1e-6);
     vtkImageData* d = dist->GetOutput();
     const double p = 2 * t / 300;
@@ -96,14 +104,7 @@ TEST(vtkZBufferToDistance, BackgroundIsInfinity)
   ren->GetActiveCamera()->SetFocalPoint(0, 0, -1);
   ren->ResetCameraClippingRange();
   win->Render();
-  vtkNew<vtkWindowToImageFilter> zb;
-  zb->SetInput(win);
-  zb->SetInputBufferTypeToZBuffer();
-  zb->ReadFrontBufferOff();
-  vtkNew<vtkZBufferToDistance> dist;
-  dist->SetInputConnection(zb->GetOutputPort());
-  dist->SetCamera(ren->GetActiveCamera());
-  dist->Update();
+  auto dist = distanceOf(win, ren->GetActiveCamera());
   EXPECT_TRUE(std::isinf(dist->GetOutput()->GetScalarComponentAsDouble(0, 0, 0, 0)));
   EXPECT_NEAR(dist->GetOutput()->GetScalarComponentAsDouble(32, 32, 0, 0), 1.0, 0.01);
 }
