@@ -641,19 +641,22 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
         for (size_t i = 0; i < S; ++i)
           f[i] = p[S - 1 - i];
       }
-    auto dot = [&](const float* kernel, const std::vector<float>& plane, int r, int c) {
+    // The dot product over the centred window of half-widths (rx, ry): the
+    // supports of the nodes that weigh on a pixel, within the common one.
+    auto dot = [&](const float* kernel, const std::vector<float>& plane, int r, int c, int rx, int ry) {
       double acc = 0;
-      for (int i = 0; i < Sh; ++i)
+      for (int i = Ry - ry; i <= Ry + ry; ++i)
       {
         const float* k = kernel + static_cast<size_t>(i) * Sw;
         const float* p = plane.data() + static_cast<size_t>(r + i) * PW + c;
         float row = 0.0f;
-        for (int j = 0; j < Sw; ++j)
+        for (int j = Rx - rx; j <= Rx + rx; ++j)
           row += k[j] * p[j];
         acc += row;
       }
       return acc;
     };
+    const bool ownSupports = g.nodeRadiusX.size() == g.nodeCount() && g.nodeRadiusY.size() == g.nodeCount();
 
     if (!fwdScatter)
     {
@@ -668,6 +671,15 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
         {
           fw.expand(c, r, nw);
           std::fill(psf.begin(), psf.end(), 0.0f);
+          // The window: the largest own support of the nodes that weigh here.
+          int rx = ownSupports ? 0 : Rx, ry = ownSupports ? 0 : Ry;
+          for (int k = 0; ownSupports && k < nw.count; ++k)
+          {
+            rx = std::max(rx, g.nodeRadiusX[nw.node[k]]);
+            ry = std::max(ry, g.nodeRadiusY[nw.node[k]]);
+          }
+          // The paper's step: the trilinear interpolation of the 8 PSFs,
+          // over that window only.
           for (int k = 0; k < nw.count; ++k)
           {
             localUsed[nw.node[k]] = 1;
@@ -676,12 +688,13 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
             {
               const float* f = flipped.data() + (static_cast<size_t>(nw.node[k]) * I.Cp + cp) * S;
               float* d = psf.data() + cp * S;
-              for (size_t i = 0; i < S; ++i)
-                d[i] += w * f[i];
+              for (int i = Ry - ry; i <= Ry + ry; ++i)
+                for (int j = Rx - rx; j <= Rx + rx; ++j)
+                  d[static_cast<size_t>(i) * Sw + j] += w * f[static_cast<size_t>(i) * Sw + j];
             }
           }
           for (int ch = 0; ch < C; ++ch)
-            out.at(ch, r, c) = static_cast<float>(dot(psf.data() + std::min(ch, I.Cp - 1) * S, padded[ch], r, c));
+            out.at(ch, r, c) = static_cast<float>(dot(psf.data() + std::min(ch, I.Cp - 1) * S, padded[ch], r, c, rx, ry));
         }
         std::lock_guard<std::mutex> lock(usedMutex);
         for (size_t k = 0; k < nodeUsed.size(); ++k)

@@ -59,12 +59,14 @@ struct BlurOptions
   bool prune = true;
 };
 
-// The bound on what the PSF energy threshold costs: cropping drops at most
-// eps of each PSF's energy and renormalises, so the kernels move by at most
-// 2 eps in L1 and the blurred image by at most 2 eps * max|colour|.
+// The bound on what the PSF energy threshold costs: the common crop drops at
+// most eps of each PSF's energy and renormalises (the kernels move by at
+// most 2 eps in L1), and the direct method's per-pixel window (the own
+// supports of the nodes that weigh there) drops at most eps more without
+// renormalising; so the blurred image moves by at most 3 eps * max|colour|.
 inline double psfCropErrorBound(double eps)
 {
-  return 2.0 * eps;
+  return 3.0 * eps;
 }
 
 // What a frame used and how long each stage took.

@@ -207,6 +207,8 @@ PixelPSFGrid makePixelPSFs(const LensModel& lens, const DisplayGeometry& display
   grid.width = 2 * rx + 1;
   grid.height = 2 * ry + 1;
   grid.psfs.resize(n);
+  grid.nodeRadiusX.resize(n);
+  grid.nodeRadiusY.resize(n);
   for (size_t node = 0; node < n; ++node)
   {
     const PlanarImage& src = resampled[node];
@@ -243,6 +245,7 @@ PixelPSFGrid makePixelPSFs(const LensModel& lens, const DisplayGeometry& display
       }
     }
     grid.energyKept[node] = kept;
+    energySupport(dst, options.eps, grid.nodeRadiusX[node], grid.nodeRadiusY[node]);
     grid.psfs[node] = std::move(dst);
   }
   return grid;

@@ -34,6 +34,10 @@ struct PixelPSFGrid
   std::vector<double> scaleX;     // pixels per PSF sample, per node
   std::vector<double> scaleY;
   std::vector<double> energyKept; // least fraction over channels kept by the crop
+  // Each node's own support within the common one (half-widths, pixels), at
+  // the same eps: the direct method convolves a pixel only over the largest
+  // support of the nodes that weigh on it. Empty: the common support.
+  std::vector<int> nodeRadiusX, nodeRadiusY;
   double eps = 0;
   PSFScale scale = PSFScale::Local;
 

@@ -499,16 +499,20 @@ TEST(DepthDependentConvolution, PruningIsExactAndTheEpsBoundHolds)
   PlanarImage depth = randomDepth(rng, 80, 60);
   auto exact = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
   const PlanarImage ref = DepthDependentConvolution(exact, d, {}).apply(color, depth);
+  for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT })
   for (double eps : { 1e-3, 1e-2, 5e-2 })
   {
+    // Direct also crops each pixel to the own supports of its nodes.
+    BlurOptions o;
+    o.method = method;
     auto cropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { eps, PSFScale::Local }));
     EXPECT_LT(cropped->width, exact->width) << eps << ": supports " << cropped->width << " and " << exact->width
                                             << " px, pixel PSF scale " << exact->scaleX[0];
-    const PlanarImage out = DepthDependentConvolution(cropped, d, {}).apply(color, depth);
+    const PlanarImage out = DepthDependentConvolution(cropped, d, o).apply(color, depth);
     double err = 0;
     for (size_t i = 0; i < out.data.size(); ++i)
       err = std::max(err, static_cast<double>(std::abs(out.data[i] - ref.data[i])));
-    EXPECT_LE(err, psfCropErrorBound(eps) * maxAbs(color)) << eps;
+    EXPECT_LE(err, psfCropErrorBound(eps) * maxAbs(color)) << eps << " " << blurMethodName(method);
     EXPECT_GT(err, 0.0) << eps; // the crop changed something: the bound is not vacuous here
   }
 }
