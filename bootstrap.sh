@@ -70,6 +70,11 @@ case "${1:-run}" in
     # The libFuzzer harnesses (clang, ASan, UBSan): a fixed seed and number
     # of inputs each (about 20 s), the same every run.
     Testing/Fuzz/run.sh
+    # The whole suite once more under ASan and UBSan (about 8 minutes from a
+    # clean clone); LENSSIM_SKIP_SANITIZE=1 leaves it out of a quick local run.
+    if [ "${LENSSIM_SKIP_SANITIZE:-0}" != 1 ]; then
+      "$0" sanitize
+    fi
     ;;
   sanitize)
     # The whole test suite built with AddressSanitizer and

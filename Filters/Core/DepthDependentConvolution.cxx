@@ -645,12 +645,13 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     // supports of the nodes that weigh on a pixel, within the common one.
     auto dot = [&](const float* kernel, const std::vector<float>& plane, int r, int c, int rx, int ry) {
       double acc = 0;
+      const int width = 2 * rx + 1;
       for (int i = Ry - ry; i <= Ry + ry; ++i)
       {
-        const float* k = kernel + static_cast<size_t>(i) * Sw;
-        const float* p = plane.data() + static_cast<size_t>(r + i) * PW + c;
+        const float* k = kernel + static_cast<size_t>(i) * Sw + (Rx - rx);
+        const float* p = plane.data() + static_cast<size_t>(r + i) * PW + c + (Rx - rx);
         float row = 0.0f;
-        for (int j = Rx - rx; j <= Rx + rx; ++j)
+        for (int j = 0; j < width; ++j)
           row += k[j] * p[j];
         acc += row;
       }
@@ -688,9 +689,20 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
             {
               const float* f = flipped.data() + (static_cast<size_t>(nw.node[k]) * I.Cp + cp) * S;
               float* d = psf.data() + cp * S;
+              if (rx == Rx && ry == Ry)
+              {
+                for (size_t i = 0; i < S; ++i) // the whole support: one flat, vectorised loop
+                  d[i] += w * f[i];
+                continue;
+              }
+              const int width = 2 * rx + 1;
               for (int i = Ry - ry; i <= Ry + ry; ++i)
-                for (int j = Rx - rx; j <= Rx + rx; ++j)
-                  d[static_cast<size_t>(i) * Sw + j] += w * f[static_cast<size_t>(i) * Sw + j];
+              {
+                const float* fr = f + static_cast<size_t>(i) * Sw + (Rx - rx);
+                float* dr = d + static_cast<size_t>(i) * Sw + (Rx - rx);
+                for (int j = 0; j < width; ++j)
+                  dr[j] += w * fr[j];
+              }
             }
           }
           for (int ch = 0; ch < C; ++ch)
