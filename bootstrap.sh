@@ -88,20 +88,11 @@ case "${1:-run}" in
     export LSAN_OPTIONS="suppressions=$PWD/Testing/sanitizer-suppressions.txt:print_suppressions=0"
     export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$PWD/Testing/sanitizer-suppressions-ubsan.txt"
     # (fast_unwind_on_malloc=0 would deadlock in libgcc when llvmpipe JIT-registers
-    # its frames, so the default fast unwinder it is.)
-    # Tests that render run with leak detection off: llvmpipe's JIT-compiled
-    # shaders allocate from code that has no module for a suppression to
-    # name. Everything else runs with it on; memory growth while rendering
-    # is what the 1000-frame stress test measures.
-    set +e
+    # its frames, so the default fast unwinder it is.) Executables that render
+    # keep libraries loaded (Testing/SanitizerDlcloseShim.h) so that leaks in
+    # Mesa can be named and suppressed: leak detection is on for every test.
     ASAN_OPTIONS="detect_leaks=1" xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" \
-      ctest --test-dir build-asan --output-on-failure -j "$JOBS" -E "^Bench" -LE "display|cli"
-    rc1=$?
-    ASAN_OPTIONS="detect_leaks=0" xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" \
-      ctest --test-dir build-asan --output-on-failure -j "$JOBS" -L "display|cli"
-    rc2=$?
-    set -e
-    [ "$rc1" -eq 0 ] && [ "$rc2" -eq 0 ]
+      ctest --test-dir build-asan --output-on-failure -j "$JOBS" -E "^Bench"
     ;;
   *)
     echo "usage: $0 [run|test|build|sanitize]" >&2

@@ -14,6 +14,10 @@
 
 #include <iostream>
 
+// Sanitizer builds only (see the header): libraries stay loaded so that
+// leak reports can name them.
+#include "../Testing/SanitizerDlcloseShim.h"
+
 int main(int argc, char** argv)
 {
   CLI::App app{ "lenssim " LENSSIM_VERSION

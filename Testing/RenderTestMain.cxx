@@ -5,6 +5,8 @@
 // After gtest: Xlib defines macros (None, Bool) that clash with it.
 #include <X11/Xlib.h>
 
+#include "SanitizerDlcloseShim.h"
+
 #include <cstdlib>
 #include <cstdio>
 
