@@ -200,13 +200,15 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
 {
   auto c = std::make_shared<BenchCli>();
   CLI::App* cmd = app.add_subcommand("bench",
-    "Measure the speed/accuracy trade: every method and mode over sizes and knobs (eps, low-rank K) on a\n"
-    "built-in scene; a table (median time, speed-up and max/RMS error against direct, peak memory) as CSV\n"
-    "and a picture of error against time. --quick takes about a minute.");
+    "Measure the speed/accuracy trade: every method and mode over sizes and knobs (PSF energy threshold eps,\n"
+    "low-rank K, depth planes used, tile transform size, threads, pruning off) on a scene; a table (median time,\n"
+    "speed-up and max/RMS error against direct, nodes used, peak memory) as CSV, a picture of error against\n"
+    "time, and each mode against an occlusion-correct ground truth (accumulation over the pupil).\n"
+    "--quick takes seconds; the default sizes a few minutes.");
   cmd->add_option("--lens", c->lens, "LENS (default builtin:progressive)");
   cmd->add_option("--scene", c->scene, "scene (default builtin:optometry)");
   cmd->add_option("--sizes", c->sizes, "square image sizes, comma list (default 256,512,1024)");
-  cmd->add_flag("--quick", c->quick, "256 and 512 only, 3 repetitions");
+  cmd->add_flag("--quick", c->quick, "256 and 512 only, 3 repetitions, 64 pupil points");
   cmd->add_option("--repetitions", c->repetitions, "timed runs per entry, the median is reported (default 5)")
     ->check(CLI::Range(1, 1000));
   cmd->add_option("--out", c->out, "output folder for bench.csv and pareto.png (default ./lenssim-bench)");
