@@ -91,8 +91,9 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
   if (stats.method == BlurMethod::LowRank)
     s << ", rank " << stats.rank << ", error bound " << std::setprecision(6) << stats.lowRankErrorBound
       << " x max colour" << std::setprecision(3);
-  s << "; PSF support " << grid->width << " x " << grid->height << " px (eps " << std::defaultfloat << req.eps
-    << ": error <= " << psfCropErrorBound(req.eps) << " x max colour)" << std::fixed << "; nodes used " << stats.nodesUsed << "/"
+  s << "; PSF support " << grid->width << " x " << grid->height << " px, windows used " << supportRangeText(stats)
+    << " (eps " << std::defaultfloat << req.eps << ": error <= " << psfCropErrorBound(req.eps) << " x max colour)"
+    << std::fixed << "; nodes used " << stats.nodesUsed << "/"
     << grid->nodeCount() << ", planes " << stats.planesUsed.size() << "/" << grid->nd();
   s << "; clamped: angle " << std::setprecision(1) << 100 * stats.clampedAngleShare << "%, depth "
     << 100 * stats.clampedDepthShare << "%" << std::setprecision(3);

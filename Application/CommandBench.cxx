@@ -25,11 +25,13 @@
 #include <vtkTable.h>
 #include <vtkTextProperty.h>
 
+#include <malloc.h>
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -69,6 +71,9 @@ PixelPSFGrid thinPlanes(const PixelPSFGrid& g, int step)
   t.scaleX.clear();
   t.scaleY.clear();
   t.energyKept.clear();
+  t.nodeRadiusX.clear();
+  t.nodeRadiusY.clear();
+  const bool ownSupports = g.nodeRadiusX.size() == g.nodeCount() && g.nodeRadiusY.size() == g.nodeCount();
   for (size_t d : keep)
     t.depths.push_back(g.depths[d]);
   for (size_t d : keep)
@@ -80,6 +85,11 @@ PixelPSFGrid thinPlanes(const PixelPSFGrid& g, int step)
         t.scaleX.push_back(g.scaleX[n]);
         t.scaleY.push_back(g.scaleY[n]);
         t.energyKept.push_back(g.energyKept[n]);
+        if (ownSupports)
+        {
+          t.nodeRadiusX.push_back(g.nodeRadiusX[n]);
+          t.nodeRadiusY.push_back(g.nodeRadiusY[n]);
+        }
       }
   return t;
 }
@@ -98,16 +108,57 @@ struct Row
   int size = 0;
   std::string method, mode, knob;
   double medianS = 0, speedup = 0, maxErr = 0, rmsErr = 0, bound = -1;
-  double peakRssMB = 0;
+  double peakRssMB = 0, rowMB = 0;
   size_t nodes = 0;
+  std::string windows; // PSF windows used, px: width range x height range
 };
 
-double peakRssMB()
+// Memory of one row of the table: the kernel's resident high-water mark
+// (VmHWM), reset when the row starts (Linux 4.0 on: writing 5 to
+// /proc/self/clear_refs), so each row reports its own peak rather than the
+// largest of the rows before it. Where the reset is refused the process's
+// maximum is all there is, and the table says so.
+class MemoryWatch
 {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_maxrss / 1024.0;
-}
+public:
+  void start()
+  {
+    malloc_trim(0); // what earlier rows freed goes back, so it is not counted here
+    std::ofstream f("/proc/self/clear_refs");
+    f << "5" << std::flush;
+    mResettable = static_cast<bool>(f);
+    mStartMB = statusMB("VmRSS:");
+  }
+  bool resettable() const { return mResettable; }
+  // The peak resident size since start() (MB).
+  double peakMB() const
+  {
+    if (mResettable)
+    {
+      const double hwm = statusMB("VmHWM:");
+      if (hwm > 0)
+        return hwm;
+    }
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return u.ru_maxrss / 1024.0;
+  }
+  // What the row added on top of what was resident when it started (MB).
+  double rowMB() const { return std::max(0.0, peakMB() - mStartMB); }
+
+private:
+  static double statusMB(const char* key)
+  {
+    std::ifstream f("/proc/self/status");
+    std::string line;
+    while (std::getline(f, line))
+      if (line.rfind(key, 0) == 0)
+        return std::atof(line.c_str() + std::strlen(key)) / 1024.0; // kB
+    return 0;
+  }
+  bool mResettable = false;
+  double mStartMB = 0;
+};
 
 void errors(const PlanarImage& a, const PlanarImage& ref, double& maxErr, double& rms)
 {
@@ -202,7 +253,8 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
   CLI::App* cmd = app.add_subcommand("bench",
     "Measure the speed/accuracy trade: every method and mode over sizes and knobs (PSF energy threshold eps,\n"
     "low-rank K, depth planes used, tile transform size, threads, pruning off) on a scene; a table (median time,\n"
-    "speed-up and max/RMS error against direct, nodes used, peak memory) as CSV, a picture of error against\n"
+    "speed-up and max/RMS error against direct, nodes used, PSF windows used, peak memory of each entry) as\n"
+    "CSV, a picture of error against\n"
     "time, and each mode against an occlusion-correct ground truth (accumulation over the pupil).\n"
     "--quick takes seconds; the default sizes a few minutes.");
   cmd->add_option("--lens", c->lens, "LENS (default builtin:progressive)");
@@ -236,6 +288,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
       }
     HeadlessDisplay display;
     std::vector<Row> rows;
+    bool peakIsPerRow = false;
     std::vector<TruthRow> truth;
     const std::string staged = stagingFolderFor(c->out);
     fs::create_directories(staged);
@@ -280,6 +333,8 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
       std::map<int, double> directTime;
       for (const Config& cf : configs)
       {
+        MemoryWatch memory;
+        memory.start();
         auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(*sim.lens(), disp, { cf.eps, PSFScale::Local }));
         if (cf.planeStep > 1)
           grid = std::make_shared<PixelPSFGrid>(thinPlanes(*grid, cf.planeStep));
@@ -325,7 +380,13 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         r.knob = knob.str();
         r.medianS = times[times.size() / 2];
         r.nodes = stats.nodesUsed;
-        r.peakRssMB = peakRssMB();
+        r.peakRssMB = memory.peakMB();
+        r.rowMB = memory.rowMB();
+        peakIsPerRow = memory.resettable();
+        {
+          std::string w = supportRangeText(stats);
+          r.windows = w.substr(0, w.size() - 3); // without " px"
+        }
         const int modeKey = static_cast<int>(cf.mode);
         if (cf.method == BlurMethod::Direct)
         {
@@ -388,20 +449,22 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     }
     std::ostringstream csv, table;
     csv << "scene,size_px,method,mode,knobs,median_time_s,speedup_vs_direct,max_error_rel_peak,rms_error_rel_peak,"
-           "lowrank_bound_rel_max_colour,nodes_used,peak_memory_MB\n";
+           "lowrank_bound_rel_max_colour,nodes_used,psf_windows_px,peak_memory_MB,row_memory_MB\n";
     table << std::left << std::setw(6) << "size" << std::setw(9) << "method" << std::setw(9) << "mode"
           << std::setw(16) << "knobs" << std::right << std::setw(12) << "median ms" << std::setw(10) << "speed-up"
-          << std::setw(12) << "max err" << std::setw(12) << "rms err" << std::setw(9) << "peak MB" << "\n";
+          << std::setw(12) << "max err" << std::setw(12) << "rms err" << std::setw(16) << "windows px" << std::setw(9)
+          << "peak MB" << std::setw(8) << "row MB" << "\n";
     for (const Row& r : rows)
     {
       csv << r.scene << "," << r.size << "," << r.method << "," << r.mode << "," << r.knob << "," << r.medianS
           << "," << r.speedup << "," << r.maxErr << "," << r.rmsErr << "," << (r.bound >= 0 ? std::to_string(r.bound) : "")
-          << "," << r.nodes << "," << r.peakRssMB << "\n";
+          << "," << r.nodes << "," << r.windows << "," << r.peakRssMB << "," << r.rowMB << "\n";
       table << std::left << std::setw(6) << r.size << std::setw(9) << r.method << std::setw(9) << r.mode
             << std::setw(16) << r.knob << std::right << std::fixed << std::setprecision(2) << std::setw(12)
             << r.medianS * 1000 << std::setw(10) << std::setprecision(1) << r.speedup << std::scientific
             << std::setprecision(1) << std::setw(12) << r.maxErr << std::setw(12) << r.rmsErr << std::fixed
-            << std::setprecision(0) << std::setw(9) << r.peakRssMB << "\n";
+            << std::setw(16) << r.windows << std::setprecision(0) << std::setw(9) << r.peakRssMB << std::setw(8)
+            << r.rowMB << "\n";
     }
     std::ofstream(fs::path(staged) / "bench.csv") << csv.str();
     if (!truth.empty())
@@ -421,7 +484,10 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     plot(rows, (fs::path(staged) / "pareto.png").string(), commandLine);
     replaceFolder(staged, c->out);
     std::cout << table.str() << "bench: wrote " << c->out << "/bench.csv and pareto.png (errors relative to the "
-              << "direct result's peak, same mode)\n";
+              << "direct result's peak, same mode; "
+              << (peakIsPerRow ? "peak MB: resident high-water mark during the entry, row MB: what the entry added"
+                               : "peak MB: the process's maximum so far (this kernel cannot reset it per entry)")
+              << ")\n";
     exitCode = 0;
   });
 }

@@ -184,6 +184,11 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     s["blur"] = { { "method", blurMethodName(f.stats.method) }, { "mode", r.sim.mode },
       { "psf_support_px", { grid->width, grid->height } }, { "psf_eps", r.sim.eps },
       { "psf_crop_error_bound_rel_max_colour", psfCropErrorBound(r.sim.eps) },
+      { "psf_windows_px", { { "width", { f.stats.supportWidthPx[0], f.stats.supportWidthPx[1] } },
+                            { "height", { f.stats.supportHeightPx[0], f.stats.supportHeightPx[1] } },
+                            { "per", f.stats.method == BlurMethod::Direct && r.sim.mode == "gather" ? "pixel"
+                                     : f.stats.method == BlurMethod::FFT ? "tile" : "frame" } } },
+      { "fft_size_min", f.stats.fftSizeMin },
       { "psf_scale", r.sim.psfScale }, { "nodes_used", f.stats.nodesUsed }, { "nodes_total", grid->nodeCount() },
       { "planes_used", planes }, { "tiles", f.stats.tiles }, { "fft_size", f.stats.fftSize },
       { "share_outside_angles", f.stats.clampedAngleShare }, { "share_outside_depths", f.stats.clampedDepthShare } };
@@ -211,7 +216,8 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
        << "psf-slices, summary.json): scene " << sim.sceneInfo().name << " through " << sim.lens()->name << ", "
        << r.sim.width << "x" << r.sim.height << " at " << r.sim.fovH << " deg; depths " << f.nearestM << " to "
        << f.farthestM << " m; " << blurMethodName(f.stats.method) << "/" << r.sim.mode << ", support "
-       << sim.blurFilter()->GetPixelPSFGrid()->width << " px" << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "
+       << sim.blurFilter()->GetPixelPSFGrid()->width << " px, windows " << supportRangeText(f.stats) << ", nodes "
+       << f.stats.nodesUsed << "/" << sim.blurFilter()->GetPixelPSFGrid()->nodeCount() << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "
        << median(tRender) << ", capture " << median(tCapture) << ", depth " << median(tDepth) << ", blur "
        << median(tBlur) << "); total "
        << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s";

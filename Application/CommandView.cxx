@@ -46,7 +46,8 @@ struct ViewSession
     s << std::fixed << std::setprecision(1) << "frame " << 1000 * f.totalSeconds << " ms (render "
       << 1000 * f.renderSeconds << ", blur " << 1000 * f.blurSeconds << ")  "
       << blurMethodName(f.stats.method) << "/" << blurModeName(static_cast<BlurMode>(sim->blurFilter()->GetMode()))
-      << "  nodes " << f.stats.nodesUsed << "  keys: m method, g/c/l mode, [ ] plane, s screenshot, q quit";
+      << "  nodes " << f.stats.nodesUsed << ", planes " << f.stats.planesUsed.size() << ", windows "
+      << supportRangeText(f.stats) << "  keys: m method, g/c/l mode, [ ] plane, s screenshot, q quit";
     views->setStatusText(s.str());
     window->Render();
   }

@@ -19,6 +19,7 @@
 #include <cmath>
 #include <complex>
 #include <limits>
+#include <tuple>
 
 namespace lenssim
 {
@@ -43,9 +44,9 @@ struct FFTPlans
 
 // Measured plans: planning takes a fraction of a second once per size and
 // the transforms run markedly faster than with estimated plans.
-FFTPlans plansFor(int n)
+FFTPlans plansFor(int rows, int cols)
 {
-  return { fftwPlan(FFTKind::RealToComplex2D, n, true), fftwPlan(FFTKind::ComplexToReal2D, n, true) };
+  return { fftwPlan(FFTKind::RealToComplex2D, rows, cols, true), fftwPlan(FFTKind::ComplexToReal2D, rows, cols, true) };
 }
 
 template <typename T>
@@ -159,6 +160,14 @@ BlurMode parseBlurMode(const std::string& s)
   throw LensError("--mode '" + s + "': expected gather, scatter or layered");
 }
 
+std::string supportRangeText(const BlurStats& s)
+{
+  auto range = [](const std::array<int, 2>& r) {
+    return r[0] == r[1] ? std::to_string(r[0]) : std::to_string(r[0]) + "-" + std::to_string(r[1]);
+  };
+  return range(s.supportWidthPx) + " x " + range(s.supportHeightPx) + " px";
+}
+
 AxisWeight axisWeight(const std::vector<double>& nodes, double x)
 {
   AxisWeight a;
@@ -244,8 +253,27 @@ struct DepthDependentConvolution::Impl
   int K = 0;                                 // basis terms (lowrank)
   std::vector<std::vector<float>> basis;     // [cp * K + k] -> Sh * Sw picture
   std::vector<std::vector<double>> coeff;    // [cp] -> node * K + k
-  std::vector<std::vector<std::complex<float>>> spectra; // [kernel * Cp + cp]
-  std::unique_ptr<std::once_flag[]> spectrumOnce;
+  // Spectra of the kernels cropped to a tile's support, per transform size:
+  // prepared on first use and reused across frames. Entries are shared so a
+  // frame keeps what it uses while the cache is cleared between frames.
+  struct Spectrum
+  {
+    std::once_flag once;
+    std::vector<std::complex<float>> data;
+    size_t lastFrame = 0; // the last frame that used it
+  };
+  using SpectrumKey = std::tuple<size_t, int, int, int, int, int>; // kernel, cp, rows, cols, ry, rx
+  std::mutex spectraMutex;
+  std::map<SpectrumKey, std::shared_ptr<Spectrum>> spectra;
+  double spectraBytes = 0;
+  size_t frame = 0;
+  bool evictedThisFrame = false;
+  // The cache holds at most twice every kernel's spectrum at the largest
+  // transform (what estimateBytes counts): a node serves the tiles of up to
+  // four cells, which may want different windows and transform sizes. When a
+  // new spectrum does not fit, those the frame has not used go (once per
+  // frame); if it still does not fit, it is made for the tile alone.
+  double spectraLimit = 0;
   std::vector<int> colNodeAngle, rowNodeAngle;
 
   Impl(const PixelPSFGrid& grid, const DisplayGeometry& d)
@@ -261,34 +289,90 @@ struct DepthDependentConvolution::Impl
     return lowRank ? basis[cp * K + k].data() : g.psf(k, cp);
   }
 
-  const std::vector<std::complex<float>>& spectrum(size_t k, int cp)
+  // The spectrum of kernel k, channel cp, cropped to half-widths (rx, ry)
+  // about its centre, on a rows x cols transform.
+  std::shared_ptr<const Spectrum> spectrum(size_t k, int cp, int rows, int cols, int ry, int rx)
   {
-    const size_t idx = k * Cp + cp;
-    std::call_once(spectrumOnce[idx], [&] {
-      const FFTPlans p = plansFor(N);
-      FFTWBuffer<float> in(static_cast<size_t>(N) * N);
-      std::fill(in.p, in.p + static_cast<size_t>(N) * N, 0.0f);
-      const float* psf = kernel(k, cp);
-      // Kernel centre at index 0, wrapped: K[(kr mod N), (kc mod N)] =
-      // PSF(Ry + kr, Rx + kc). Scaled by 1/N^2 for the unnormalised inverse.
-      const float scale = 1.0f / (static_cast<float>(N) * N);
-      for (int r = 0; r < Sh; ++r)
-        for (int c = 0; c < Sw; ++c)
+    const SpectrumKey key{ k, cp, rows, cols, ry, rx };
+    const double bytes = 8.0 * rows * (cols / 2 + 1);
+    std::shared_ptr<Spectrum> e;
+    {
+      std::lock_guard<std::mutex> lock(spectraMutex);
+      auto it = spectra.find(key);
+      if (it != spectra.end())
+        e = it->second;
+      else
+      {
+        e = std::make_shared<Spectrum>();
+        if (spectraBytes + bytes > spectraLimit && !evictedThisFrame)
         {
-          const int kr = ((r - Ry) % N + N) % N, kc = ((c - Rx) % N + N) % N;
-          in.p[static_cast<size_t>(kr) * N + kc] = psf[static_cast<size_t>(r) * Sw + c] * scale;
+          // Entries in use by a tile stay alive through its shared pointer.
+          evictedThisFrame = true;
+          for (auto i = spectra.begin(); i != spectra.end();)
+            if (i->second->lastFrame != frame)
+            {
+              spectraBytes -= 8.0 * std::get<2>(i->first) * (std::get<3>(i->first) / 2 + 1);
+              i = spectra.erase(i);
+            }
+            else
+              ++i;
         }
-      std::vector<std::complex<float>> out(static_cast<size_t>(N) * (N / 2 + 1));
-      fftwf_execute_dft_r2c(p.forward, in.p, reinterpret_cast<fftwf_complex*>(out.data()));
-      spectra[idx] = std::move(out);
+        if (spectraBytes + bytes <= spectraLimit)
+        {
+          spectra.emplace(key, e);
+          spectraBytes += bytes;
+        }
+      }
+      e->lastFrame = frame;
+    }
+    std::call_once(e->once, [&] {
+      const FFTPlans p = plansFor(rows, cols);
+      const size_t nn = static_cast<size_t>(rows) * cols, nc = static_cast<size_t>(rows) * (cols / 2 + 1);
+      FFTWBuffer<float> in(nn);
+      FFTWBuffer<fftwf_complex> out(nc);
+      std::fill(in.p, in.p + nn, 0.0f);
+      const float* psf = kernel(k, cp);
+      // Kernel centre at index 0, wrapped: K[(kr mod rows), (kc mod cols)] =
+      // PSF(Ry + kr, Rx + kc). Scaled by 1/(rows cols) for the unnormalised
+      // inverse.
+      const float scale = 1.0f / (static_cast<float>(rows) * cols);
+      for (int r = Ry - ry; r <= Ry + ry; ++r)
+        for (int c = Rx - rx; c <= Rx + rx; ++c)
+        {
+          const int kr = ((r - Ry) % rows + rows) % rows, kc = ((c - Rx) % cols + cols) % cols;
+          in.p[static_cast<size_t>(kr) * cols + kc] = psf[static_cast<size_t>(r) * Sw + c] * scale;
+        }
+      fftwf_execute_dft_r2c(p.forward, in.p, out.p);
+      const auto* o = reinterpret_cast<const std::complex<float>*>(out.p);
+      e->data.assign(o, o + nc);
     });
-    return spectra[idx];
+    return e;
   }
 
   void prepareKernels()
   {
-    spectra.assign(kernelCount() * Cp, {});
-    spectrumOnce.reset(new std::once_flag[kernelCount() * Cp]);
+    const double NC = static_cast<double>(N) * (N / 2 + 1);
+    spectraLimit = 2 * 8.0 * NC * Cp * kernelCount();
+  }
+
+  // Called at the start of a frame.
+  void startFrame()
+  {
+    std::lock_guard<std::mutex> lock(spectraMutex);
+    ++frame;
+    evictedThisFrame = false;
+  }
+
+  // The transform side for a block of n pixels: the smallest of a ladder of
+  // fast sizes (each step at most a third larger, so few plans are made),
+  // never beyond the engine's transform size N.
+  int transformSide(int n) const
+  {
+    for (int m : { 8, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 112, 128, 160, 192, 224, 256, 320, 384, 448, 512, 640,
+           768, 896, 1024, 1280, 1536, 1792, 2048 })
+      if (m >= n)
+        return std::min(m, N);
+    return std::min(fftFriendlySize(n), N);
   }
 
   // Tiles aligned to the grid's angular cells, each no larger than the
@@ -477,7 +561,7 @@ double DepthDependentConvolution::estimateBytes(int channels, int threads) const
   else
   {
     const double NN = static_cast<double>(I.N) * I.N, NC = static_cast<double>(I.N) * (I.N / 2 + 1);
-    bytes += 8.0 * NC * I.Cp * I.kernelCount(); // every spectrum, at worst
+    bytes += I.spectraLimit; // the spectra cache, at its fullest
     // Per thread: transform buffers, the colour spectra or accumulators, the
     // weight maps of a tile and its results.
     const double nk = I.lowRank ? I.K * I.Cp : 16.0;
@@ -586,6 +670,10 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
   size_t tilesUsed = 0;
   std::vector<char> nodeUsed(g.nodeCount(), 0);
   std::mutex usedMutex;
+  // The PSF windows convolved (width, height): the common support unless a
+  // method narrows it per pixel or per tile.
+  std::array<int, 2> windowMin{ I.Sw, I.Sh }, windowMax{ I.Sw, I.Sh };
+  int transformMin = 0;
 
   auto runParallel = [&](size_t n, const std::function<void(size_t)>& body) {
     // Batches keep progress and abort responsive: about ten of them, each
@@ -661,6 +749,8 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
 
     if (!fwdScatter)
     {
+      windowMin = { Sw, Sh };
+      windowMax = { 0, 0 };
       // The paper's gather: per pixel the 8 enclosing PSFs are interpolated,
       // then the interpolated PSF is convolved with the neighbourhood.
       runParallel(static_cast<size_t>(H), [&](size_t rr) {
@@ -668,6 +758,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
         std::vector<float> psf(I.Cp * S);
         NodeWeights nw;
         std::vector<char> localUsed(g.nodeCount(), 0);
+        std::array<int, 2> rowMin{ Sw, Sh }, rowMax{ 0, 0 };
         for (int c = 0; c < W; ++c)
         {
           fw.expand(c, r, nw);
@@ -679,6 +770,8 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
             rx = std::max(rx, g.nodeRadiusX[nw.node[k]]);
             ry = std::max(ry, g.nodeRadiusY[nw.node[k]]);
           }
+          rowMin = { std::min(rowMin[0], 2 * rx + 1), std::min(rowMin[1], 2 * ry + 1) };
+          rowMax = { std::max(rowMax[0], 2 * rx + 1), std::max(rowMax[1], 2 * ry + 1) };
           // The paper's step: the trilinear interpolation of the 8 PSFs,
           // over that window only.
           for (int k = 0; k < nw.count; ++k)
@@ -711,6 +804,11 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
         std::lock_guard<std::mutex> lock(usedMutex);
         for (size_t k = 0; k < nodeUsed.size(); ++k)
           nodeUsed[k] |= localUsed[k];
+        for (int i = 0; i < 2; ++i)
+        {
+          windowMin[i] = std::min(windowMin[i], rowMin[i]);
+          windowMax[i] = std::max(windowMax[i], rowMax[i]);
+        }
       });
     }
     else
@@ -789,10 +887,15 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
   {
     // --- tiled FFT: exact (fft) or low-rank ----------------------------------
     const int N = I.N;
-    const size_t NN = static_cast<size_t>(N) * N, NC = static_cast<size_t>(N) * (N / 2 + 1);
-    const FFTPlans plans = plansFor(N);
     const bool lowRank = I.lowRank;
     const int K = I.K;
+    // Each tile is convolved over the largest own support of the nodes that
+    // weigh in it (at the grid's eps), on the smallest transform that holds
+    // the tile with that apron: sharp regions of the field cost less. The
+    // low-rank basis mixes every node, so it keeps the common support.
+    const bool ownSupports =
+      !lowRank && g.nodeRadiusX.size() == g.nodeCount() && g.nodeRadiusY.size() == g.nodeCount();
+    I.startFrame();
     std::vector<std::vector<float>> layerAccum;
     if (layered)
       layerAccum.assign(C, std::vector<float>(static_cast<size_t>(W) * H, 0.0f));
@@ -801,48 +904,29 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
       whole ? std::vector<Tile>() : I.planTiles(N - Sw + 1, N - Sh + 1, ox, oy, W, H);
     const std::vector<Tile>& tiles = whole ? I.tiles : regionTiles;
     tilesUsed = tiles.size();
+    std::vector<std::array<int, 4>> tileShape(tiles.size()); // support w, h; transform rows, cols
     runParallel(tiles.size(), [&](size_t ti) {
       const Tile t = tiles[ti];
-      const int bw = t.w + Sw - 1, bh = t.h + Sh - 1; // block with its apron
-      FFTWBuffer<float> real(NN);
-      FFTWBuffer<fftwf_complex> spec(NC);
-      std::vector<std::vector<std::complex<float>>> F;
       std::vector<char> localUsed(g.nodeCount(), 0);
-      // Expanded weights of the block's pixels (clamped sources for scatter,
-      // the tile itself for gather).
-      const int ex0 = fwdScatter ? t.x0 - Rx : t.x0, ey0 = fwdScatter ? t.y0 - Ry : t.y0;
-      const int ew = fwdScatter ? bw : t.w, eh = fwdScatter ? bh : t.h;
-      const size_t npix = static_cast<size_t>(ew) * eh;
+      // The nodes that weigh in the tile: those of its pixels (gather) or of
+      // the sources whose light can reach it within the common support
+      // (scatter), clamped edge sources included.
       std::vector<char> present(g.nodeCount(), 0);
       std::vector<int> nodes;
-      // Low-rank weights mix every node, so they are summed once for all
-      // basis terms: lowMaps[(ki * Cp + cp) * npix + p].
-      std::vector<float> lowMaps(lowRank ? static_cast<size_t>(K) * I.Cp * npix : 0, 0.0f);
       {
+        const int px0 = fwdScatter ? t.x0 - Rx : t.x0, py0 = fwdScatter ? t.y0 - Ry : t.y0;
+        const int pw = fwdScatter ? t.w + Sw - 1 : t.w, ph = fwdScatter ? t.h + Sh - 1 : t.h;
         NodeWeights nw;
-        for (int r = 0; r < eh; ++r)
-          for (int c = 0; c < ew; ++c)
+        for (int r = 0; r < ph; ++r)
+          for (int c = 0; c < pw; ++c)
           {
-            fw.expand(ex0 + c, ey0 + r, nw);
+            fw.expand(px0 + c, py0 + r, nw);
             for (int k = 0; k < nw.count; ++k)
-            {
               if (!present[nw.node[k]])
               {
                 present[nw.node[k]] = 1;
                 nodes.push_back(nw.node[k]);
               }
-              if (lowRank)
-              {
-                const size_t p = static_cast<size_t>(r) * ew + c;
-                for (int cp = 0; cp < I.Cp; ++cp)
-                {
-                  const double* a = I.coeff[cp].data() + static_cast<size_t>(nw.node[k]) * K;
-                  for (int ki = 0; ki < K; ++ki)
-                    lowMaps[(static_cast<size_t>(ki) * I.Cp + cp) * npix + p] +=
-                      static_cast<float>(nw.weight[k] * a[ki]);
-                }
-              }
-            }
           }
       }
       if (!mOptions.prune)
@@ -855,6 +939,53 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
       std::sort(nodes.begin(), nodes.end()); // a fixed order: same bits whatever the schedule
       for (int n : nodes)
         localUsed[n] = 1;
+      // The tile's support. A scatter source farther than rx from the tile
+      // belongs to a node of support below that distance, so its light stops
+      // short of the tile.
+      const bool tileSupport = ownSupports && mOptions.prune;
+      int rx = tileSupport ? 0 : Rx, ry = tileSupport ? 0 : Ry;
+      for (size_t k = 0; tileSupport && k < nodes.size(); ++k)
+      {
+        rx = std::max(rx, g.nodeRadiusX[nodes[k]]);
+        ry = std::max(ry, g.nodeRadiusY[nodes[k]]);
+      }
+      const int bw = t.w + 2 * rx, bh = t.h + 2 * ry; // block with its apron
+      // A circular convolution of the block with a kernel of half-width rx
+      // is exact on the tile when the transform is at least bw wide.
+      // Unpruned models everything: the common support on the engine's
+      // transform in every tile.
+      const int NR = mOptions.prune ? I.transformSide(bh) : N, NW = mOptions.prune ? I.transformSide(bw) : N;
+      tileShape[ti] = { 2 * rx + 1, 2 * ry + 1, NR, NW };
+      const size_t NN = static_cast<size_t>(NR) * NW, NC = static_cast<size_t>(NR) * (NW / 2 + 1);
+      const FFTPlans plans = plansFor(NR, NW);
+      FFTWBuffer<float> real(NN);
+      FFTWBuffer<fftwf_complex> spec(NC);
+      std::vector<std::vector<std::complex<float>>> F;
+      // Expanded weights of the block's pixels (clamped sources for scatter,
+      // the tile itself for gather).
+      const int ex0 = fwdScatter ? t.x0 - rx : t.x0, ey0 = fwdScatter ? t.y0 - ry : t.y0;
+      const int ew = fwdScatter ? bw : t.w, eh = fwdScatter ? bh : t.h;
+      const size_t npix = static_cast<size_t>(ew) * eh;
+      // Low-rank weights mix every node, so they are summed once for all
+      // basis terms: lowMaps[(ki * Cp + cp) * npix + p].
+      std::vector<float> lowMaps(lowRank ? static_cast<size_t>(K) * I.Cp * npix : 0, 0.0f);
+      if (lowRank)
+      {
+        NodeWeights nw;
+        for (int r = 0; r < eh; ++r)
+          for (int c = 0; c < ew; ++c)
+          {
+            fw.expand(ex0 + c, ey0 + r, nw);
+            const size_t p = static_cast<size_t>(r) * ew + c;
+            for (int k = 0; k < nw.count; ++k)
+              for (int cp = 0; cp < I.Cp; ++cp)
+              {
+                const double* a = I.coeff[cp].data() + static_cast<size_t>(nw.node[k]) * K;
+                for (int ki = 0; ki < K; ++ki)
+                  lowMaps[(static_cast<size_t>(ki) * I.Cp + cp) * npix + p] += static_cast<float>(nw.weight[k] * a[ki]);
+              }
+          }
+      }
       // Kernel list and, per kernel and PSF channel, the weight of each
       // expanded pixel.
       const size_t nk = lowRank ? static_cast<size_t>(K) : nodes.size();
@@ -893,7 +1024,9 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
         mappedKernel = ki;
         return nodeMap.data();
       };
-      auto kernelIndex = [&](size_t ki) { return lowRank ? ki : static_cast<size_t>(nodes[ki]); };
+      auto kernelSpectrum = [&](size_t ki, int cp) {
+        return I.spectrum(lowRank ? ki : static_cast<size_t>(nodes[ki]), cp, NR, NW, ry, rx);
+      };
       // Complex products on interleaved float pairs, two at a time with SSE2
       // (std::complex's operator* goes through a NaN-checking library call
       // without -ffast-math, several times slower).
@@ -935,7 +1068,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
           Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
           std::fill(real.p, real.p + NN, 0.0f);
           for (int r = 0; r < bh; ++r)
-            src.copyRow(t.y0 - Ry + r, t.x0 - Rx, bw, real.p + static_cast<size_t>(r) * N);
+            src.copyRow(t.y0 - ry + r, t.x0 - rx, bw, real.p + static_cast<size_t>(r) * NW);
           fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
           std::copy(toComplex(spec.p), toComplex(spec.p) + NC, F[ch].begin());
         }
@@ -946,12 +1079,12 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
           {
             const int cp = std::min(ch, I.Cp - 1);
             const float* wmap = weightMap(ki, cp);
-            multiplyInto(F[ch].data(), I.spectrum(kernelIndex(ki), cp), toComplex(spec.p), false);
+            multiplyInto(F[ch].data(), kernelSpectrum(ki, cp)->data, toComplex(spec.p), false);
             fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
             float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
             for (int r = 0; r < t.h; ++r)
             {
-              const float* src = real.p + static_cast<size_t>(r + Ry) * N + Rx;
+              const float* src = real.p + static_cast<size_t>(r + ry) * NW + rx;
               const float* w = wmap + static_cast<size_t>(r) * t.w;
               float* d = a + static_cast<size_t>(r) * t.w;
               for (int c = 0; c < t.w; ++c)
@@ -1011,14 +1144,15 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
               }
               if (!nonzero)
                 continue;
-              const auto& ks = I.spectrum(kernelIndex(ki), cp);
+              const auto kernelSpec = kernelSpectrum(ki, cp);
+              const auto& ks = kernelSpec->data;
               for (int ch = cp; ch < C; ch += (I.Cp == 1 ? 1 : C))
               {
                 Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
                 std::fill(real.p, real.p + NN, 0.0f);
                 for (int r = 0; r < bh; ++r)
                   for (int c = 0; c < bw; ++c)
-                    real.p[static_cast<size_t>(r) * N + c] =
+                    real.p[static_cast<size_t>(r) * NW + c] =
                       wmap[static_cast<size_t>(r) * bw + c] * src.at(ey0 + r, ex0 + c);
                 fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
                 multiplyInto(toComplex(spec.p), ks, accL[ch].data(), true);
@@ -1028,7 +1162,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
                 std::fill(real.p, real.p + NN, 0.0f);
                 for (int r = 0; r < bh; ++r)
                   for (int c = 0; c < bw; ++c)
-                    real.p[static_cast<size_t>(r) * N + c] = wmap[static_cast<size_t>(r) * bw + c];
+                    real.p[static_cast<size_t>(r) * NW + c] = wmap[static_cast<size_t>(r) * bw + c];
                 fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
                 multiplyInto(toComplex(spec.p), ks, accA[cp].data(), true);
               }
@@ -1045,7 +1179,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
               for (int r = 0; r < t.h; ++r)
                 for (int c = 0; c < t.w; ++c)
                   coverage[(static_cast<size_t>(cp) * t.h + r) * t.w + c] =
-                    std::clamp(real.p[static_cast<size_t>(r + Ry) * N + c + Rx], 0.0f, 1.0f);
+                    std::clamp(real.p[static_cast<size_t>(r + ry) * NW + c + rx], 0.0f, 1.0f);
             }
           }
           for (int ch = 0; ch < C; ++ch)
@@ -1055,7 +1189,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
             for (int r = 0; r < t.h; ++r)
               for (int c = 0; c < t.w; ++c)
               {
-                const float L = std::max(0.0f, real.p[static_cast<size_t>(r + Ry) * N + c + Rx]);
+                const float L = std::max(0.0f, real.p[static_cast<size_t>(r + ry) * NW + c + rx]);
                 const size_t at = (static_cast<size_t>(ch) * t.h + r) * t.w + c;
                 float& o = result[at];
                 if (layered)
@@ -1081,6 +1215,15 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
       for (size_t k = 0; k < nodeUsed.size(); ++k)
         nodeUsed[k] |= localUsed[k];
     });
+    windowMin = { Sw, Sh };
+    windowMax = { 0, 0 };
+    transformMin = N;
+    for (const auto& ts : tileShape)
+    {
+      windowMin = { std::min(windowMin[0], ts[0]), std::min(windowMin[1], ts[1]) };
+      windowMax = { std::max(windowMax[0], ts[0]), std::max(windowMax[1], ts[1]) };
+      transformMin = std::min({ transformMin, ts[2], ts[3] });
+    }
   }
 
   if (stats)
@@ -1098,6 +1241,9 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
         stats->planesUsed.push_back(d);
     stats->tiles = tilesUsed;
     stats->fftSize = mMethod == BlurMethod::Direct ? 0 : I.N;
+    stats->fftSizeMin = mMethod == BlurMethod::Direct ? 0 : transformMin;
+    stats->supportWidthPx = { windowMin[0], windowMax[0] };
+    stats->supportHeightPx = { windowMin[1], windowMax[1] };
     stats->rank = I.lowRank ? I.K : 0;
     stats->lowRankErrorBound = mLowRankBound;
   }

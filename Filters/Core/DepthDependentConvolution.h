@@ -61,9 +61,10 @@ struct BlurOptions
 
 // The bound on what the PSF energy threshold costs: the common crop drops at
 // most eps of each PSF's energy and renormalises (the kernels move by at
-// most 2 eps in L1), and the direct method's per-pixel window (the own
-// supports of the nodes that weigh there) drops at most eps more without
-// renormalising; so the blurred image moves by at most 3 eps * max|colour|.
+// most 2 eps in L1), and the window a pixel (direct) or a tile (fft) is
+// convolved over, the own supports of the nodes that weigh there, drops at
+// most eps more without renormalising; so the blurred image moves by at most
+// 3 eps * max|colour|.
 inline double psfCropErrorBound(double eps)
 {
   return 3.0 * eps;
@@ -81,10 +82,19 @@ struct BlurStats
   size_t nodesUsed = 0;         // distinct nodes with non-zero weight somewhere
   std::vector<size_t> planesUsed;
   size_t tiles = 0;
-  int fftSize = 0;
+  // The PSF windows convolved, in pixels (smallest and largest width and
+  // height): per pixel for direct gather, per tile for fft (the own supports
+  // of the nodes that weigh there), the common support otherwise.
+  std::array<int, 2> supportWidthPx{ 0, 0 }, supportHeightPx{ 0, 0 };
+  int fftSize = 0;    // the largest tile transform side
+  int fftSizeMin = 0; // the smallest
   int rank = 0;
   double lowRankErrorBound = 0; // lowrank: max |error| / max |colour| bound
 };
+
+// The PSF windows a frame used, for people: "21 x 23 px" or
+// "9-21 x 9-23 px" (smallest-largest width x height).
+std::string supportRangeText(const BlurStats& stats);
 
 // Clamped trilinear weights of pixels in the grid (brief section 1).
 struct AxisWeight

@@ -12,7 +12,7 @@ namespace
 struct PlanRegistry
 {
   std::mutex mutex;
-  std::map<std::tuple<int, int, bool>, fftwf_plan> plans;
+  std::map<std::tuple<int, int, int, bool>, fftwf_plan> plans;
   ~PlanRegistry()
   {
     for (auto& p : plans)
@@ -30,27 +30,32 @@ PlanRegistry& registry()
 
 fftwf_plan fftwPlan(FFTKind kind, int n, bool measure)
 {
+  return fftwPlan(kind, n, n, measure);
+}
+
+fftwf_plan fftwPlan(FFTKind kind, int rows, int cols, bool measure)
+{
   PlanRegistry& r = registry();
   std::lock_guard<std::mutex> lock(r.mutex);
-  const auto key = std::make_tuple(static_cast<int>(kind), n, measure);
+  const auto key = std::make_tuple(static_cast<int>(kind), rows, cols, measure);
   auto it = r.plans.find(key);
   if (it != r.plans.end())
     return it->second;
   const unsigned flags = measure ? FFTW_MEASURE : FFTW_ESTIMATE;
-  const size_t nn = static_cast<size_t>(n) * n, nc = static_cast<size_t>(n) * (n / 2 + 1);
+  const size_t nn = static_cast<size_t>(rows) * cols, nc = static_cast<size_t>(rows) * (cols / 2 + 1);
   fftwf_plan p = nullptr;
   if (kind == FFTKind::Complex2DForward)
   {
     fftwf_complex* c = fftwf_alloc_complex(nn);
-    p = fftwf_plan_dft_2d(n, n, c, c, FFTW_FORWARD, flags);
+    p = fftwf_plan_dft_2d(rows, cols, c, c, FFTW_FORWARD, flags);
     fftwf_free(c);
   }
   else
   {
     float* re = fftwf_alloc_real(nn);
     fftwf_complex* c = fftwf_alloc_complex(nc);
-    p = kind == FFTKind::RealToComplex2D ? fftwf_plan_dft_r2c_2d(n, n, re, c, flags)
-                                         : fftwf_plan_dft_c2r_2d(n, n, c, re, flags);
+    p = kind == FFTKind::RealToComplex2D ? fftwf_plan_dft_r2c_2d(rows, cols, re, c, flags)
+                                         : fftwf_plan_dft_c2r_2d(rows, cols, c, re, flags);
     fftwf_free(re);
     fftwf_free(c);
   }

@@ -19,6 +19,8 @@ enum class FFTKind
 // candidate algorithms once (fast transforms for the engine); otherwise the
 // plan is estimated (the generator's sizes vary per PSF).
 fftwf_plan fftwPlan(FFTKind kind, int n, bool measure);
+// The same for a rows x cols transform (the engine's per-tile sizes).
+fftwf_plan fftwPlan(FFTKind kind, int rows, int cols, bool measure);
 
 // Sizes FFTW handles fast: even, 2^a 3^b 5^c 7^d, at least `n`.
 int fftFriendlySize(int n);

@@ -82,6 +82,14 @@ endforeach()
 lenssim_cli_test(render-help 0 "--scene.*--lens.*--size.*--eye.*--look.*--out" render --help)
 lenssim_cli_test(view-help 0 "shift\\+click" view --help)
 lenssim_cli_test(render-cubes 0 "scene cubes through paper.*depths 0\\.[0-9]+ to [0-9.]+ m" render --scene builtin:cubes --lens builtin:paper --size 128x96 --out render-cubes)
+# summary.json says what the frame used: nodes, planes and the PSF windows
+# (per tile for fft: sharp parts of the progressive lens get narrower ones).
+add_test(NAME cli.render-summary-says-what-was-used
+  COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};render;--size;192x144;--method;fft;--out;render-used" -DEXPECT_RC=0
+          "-DEXPECT_REGEX=windows [0-9]+-[0-9]+ x [0-9]+-?[0-9]* px, nodes [0-9]+/[0-9]+.*\"psf_windows_px\": [{][^}]*\"width\": [[][^]]+[]].*\"per\": \"tile\".*\"nodes_used\": [1-9].*\"planes_used\": [[][^]]*[0-9]"
+          -DALSO_FILE=render-used/summary.json -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
+set_tests_properties(cli.render-summary-says-what-was-used PROPERTIES LABELS "cli"
+  ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
 lenssim_cli_test(render-unknown-scene 1 "no built-in scene of that name \\(built-in scenes: optometry, cubes\\)" render --scene builtin:moon --out x)
 lenssim_cli_test(render-missing-file 1 "no such file" render --scene /nonexistent.obj --out x)
 lenssim_cli_test(render-bad-size 1 "--size '10x10'" render --size 10x10 --out x)

@@ -1,6 +1,8 @@
 # Runs one command and checks its exit code and output, for CLI tests:
 #   cmake -DCMD="a;b;c" -DEXPECT_RC=1 -DEXPECT_REGEX="..." [-DREJECT_REGEX="..."] [-DWORKDIR=dir] -P ExpectOutput.cmake
 # EXPECT_REGEX may also be read from a file with -DEXPECT_FILE=path (first line).
+# -DALSO_FILE=path appends that file (relative to WORKDIR), as the command
+# left it, to the output matched: for outputs such as summary.json.
 if(DEFINED EXPECT_FILE)
   file(STRINGS "${EXPECT_FILE}" lines LIMIT_COUNT 1)
   list(GET lines 0 EXPECT_REGEX)
@@ -10,6 +12,10 @@ if(NOT DEFINED WORKDIR)
 endif()
 execute_process(COMMAND ${CMD} WORKING_DIRECTORY "${WORKDIR}" RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 set(all "${out}${err}")
+if(DEFINED ALSO_FILE)
+  file(READ "${WORKDIR}/${ALSO_FILE}" also)
+  string(APPEND all "\n${also}")
+endif()
 message("${all}")
 if(NOT "${rc}" STREQUAL "${EXPECT_RC}")
   message(FATAL_ERROR "exit code ${rc}, expected ${EXPECT_RC}")

@@ -516,3 +516,87 @@ TEST(DepthDependentConvolution, PruningIsExactAndTheEpsBoundHolds)
     EXPECT_GT(err, 0.0) << eps; // the crop changed something: the bound is not vacuous here
   }
 }
+
+namespace
+{
+// A lens whose blur varies strongly across a small field: nearly a point on
+// the left, 5 samples wide on the right, so the own supports of the nodes
+// (and the tiles' supports) differ by an order of magnitude.
+LensModel sharpToBlurryLens()
+{
+  LensModel lens = test::gaussianLens(3, 2, 2, 41);
+  lens.hAnglesDeg = { -1.5, 0.0, 1.5 };
+  lens.vAnglesDeg = { -0.8, 0.8 };
+  for (size_t node = 0; node < lens.nodeCount(); ++node)
+  {
+    const size_t h = node % 3, d = node / 6;
+    const double s = (h == 0 ? 0.4 : h == 1 ? 1.5 : 5.0) * (d == 0 ? 1.0 : 1.3);
+    lens.psfs[node] = test::gaussianPSF(41, 41, s, 0.8 * s, 0, 0);
+    checkAndNormalisePSF(lens.psfs[node], "test");
+  }
+  return lens;
+}
+} // namespace
+
+// fft convolves each tile over the own supports of the nodes that weigh
+// there, on a transform just large enough: sharp tiles get small windows and
+// small transforms, and the result stays within the stated bound of the
+// uncropped blur (and equal to the unpruned one at eps = 0).
+TEST(DepthDependentConvolution, EachTilesSupportComesFromTheEnergyThreshold)
+{
+  const LensModel lens = sharpToBlurryLens();
+  const DisplayGeometry d{ 200, 90, 5 }; // 1.5 arcmin pixels = the PSF pitch
+  std::mt19937 rng(5);
+  PlanarImage color = randomImage(rng, d.width, d.height, 3, 0, 2);
+  PlanarImage depth = randomDepth(rng, d.width, d.height);
+  auto exact = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
+  for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
+  {
+    BlurOptions o;
+    o.mode = mode;
+    o.method = BlurMethod::Direct;
+    // The reference: the direct method on the whole common support (no own
+    // supports) of the exact grid.
+    auto common = std::make_shared<PixelPSFGrid>(*exact);
+    common->nodeRadiusX.clear();
+    common->nodeRadiusY.clear();
+    const PlanarImage ref = DepthDependentConvolution(common, d, o).apply(color, depth);
+    const double peak = maxAbs(ref);
+    o.method = BlurMethod::FFT;
+    {
+      // eps = 0: the own supports drop only zeros; pruned (per-tile windows)
+      // and unpruned (every node, so the common window) agree.
+      BlurStats ps, fs;
+      const PlanarImage a = DepthDependentConvolution(exact, d, o).apply(color, depth, &ps);
+      BlurOptions full = o;
+      full.prune = false;
+      const PlanarImage b = DepthDependentConvolution(exact, d, full).apply(color, depth, &fs);
+      for (size_t i = 0; i < a.data.size(); ++i)
+      {
+        ASSERT_NEAR(a.data[i], b.data[i], 1e-6 * peak) << blurModeName(mode) << " pruned vs unpruned";
+        ASSERT_NEAR(a.data[i], ref.data[i], 1e-5 * peak) << blurModeName(mode) << " fft vs direct";
+      }
+      EXPECT_LT(ps.supportWidthPx[0], ps.supportWidthPx[1]) << blurModeName(mode);
+      EXPECT_EQ(fs.supportWidthPx[0], exact->width) << "unpruned tiles use the common support";
+    }
+    for (double eps : { 1e-3, 1e-2 })
+    {
+      auto cropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { eps, PSFScale::Local }));
+      BlurStats st;
+      const PlanarImage out = DepthDependentConvolution(cropped, d, o).apply(color, depth, &st);
+      double err = 0;
+      for (size_t i = 0; i < out.data.size(); ++i)
+        err = std::max(err, static_cast<double>(std::abs(out.data[i] - ref.data[i])));
+      EXPECT_LE(err, psfCropErrorBound(eps) * maxAbs(color)) << eps << " " << blurModeName(mode);
+      // The sharp left of the field is convolved over a few pixels (gather;
+      // scatter's tiles also take in the sources of the next cell whose light
+      // may reach them), the blurry right over up to the common support, on
+      // smaller and larger transforms.
+      if (mode == BlurMode::Gather)
+        EXPECT_LE(st.supportWidthPx[0], 5) << eps;
+      EXPECT_LT(2 * st.supportWidthPx[0], st.supportWidthPx[1]) << eps << " " << blurModeName(mode);
+      EXPECT_LE(st.supportWidthPx[1], cropped->width) << eps << " " << blurModeName(mode);
+      EXPECT_LT(st.fftSizeMin, st.fftSize) << eps << " " << blurModeName(mode);
+    }
+  }
+}
