@@ -54,6 +54,7 @@ struct BenchCli
   bool groundTruth = true;
   int samples = 128;
   double focusM = 1.0;
+  double pupilMm = 4.0;
 };
 
 // The grid with only every `step`-th depth plane (and the last): fewer
@@ -100,6 +101,7 @@ struct TruthRow
   int size = 0;
   std::string mode;
   double maxErr = 0, rmsErr = 0;
+  double edgeRms = 0, edgeShare = 0; // at occlusion edges, and the share of pixels there
 };
 
 struct Row
@@ -199,6 +201,70 @@ void interiorErrors(const PlanarImage& a, const PlanarImage& ref, int margin, do
   rms = n ? std::sqrt(sq / n) / (peak > 0 ? peak : 1) : 0;
 }
 
+// Occlusion edges: pixels within `radius` of a depth step across which the
+// blur disks differ by at least a pixel (pupil x vergence step >= the pixel's
+// angle), inside the same margin as interiorErrors. There the modes differ
+// most from one another (what each assumes about hidden and visible light).
+std::vector<char> occlusionEdges(const PlanarImage& depth, int radius, double minStepD, int margin)
+{
+  const int W = depth.width, H = depth.height;
+  std::vector<float> lo(static_cast<size_t>(W) * H), hi(lo.size());
+  for (int r = 0; r < H; ++r)
+    for (int c = 0; c < W; ++c)
+    {
+      const float d = depth.at(0, r, c);
+      lo[static_cast<size_t>(r) * W + c] = hi[static_cast<size_t>(r) * W + c] = std::isinf(d) ? 0.0f : 1.0f / d;
+    }
+  // Separable running minimum and maximum of the vergence over the window.
+  auto pass = [&](bool rows) {
+    std::vector<float> l2(lo.size()), h2(hi.size());
+    for (int r = 0; r < H; ++r)
+      for (int c = 0; c < W; ++c)
+      {
+        float mn = INFINITY, mx = -INFINITY;
+        for (int k = -radius; k <= radius; ++k)
+        {
+          const int rr = rows ? r : std::clamp(r + k, 0, H - 1), cc = rows ? std::clamp(c + k, 0, W - 1) : c;
+          const size_t i = static_cast<size_t>(rr) * W + cc;
+          mn = std::min(mn, lo[i]);
+          mx = std::max(mx, hi[i]);
+        }
+        l2[static_cast<size_t>(r) * W + c] = mn;
+        h2[static_cast<size_t>(r) * W + c] = mx;
+      }
+    lo.swap(l2);
+    hi.swap(h2);
+  };
+  pass(true);
+  pass(false);
+  std::vector<char> edge(lo.size(), 0);
+  for (int r = margin; r < H - margin; ++r)
+    for (int c = margin; c < W - margin; ++c)
+    {
+      const size_t i = static_cast<size_t>(r) * W + c;
+      edge[i] = hi[i] - lo[i] >= minStepD;
+    }
+  return edge;
+}
+
+// RMS error relative to the reference's peak over the masked pixels.
+double maskedRms(const PlanarImage& a, const PlanarImage& ref, const std::vector<char>& mask)
+{
+  double peak = 0, sq = 0;
+  size_t n = 0;
+  for (float v : ref.data)
+    peak = std::max(peak, static_cast<double>(v));
+  for (int ch = 0; ch < a.channels; ++ch)
+    for (size_t i = 0; i < mask.size(); ++i)
+      if (mask[i])
+      {
+        const double e = static_cast<double>(a.channel(ch)[i]) - ref.channel(ch)[i];
+        sq += e * e;
+        ++n;
+      }
+  return n ? std::sqrt(sq / n) / (peak > 0 ? peak : 1) : 0;
+}
+
 // The Pareto picture: error against time, one series per method (VTK charts).
 void plot(const std::vector<Row>& rows, const std::string& path, const std::string& commandLine)
 {
@@ -259,33 +325,42 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     "--quick takes seconds; the default sizes a few minutes.");
   cmd->add_option("--lens", c->lens, "LENS (default builtin:progressive)");
   cmd->add_option("--scene", c->scene, "scene (default builtin:optometry)");
-  cmd->add_option("--sizes", c->sizes, "square image sizes, comma list (default 256,512,1024)");
-  cmd->add_flag("--quick", c->quick, "256 and 512 only, 3 repetitions, 64 pupil points");
-  cmd->add_option("--repetitions", c->repetitions, "timed runs per entry, the median is reported (default 5)")
-    ->check(CLI::Range(1, 1000));
+  CLI::Option* sizesOpt =
+    cmd->add_option("--sizes", c->sizes, "square image sizes, comma list (default 256,512,1024; --quick 256,512)");
+  cmd->add_flag("--quick", c->quick,
+    "256 and 512 (unless --sizes says otherwise), at most 3 repetitions and 64 pupil points");
+  CLI::Option* repsOpt =
+    cmd->add_option("--repetitions", c->repetitions, "timed runs per entry, the median is reported (default 5)")
+      ->check(CLI::Range(1, 1000));
   cmd->add_option("--out", c->out, "output folder for bench.csv and pareto.png (default ./lenssim-bench)");
   cmd->add_flag("!--no-ground-truth", c->groundTruth,
     "skip the occlusion-correct ground truth (accumulation over the pupil, the eye alone, geometric optics)");
-  cmd->add_option("--samples", c->samples, "ground truth: pupil points (default 128; --quick 64)")
+  CLI::Option* samplesOpt = cmd->add_option("--samples", c->samples, "ground truth: pupil points (default 128; --quick 64)")
     ->check(CLI::Range(1, 100000));
+  cmd->add_option("--pupil-mm", c->pupilMm,
+       "ground truth: pupil diameter (default 4 mm; larger pupils blur more and stress occlusion edges)")
+    ->check(CLI::Range(0.5, 12.0));
   cmd->add_option("--focus-m", c->focusM, "ground truth: the distance the eye is focused at (default 1 m)")
     ->check(CLI::Range(0.1, 1000.0));
-  cmd->callback([c, &exitCode, commandLine]() {
+  cmd->callback([c, &exitCode, commandLine, sizesOpt, repsOpt, samplesOpt]() {
     namespace fs = std::filesystem;
     std::vector<int> sizes;
     if (c->quick)
     {
-      sizes = { 256, 512 };
-      c->repetitions = std::min(c->repetitions, 3);
-      c->samples = std::min(c->samples, 64);
+      // --quick chooses what the user did not.
+      if (!sizesOpt->count())
+        c->sizes = "256,512";
+      if (!repsOpt->count())
+        c->repetitions = 3;
+      if (!samplesOpt->count())
+        c->samples = 64;
     }
-    else
-      for (double v : parseAxisList(c->sizes, "--sizes"))
-      {
-        if (v < 32 || v > 4096)
-          throw LensError("--sizes: each size 32 to 4096 pixels");
-        sizes.push_back(static_cast<int>(v));
-      }
+    for (double v : parseAxisList(c->sizes, "--sizes"))
+    {
+      if (v < 32 || v > 4096)
+        throw LensError("--sizes: each size 32 to 4096 pixels");
+      sizes.push_back(static_cast<int>(v));
+    }
     HeadlessDisplay display;
     std::vector<Row> rows;
     bool peakIsPerRow = false;
@@ -415,6 +490,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         GroundTruthOptions go;
         go.samples = c->samples;
         go.focusM = c->focusM;
+        go.pupilMm = c->pupilMm;
         SimulatorOptions so;
         so.scene.scene = c->scene;
         so.width = so.height = size;
@@ -427,6 +503,11 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         const PlanarImage gt = renderGroundTruth(sim, go);
         writeColorImage((fs::path(staged) / ("groundtruth-" + std::to_string(size) + ".png")).string(), gt);
         auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(*so.lensModel, sim.display(), { 1e-4, PSFScale::Local }));
+        const int margin = grid->radiusX() + 1;
+        const std::vector<char> edges =
+          occlusionEdges(depth, grid->radiusX(), sim.display().pixelTangent() / (go.pupilMm * 1e-3), margin);
+        const double edgeShare =
+          static_cast<double>(std::count(edges.begin(), edges.end(), 1)) / (static_cast<double>(size) * size);
         for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
         {
           BlurOptions bo;
@@ -436,14 +517,17 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
           TruthRow t;
           t.size = size;
           t.mode = blurModeName(mode);
-          interiorErrors(out, gt, grid->radiusX() + 1, t.maxErr, t.rmsErr);
+          interiorErrors(out, gt, margin, t.maxErr, t.rmsErr);
+          t.edgeRms = maskedRms(out, gt, edges);
+          t.edgeShare = edgeShare;
           truth.push_back(t);
           // Where they differ: |mode - truth|, 10x, as a picture.
           PlanarImage diff(out.width, out.height, 3);
           for (size_t i = 0; i < diff.data.size(); ++i)
             diff.data[i] = std::min(1.0f, 10.0f * std::abs(out.data[i] - gt.data[i]));
           writeColorImage((fs::path(staged) / ("truth-diff-" + t.mode + "-" + std::to_string(size) + ".png")).string(), diff);
-          std::cerr << "bench: ground truth " << size << " " << t.mode << ": max " << t.maxErr << " rms " << t.rmsErr << "\n";
+          std::cerr << "bench: ground truth " << size << " " << t.mode << ": max " << t.maxErr << " rms " << t.rmsErr
+                    << " at occlusion edges " << t.edgeRms << "\n";
         }
       }
     }
@@ -470,14 +554,18 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     if (!truth.empty())
     {
       std::ostringstream tcsv;
-      tcsv << "size_px,mode,max_error_rel_peak,rms_error_rel_peak\n";
-      table << "\nagainst the ground truth (the eye alone focused at " << c->focusM << " m, " << c->samples
-            << " pupil points, geometric PSFs every 1/8 D; errors away from the border):\n";
+      tcsv << "size_px,mode,pupil_mm,focus_m,max_error_rel_peak,rms_error_rel_peak,edge_rms_error_rel_peak,"
+              "edge_pixel_share\n";
+      table << "\nagainst the ground truth (the eye alone, " << c->pupilMm << " mm pupil, focused at " << c->focusM
+            << " m, " << c->samples << " pupil points, geometric PSFs every 1/8 D; errors away from the border; "
+            << "edges: pixels near a depth step whose blur disks differ by a pixel or more):\n";
       for (const TruthRow& t : truth)
       {
-        tcsv << t.size << "," << t.mode << "," << t.maxErr << "," << t.rmsErr << "\n";
+        tcsv << t.size << "," << t.mode << "," << c->pupilMm << "," << c->focusM << "," << t.maxErr << "," << t.rmsErr
+             << "," << t.edgeRms << "," << t.edgeShare << "\n";
         table << std::left << std::setw(6) << t.size << std::setw(9) << t.mode << std::right << std::scientific
-              << std::setprecision(2) << " max " << t.maxErr << "  rms " << t.rmsErr << "\n";
+              << std::setprecision(2) << " max " << t.maxErr << "  rms " << t.rmsErr << "  rms at edges "
+              << t.edgeRms << std::fixed << std::setprecision(1) << " (" << 100 * t.edgeShare << "% of pixels)\n";
       }
       std::ofstream(fs::path(staged) / "ground-truth.csv") << tcsv.str();
     }

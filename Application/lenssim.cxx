@@ -6,7 +6,9 @@
 #include "CommandMakeLens.h"
 #include "CommandRender.h"
 #include "CommandView.h"
+#include "FFTWPlans.h"
 #include "LensError.h"
+#include "LensSource.h"
 #include "LensSimVersion.h"
 #include "MemoryLimit.h"
 
@@ -37,6 +39,9 @@ int main(int argc, char** argv)
   std::string commandLine;
   for (int i = 0; i < argc; ++i)
     commandLine += (i ? " " : "") + std::string(argv[i]);
+  // The convolution engine's FFT plans are measured once per machine and
+  // kept beside the built-in lenses.
+  lenssim::useFFTWWisdomFile(lenssim::lensCacheFolder() + "/fftw-wisdom-single.txt");
   lenssim::addApplyCommand(app, exitCode, commandLine);
   lenssim::addBenchCommand(app, exitCode, commandLine);
   lenssim::addInfoCommand(app, exitCode);

@@ -956,6 +956,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
       // transform in every tile.
       const int NR = mOptions.prune ? I.transformSide(bh) : N, NW = mOptions.prune ? I.transformSide(bw) : N;
       tileShape[ti] = { 2 * rx + 1, 2 * ry + 1, NR, NW };
+      if (getenv("LENSSIM_DEBUG_TILES")) fprintf(stderr, "tile %d %d %dx%d  r %d %d  T %dx%d n %zu\n", t.x0, t.y0, t.w, t.h, rx, ry, NR, NW, nodes.size());
       const size_t NN = static_cast<size_t>(NR) * NW, NC = static_cast<size_t>(NR) * (NW / 2 + 1);
       const FFTPlans plans = plansFor(NR, NW);
       FFTWBuffer<float> real(NN);

@@ -1,6 +1,9 @@
 #include "FFTWPlans.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <filesystem>
 #include <map>
 #include <mutex>
 #include <tuple>
@@ -13,6 +16,8 @@ struct PlanRegistry
 {
   std::mutex mutex;
   std::map<std::tuple<int, int, int, bool>, fftwf_plan> plans;
+  std::string wisdomPath;
+  bool wisdomRead = false;
   ~PlanRegistry()
   {
     for (auto& p : plans)
@@ -26,7 +31,30 @@ PlanRegistry& registry()
   static PlanRegistry r;
   return r;
 }
+
+// Under the registry's lock.
+void writeWisdom(const std::string& path)
+{
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path target(path);
+  if (target.has_parent_path())
+    fs::create_directories(target.parent_path(), ec);
+  const std::string staged = path + ".tmp-" + std::to_string(getpid());
+  if (fftwf_export_wisdom_to_filename(staged.c_str()))
+    fs::rename(staged, target, ec);
+  if (ec || fs::exists(staged))
+    fs::remove(staged, ec);
+}
 } // namespace
+
+void useFFTWWisdomFile(const std::string& path)
+{
+  PlanRegistry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  r.wisdomPath = path;
+  r.wisdomRead = false;
+}
 
 fftwf_plan fftwPlan(FFTKind kind, int n, bool measure)
 {
@@ -41,6 +69,12 @@ fftwf_plan fftwPlan(FFTKind kind, int rows, int cols, bool measure)
   auto it = r.plans.find(key);
   if (it != r.plans.end())
     return it->second;
+  if (!r.wisdomRead && !r.wisdomPath.empty())
+  {
+    r.wisdomRead = true;
+    if (std::filesystem::exists(r.wisdomPath))
+      fftwf_import_wisdom_from_filename(r.wisdomPath.c_str()); // a bad file is simply not used
+  }
   const unsigned flags = measure ? FFTW_MEASURE : FFTW_ESTIMATE;
   const size_t nn = static_cast<size_t>(rows) * cols, nc = static_cast<size_t>(rows) * (cols / 2 + 1);
   fftwf_plan p = nullptr;
@@ -60,6 +94,8 @@ fftwf_plan fftwPlan(FFTKind kind, int rows, int cols, bool measure)
     fftwf_free(c);
   }
   r.plans[key] = p;
+  if (measure && !r.wisdomPath.empty())
+    writeWisdom(r.wisdomPath);
   return p;
 }
 

@@ -6,6 +6,8 @@
 // with). At exit every plan is destroyed and FFTW's planner memory released.
 #include <fftw3.h>
 
+#include <string>
+
 namespace lenssim
 {
 enum class FFTKind
@@ -21,6 +23,13 @@ enum class FFTKind
 fftwf_plan fftwPlan(FFTKind kind, int n, bool measure);
 // The same for a rows x cols transform (the engine's per-tile sizes).
 fftwf_plan fftwPlan(FFTKind kind, int rows, int cols, bool measure);
+
+// Measure plans once per machine, not once per run: FFTW's wisdom is read
+// from `path` before the next plan is made and written back (to a temporary
+// file, then renamed) whenever a measured plan was new. An unreadable or
+// foreign file only means FFTW measures again; a file that cannot be written
+// is skipped silently (the run does not need it).
+void useFFTWWisdomFile(const std::string& path);
 
 // Sizes FFTW handles fast: even, 2^a 3^b 5^c 7^d, at least `n`.
 int fftFriendlySize(int n);

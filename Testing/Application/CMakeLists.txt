@@ -121,7 +121,13 @@ foreach(entry "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb|mm" "OBJ/Wu
 endforeach()
 lenssim_cli_test(make-lens-maps 0 "mean-add.png, cylinder.png.*max add 2 D" make-lens progressive --h-angles 0 --v-angles 0 --depths 0 --out maps-lens --maps maps)
 lenssim_cli_test(make-lens-maps-eye 1 "has no spectacle lens design to map" make-lens eye --out eye-maps-lens --maps eye-maps)
-lenssim_cli_test(bench-tiny 0 "fft +gather.*lowrank.*wrote bench-out/bench.csv and pareto.png" bench --sizes 64 --repetitions 1 --out bench-out)
+lenssim_cli_test(bench-tiny 0 "fft +gather.*eps=0.0001 unpruned.*lowrank.*against the ground truth.*layered +max [0-9.e+-]+  rms [0-9.e+-]+  rms at edges.*wrote bench-out/bench.csv and pareto.png" bench --sizes 64 --repetitions 1 --out bench-out)
+# --quick keeps the sizes the user gave (and only those).
+add_test(NAME cli.bench-quick-keeps-sizes
+  COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};bench;--quick;--sizes;48;--no-ground-truth;--out;bench-quick-out" -DEXPECT_RC=0
+          "-DEXPECT_REGEX=\n48 +direct +gather" "-DREJECT_REGEX=\n(256|512) " -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
+set_tests_properties(cli.bench-quick-keeps-sizes PROPERTIES LABELS "cli"
+  ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
 lenssim_cli_test(bench-bad-size 1 "--sizes: each size 32 to 4096" bench --sizes 8 --out bench-out)
 lenssim_cli_test(apply-max-memory 1 "blurring a 320 x 240 frame .* needs about [0-9]+ MB, more than the limit of 4 MB \\(--max-memory" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out mm.png --max-memory 4)
 

@@ -1,0 +1,77 @@
+// The FFTW plan registry: one plan per size and kind, fast sizes, and the
+// wisdom file that keeps measured plans from one run to the next.
+#include "FFTWPlans.h"
+#include "TestLenses.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+using namespace lenssim;
+
+TEST(FFTWPlans, OnePlanPerSizeAndKind)
+{
+  const fftwf_plan a = fftwPlan(FFTKind::RealToComplex2D, 24, 40, false);
+  EXPECT_NE(a, nullptr);
+  EXPECT_EQ(a, fftwPlan(FFTKind::RealToComplex2D, 24, 40, false));
+  EXPECT_NE(a, fftwPlan(FFTKind::RealToComplex2D, 40, 24, false)); // rows and columns differ
+  EXPECT_NE(a, fftwPlan(FFTKind::ComplexToReal2D, 24, 40, false));
+  EXPECT_EQ(fftwPlan(FFTKind::RealToComplex2D, 32, false), fftwPlan(FFTKind::RealToComplex2D, 32, 32, false));
+}
+
+TEST(FFTWPlans, FriendlySizesAreEvenAndSevenSmooth)
+{
+  for (int n = 1; n < 600; ++n)
+  {
+    const int m = fftFriendlySize(n);
+    ASSERT_GE(m, n);
+    ASSERT_EQ(m % 2, 0) << n;
+    int rest = m;
+    for (int f : { 2, 3, 5, 7 })
+      while (rest % f == 0)
+        rest /= f;
+    ASSERT_EQ(rest, 1) << n << " -> " << m;
+    for (int k = std::max(n, 8); k < m; ++k) // the smallest such size
+    {
+      int r = k;
+      for (int f : { 2, 3, 5, 7 })
+        while (r % f == 0)
+          r /= f;
+      ASSERT_TRUE(r != 1 || k % 2) << n << ": " << k << " would do";
+    }
+  }
+}
+
+// Measured plans are written to the wisdom file as they are made; a file of
+// garbage is ignored and replaced; a path that cannot be written costs
+// nothing but the file.
+TEST(FFTWPlans, WisdomFileKeepsMeasuredPlans)
+{
+  test::TempDir dir;
+  const std::string path = dir.str("cache/fftw-wisdom.txt");
+  useFFTWWisdomFile(path);
+  EXPECT_NE(fftwPlan(FFTKind::RealToComplex2D, 18, 22, true), nullptr);
+  ASSERT_TRUE(std::filesystem::exists(path));
+  std::string text;
+  {
+    std::ifstream f(path);
+    std::getline(f, text);
+  }
+  EXPECT_NE(text.find("fftw"), std::string::npos) << text;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path() / "cache"))
+    EXPECT_EQ(e.path().filename(), "fftw-wisdom.txt") << "a staged file was left behind";
+
+  std::ofstream(path) << "not wisdom at all\n";
+  useFFTWWisdomFile(path);
+  EXPECT_NE(fftwPlan(FFTKind::ComplexToReal2D, 18, 26, true), nullptr);
+  {
+    std::ifstream f(path);
+    std::getline(f, text);
+  }
+  EXPECT_NE(text.find("fftw"), std::string::npos) << "the garbage was replaced by wisdom: " << text;
+
+  useFFTWWisdomFile("/proc/lenssim-cannot-write-here/fftw-wisdom.txt");
+  EXPECT_NE(fftwPlan(FFTKind::RealToComplex2D, 14, 22, true), nullptr);
+  useFFTWWisdomFile("");
+}
