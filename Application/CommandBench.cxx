@@ -320,9 +320,9 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     "Measure the speed/accuracy trade: every method and mode over sizes and knobs (PSF energy threshold eps,\n"
     "low-rank K, depth planes used, tile transform size, threads, pruning off) on a scene; a table (median time,\n"
     "speed-up and max/RMS error against direct, nodes used, PSF windows used, peak memory of each entry) as\n"
-    "CSV, a picture of error against\n"
-    "time, and each mode against an occlusion-correct ground truth (accumulation over the pupil).\n"
-    "--quick takes seconds; the default sizes a few minutes.");
+    "CSV, a picture of error against time, and each mode against an occlusion-correct ground truth\n"
+    "(accumulation over the pupil; overall and at occlusion edges).\n"
+    "--quick takes about 20 s; the default sizes a few minutes.");
   cmd->add_option("--lens", c->lens, "LENS (default builtin:progressive)");
   cmd->add_option("--scene", c->scene, "scene (default builtin:optometry)");
   CLI::Option* sizesOpt =

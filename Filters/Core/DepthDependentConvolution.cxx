@@ -255,7 +255,7 @@ struct DepthDependentConvolution::Impl
   std::vector<std::vector<double>> coeff;    // [cp] -> node * K + k
   // Spectra of the kernels cropped to a tile's support, per transform size:
   // prepared on first use and reused across frames. Entries are shared so a
-  // frame keeps what it uses while the cache is cleared between frames.
+  // tile keeps what it uses while older entries are evicted.
   struct Spectrum
   {
     std::once_flag once;
@@ -274,7 +274,6 @@ struct DepthDependentConvolution::Impl
   // new spectrum does not fit, those the frame has not used go (once per
   // frame); if it still does not fit, it is made for the tile alone.
   double spectraLimit = 0;
-  std::vector<int> colNodeAngle, rowNodeAngle;
 
   Impl(const PixelPSFGrid& grid, const DisplayGeometry& d)
     : g(grid), display(d), Sw(grid.width), Sh(grid.height), Rx(grid.radiusX()), Ry(grid.radiusY()),
@@ -896,9 +895,6 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     const bool ownSupports =
       !lowRank && g.nodeRadiusX.size() == g.nodeCount() && g.nodeRadiusY.size() == g.nodeCount();
     I.startFrame();
-    std::vector<std::vector<float>> layerAccum;
-    if (layered)
-      layerAccum.assign(C, std::vector<float>(static_cast<size_t>(W) * H, 0.0f));
 
     const std::vector<Tile> regionTiles =
       whole ? std::vector<Tile>() : I.planTiles(N - Sw + 1, N - Sh + 1, ox, oy, W, H);
@@ -956,7 +952,6 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
       // transform in every tile.
       const int NR = mOptions.prune ? I.transformSide(bh) : N, NW = mOptions.prune ? I.transformSide(bw) : N;
       tileShape[ti] = { 2 * rx + 1, 2 * ry + 1, NR, NW };
-      if (getenv("LENSSIM_DEBUG_TILES")) fprintf(stderr, "tile %d %d %dx%d  r %d %d  T %dx%d n %zu\n", t.x0, t.y0, t.w, t.h, rx, ry, NR, NW, nodes.size());
       const size_t NN = static_cast<size_t>(NR) * NW, NC = static_cast<size_t>(NR) * (NW / 2 + 1);
       const FFTPlans plans = plansFor(NR, NW);
       FFTWBuffer<float> real(NN);
