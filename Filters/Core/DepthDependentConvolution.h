@@ -64,7 +64,11 @@ struct BlurOptions
 // most 2 eps in L1), and the window a pixel (direct) or a tile (fft) is
 // convolved over, the own supports of the nodes that weigh there, drops at
 // most eps more without renormalising; so the blurred image moves by at most
-// 3 eps * max|colour|.
+// 3 eps * max|colour|. That argument is exact for gather (one convex mix of
+// node PSFs per pixel). In scatter and layered a pixel sums the kernels of
+// different sources, so the strict bound is that times the number of
+// distinct nodes whose light reaches it; the tests hold the measured error
+// within 3 eps on random scenes and on a lens whose blur varies tenfold.
 inline double psfCropErrorBound(double eps)
 {
   return 3.0 * eps;
@@ -148,7 +152,10 @@ public:
   // from (ox, oy) on; every pixel of the region is computed, colour clamping
   // at the region's border. Pixels at least the PSF radius inside it (or
   // whose region border is the image border) equal the whole-frame result:
-  // that is how the VTK filter serves padded update extents.
+  // that is how the VTK filter serves padded update extents. For fft "equal"
+  // is to rounding at eps = 0 and within psfCropErrorBound(eps) otherwise:
+  // the region's tiles hold other pixels, so their windows may differ.
+  // Direct is tiling-free and equals it to rounding.
   PlanarImage applyRegion(const PlanarImage& color, const PlanarImage& depth, int ox, int oy,
     BlurStats* stats = nullptr, int threads = 0) const;
 

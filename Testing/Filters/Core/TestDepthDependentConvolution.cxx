@@ -600,3 +600,57 @@ TEST(DepthDependentConvolution, EachTilesSupportComesFromTheEnergyThreshold)
     }
   }
 }
+
+// A region of the display (how the VTK filter serves padded update extents)
+// gives the whole frame's result at least a PSF radius inside it. Its tiles
+// hold other pixels than the whole frame's, so fft may convolve them over
+// other windows: equal to rounding at eps = 0, within the crop bound above.
+TEST(DepthDependentConvolution, ARegionMatchesTheWholeFrameWithinTheCropBound)
+{
+  const LensModel lens = sharpToBlurryLens();
+  const DisplayGeometry d{ 200, 90, 5 };
+  std::mt19937 rng(8);
+  const PlanarImage color = randomImage(rng, d.width, d.height, 3, 0, 2);
+  // A depth step at column 100: the region left of it sees one plane, the
+  // whole frame's tiles across it both.
+  PlanarImage depth(d.width, d.height, 1);
+  for (int r = 0; r < d.height; ++r)
+    for (int c = 0; c < d.width; ++c)
+      depth.at(0, r, c) = c < 100 ? 0.5f : 1.5f;
+  const int ox = 0, oy = 0, w = 100, h = 90;
+  PlanarImage partColor(w, h, 3), partDepth(w, h, 1);
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c)
+    {
+      for (int ch = 0; ch < 3; ++ch)
+        partColor.at(ch, r, c) = color.at(ch, oy + r, ox + c);
+      partDepth.at(0, r, c) = depth.at(0, oy + r, ox + c);
+    }
+  double largest = 0; // the largest difference at eps > 0: the test is not vacuous
+  for (double eps : { 0.0, 1e-4, 1e-2 })
+  {
+    auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { eps, PSFScale::Local }));
+    const int rx = grid->radiusX(), ry = grid->radiusY();
+    for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
+    {
+      BlurOptions o;
+      o.mode = mode;
+      o.method = BlurMethod::FFT;
+      DepthDependentConvolution engine(grid, d, o);
+      const PlanarImage whole = engine.apply(color, depth);
+      const PlanarImage part = engine.applyRegion(partColor, partDepth, ox, oy);
+      double worst = 0;
+      for (int ch = 0; ch < 3; ++ch)
+        for (int r = ry; r < h - ry; ++r)
+          for (int c = rx; c < w - rx; ++c)
+            worst = std::max(worst, static_cast<double>(std::abs(part.at(ch, r, c) - whole.at(ch, oy + r, ox + c))));
+      if (eps == 0)
+        EXPECT_LT(worst, 1e-6 * maxAbs(whole)) << blurModeName(mode);
+      else
+        EXPECT_LE(worst, psfCropErrorBound(eps) * maxAbs(color)) << eps << " " << blurModeName(mode);
+      if (eps > 0)
+        largest = std::max(largest, worst);
+    }
+  }
+  EXPECT_GT(largest, 1e-4) << "the region's windows should differ from the whole frame's somewhere";
+}
