@@ -91,7 +91,7 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
   if (stats.method == BlurMethod::LowRank)
     s << ", rank " << stats.rank << ", error bound " << std::setprecision(6) << stats.lowRankErrorBound
       << " x max colour" << std::setprecision(3);
-  s << "; PSF support " << grid->width << " x " << grid->height << " px, windows used " << supportRangeText(stats)
+  s << "; PSF support " << grid->width << " x " << grid->height << " px, windows used " << supportRangeText(stats) << " px"
     << " (eps " << std::defaultfloat << req.eps << ": error <= " << psfCropErrorBound(req.eps) << " x max colour)"
     << std::fixed << "; nodes used " << stats.nodesUsed << "/"
     << grid->nodeCount() << ", planes " << stats.planesUsed.size() << "/" << grid->nd();

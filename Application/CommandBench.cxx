@@ -162,26 +162,10 @@ private:
   double mStartMB = 0;
 };
 
-void errors(const PlanarImage& a, const PlanarImage& ref, double& maxErr, double& rms)
-{
-  double peak = 0, sq = 0;
-  maxErr = 0;
-  for (float v : ref.data)
-    peak = std::max(peak, static_cast<double>(v));
-  for (size_t i = 0; i < a.data.size(); ++i)
-  {
-    const double e = std::abs(static_cast<double>(a.data[i]) - ref.data[i]);
-    maxErr = std::max(maxErr, e);
-    sq += e * e;
-  }
-  // Relative to the reference image's peak.
-  maxErr /= peak > 0 ? peak : 1;
-  rms = std::sqrt(sq / a.data.size()) / (peak > 0 ? peak : 1);
-}
-
-// The same away from the image border (`margin` pixels): there the PSF
-// methods clamp colour while the ground truth sees past the frame.
-void interiorErrors(const PlanarImage& a, const PlanarImage& ref, int margin, double& maxErr, double& rms)
+// Max and RMS error relative to the reference image's peak, over the pixels
+// of `mask` in every channel (an empty mask: every pixel).
+void maskedErrors(const PlanarImage& a, const PlanarImage& ref, const std::vector<char>& mask, double& maxErr,
+  double& rms)
 {
   double peak = 0, sq = 0;
   size_t n = 0;
@@ -189,10 +173,10 @@ void interiorErrors(const PlanarImage& a, const PlanarImage& ref, int margin, do
   for (float v : ref.data)
     peak = std::max(peak, static_cast<double>(v));
   for (int ch = 0; ch < a.channels; ++ch)
-    for (int r = margin; r < a.height - margin; ++r)
-      for (int c = margin; c < a.width - margin; ++c)
+    for (size_t i = 0; i < a.planeSize(); ++i)
+      if (mask.empty() || mask[i])
       {
-        const double e = std::abs(static_cast<double>(a.at(ch, r, c)) - ref.at(ch, r, c));
+        const double e = std::abs(static_cast<double>(a.channel(ch)[i]) - ref.channel(ch)[i]);
         maxErr = std::max(maxErr, e);
         sq += e * e;
         ++n;
@@ -201,9 +185,19 @@ void interiorErrors(const PlanarImage& a, const PlanarImage& ref, int margin, do
   rms = n ? std::sqrt(sq / n) / (peak > 0 ? peak : 1) : 0;
 }
 
+// The pixels at least `margin` from the image border: there the PSF methods
+// clamp colour while the ground truth sees past the frame.
+std::vector<char> interiorMask(int width, int height, int margin)
+{
+  std::vector<char> m(static_cast<size_t>(width) * height, 0);
+  for (int r = margin; r < height - margin; ++r)
+    std::fill(m.begin() + static_cast<size_t>(r) * width + margin, m.begin() + static_cast<size_t>(r) * width + width - margin, 1);
+  return m;
+}
+
 // Occlusion edges: pixels within `radius` of a depth step across which the
 // blur disks differ by at least a pixel (pupil x vergence step >= the pixel's
-// angle), inside the same margin as interiorErrors. There the modes differ
+// angle), inside the same margin as interiorMask. There the modes differ
 // most from one another (what each assumes about hidden and visible light).
 std::vector<char> occlusionEdges(const PlanarImage& depth, int radius, double minStepD, int margin)
 {
@@ -245,24 +239,6 @@ std::vector<char> occlusionEdges(const PlanarImage& depth, int radius, double mi
       edge[i] = hi[i] - lo[i] >= minStepD;
     }
   return edge;
-}
-
-// RMS error relative to the reference's peak over the masked pixels.
-double maskedRms(const PlanarImage& a, const PlanarImage& ref, const std::vector<char>& mask)
-{
-  double peak = 0, sq = 0;
-  size_t n = 0;
-  for (float v : ref.data)
-    peak = std::max(peak, static_cast<double>(v));
-  for (int ch = 0; ch < a.channels; ++ch)
-    for (size_t i = 0; i < mask.size(); ++i)
-      if (mask[i])
-      {
-        const double e = static_cast<double>(a.channel(ch)[i]) - ref.channel(ch)[i];
-        sq += e * e;
-        ++n;
-      }
-  return n ? std::sqrt(sq / n) / (peak > 0 ? peak : 1) : 0;
 }
 
 // The Pareto picture: error against time, one series per method (VTK charts).
@@ -458,10 +434,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         r.peakRssMB = memory.peakMB();
         r.rowMB = memory.rowMB();
         peakIsPerRow = memory.resettable();
-        {
-          std::string w = supportRangeText(stats);
-          r.windows = w.substr(0, w.size() - 3); // without " px"
-        }
+        r.windows = supportRangeText(stats);
         const int modeKey = static_cast<int>(cf.mode);
         if (cf.method == BlurMethod::Direct)
         {
@@ -471,7 +444,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         // Errors against direct in the same mode at the default eps.
         auto it = reference.find({ modeKey, 100 });
         if (it != reference.end())
-          errors(out, it->second, r.maxErr, r.rmsErr);
+          maskedErrors(out, it->second, {}, r.maxErr, r.rmsErr);
         r.speedup = directTime.count(modeKey) ? directTime[modeKey] / r.medianS : 0;
         if (cf.method == BlurMethod::LowRank)
           r.bound = stats.lowRankErrorBound;
@@ -504,6 +477,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         writeColorImage((fs::path(staged) / ("groundtruth-" + std::to_string(size) + ".png")).string(), gt);
         auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(*so.lensModel, sim.display(), { 1e-4, PSFScale::Local }));
         const int margin = grid->radiusX() + 1;
+        const std::vector<char> interior = interiorMask(size, size, margin);
         const std::vector<char> edges =
           occlusionEdges(depth, grid->radiusX(), sim.display().pixelTangent() / (go.pupilMm * 1e-3), margin);
         const double edgeShare =
@@ -517,8 +491,9 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
           TruthRow t;
           t.size = size;
           t.mode = blurModeName(mode);
-          interiorErrors(out, gt, margin, t.maxErr, t.rmsErr);
-          t.edgeRms = maskedRms(out, gt, edges);
+          double edgeMax = 0;
+          maskedErrors(out, gt, interior, t.maxErr, t.rmsErr);
+          maskedErrors(out, gt, edges, edgeMax, t.edgeRms);
           t.edgeShare = edgeShare;
           truth.push_back(t);
           // Where they differ: |mode - truth|, 10x, as a picture.

@@ -216,7 +216,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
        << "psf-slices, summary.json): scene " << sim.sceneInfo().name << " through " << sim.lens()->name << ", "
        << r.sim.width << "x" << r.sim.height << " at " << r.sim.fovH << " deg; depths " << f.nearestM << " to "
        << f.farthestM << " m; " << blurMethodName(f.stats.method) << "/" << r.sim.mode << ", support "
-       << sim.blurFilter()->GetPixelPSFGrid()->width << " px, windows " << supportRangeText(f.stats) << ", nodes "
+       << sim.blurFilter()->GetPixelPSFGrid()->width << " px, windows " << supportRangeText(f.stats) << " px, nodes "
        << f.stats.nodesUsed << "/" << sim.blurFilter()->GetPixelPSFGrid()->nodeCount() << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "
        << median(tRender) << ", capture " << median(tCapture) << ", depth " << median(tDepth) << ", blur "
        << median(tBlur) << "); total "

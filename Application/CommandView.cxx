@@ -47,7 +47,7 @@ struct ViewSession
       << 1000 * f.renderSeconds << ", blur " << 1000 * f.blurSeconds << ")  "
       << blurMethodName(f.stats.method) << "/" << blurModeName(static_cast<BlurMode>(sim->blurFilter()->GetMode()))
       << "  nodes " << f.stats.nodesUsed << ", planes " << f.stats.planesUsed.size() << ", windows "
-      << supportRangeText(f.stats) << "  keys: m method, g/c/l mode, [ ] plane, s screenshot, q quit";
+      << supportRangeText(f.stats) << " px  keys: m method, g/c/l mode, [ ] plane, s screenshot, q quit";
     views->setStatusText(s.str());
     window->Render();
   }

@@ -165,7 +165,7 @@ std::string supportRangeText(const BlurStats& s)
   auto range = [](const std::array<int, 2>& r) {
     return r[0] == r[1] ? std::to_string(r[0]) : std::to_string(r[0]) + "-" + std::to_string(r[1]);
   };
-  return range(s.supportWidthPx) + " x " + range(s.supportHeightPx) + " px";
+  return range(s.supportWidthPx) + " x " + range(s.supportHeightPx);
 }
 
 AxisWeight axisWeight(const std::vector<double>& nodes, double x)

@@ -96,8 +96,8 @@ struct BlurStats
   double lowRankErrorBound = 0; // lowrank: max |error| / max |colour| bound
 };
 
-// The PSF windows a frame used, for people: "21 x 23 px" or
-// "9-21 x 9-23 px" (smallest-largest width x height).
+// The PSF windows a frame used, in pixels, for people: "21 x 23" or
+// "9-21 x 9-23" (smallest-largest width x height).
 std::string supportRangeText(const BlurStats& stats);
 
 // Clamped trilinear weights of pixels in the grid (brief section 1).
