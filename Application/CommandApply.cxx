@@ -47,12 +47,11 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
   PlanarImage depth = readDepthImage(req.depth);
   const double tRead = seconds(t1);
   DisplayGeometry display{ color.width, color.height, req.fovH };
-  if (req.depthKind == "z")
-  {
-    validateDepth(depth, color.width, color.height, req.depth);
-    zDepthToDistance(depth, display);
-  }
+  // Checked once, naming the file; z -> distance along the ray multiplies by
+  // sqrt(1 + xt^2 + yt^2) >= 1, so a valid z map stays valid.
   validateDepth(depth, color.width, color.height, req.depth);
+  if (req.depthKind == "z")
+    zDepthToDistance(depth, display);
   for (const auto& w : warnings)
     std::cerr << "warning: " << w << "\n";
 

@@ -112,4 +112,22 @@ TEST(CommandApply, ZDepthIsConvertedToDistance)
   r.depthKind = "z";
   r.fovH = 60;
   EXPECT_NO_THROW(runApply(r, "x"));
+  // A bad z map is refused before conversion, naming the file and the pixel.
+  PlanarImage bad(64, 48, 1);
+  std::fill(bad.data.begin(), bad.data.end(), 2.0f);
+  bad.at(0, 5, 7) = NAN;
+  writeImageFile(in.depth, bad, { "Z" });
+  r.depth = in.depth;
+  r.out = in.dir.str("never-z.exr");
+  try
+  {
+    runApply(r, "x");
+    ADD_FAILURE() << "a NaN z depth was accepted";
+  }
+  catch (const LensError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find(in.depth), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("row 5, col 7"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(r.out));
 }
