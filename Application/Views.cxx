@@ -346,7 +346,9 @@ PlanarImage Views::snapshot(vtkRenderer* view, int width, int height)
       actor = a;
   if (actor && actor->GetInput())
   {
-    win->Render();
+    // The camera fit needs the viewport's aspect in this window, which a
+    // render would compute; computing it directly saves that render.
+    view->ComputeAspect();
     fitImage(view, actor->GetInput());
   }
   win->Render();
