@@ -211,13 +211,14 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     fs::remove_all(staged, ec);
     throw;
   }
+  const auto grid = sim.blurFilter()->GetPixelPSFGrid();
   std::ostringstream line;
   line << std::fixed << std::setprecision(3) << "render: wrote " << r.out << "/ (original, blurred, depth, depth-bands, "
        << "psf-slices, summary.json): scene " << sim.sceneInfo().name << " through " << sim.lens()->name << ", "
        << r.sim.width << "x" << r.sim.height << " at " << r.sim.fovH << " deg; depths " << f.nearestM << " to "
        << f.farthestM << " m; " << blurMethodName(f.stats.method) << "/" << r.sim.mode << ", support "
-       << sim.blurFilter()->GetPixelPSFGrid()->width << " px, windows " << supportRangeText(f.stats) << " px, nodes "
-       << f.stats.nodesUsed << "/" << sim.blurFilter()->GetPixelPSFGrid()->nodeCount() << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "
+       << grid->width << " x " << grid->height << " px, windows " << supportRangeText(f.stats) << " px, nodes "
+       << f.stats.nodesUsed << "/" << grid->nodeCount() << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "
        << median(tRender) << ", capture " << median(tCapture) << ", depth " << median(tDepth) << ", blur "
        << median(tBlur) << "); total "
        << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s";
