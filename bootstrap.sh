@@ -11,8 +11,10 @@ cd "$(dirname "$0")"
 PACKAGES=(cmake g++ make pkg-config libvtk9-dev libopenimageio-dev libglm-dev libfftw3-dev libeigen3-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev libgtest-dev libbenchmark-dev libx11-dev xvfb xauth)
 # Only the test suite needs these: real models to import, clang and its
-# libFuzzer runtime for the fuzzers.
-TEST_PACKAGES=(assimp-testmodels clang libclang-rt-14-dev)
+# libFuzzer runtime for the fuzzers, llvm-symbolizer (package llvm) so that
+# LeakSanitizer can name the functions its suppressions match. Every other
+# tool the test command runs (xvfb-run, xauth, ctest) is in PACKAGES above.
+TEST_PACKAGES=(assimp-testmodels clang libclang-rt-14-dev llvm)
 BUILD_DIR=${LENSSIM_BUILD_DIR:-build}
 JOBS=${LENSSIM_JOBS:-$(nproc)}
 
@@ -81,6 +83,9 @@ case "${1:-run}" in
     # UndefinedBehaviorSanitizer (GCC), under Xvfb; Mesa and X11 leaks are
     # suppressed (Testing/sanitizer-suppressions.txt says why).
     install_missing "${PACKAGES[@]}" "${TEST_PACKAGES[@]}"
+    . Testing/sanitizer-tools.sh
+    lenssim_require_symbolizer
+    lenssim_require_tool xvfb-run xvfb "the sanitizer run renders under a private X server"
     cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo \
       -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer" \
       -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
@@ -95,6 +100,16 @@ case "${1:-run}" in
     # that render run with it off: LeakSanitizer's own tracer crashed once
     # (signal 11) at the exit of a render in a clean-clone run, and CI must
     # not turn red at random. ASan and UBSan check them either way.
+    # The OpenImageIO suppressions must still match (Testing/sanitizer-tools.sh):
+    # lenssim refusing a truncated PNG (the fuzzers' known-leaky input without
+    # its first byte, which only picks the fuzzer's file extension) exits 1
+    # with its leak suppressed by name.
+    leaky=$(mktemp --suffix=.png)
+    tail -c +2 Testing/Fuzz/canary/png-read-callback-leak >"$leaky"
+    lenssim_check_suppressions "OpenImageIO_v2_4::PNGInput::PngReadCallback" 1 \
+      build-asan/Application/lenssim apply --lens Data/Lenses/paper --color "$leaky" \
+      --depth Data/Images/testcard-depth.exr --fov-h 20 --out "$leaky.out.png"
+    rm -f "$leaky" "$leaky.out.png"
     set +e
     ASAN_OPTIONS="detect_leaks=1" xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" \
       ctest --test-dir build-asan --output-on-failure -j "$JOBS" -E "^Bench" -LE "display|cli"

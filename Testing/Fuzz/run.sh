@@ -7,10 +7,19 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SECONDS_EACH=${1:-}
+. Testing/sanitizer-tools.sh
+# What the run relies on, checked before a twelve-minute run finds it missing.
+lenssim_require_fuzzer_runtime
+lenssim_require_symbolizer
 cmake -S Testing/Fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang >/dev/null
 cmake --build build-fuzz -j "$(nproc)" >/dev/null
 export LSAN_OPTIONS=suppressions=$PWD/Testing/Fuzz/lsan.supp
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+# The suppressions must still match what they are meant to: a known-leaky
+# input (a truncated PNG whose read error OpenImageIO reports from libpng's
+# read callback) must leave its leak suppressed by name, and nothing else.
+ASAN_OPTIONS=fast_unwind_on_malloc=0 lenssim_check_suppressions "OpenImageIO_v2_4::PNGInput::PngReadCallback" 0 \
+  build-fuzz/FuzzImage Testing/Fuzz/canary/png-read-callback-leak
 status=0
 for pair in FuzzManifest:manifest FuzzZemax:zemax FuzzImage:image; do
   name=${pair%%:*}
