@@ -38,6 +38,7 @@ struct MakeLensCli
   double index = 1.5;
   double baseCurve = NAN;
   double add = 2.0, corridor = 14.0, inset = 2.5;
+  std::string design = "soft";
   double nearM = 1.0;
   std::string powerMap;
   std::string maps;
@@ -98,6 +99,7 @@ LensGeneratorOptions toOptions(const MakeLensCli& c, CLI::App& cmd)
   o.corridorMm = c.corridor;
   o.insetMm = c.inset;
   o.paperNearM = c.nearM;
+  o.design = parseProgressiveStyle(c.design);
   o.threads = c.threads;
   return o;
 }
@@ -167,6 +169,11 @@ void addMakeLensCommand(CLI::App& app, int& exitCode, const std::string& command
   cmd->add_option("--add", c->add, "progressive: addition in D (default 2)")->group(g);
   cmd->add_option("--corridor-mm", c->corridor, "progressive: corridor length in mm (default 14)")->group(g);
   cmd->add_option("--inset-mm", c->inset, "progressive: near-zone inset toward the nose in mm (default 2.5)")->group(g);
+  cmd->add_option("--design", c->design,
+       "progressive: soft (narrower clear zones, gentler lateral cylinder) | hard (wider zones, steeper\n"
+       "cylinder); the surface is solved from these weight maps (Documentation/Optics.md; default soft)")
+    ->check(CLI::IsMember({ "soft", "hard" }))
+    ->group(g);
   cmd->add_option("--power-map", c->powerMap,
        "FILE.csv with x_mm,y_mm,sphere_D,cylinder_D,axis_deg (plus cylinder, wearer's view, origin at the prism\n"
        "reference point): build the grid of a measured lens instead of a preset")

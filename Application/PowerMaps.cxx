@@ -119,7 +119,7 @@ std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir
     f->AllocateScalars(VTK_DOUBLE, 1);
   }
   std::ostringstream csv;
-  csv << "x_mm,y_mm,mean_add_D,cylinder_D,axis_deg\n";
+  csv << "x_mm,y_mm,mean_add_D,cylinder_D,axis_deg,prism_D,prism_base_deg\n";
   double maxAdd = 0, maxCyl = 0;
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i)
@@ -133,7 +133,16 @@ std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir
       maxAdd = std::max(maxAdd, se);
       maxCyl = std::max(maxCyl, rx.cylinder);
       if (i % 4 == 0 && j % 4 == 0)
-        csv << x << "," << y << "," << se << "," << rx.cylinder << "," << rx.axisDeg << "\n";
+      {
+        // The design's prism: the ray is deviated by -grad f, toward the base.
+        const glm::dvec2 g = design->gradientAtLensPoint(x, y);
+        const double prism = 100 * glm::length(g);
+        double base = prism > 0 ? std::atan2(-g.y, -g.x) * 180 / M_PI : 0.0;
+        if (base < 0)
+          base += 360;
+        csv << x << "," << y << "," << se << "," << rx.cylinder << "," << rx.axisDeg << "," << prism << "," << base
+            << "\n";
+      }
     }
   HeadlessDisplay display;
   const std::string staged = stagingFolderFor(dir);
@@ -158,6 +167,8 @@ std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir
   std::ostringstream s;
   s << "make-lens: wrote " << dir << "/mean-add.png, cylinder.png, power-maps.csv (max add " << maxAdd
     << " D, max cylinder " << maxCyl << " D over 40 x 40 mm)";
+  if (const auto* pd = dynamic_cast<const ProgressiveDesign*>(design.get()))
+    s << "\n" << progressiveFiguresText(*pd);
   return s.str();
 }
 } // namespace lenssim

@@ -7,6 +7,7 @@ add_library(LensSimCore
   Core/Zernike.cxx
   Core/Refraction.cxx
   Core/WavefrontPSF.cxx
+  Core/LensSurface.cxx
   Core/LensDesign.cxx
   Core/LensGenerator.cxx
   Core/DepthDependentConvolution.cxx

@@ -3,6 +3,7 @@
 #include "LensError.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -35,6 +36,12 @@ public:
   {
     mTotal = p.prescriptionSphere + p.extra.sphere + p.extra.cylinder / 2;
     mFront = std::isnan(p.baseCurveD) ? vogelBaseCurve(mTotal) : p.baseCurveD;
+  }
+  glm::dvec2 gradientAtLensPoint(double x, double y) const override
+  {
+    // The power beyond the prescription as a quadric (oblique astigmatism
+    // is an effect of the ray's obliquity, not a surface term).
+    return powerMatrix(mP.extra) * glm::dvec2(x, y) * 1e-3;
   }
   glm::dmat2 zonePower(double tx, double ty) const override
   {
@@ -150,6 +157,53 @@ void obliqueErrors(double F, double F1, double n, double leverMm, double theta, 
   et = Vt - Vreq;
 }
 
+const char* progressiveStyleName(ProgressiveStyle s)
+{
+  return s == ProgressiveStyle::Hard ? "hard" : "soft";
+}
+
+ProgressiveStyle parseProgressiveStyle(const std::string& name)
+{
+  if (name == "soft")
+    return ProgressiveStyle::Soft;
+  if (name == "hard")
+    return ProgressiveStyle::Hard;
+  throw LensError("--design '" + name + "': expected soft or hard");
+}
+
+namespace
+{
+// The weight maps of one design style (brief section 6). All lengths in mm;
+// weights are relative (the functional's scale does not matter).
+struct StyleWeights
+{
+  double meridianH;    // w_H on the meridian (its power follows P(y))
+  double meridian;     // w_C on the meridian (keeps it umbilic)
+  double meridianMm;   // its half width
+  double far;          // w_C, w_H over the far zone
+  double farHalfMm;    // the far zone's half width
+  double near;         // w_C, w_H over the near zone
+  double nearHalfMm;   // the near zone's half width about the meridian
+  double peripheryC;   // w_C elsewhere: high spreads cylinder (soft), low concentrates it (hard)
+  double peripheryH;   // w_H elsewhere
+  double thinPlate;
+};
+StyleWeights styleWeights(ProgressiveStyle s)
+{
+  if (s == ProgressiveStyle::Hard)
+    return { 1e4, 1000, 1.0, 20, 30, 20, 7.5, 1.5, 0.05, 1e-4 };
+  return { 1e4, 1000, 1.0, 10, 22, 10, 6.5, 2.0, 0.05, 1e-4 };
+}
+
+// 1 below `edge - soft`, 0 above `edge + soft`, smooth between.
+double fallOff(double v, double edge, double soft)
+{
+  double st, ds, dds;
+  smoothStep((v - (edge - soft)) / (2 * soft), st, ds, dds);
+  return 1 - st;
+}
+} // namespace
+
 ProgressiveDesign::ProgressiveDesign(const ProgressiveParams& p)
   : mP(p)
 {
@@ -159,50 +213,50 @@ ProgressiveDesign::ProgressiveDesign(const ProgressiveParams& p)
     throw LensError("--corridor-mm " + std::to_string(p.corridorMm) + ": expected 5 to 30 mm");
   if (!(std::abs(p.insetMm) <= 6))
     throw LensError("--inset-mm " + std::to_string(p.insetMm) + ": expected -6 to 6 mm");
-  const double depth = p.fittingCrossYMm - p.nearPointYMm;
-  // Right eye: the nose is at -x, so the near zone moves to -x.
-  const double e = p.rightEye ? 1.0 : -1.0;
-  mRotation = e * std::atan(p.insetMm / depth);
+  if (!(p.fittingCrossYMm - p.nearPointYMm > 1))
+    throw LensError("progressive design: the near point must lie below the fitting cross");
+  const StyleWeights w = styleWeights(p.style);
+  const int n = 2 * static_cast<int>(std::lround(p.halfWidthMm / p.spacingMm)) + 1;
+  const auto t0 = std::chrono::steady_clock::now();
+  mSurface = solveCurvatureLeastSquares(n, p.spacingMm, w.thinPlate,
+    [&](double x, double y, std::vector<CurvatureTerm>& terms) {
+      const double d = x - meridianX(y); // across the meridian
+      const double target = addAt(y);
+      // Zones: the far zone above the fitting cross, the near zone about the
+      // meridian from a little above the near point down; the meridian
+      // itself all the way.
+      const double onMeridian = std::exp(-(d * d) / (w.meridianMm * w.meridianMm));
+      const double far = w.far * (1 - fallOff(y, p.fittingCrossYMm + 2, 2)) * fallOff(std::abs(x), w.farHalfMm, 4);
+      const double nearTop = p.nearPointYMm + 0.25 * (p.fittingCrossYMm - p.nearPointYMm - p.corridorMm) + 2;
+      const double near = w.near * fallOff(y, nearTop, 2) * fallOff(std::abs(d), w.nearHalfMm, 3);
+      const double wC = w.meridian * onMeridian + far + near + w.peripheryC;
+      const double wH = w.meridianH * onMeridian + far + near + w.peripheryH;
+      // Mean power (fxx + fyy) / 2 against the target; cylinder^2 as
+      // (fxx - fyy)^2 + (2 fxy)^2.
+      terms.push_back({ 0.5, 0, 0.5, target, wH });
+      terms.push_back({ 1, 0, -1, 0, wC });
+      terms.push_back({ 0, 2, 0, 0, wC });
+    });
+  mSolveSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-double ProgressiveDesign::addAt(double yd, double* slope) const
+double ProgressiveDesign::meridianX(double y) const
+{
+  // Straight down to the fitting cross, then turned toward the nose so that
+  // it passes through the inset near point (right eye: nose at -x).
+  const double e = mP.rightEye ? 1.0 : -1.0;
+  const double depth = mP.fittingCrossYMm - y;
+  return depth <= 0 ? 0.0 : -e * mP.insetMm * depth / (mP.fittingCrossYMm - mP.nearPointYMm);
+}
+
+double ProgressiveDesign::addAt(double y, double* slope) const
 {
   double s, ds, dds;
-  const double t = (mP.fittingCrossYMm - yd) / mP.corridorMm;
+  const double t = (mP.fittingCrossYMm - y) / mP.corridorMm;
   smoothStep(t, s, ds, dds);
   if (slope)
     *slope = -mP.addD * ds / mP.corridorMm;
   return mP.addD * s;
-}
-
-glm::dvec2 ProgressiveDesign::umbilicPoint(double depthMm) const
-{
-  // Design point (0, yFC - depth) rotated back into lens coordinates.
-  const double c = std::cos(mRotation), s = std::sin(mRotation);
-  const glm::dvec2 q(0, -depthMm);
-  // design = R(rot) (p - FC) + FC  =>  p = R(-rot) (design - FC) + FC
-  return { c * q.x + s * q.y, -s * q.x + c * q.y + mP.fittingCrossYMm };
-}
-
-glm::dmat2 ProgressiveDesign::powerAtLensPoint(double xMm, double yMm) const
-{
-  const double c = std::cos(mRotation), s = std::sin(mRotation);
-  const double px = xMm, py = yMm - mP.fittingCrossYMm;
-  const double xd = c * px - s * py;                       // design coordinates (mm)
-  const double yd = s * px + c * py + mP.fittingCrossYMm;
-  double S, dS, ddS;
-  smoothStep((mP.fittingCrossYMm - yd) / mP.corridorMm, S, dS, ddS);
-  const double L = mP.corridorMm * 1e-3, w = mP.flattenMm * 1e-3, x = xd * 1e-3;
-  const double P = mP.addD * S;
-  const double P1 = -mP.addD * dS / L;   // dP/dy, D/m
-  const double P2 = mP.addD * ddS / (L * L); // d2P/dy2, D/m^2
-  const double q = std::sqrt(1 + x * x / (w * w));
-  const double phi = w * w * (q - 1), phi1 = x / q, phi2 = 1 / (q * q * q);
-  const double fxx = P * phi2, fyy = P2 * phi + P, fxy = P1 * phi1;
-  // Hessian in design axes, turned into lens axes: H = R^T Hd R.
-  const glm::dmat2 Hd(fxx, fxy, fxy, fyy);
-  const glm::dmat2 R(c, s, -s, c); // column-major: [[c, -s], [s, c]]
-  return glm::transpose(R) * Hd * R;
 }
 
 glm::dmat2 ProgressiveDesign::zonePower(double tx, double ty) const
@@ -215,9 +269,78 @@ glm::dmat2 ProgressiveDesign::zonePower(double tx, double ty) const
 std::string ProgressiveDesign::describe() const
 {
   std::ostringstream s;
-  s << "progressive lens, add " << mP.addD << " D, corridor " << mP.corridorMm << " mm, inset " << mP.insetMm
-    << " mm (" << (mP.rightEye ? "right" : "left") << " eye), lateral flattening w = " << mP.flattenMm << " mm";
+  s << progressiveStyleName(mP.style) << " progressive lens, add " << mP.addD << " D, corridor " << mP.corridorMm
+    << " mm, inset " << mP.insetMm << " mm (" << (mP.rightEye ? "right" : "left")
+    << " eye), designed surface on a " << mSurface.size() << " x " << mSurface.size() << " grid at "
+    << mP.spacingMm << " mm";
   return s.str();
+}
+
+std::string progressiveFiguresText(const ProgressiveDesign& d)
+{
+  const ProgressiveFigures f = progressiveFigures(d);
+  const ProgressiveParams& p = d.params();
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(2);
+  s << "design " << progressiveStyleName(p.style) << ", add " << p.addD << " D, within 40 mm of the prism reference point:\n"
+    << "  largest cylinder " << f.maxCylinderD << " D (" << f.maxCylinderD / std::max(1e-9, p.addD) << " x add)\n"
+    << "  near reference point (" << d.nearReferencePoint().x << ", " << d.nearReferencePoint().y << ") mm: mean power "
+    << f.nearPowerD << " D, clear width " << f.nearWidthMm << " mm at 0.5 D cylinder\n"
+    << "  far zone 5 mm above the fitting cross: clear width " << f.farWidthMm << " mm at 0.5 D cylinder"
+    << (f.farWidthMm >= 40 - 1e-9 ? " (all of it, to the 40 mm limit)\n" : "\n")
+    << "  corridor at y = " << f.steepestYMm << " mm (steepest): width " << f.corridorWidthMm
+    << " mm at 0.5 D cylinder, Minkwitz " << f.minkwitzWidthMm << " mm\n"
+    << "  surface solved on " << d.surface().size() << " x " << d.surface().size() << " nodes in " << d.solveSeconds()
+    << " s";
+  return s.str();
+}
+
+double clearWidth(const LensDesign&, const std::function<glm::dmat2(double, double)>& powerAt, double x0, double y,
+  double threshold, double limit)
+{
+  const double step = 0.05;
+  auto edge = [&](double dir) {
+    double x = 0;
+    while (x < limit && plusCylinder(powerAt(x0 + dir * (x + step), y)).cylinder < threshold)
+      x += step;
+    if (x >= limit)
+      return limit;
+    // Refine the crossing linearly between the last clear and the first
+    // unclear sample.
+    const double c0 = plusCylinder(powerAt(x0 + dir * x, y)).cylinder;
+    const double c1 = plusCylinder(powerAt(x0 + dir * (x + step), y)).cylinder;
+    return x + step * std::clamp((threshold - c0) / std::max(1e-12, c1 - c0), 0.0, 1.0);
+  };
+  if (plusCylinder(powerAt(x0, y)).cylinder >= threshold)
+    return 0;
+  return edge(-1) + edge(+1);
+}
+
+ProgressiveFigures progressiveFigures(const ProgressiveDesign& d, double radius)
+{
+  const ProgressiveParams& p = d.params();
+  auto power = [&](double x, double y) { return d.powerAtLensPoint(x, y); };
+  ProgressiveFigures f;
+  for (double y = -radius; y <= radius; y += 0.25)
+    for (double x = -radius; x <= radius; x += 0.25)
+      if (x * x + y * y <= radius * radius)
+        f.maxCylinderD = std::max(f.maxCylinderD, plusCylinder(power(x, y)).cylinder);
+  const glm::dvec2 nrp = d.nearReferencePoint();
+  f.nearPowerD = sphericalEquivalent(power(nrp.x, nrp.y));
+  f.nearWidthMm = clearWidth(d, power, nrp.x, nrp.y, 0.5, radius);
+  f.farWidthMm = clearWidth(d, power, 0.0, p.fittingCrossYMm + 5, 0.5, radius);
+  // The quintic profile is steepest half way down the corridor.
+  f.steepestYMm = p.fittingCrossYMm - 0.5 * p.corridorMm;
+  double slope;
+  d.addAt(f.steepestYMm, &slope);
+  // Minkwitz across the meridian, C_t / |P'| with P' along the meridian's
+  // arc length, measured here along lens x (the meridian leans by theta).
+  const double lean = std::atan(std::abs(p.insetMm) / (p.fittingCrossYMm - p.nearPointYMm));
+  const double slopeAlong = std::abs(slope) * std::cos(lean);
+  f.minkwitzWidthMm = 0.5 / slopeAlong / std::cos(lean);
+  f.corridorWidthMm = clearWidth(d, power, d.meridianX(f.steepestYMm), f.steepestYMm, 0.5, radius);
+  return f;
 }
 
 PowerMapDesign::PowerMapDesign(const std::string& path, double leverMm, double fittingCrossYMm)
@@ -285,6 +408,15 @@ PowerMapDesign::PowerMapDesign(const std::string& path, double leverMm, double f
   }
   std::nth_element(nearest.begin(), nearest.begin() + nearest.size() / 2, nearest.end());
   mSpacing = std::max(1e-6, nearest[nearest.size() / 2]);
+  // The surface over the square that holds every measured point (and the
+  // prism reference point), at half the measured spacing within 0.5 to 2 mm.
+  double reach = 0;
+  for (const auto& s : mSamples)
+    reach = std::max({ reach, std::abs(s.p.x), std::abs(s.p.y) });
+  const double h = std::clamp(mSpacing / 2, 0.5, 2.0);
+  const int n = 2 * static_cast<int>(std::ceil(reach / h)) + 3;
+  mSurface = integratePowerField(std::max(n, 5), h, [this](double x, double y) { return coversLensPoint(x, y); },
+    [this](double x, double y) { return powerAtLensPoint(x, y); });
 }
 
 glm::dmat2 PowerMapDesign::powerAtLensPoint(double x, double y) const

@@ -3,10 +3,12 @@
 // distance prescription, for a gaze direction (brief sections 5 and 6).
 // Plain C++; lens coordinates in millimetres in the wearer's frame, origin at
 // the prism reference point.
+#include "LensSurface.h"
 #include "Refraction.h"
 
 #include <glm/glm.hpp>
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -30,6 +32,10 @@ public:
   virtual glm::dmat2 zonePower(double tx, double ty) const = 0;
   // False where the design has no data (outside a measured power map).
   virtual bool covers(double /*tx*/, double /*ty*/) const { return true; }
+  // Gradient of the design's lens function f at a lens point (mm): the ray
+  // there is deviated by -gradient (radians; brief section 8). Zero at the
+  // prism reference point; the distance prescription is not included.
+  virtual glm::dvec2 gradientAtLensPoint(double /*xMm*/, double /*yMm*/) const { return glm::dvec2(0); }
   virtual std::string describe() const = 0;
 };
 
@@ -55,41 +61,86 @@ void obliqueErrors(double totalPowerD, double frontPowerD, double index, double 
   double& sagittalErrD, double& tangentialErrD);
 double vogelBaseCurve(double totalPowerD);
 
-// A progressive addition lens, f = P(y) phi(x) + G(y) (brief section 6).
+// A progressive addition lens designed as a surface (brief section 6): the
+// weighted least-squares functional of mean power against a target, cylinder
+// and a thin-plate term, on a grid over the whole lens (LensSurface.h).
+enum class ProgressiveStyle
+{
+  Soft, // narrower clear zones, gentler lateral cylinder
+  Hard  // wider clear zones, steeper lateral cylinder
+};
+const char* progressiveStyleName(ProgressiveStyle s);
+ProgressiveStyle parseProgressiveStyle(const std::string& name); // throws LensError
+
 struct ProgressiveParams
 {
   double addD = 2.0;
-  double corridorMm = 14.0;
+  double corridorMm = 14.0;     // fitting cross to where the full add is reached
   double insetMm = 2.5;
   double fittingCrossYMm = 4.0; // above the prism reference point
   double nearPointYMm = -14.0;  // below the prism reference point
-  double flattenMm = 3.0;       // w of phi = w^2 (sqrt(1 + x^2/w^2) - 1)
+  ProgressiveStyle style = ProgressiveStyle::Soft;
   bool rightEye = true;
   double leverMm = 25.5;
+  // The design grid: (2 halfWidth / spacing + 1)^2 nodes.
+  double halfWidthMm = 32.0;
+  double spacingMm = 0.5;
 };
 class ProgressiveDesign : public LensDesign
 {
 public:
-  explicit ProgressiveDesign(const ProgressiveParams& p);
+  explicit ProgressiveDesign(const ProgressiveParams& p); // solves the surface
   glm::dmat2 zonePower(double tx, double ty) const override;
   std::string describe() const override;
+  glm::dvec2 gradientAtLensPoint(double xMm, double yMm) const override { return mSurface.gradient(xMm, yMm); }
   // Surface power matrix at lens point (mm).
-  glm::dmat2 powerAtLensPoint(double xMm, double yMm) const;
-  // The corridor's umbilic line: lens point at design depth t (mm below the
-  // fitting cross).
-  glm::dvec2 umbilicPoint(double depthMm) const;
-  // Add power along the corridor at design y (mm) and its derivative (D/mm).
-  double addAt(double yDesignMm, double* slopeDPerMm = nullptr) const;
+  glm::dmat2 powerAtLensPoint(double xMm, double yMm) const { return mSurface.hessian(xMm, yMm); }
+  // The meridian (the umbilic line the design keeps): its lens x at height y.
+  double meridianX(double yMm) const;
+  // The lens point of the meridian at design depth t (mm below the fitting
+  // cross).
+  glm::dvec2 umbilicPoint(double depthMm) const { return { meridianX(mP.fittingCrossYMm - depthMm), mP.fittingCrossYMm - depthMm }; }
+  // The near reference point: on the meridian at the near point's height.
+  glm::dvec2 nearReferencePoint() const { return { meridianX(mP.nearPointYMm), mP.nearPointYMm }; }
+  // The target mean power along the corridor at lens height y (mm) and its
+  // derivative (D/mm).
+  double addAt(double yMm, double* slopeDPerMm = nullptr) const;
   const ProgressiveParams& params() const { return mP; }
+  const LensSurface& surface() const { return mSurface; }
+  double solveSeconds() const { return mSolveSeconds; }
 
 private:
   ProgressiveParams mP;
-  double mRotation; // radians, about the fitting cross
+  LensSurface mSurface;
+  double mSolveSeconds = 0;
 };
+
+// What a designer reads off a progressive lens, all on lens x lines through
+// the clear zones (mm, D); evaluated within `radiusMm` of the prism reference
+// point (the 40 mm circle the maps draw).
+struct ProgressiveFigures
+{
+  double maxCylinderD = 0;      // the largest (unwanted) cylinder within the circle
+  double nearPowerD = 0;        // mean power at the near reference point
+  double nearWidthMm = 0;       // 0.5 D cylinder, through the near reference point
+  double farWidthMm = 0;        // 0.5 D cylinder, 5 mm above the fitting cross
+  double corridorWidthMm = 0;   // 0.5 D cylinder, at the steepest point of the profile
+  double minkwitzWidthMm = 0;   // Minkwitz's estimate there
+  double steepestYMm = 0;
+};
+ProgressiveFigures progressiveFigures(const ProgressiveDesign& d, double radiusMm = 20.0);
+// The figures as lines for people (make-lens --maps).
+std::string progressiveFiguresText(const ProgressiveDesign& d);
+// Width (mm) of the run of lens x around x0 at height y where cylinder stays
+// below `thresholdD`, each side limited to `limitMm` from x0.
+double clearWidth(const LensDesign& d, const std::function<glm::dmat2(double, double)>& powerAt, double x0,
+  double y, double thresholdD, double limitMm);
 
 // A lens measured by a lens mapper: CSV with columns x_mm, y_mm, sphere_D,
 // cylinder_D, axis_deg (plus-cylinder form, wearer's frame, power beyond the
-// distance prescription), on a regular grid or scattered.
+// distance prescription), on a regular grid or scattered. The PSFs use the
+// measured power (interpolated); the deviation comes from the surface
+// integrated from it by least squares, as a design's would.
 class PowerMapDesign : public LensDesign
 {
 public:
@@ -97,8 +148,10 @@ public:
   glm::dmat2 zonePower(double tx, double ty) const override;
   bool covers(double tx, double ty) const override;
   std::string describe() const override;
+  glm::dvec2 gradientAtLensPoint(double xMm, double yMm) const override { return mSurface.gradient(xMm, yMm); }
   glm::dmat2 powerAtLensPoint(double xMm, double yMm) const;
   bool coversLensPoint(double xMm, double yMm) const;
+  const LensSurface& surface() const { return mSurface; }
 
 private:
   struct Sample
@@ -110,5 +163,6 @@ private:
   std::vector<Sample> mSamples;
   double mSpacing = 1; // typical distance to the nearest neighbour, mm
   GazeGeometry mGaze;
+  LensSurface mSurface;
 };
 } // namespace lenssim

@@ -114,6 +114,7 @@ std::unique_ptr<LensDesign> makeDesign(const LensGeneratorOptions& o)
       p.addD = o.addD;
       p.corridorMm = o.corridorMm;
       p.insetMm = o.insetMm;
+      p.style = o.design;
       p.rightEye = o.rightEye;
       p.leverMm = lever;
       return std::make_unique<ProgressiveDesign>(p);
@@ -378,6 +379,7 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
       prov["add_D"] = o.addD;
       prov["corridor_mm"] = o.corridorMm;
       prov["inset_mm"] = o.insetMm;
+      prov["design"] = progressiveStyleName(o.design);
       break;
     case LensPreset::PowerMap:
       prov["power_map"] = o.powerMapPath;

@@ -54,6 +54,7 @@ struct LensGeneratorOptions
   double addD = 2.0;
   double corridorMm = 14.0;
   double insetMm = 2.5;
+  ProgressiveStyle design = ProgressiveStyle::Soft;
   std::string powerMapPath;
   // Parallel threads for the PSFs (0 = all cores).
   int threads = 0;

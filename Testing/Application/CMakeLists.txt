@@ -119,7 +119,9 @@ foreach(entry "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb|mm" "OBJ/Wu
   lenssim_cli_test(import-${short} 0 "render: wrote.*depths (0\\.9[7-9]|1\\.0[0-2])[0-9]* to [0-9.]+ m" render --scene ${ASSIMP}/${model}
     --units ${units} --size 128x128 --out import-${short})
 endforeach()
-lenssim_cli_test(make-lens-maps 0 "mean-add.png, cylinder.png.*max add 2 D" make-lens progressive --h-angles 0 --v-angles 0 --depths 0 --out maps-lens --maps maps)
+lenssim_cli_test(make-lens-maps 0 "mean-add.png, cylinder.png.*max add (1\\.99|2\\.00)[0-9]* D.*design soft.*largest cylinder [0-9.]+ D.*near reference point \\(-2.50, -14.00\\) mm: mean power 1.9[0-9] D.*Minkwitz" make-lens progressive --h-angles 0 --v-angles 0 --depths 0 --out maps-lens --maps maps)
+lenssim_cli_test(make-lens-maps-hard 0 "design hard, add 2.00 D" make-lens progressive --design hard --h-angles 0 --v-angles 0 --depths 0 --out maps-hard-lens --maps maps-hard)
+lenssim_cli_test(make-lens-bad-design 2 "--design: .*soft" make-lens progressive --design medium --out bad-design-lens)
 lenssim_cli_test(make-lens-maps-eye 1 "has no spectacle lens design to map" make-lens eye --out eye-maps-lens --maps eye-maps)
 lenssim_cli_test(bench-tiny 0 "fft +gather.*eps=0.0001 unpruned.*lowrank.*against the ground truth.*layered +max [0-9.e+-]+  rms [0-9.e+-]+  rms at edges.*wrote bench-out/bench.csv and pareto.png" bench --sizes 64 --repetitions 1 --out bench-out)
 # --quick keeps the sizes the user gave (and only those).

@@ -6,81 +6,189 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
+#include <memory>
+#include <tuple>
 
 using namespace lenssim;
 
-TEST(LensDesign, ProgressiveCorridorIsUmbilicInsetIncluded)
+namespace
+{
+// One designed lens per (style, add), solved once for the whole file.
+const ProgressiveDesign& design(ProgressiveStyle style, double add, bool right = true)
+{
+  static std::map<std::tuple<int, double, bool>, std::unique_ptr<ProgressiveDesign>> cache;
+  auto& d = cache[{ static_cast<int>(style), add, right }];
+  if (!d)
+  {
+    ProgressiveParams p;
+    p.style = style;
+    p.addD = add;
+    p.rightEye = right;
+    d = std::make_unique<ProgressiveDesign>(p);
+  }
+  return *d;
+}
+} // namespace
+
+TEST(LensDesign, DesignedProgressiveMeetsItsGoals)
+{
+  // The goals at add 2.00 D, corridor 14 mm, within the 40 mm circle
+  // about the prism reference point.
+  for (ProgressiveStyle style : { ProgressiveStyle::Soft, ProgressiveStyle::Hard })
+  {
+    const ProgressiveFigures f = progressiveFigures(design(style, 2.0));
+    const bool soft = style == ProgressiveStyle::Soft;
+    SCOPED_TRACE(soft ? "soft" : "hard");
+    EXPECT_LE(f.maxCylinderD, (soft ? 1.25 : 1.75) * 2.0);
+    EXPECT_GE(f.nearWidthMm, soft ? 10.0 : 14.0);
+    EXPECT_NEAR(f.nearPowerD, 2.0, 0.12);
+    EXPECT_GE(f.farWidthMm, 30.0);
+    EXPECT_NEAR(f.corridorWidthMm, f.minkwitzWidthMm, 0.2 * f.minkwitzWidthMm);
+    // A hard design buys its wider near zone with more cylinder.
+    if (!soft)
+    {
+      const ProgressiveFigures s = progressiveFigures(design(ProgressiveStyle::Soft, 2.0));
+      EXPECT_GT(f.nearWidthMm, s.nearWidthMm + 2);
+      EXPECT_GT(f.maxCylinderD, s.maxCylinderD);
+    }
+  }
+}
+
+TEST(LensDesign, DesignedProgressiveScalesWithTheAdd)
+{
+  // The functional is linear in the targets, so power and cylinder scale
+  // with the add; the near power is reached for every add.
+  for (double add : { 1.0, 3.0 })
+    for (ProgressiveStyle style : { ProgressiveStyle::Soft, ProgressiveStyle::Hard })
+    {
+      const ProgressiveFigures f = progressiveFigures(design(style, add));
+      const ProgressiveFigures f2 = progressiveFigures(design(style, 2.0));
+      EXPECT_NEAR(f.nearPowerD, add, 0.06 * add) << add;
+      EXPECT_NEAR(f.maxCylinderD / add, f2.maxCylinderD / 2.0, 0.01) << add;
+      EXPECT_NEAR(f.corridorWidthMm, f.minkwitzWidthMm, 0.2 * f.minkwitzWidthMm) << add;
+    }
+}
+
+TEST(LensDesign, ProgressiveMeridianIsUmbilicAndInset)
 {
   for (bool right : { true, false })
   {
-    ProgressiveParams p;
-    p.rightEye = right;
-    ProgressiveDesign d(p);
-    double maxCyl = 0;
+    const ProgressiveDesign& d = design(ProgressiveStyle::Soft, 2.0, right);
+    const ProgressiveParams& p = d.params();
+    // Along the meridian the power follows the target profile with almost
+    // no cylinder (held by large weights, not imposed: measured 0.08 D at
+    // most, where the profile starts to rise).
+    double maxCyl = 0, maxPowerErr = 0;
     for (double depth = -10; depth <= 30; depth += 0.25)
     {
       const glm::dvec2 q = d.umbilicPoint(depth);
-      maxCyl = std::max(maxCyl, plusCylinder(d.powerAtLensPoint(q.x, q.y)).cylinder);
+      const glm::dmat2 P = d.powerAtLensPoint(q.x, q.y);
+      maxCyl = std::max(maxCyl, plusCylinder(P).cylinder);
+      maxPowerErr = std::max(maxPowerErr, std::abs(sphericalEquivalent(P) - d.addAt(q.y)));
     }
-    EXPECT_LT(maxCyl, 0.05);
-    // The near point lies inset toward the nose: -x for the right eye.
-    // The rotated corridor reaches the near point's depth after
-    // hypot(depth, inset) millimetres.
-    const glm::dvec2 near = d.umbilicPoint(std::hypot(p.fittingCrossYMm - p.nearPointYMm, p.insetMm));
-    EXPECT_NEAR(near.x, right ? -p.insetMm : p.insetMm, 1e-9);
-    EXPECT_NEAR(near.y, p.nearPointYMm, 1e-9);
-    EXPECT_NEAR(sphericalEquivalent(d.powerAtLensPoint(near.x, near.y)), p.addD, 1e-9);
+    EXPECT_LT(maxCyl, 0.1);
+    EXPECT_LT(maxPowerErr, 0.06);
+    // The near reference point lies inset toward the nose: -x for the right eye.
+    const glm::dvec2 nrp = d.nearReferencePoint();
+    EXPECT_NEAR(nrp.x, right ? -p.insetMm : p.insetMm, 1e-12);
+    EXPECT_NEAR(nrp.y, p.nearPointYMm, 1e-12);
+    // Left and right designs mirror each other.
+    const ProgressiveDesign& other = design(ProgressiveStyle::Soft, 2.0, !right);
+    for (double x : { -12.0, -3.0, 7.0 })
+      for (double y : { -15.0, -4.0, 9.0 })
+      {
+        const glm::dmat2 a = d.powerAtLensPoint(x, y), b = other.powerAtLensPoint(-x, y);
+        EXPECT_NEAR(a[0][0], b[0][0], 1e-6);
+        EXPECT_NEAR(a[1][1], b[1][1], 1e-6);
+        EXPECT_NEAR(a[0][1], -b[0][1], 1e-6);
+      }
   }
 }
 
-TEST(LensDesign, ProgressiveObeysMinkwitz)
+TEST(LensDesign, SurfacePowerMatchesItsCurvatureByFiniteDifferences)
 {
-  // Lateral cylinder gradient across the corridor ~ twice the corridor's
-  // power gradient, at several depths along it (measured on the lens).
-  ProgressiveParams p;
-  ProgressiveDesign d(p);
-  const double c = std::cos(std::atan(p.insetMm / (p.fittingCrossYMm - p.nearPointYMm)));
-  for (double depth : { 3.0, 5.0, 7.0, 9.0, 11.0 })
-  {
-    const glm::dvec2 q = d.umbilicPoint(depth);
-    double slope; // D/mm along the corridor
-    d.addAt(p.fittingCrossYMm - depth, &slope);
-    const double dx = 0.2; // mm across the corridor (lens x; the corridor is 8 deg from vertical)
-    const double cylGradient = plusCylinder(d.powerAtLensPoint(q.x + dx, q.y)).cylinder / (dx * c);
-    EXPECT_NEAR(cylGradient, 2 * std::abs(slope), 0.05 * 2 * std::abs(slope)) << depth;
-  }
-}
-
-TEST(LensDesign, ProgressiveMaximumCylinderIsRealistic)
-{
-  for (double add : { 1.0, 2.0, 3.0 })
-  {
-    ProgressiveParams p;
-    p.addD = add;
-    ProgressiveDesign d(p);
-    // The lens area the default grid looks through: +-30 deg across,
-    // -35..25 deg vertically, 25.5 mm behind the lens.
-    double maxCyl = 0;
-    for (double h = -30; h <= 30; h += 0.5)
-      for (double v = -35; v <= 25; v += 0.5)
-        maxCyl = std::max(maxCyl,
-          plusCylinder(d.zonePower(std::tan(h * M_PI / 180), std::tan(v * M_PI / 180))).cylinder);
-    EXPECT_GE(maxCyl, 1.0 * add) << add;
-    EXPECT_LE(maxCyl, 1.5 * add) << add;
-  }
-}
-
-TEST(LensDesign, ProgressiveFarZoneIsPlano)
-{
-  // Above the fitting cross, and beyond the reach of the inset rotation
-  // (15 mm x tan 7.9 deg = 2.1 mm), there is no power at all.
-  ProgressiveDesign d({});
-  for (double x = -15; x <= 15; x += 1)
-    for (double y = 6.2; y <= 20; y += 1)
+  // The power the design reports (the solver's node stencils, interpolated)
+  // against second differences of the interpolated surface itself, over the
+  // lens, at points off the grid, with a step of one grid spacing (measured:
+  // 0.04 D at worst, in the corridor where the curvature changes fastest; a
+  // step of 1 mm gives 0.09 D there, the finite differences' own error).
+  const ProgressiveDesign& d = design(ProgressiveStyle::Hard, 2.0);
+  const LensSurface& s = d.surface();
+  const double h = s.spacingMm(), hm = h * 1e-3;
+  double worst = 0;
+  for (double y = -19.3; y <= 19; y += 2.9)
+    for (double x = -19.1; x <= 19; x += 3.1)
     {
-      const glm::dmat2 m = d.powerAtLensPoint(x, y);
-      EXPECT_NEAR(std::abs(m[0][0]) + std::abs(m[1][1]) + std::abs(m[1][0]), 0.0, 1e-9);
+      const double fxx = (s.sag(x + h, y) - 2 * s.sag(x, y) + s.sag(x - h, y)) / (hm * hm);
+      const double fyy = (s.sag(x, y + h) - 2 * s.sag(x, y) + s.sag(x, y - h)) / (hm * hm);
+      const double fxy = (s.sag(x + h, y + h) - s.sag(x + h, y - h) - s.sag(x - h, y + h) + s.sag(x - h, y - h)) /
+        (4 * hm * hm);
+      const glm::dmat2 P = d.powerAtLensPoint(x, y);
+      worst = std::max({ worst, std::abs(P[0][0] - fxx), std::abs(P[1][1] - fyy), std::abs(P[0][1] - fxy) });
+      // The gradient, too, against first differences.
+      const glm::dvec2 g = s.gradient(x, y);
+      EXPECT_NEAR(g.x, (s.sag(x + h, y) - s.sag(x - h, y)) / (2 * hm), 2e-4) << x << "," << y;
+      EXPECT_NEAR(g.y, (s.sag(x, y + h) - s.sag(x, y - h)) / (2 * hm), 2e-4) << x << "," << y;
     }
+  EXPECT_LT(worst, 0.05); // D, against a 2 D add
+}
+
+TEST(LensSurface, AUniformSphereIsAParaboloidWithPrenticesPrism)
+{
+  // Target mean power F and no cylinder everywhere: f = F r^2 / 2 exactly
+  // (the stencils are exact on quadratics), so the prism at 10 mm from the
+  // prism reference point is Prentice's 1 cm x F.
+  for (double F : { -4.0, 2.5 })
+  {
+    const LensSurface s = solveCurvatureLeastSquares(41, 1.0, 0.0, [&](double, double, std::vector<CurvatureTerm>& t) {
+      t.push_back({ 0.5, 0, 0.5, F, 1 });
+      t.push_back({ 1, 0, -1, 0, 1 });
+      t.push_back({ 0, 2, 0, 0, 1 });
+    });
+    for (double x : { -10.0, 0.0, 3.5, 10.0 })
+      for (double y : { -10.0, 0.0, 7.25 })
+      {
+        EXPECT_NEAR(s.sag(x, y), F * (x * x + y * y) * 1e-6 / 2, 1e-9);
+        const glm::dvec2 g = s.gradient(x, y);
+        EXPECT_NEAR(g.x, F * x * 1e-3, 1e-9);
+        EXPECT_NEAR(g.y, F * y * 1e-3, 1e-9);
+        const glm::dmat2 H = s.hessian(x, y);
+        EXPECT_NEAR(H[0][0], F, 1e-6);
+        EXPECT_NEAR(H[1][1], F, 1e-6);
+        EXPECT_NEAR(H[0][1], 0, 1e-6);
+      }
+    // Prentice: 100 |grad f| prism diopters = 1 cm x |F|.
+    EXPECT_NEAR(100 * glm::length(s.gradient(10, 0)), 1.0 * std::abs(F), 1e-6);
+  }
+  EXPECT_THROW(solveCurvatureLeastSquares(40, 1.0, 1e-3, [](double, double, std::vector<CurvatureTerm>&) {}),
+    LensError);
+}
+
+TEST(LensSurface, AnIntegrablePowerFieldIsRecovered)
+{
+  // A sphero-cylinder plus a power that grows linearly with y the way a
+  // surface can (f = F r^2/2 + C (x cos a + y sin a)^2/2 + k y^3/6 has
+  // Hessian [[F + C c^2, C c s], [C c s, F + C s^2 + k y]]), given only on a
+  // disk: integrated back within 1e-3 D.
+  const double F = 1.0, C = 0.75, a = 0.4, k = 50.0; // k in D/m
+  const double c = std::cos(a), sn = std::sin(a);
+  auto power = [&](double, double y) {
+    const double ky = k * y * 1e-3;
+    return glm::dmat2(F + C * c * c, C * c * sn, C * c * sn, F + C * sn * sn + ky);
+  };
+  auto covered = [](double x, double y) { return x * x + y * y <= 15.0 * 15.0; };
+  const LensSurface s = integratePowerField(41, 1.0, covered, power);
+  for (double x : { -9.0, 0.5, 8.0 })
+    for (double y : { -9.0, 0.0, 8.5 })
+    {
+      const glm::dmat2 H = s.hessian(x, y), P = power(x, y);
+      EXPECT_NEAR(H[0][0], P[0][0], 1e-3);
+      EXPECT_NEAR(H[0][1], P[0][1], 1e-3);
+      EXPECT_NEAR(H[1][1], P[1][1], 1e-3);
+    }
+  // No prism at the prism reference point (the gauge).
+  EXPECT_NEAR(glm::length(s.gradient(0, 0)), 0.0, 1e-12);
 }
 
 TEST(LensDesign, PlanoLensHasNoObliqueAstigmatismSphericalDoes)

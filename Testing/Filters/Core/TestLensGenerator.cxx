@@ -27,7 +27,7 @@ TEST(LensGenerator, ProgressiveFarZoneClearAtInfinityNearZoneAt40cm)
     EXPECT_TRUE(clear(nodeOptics(o, *design, 0, v, 0.0).focusError)) << v;
   // Near: through the near point, object 40 cm from the centre of rotation.
   ProgressiveDesign pd({});
-  const glm::dvec2 near = pd.umbilicPoint(std::hypot(4.0 + 14.0, 2.5));
+  const glm::dvec2 near = pd.nearReferencePoint();
   const double lever = 25.5;
   const double h = std::atan(near.x / lever) * 180 / M_PI, v = std::atan((near.y - 4.0) / lever) * 180 / M_PI;
   const NodeOptics n = nodeOptics(o, *design, h, v, 1 / 0.4);
