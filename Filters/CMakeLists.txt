@@ -9,6 +9,8 @@ add_library(LensSimCore
   Core/WavefrontPSF.cxx
   Core/LensSurface.cxx
   Core/LensDesign.cxx
+  Core/Distortion.cxx
+  Core/DistortionWarp.cxx
   Core/LensGenerator.cxx
   Core/DepthDependentConvolution.cxx
   Core/DepthBuffer.cxx

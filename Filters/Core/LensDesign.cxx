@@ -43,6 +43,7 @@ public:
     // is an effect of the ray's obliquity, not a surface term).
     return powerMatrix(mP.extra) * glm::dvec2(x, y) * 1e-3;
   }
+  glm::dmat2 surfacePowerAtLensPoint(double, double) const override { return powerMatrix(mP.extra); }
   glm::dmat2 zonePower(double tx, double ty) const override
   {
     double es, et;

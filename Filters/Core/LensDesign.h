@@ -36,6 +36,9 @@ public:
   // there is deviated by -gradient (radians; brief section 8). Zero at the
   // prism reference point; the distance prescription is not included.
   virtual glm::dvec2 gradientAtLensPoint(double /*xMm*/, double /*yMm*/) const { return glm::dvec2(0); }
+  // Its Hessian there (D): the surface's own power, without the oblique
+  // astigmatism zonePower adds for a single-vision lens.
+  virtual glm::dmat2 surfacePowerAtLensPoint(double /*xMm*/, double /*yMm*/) const { return glm::dmat2(0.0); }
   virtual std::string describe() const = 0;
 };
 
@@ -93,6 +96,7 @@ public:
   glm::dmat2 zonePower(double tx, double ty) const override;
   std::string describe() const override;
   glm::dvec2 gradientAtLensPoint(double xMm, double yMm) const override { return mSurface.gradient(xMm, yMm); }
+  glm::dmat2 surfacePowerAtLensPoint(double xMm, double yMm) const override { return mSurface.hessian(xMm, yMm); }
   // Surface power matrix at lens point (mm).
   glm::dmat2 powerAtLensPoint(double xMm, double yMm) const { return mSurface.hessian(xMm, yMm); }
   // The meridian (the umbilic line the design keeps): its lens x at height y.
@@ -149,6 +153,7 @@ public:
   bool covers(double tx, double ty) const override;
   std::string describe() const override;
   glm::dvec2 gradientAtLensPoint(double xMm, double yMm) const override { return mSurface.gradient(xMm, yMm); }
+  glm::dmat2 surfacePowerAtLensPoint(double xMm, double yMm) const override { return mSurface.hessian(xMm, yMm); }
   glm::dmat2 powerAtLensPoint(double xMm, double yMm) const;
   bool coversLensPoint(double xMm, double yMm) const;
   const LensSurface& surface() const { return mSurface; }

@@ -1,0 +1,171 @@
+#include "Distortion.h"
+
+#include "LensError.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+
+namespace lenssim
+{
+glm::dvec2 Prism::tangentOffset() const
+{
+  // A ray is deviated toward the base: its exit tangents move by P / 100 in
+  // the base direction, so an object there is seen displaced toward the apex.
+  const double b = baseDeg * M_PI / 180;
+  return 0.01 * amountD * glm::dvec2(std::cos(b), std::sin(b));
+}
+
+Prism parsePrism(const std::string& text, const std::string& what)
+{
+  const size_t comma = text.find(',');
+  auto number = [&](const std::string& s) {
+    char* end = nullptr;
+    const double v = std::strtod(s.c_str(), &end);
+    if (s.empty() || *end != '\0' || !std::isfinite(v))
+      throw LensError(what + " '" + text + "': expected AMOUNT,BASE_DEG (prism diopters, base direction in degrees)");
+    return v;
+  };
+  if (comma == std::string::npos)
+    throw LensError(what + " '" + text + "': expected AMOUNT,BASE_DEG (prism diopters, base direction in degrees)");
+  Prism p{ number(text.substr(0, comma)), number(text.substr(comma + 1)) };
+  if (p.amountD < 0 || p.amountD > 20)
+    throw LensError(what + " '" + text + "': the amount must be 0 to 20 prism diopters");
+  return p;
+}
+
+double dispersionScale(double nd, double Vd, double lambdaNm)
+{
+  const double lF = 486.1e-3, lC = 656.3e-3, ld = 587.6e-3, l = lambdaNm * 1e-3; // micrometres
+  const double B = (nd - 1) / Vd / (1 / (lF * lF) - 1 / (lC * lC));
+  const double A = nd - B / (ld * ld);
+  return (A + B / (l * l) - 1) / (nd - 1);
+}
+
+LensMaterial parseLensMaterial(const std::string& name)
+{
+  // n_d and V_d (brief section 8; typical catalogue values).
+  if (name == "cr39")
+    return { 1.498, 58 };
+  if (name == "polycarbonate")
+    return { 1.586, 30 };
+  if (name == "1.67")
+    return { 1.67, 32 };
+  if (name == "1.74")
+    return { 1.74, 33 };
+  throw LensError("--material '" + name + "': expected cr39, polycarbonate, 1.67 or 1.74");
+}
+
+LensDeviation::LensDeviation(const Options& o)
+  : mO(o)
+{
+  if (!(o.leverMm > 0))
+    throw LensError("lens deviation: the lens must lie in front of the centre of rotation (s > 0)");
+}
+
+glm::dvec2 LensDeviation::lensPoint(glm::dvec2 t) const
+{
+  return { mO.leverMm * t.x, mO.fittingCrossYMm + mO.leverMm * t.y };
+}
+
+glm::dvec2 LensDeviation::exitTangents(glm::dvec2 t) const
+{
+  const glm::dvec2 p = lensPoint(t);
+  // The prescription's quadric is centred on the prism reference point.
+  glm::dvec2 grad = mO.prescription * p * 1e-3;
+  if (mO.design)
+    grad += mO.design->gradientAtLensPoint(p.x, p.y);
+  return t + mO.scale * (mO.prism.tangentOffset() - grad);
+}
+
+glm::dmat2 LensDeviation::deviationJacobian(glm::dvec2 t) const
+{
+  const glm::dvec2 p = lensPoint(t);
+  glm::dmat2 H = mO.prescription;
+  if (mO.design)
+    H += mO.design->surfacePowerAtLensPoint(p.x, p.y);
+  // d grad f / dt = H dp/dt = H s (s in metres).
+  return glm::dmat2(1.0) - mO.scale * mO.leverMm * 1e-3 * H;
+}
+
+glm::dmat2 LensDeviation::magnification(glm::dvec2 t) const
+{
+  return glm::inverse(deviationJacobian(t));
+}
+
+glm::dvec2 LensDeviation::objectTangents(glm::dvec2 t, double d) const
+{
+  const glm::dvec2 te = exitTangents(t);
+  if (std::isinf(d))
+    return te;
+  // The centre of rotation at the origin, looking along -z; the lens point
+  // at s t on the plane z = -s. The ray X(l) = L + l D meets the sphere of
+  // radius d about the centre of rotation at l >= 0.
+  const double s = mO.leverMm * 1e-3;
+  const glm::dvec3 L(s * t.x, s * t.y, -s), D(te.x, te.y, -1.0);
+  const double a = glm::dot(D, D), b = glm::dot(L, D), c = glm::dot(L, L) - d * d;
+  const double disc = b * b - a * c;
+  // An object nearer than the lens point cannot be seen through it; take
+  // the lens point itself then (the caller's depth is then meaningless).
+  const double l = disc > 0 ? std::max(0.0, (-b + std::sqrt(disc)) / a) : 0.0;
+  const glm::dvec3 X = L + l * D;
+  return { X.x / -X.z, X.y / -X.z };
+}
+
+bool LensDeviation::eyeTangents(glm::dvec2 tObject, glm::dvec2& t) const
+{
+  t = tObject;
+  for (int it = 0; it < 30; ++it)
+  {
+    const glm::dvec2 r = exitTangents(t) - tObject;
+    if (glm::length(r) < 1e-13)
+      return true;
+    t -= glm::inverse(deviationJacobian(t)) * r;
+    if (!std::isfinite(t.x) || !std::isfinite(t.y))
+      return false;
+  }
+  return glm::length(exitTangents(t) - tObject) < 1e-9;
+}
+
+void singularValues(const glm::dmat2& m, double& sMax, double& sMin)
+{
+  // Of m^T m: eigenvalues of a symmetric 2 x 2.
+  const glm::dmat2 a = glm::transpose(m) * m;
+  const double tr = a[0][0] + a[1][1], det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+  const double disc = std::sqrt(std::max(0.0, tr * tr / 4 - det));
+  sMax = std::sqrt(std::max(0.0, tr / 2 + disc));
+  sMin = std::sqrt(std::max(0.0, tr / 2 - disc));
+}
+
+DistortionFigures distortionFigures(const LensDeviation& d, double radius)
+{
+  DistortionFigures f;
+  const double s = d.options().leverMm, yfc = d.options().fittingCrossYMm;
+  const glm::dmat2 jRef = d.magnification(glm::dvec2(0));
+  for (double y = -radius; y <= radius; y += 0.5)
+    for (double x = -radius; x <= radius; x += 0.5)
+    {
+      if (x * x + y * y > radius * radius)
+        continue;
+      const glm::dvec2 t(x / s, (y - yfc) / s);
+      const glm::dmat2 J = d.magnification(t);
+      double sMax, sMin;
+      singularValues(J, sMax, sMin);
+      f.maxPrismD = std::max(f.maxPrismD, 100 * glm::length(d.exitTangents(t) - t));
+      f.minMagnification = std::min(f.minMagnification, 0.5 * (sMax + sMin));
+      f.maxMagnification = std::max(f.maxMagnification, 0.5 * (sMax + sMin));
+      f.maxAnisotropy = std::max(f.maxAnisotropy, sMax / std::max(1e-12, sMin));
+      double gain, swim, unused;
+      singularValues(J - glm::dmat2(1.0), gain, unused);
+      singularValues(J - jRef, swim, unused);
+      const LensDesign* design = d.options().design;
+      const bool clear = !design || plusCylinder(design->surfacePowerAtLensPoint(x, y)).cylinder < 0.5;
+      double& g = clear ? f.maxMotionGainClear : f.maxMotionGainPeriphery;
+      double& w = clear ? f.maxSwimClear : f.maxSwimPeriphery;
+      g = std::max(g, gain);
+      w = std::max(w, swim);
+    }
+  return f;
+}
+} // namespace lenssim

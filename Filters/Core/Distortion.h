@@ -1,0 +1,105 @@
+#pragma once
+// What a lens does to directions (brief section 8): for each line of sight of
+// the eye, which object direction it sees; the Jacobian of that map
+// (magnification, anisotropic distortion), the motion gain and the swim; the
+// dispersion of the lens material. Thin lens, the gaze model of section 5: a
+// line of sight leaves the eye's centre of rotation with tangents t, crosses
+// the lens at p = (s tx, y_fc + s ty) and leaves it with tangents
+// t' = t - grad f(p) + prism, where f is the whole lens (the distance
+// prescription's quadric plus the design) and the prism term is the
+// prescribed (and thinning) prism, pointing to its base. Plain C++.
+#include "LensDesign.h"
+
+#include <glm/glm.hpp>
+
+namespace lenssim
+{
+// A prism in prism diopters with its base direction in the wearer's frame
+// (degrees counter-clockwise from +x): it deviates every ray toward the base,
+// so the image moves toward the apex.
+struct Prism
+{
+  double amountD = 0;
+  double baseDeg = 0;
+  // The constant it adds to exit tangents.
+  glm::dvec2 tangentOffset() const;
+};
+// "AMOUNT,BASE_DEG" (e.g. "2,270" = 2 prism diopters base down); throws
+// LensError naming `what`.
+Prism parsePrism(const std::string& text, const std::string& what);
+
+// Two-term Cauchy law n(l) = A + B / l^2 through n_d (587.6 nm) with
+// n_F - n_C = (n_d - 1) / V_d (486.1 and 656.3 nm): the factor
+// (n(l) - 1) / (n_d - 1) by which a thin lens's deviation and power scale at
+// wavelength l.
+double dispersionScale(double indexD, double abbeD, double wavelengthNm);
+
+// Lens materials: n_d and V_d.
+struct LensMaterial
+{
+  double index = 1.5;
+  double abbe = 58;
+};
+// cr39 | polycarbonate | 1.67 | 1.74; throws LensError.
+LensMaterial parseLensMaterial(const std::string& name);
+
+class LensDeviation
+{
+public:
+  struct Options
+  {
+    double leverMm = 25.5;          // s: lens to the eye's centre of rotation
+    double fittingCrossYMm = 0;     // y_fc: the primary gaze's lens point above the prism reference point
+    glm::dmat2 prescription{ 0.0 }; // the distance prescription's power matrix (D, wearer's frame)
+    const LensDesign* design = nullptr; // the design beyond the prescription (may be null); not owned
+    Prism prism;                    // prescribed plus thinning prism
+    double scale = 1;               // dispersion: every deviation and power times this
+  };
+  explicit LensDeviation(const Options& o);
+
+  // Where the line of sight t crosses the lens (mm, lens coordinates).
+  glm::dvec2 lensPoint(glm::dvec2 t) const;
+  // Exit tangents t' of the line of sight t: the object direction for an
+  // object at infinity.
+  glm::dvec2 exitTangents(glm::dvec2 t) const;
+  // dt'/dt: I - s (Hessian of the whole lens) (dimensionless).
+  glm::dmat2 deviationJacobian(glm::dvec2 t) const;
+  // J = (dt'/dt)^-1: eye-direction change per object-direction change (the
+  // magnification matrix; motion gain J - I).
+  glm::dmat2 magnification(glm::dvec2 t) const;
+  // The object direction (tangents, seen from the centre of rotation) of the
+  // point at `distanceM` from the centre of rotation on the ray that leaves
+  // the lens point with tangents t'; +inf gives t'. The parallax term: this
+  // differs from t' by about s^2 F / d.
+  glm::dvec2 objectTangents(glm::dvec2 t, double distanceM) const;
+  // The inverse at infinity: the line of sight that sees object tangents
+  // `tObject` (Newton on exitTangents; converges in a few steps wherever the
+  // map is invertible). Returns false where it does not converge.
+  bool eyeTangents(glm::dvec2 tObject, glm::dvec2& t) const;
+
+  const Options& options() const { return mO; }
+
+private:
+  Options mO;
+};
+
+// The four maps of a lens over eye directions, and their largest values.
+struct DistortionFigures
+{
+  double maxPrismD = 0;            // prism diopters, 100 |t' - t|
+  double minMagnification = 1e300; // mean of J's singular values
+  double maxMagnification = 0;
+  double maxAnisotropy = 1;        // ratio of J's singular values
+  double maxMotionGainClear = 0;   // |J - I| (spectral norm) in the clear zones
+  double maxMotionGainPeriphery = 0;
+  double maxSwimClear = 0;         // |J(e) - J(e_ref)| in the clear zones
+  double maxSwimPeriphery = 0;
+};
+// Over lens points within `radiusMm` of the prism reference point, where the
+// design (if any) says what is clear (cylinder below 0.5 D) and what is
+// periphery.
+DistortionFigures distortionFigures(const LensDeviation& d, double radiusMm = 20.0);
+
+// The spectral norm of a 2 x 2 matrix and its singular values.
+void singularValues(const glm::dmat2& m, double& sMax, double& sMin);
+} // namespace lenssim

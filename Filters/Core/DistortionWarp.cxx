@@ -1,0 +1,159 @@
+#include "DistortionWarp.h"
+
+#include "LensError.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+
+namespace lenssim
+{
+namespace
+{
+// Bilinear colour at input pixel coordinates (u, v) = (col, row), edges
+// clamped.
+float bilinear(const float* plane, int w, int h, double u, double v)
+{
+  u = std::clamp(u, 0.0, w - 1.0);
+  v = std::clamp(v, 0.0, h - 1.0);
+  const int c0 = std::min(static_cast<int>(u), w - 2 < 0 ? 0 : w - 2), r0 = std::min(static_cast<int>(v), h - 2 < 0 ? 0 : h - 2);
+  const int c1 = std::min(c0 + 1, w - 1), r1 = std::min(r0 + 1, h - 1);
+  const double fu = u - c0, fv = v - r0;
+  const double top = (1 - fu) * plane[static_cast<size_t>(r0) * w + c0] + fu * plane[static_cast<size_t>(r0) * w + c1];
+  const double bottom = (1 - fu) * plane[static_cast<size_t>(r1) * w + c0] + fu * plane[static_cast<size_t>(r1) * w + c1];
+  return static_cast<float>((1 - fv) * top + fv * bottom);
+}
+} // namespace
+
+void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, const DisplayGeometry& in,
+  const std::vector<const LensDeviation*>& perChannel, const DisplayGeometry& out, PlanarImage& colourOut,
+  PlanarImage& depthOut, WarpStats* stats)
+{
+  if (colour.width != in.width || colour.height != in.height || depth.width != in.width ||
+    depth.height != in.height || depth.channels != 1)
+    throw LensError("warp: colour and depth must match the input geometry, depth with one channel");
+  if (perChannel.empty() || (perChannel.size() != 1 && static_cast<int>(perChannel.size()) != colour.channels))
+    throw LensError("warp: expected one lens deviation, or one per colour channel");
+  const double pIn = in.pixelTangent(), pOut = out.pixelTangent();
+  colourOut = PlanarImage(out.width, out.height, colour.channels);
+  depthOut = PlanarImage(out.width, out.height, 1);
+  // The reference channel (the middle one: 550 nm of 610/550/465) finds the
+  // depth; the other channels reuse it and differ only in their deviation.
+  const LensDeviation& ref = *perChannel[perChannel.size() / 2];
+  auto toInput = [&](glm::dvec2 t, double& u, double& v) {
+    u = t.x / pIn + in.width / 2.0 - 0.5;
+    v = in.height / 2.0 - 0.5 - t.y / pIn;
+  };
+  auto depthAt = [&](double u, double v) {
+    const int c = std::clamp(static_cast<int>(std::lround(u)), 0, in.width - 1);
+    const int r = std::clamp(static_cast<int>(std::lround(v)), 0, in.height - 1);
+    return static_cast<double>(depth.at(0, r, c));
+  };
+  std::atomic<long> outside{ 0 };
+  std::atomic<int> maxIt{ 0 };
+  std::atomic<long> maxFootprintMilli{ 0 };
+  tbb::parallel_for(tbb::blocked_range<int>(0, out.height), [&](const tbb::blocked_range<int>& rows) {
+    int localIt = 0;
+    long localOutside = 0;
+    double localFoot = 0;
+    for (int r = rows.begin(); r < rows.end(); ++r)
+      for (int c = 0; c < out.width; ++c)
+      {
+        const glm::dvec2 t(out.xTangent(c), out.yTangent(r));
+        // The depth fixed point, from the object direction at infinity.
+        glm::dvec2 obj = ref.exitTangents(t);
+        double u, v, d = INFINITY;
+        toInput(obj, u, v);
+        int it = 0;
+        for (; it < 8; ++it)
+        {
+          d = depthAt(u, v);
+          const glm::dvec2 next = ref.objectTangents(t, d);
+          double un, vn;
+          toInput(next, un, vn);
+          const double moved = std::hypot(un - u, vn - v);
+          obj = next;
+          u = un;
+          v = vn;
+          if (moved < 1e-3)
+            break;
+        }
+        d = depthAt(u, v);
+        localIt = std::max(localIt, it + 1);
+        if (u < -0.5 || v < -0.5 || u > in.width - 0.5 || v > in.height - 0.5)
+          ++localOutside;
+        depthOut.at(0, r, c) = static_cast<float>(d);
+        // Footprint: the output pixel's extent mapped into the input, through
+        // the deviation's Jacobian (object tangents per eye tangent).
+        const glm::dmat2 A = ref.deviationJacobian(t) * (pOut / pIn);
+        const double fu = std::abs(A[0][0]) + std::abs(A[1][0]); // input columns per output pixel
+        const double fv = std::abs(A[0][1]) + std::abs(A[1][1]); // input rows per output pixel
+        localFoot = std::max(localFoot, std::max(fu, fv));
+        const int nu = std::clamp(static_cast<int>(std::ceil(fu)), 1, 16);
+        const int nv = std::clamp(static_cast<int>(std::ceil(fv)), 1, 16);
+        for (int ch = 0; ch < colour.channels; ++ch)
+        {
+          const LensDeviation& dev = perChannel.size() == 1 ? ref : *perChannel[ch];
+          double uc = u, vc = v;
+          if (&dev != &ref)
+            toInput(dev.objectTangents(t, d), uc, vc);
+          // A box of nu x nv bilinear samples over the footprint (one sample
+          // where the lens does not minify).
+          double acc = 0;
+          for (int b = 0; b < nv; ++b)
+            for (int a = 0; a < nu; ++a)
+            {
+              const double du = ((a + 0.5) / nu - 0.5), dv = ((b + 0.5) / nv - 0.5);
+              // Offsets in output pixels (x right, y down in rows), mapped.
+              const double su = A[0][0] * du - A[1][0] * dv;
+              const double sv = -A[0][1] * du + A[1][1] * dv;
+              acc += bilinear(colour.channel(ch), in.width, in.height, uc + su, vc + sv);
+            }
+          colourOut.at(ch, r, c) = static_cast<float>(acc / (nu * nv));
+        }
+      }
+    outside += localOutside;
+    int prev = maxIt.load();
+    while (localIt > prev && !maxIt.compare_exchange_weak(prev, localIt))
+    {
+    }
+    const long foot = static_cast<long>(localFoot * 1000);
+    long prevF = maxFootprintMilli.load();
+    while (foot > prevF && !maxFootprintMilli.compare_exchange_weak(prevF, foot))
+    {
+    }
+  });
+  if (stats)
+  {
+    stats->outsideShare = static_cast<double>(outside) / (static_cast<double>(out.width) * out.height);
+    stats->maxIterations = maxIt;
+    stats->maxFootprintPx = maxFootprintMilli / 1000.0;
+  }
+}
+
+double requiredInputFov(const LensDeviation& d, const DisplayGeometry& out, double marginPx)
+{
+  // The largest horizontal and vertical object tangent any output pixel's
+  // border reaches, at infinity; the input is square-pixelled with the
+  // output's aspect, so its horizontal field must hold both.
+  const double aspect = static_cast<double>(out.width) / out.height;
+  double need = 0;
+  const double p = out.pixelTangent();
+  const double xMax = out.width / 2.0 * p + marginPx * p, yMax = out.height / 2.0 * p + marginPx * p;
+  const int n = 64;
+  for (int k = 0; k <= n; ++k)
+  {
+    const double a = -1 + 2.0 * k / n;
+    for (const glm::dvec2 t : { glm::dvec2(a * xMax, yMax), glm::dvec2(a * xMax, -yMax), glm::dvec2(xMax, a * yMax),
+           glm::dvec2(-xMax, a * yMax) })
+    {
+      const glm::dvec2 o = d.exitTangents(t);
+      need = std::max({ need, std::abs(o.x), std::abs(o.y) * aspect });
+    }
+  }
+  return std::min(179.0, 2 * std::atan(need) * 180 / M_PI);
+}
+} // namespace lenssim

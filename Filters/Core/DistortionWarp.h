@@ -1,0 +1,47 @@
+#pragma once
+// Warps a rendered frame (colour and depth over object directions, seen from
+// the eye's centre of rotation) into eye directions through a lens
+// (Distortion.h): what the eye sees through the lens, sharp. The
+// depth-dependent blur then runs on the result as on any frame. Plain C++.
+//
+// Per output pixel (an eye direction t): the object direction is found along
+// the deviated ray from the depth it meets (fixed-point iteration from the
+// direction at infinity: depth looked up at the current object direction, the
+// object direction recomputed for that depth; the parallax term is a few
+// parts in a thousand, so it settles in two or three steps and stops at a
+// change below 1e-3 pixel). Colour is averaged over the output pixel's
+// footprint in the input (the map's Jacobian: a minified region averages
+// several input pixels instead of aliasing). Depth is never interpolated: the
+// nearest input pixel's value, so no depth appears that exists nowhere in the
+// scene and an occlusion edge stays two-valued.
+#include "DisplayGeometry.h"
+#include "Distortion.h"
+#include "ImageFile.h"
+
+#include <vector>
+
+namespace lenssim
+{
+struct WarpStats
+{
+  double outsideShare = 0; // output pixels whose object direction falls outside the input
+  int maxIterations = 0;   // of the depth fixed point
+  double maxFootprintPx = 0; // the largest input footprint (in input pixels) of one output pixel
+};
+
+// `colour` (any number of channels, linear) and `depth` (1 channel, metres
+// from the centre of rotation, +inf allowed) share `input`'s geometry; the
+// output has `output`'s. `perChannel` holds one LensDeviation per colour
+// channel (dispersion) or one for all. Outside the input, colour and depth
+// clamp to the nearest edge pixel (the convention for borders) and are
+// counted in `outsideShare`.
+void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, const DisplayGeometry& input,
+  const std::vector<const LensDeviation*>& perChannel, const DisplayGeometry& output, PlanarImage& colourOut,
+  PlanarImage& depthOut, WarpStats* stats = nullptr);
+
+// The field of view (degrees) the input must be rendered with so that every
+// eye direction of `output` finds its object direction inside it (the margin
+// the deviation needs: a minus lens shows more of the world), for objects at
+// infinity, plus `marginPx` output pixels.
+double requiredInputFov(const LensDeviation& d, const DisplayGeometry& output, double marginPx = 2);
+} // namespace lenssim

@@ -1,0 +1,51 @@
+// Google Benchmark: the progressive surface solve, and the distortion warp
+// per frame at 512 and 1024 through the default progressive lens, beside the
+// same warp without a lens (a plain resample: the reference in the same run).
+// Run by hand: build/Testing/Benchmarks/BenchDistortion --benchmark_repetitions=3
+#include "DistortionWarp.h"
+
+#include <benchmark/benchmark.h>
+
+#include <memory>
+
+using namespace lenssim;
+
+static void solveSurface(benchmark::State& state, ProgressiveStyle style)
+{
+  ProgressiveParams p;
+  p.style = style;
+  for (auto _ : state)
+  {
+    ProgressiveDesign d(p);
+    benchmark::DoNotOptimize(d.surface().at(0, 0));
+  }
+  state.counters["nodes"] = static_cast<double>(ProgressiveDesign(p).surface().size()) * ProgressiveDesign(p).surface().size();
+}
+BENCHMARK_CAPTURE(solveSurface, soft, ProgressiveStyle::Soft)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(solveSurface, hard, ProgressiveStyle::Hard)->Unit(benchmark::kMillisecond);
+
+static void warp(benchmark::State& state, bool lens)
+{
+  static const ProgressiveDesign design{ ProgressiveParams{} };
+  LensDeviation::Options o;
+  o.fittingCrossYMm = 4.0;
+  o.design = lens ? &design : nullptr;
+  const LensDeviation dev(o);
+  const int n = static_cast<int>(state.range(0));
+  const DisplayGeometry out{ n, n, 60.0 };
+  const DisplayGeometry in{ n + n / 8, n + n / 8, requiredInputFov(dev, out) };
+  PlanarImage colour(in.width, in.height, 3), depth(in.width, in.height, 1);
+  for (size_t i = 0; i < colour.data.size(); ++i)
+    colour.data[i] = static_cast<float>(i % 17) / 16.0f;
+  for (size_t i = 0; i < depth.data.size(); ++i)
+    depth.data[i] = 0.4f + static_cast<float>(i % 7);
+  PlanarImage c2, d2;
+  for (auto _ : state)
+  {
+    warpToEyeDirections(colour, depth, in, { &dev }, out, c2, d2);
+    benchmark::DoNotOptimize(c2.data.data());
+  }
+}
+BENCHMARK_CAPTURE(warp, progressive, true)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(warp, no_lens, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_MAIN();

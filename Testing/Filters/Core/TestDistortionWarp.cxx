@@ -1,0 +1,191 @@
+#include "DistortionWarp.h"
+#include "LensError.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+using namespace lenssim;
+
+namespace
+{
+LensDeviation sphere(double F)
+{
+  LensDeviation::Options o;
+  o.prescription = glm::dmat2(F);
+  return LensDeviation(o);
+}
+
+// Column (fractional, output pixels) of the brightness centroid of `row`
+// between columns lo and hi.
+double centroidColumn(const PlanarImage& img, int ch, int row, int lo, int hi)
+{
+  double m = 0, mc = 0;
+  for (int c = lo; c < hi; ++c)
+  {
+    m += img.at(ch, row, c);
+    mc += img.at(ch, row, c) * c;
+  }
+  return mc / m;
+}
+
+// Column where `row` first rises through 0.5 (linear between samples).
+double edgeColumn(const PlanarImage& img, int ch, int row)
+{
+  for (int c = 1; c < img.width; ++c)
+    if (img.at(ch, row, c - 1) < 0.5f && img.at(ch, row, c) >= 0.5f)
+      return c - 1 + (0.5 - img.at(ch, row, c - 1)) / (img.at(ch, row, c) - img.at(ch, row, c - 1));
+  return NAN;
+}
+} // namespace
+
+TEST(DistortionWarp, WithoutALensTheFrameIsUnchanged)
+{
+  const DisplayGeometry g{ 64, 48, 40.0 };
+  PlanarImage colour(64, 48, 3), depth(64, 48, 1);
+  for (size_t i = 0; i < colour.data.size(); ++i)
+    colour.data[i] = static_cast<float>((i * 7919) % 101) / 100.0f;
+  for (size_t i = 0; i < depth.data.size(); ++i)
+    depth.data[i] = 0.5f + static_cast<float>(i % 13);
+  const LensDeviation none(LensDeviation::Options{});
+  PlanarImage c2, d2;
+  WarpStats st;
+  warpToEyeDirections(colour, depth, g, { &none }, g, c2, d2, &st);
+  for (size_t i = 0; i < colour.data.size(); ++i)
+    ASSERT_NEAR(c2.data[i], colour.data[i], 1e-6);
+  EXPECT_EQ(d2.data, depth.data);
+  EXPECT_EQ(st.outsideShare, 0.0);
+}
+
+TEST(DistortionWarp, FeaturesSitWhereTheLensFormulaPutsThem)
+{
+  // A -4 D lens minifies: lines at object angles 10 and 25 degrees appear at
+  // atan(tan(angle) / (1 - s F)); the input is rendered with the margin the
+  // lens needs, far finer than the output so the line positions are exact.
+  const double F = -4.0, s = 0.0255;
+  const LensDeviation d = sphere(F);
+  const DisplayGeometry out{ 512, 64, 70.0 };
+  const double fovIn = requiredInputFov(d, out);
+  EXPECT_GT(fovIn, 70.0); // a minus lens shows more of the world
+  const DisplayGeometry in{ 4096, 512, fovIn };
+  PlanarImage colour(in.width, in.height, 1), depth(in.width, in.height, 1);
+  std::fill(depth.data.begin(), depth.data.end(), INFINITY);
+  const double p = in.pixelTangent();
+  for (double deg : { 10.0, 25.0 })
+  {
+    const double col = std::tan(deg * M_PI / 180) / p + in.width / 2.0 - 0.5;
+    for (int r = 0; r < in.height; ++r)
+      for (int c = static_cast<int>(col) - 3; c <= static_cast<int>(col) + 4; ++c)
+        colour.at(0, r, c) = static_cast<float>(std::max(0.0, 1 - std::abs(c - col) / 3)); // a tent centred on col
+  }
+  PlanarImage c2, d2;
+  WarpStats st;
+  warpToEyeDirections(colour, depth, in, { &d }, out, c2, d2, &st);
+  EXPECT_EQ(st.outsideShare, 0.0);
+  EXPECT_GT(st.maxFootprintPx, 1.0); // minified: several input pixels per output pixel
+  const double po = out.pixelTangent();
+  for (double deg : { 10.0, 25.0 })
+  {
+    const double expectedDeg = std::atan(std::tan(deg * M_PI / 180) / (1 - s * F)) * 180 / M_PI;
+    const double guess = std::tan(expectedDeg * M_PI / 180) / po + out.width / 2.0 - 0.5;
+    const double c = centroidColumn(c2, 0, 32, static_cast<int>(guess) - 6, static_cast<int>(guess) + 7);
+    const double gotDeg = std::atan((c + 0.5 - out.width / 2.0) * po) * 180 / M_PI;
+    EXPECT_NEAR(gotDeg, expectedDeg, 0.005 * expectedDeg) << deg;
+  }
+}
+
+TEST(DistortionWarp, DepthStaysTwoValuedAcrossAnOcclusionEdge)
+{
+  // A near surface (0.5 m) beside a far one (5 m), seen through the
+  // progressive lens (whose deviation varies over the field and with depth):
+  // every warped depth is one of the two, never a blend.
+  ProgressiveParams p;
+  p.spacingMm = 1.0;
+  const ProgressiveDesign design(p);
+  LensDeviation::Options o;
+  o.fittingCrossYMm = p.fittingCrossYMm;
+  o.design = &design;
+  const LensDeviation dev(o);
+  const DisplayGeometry out{ 160, 120, 60.0 };
+  const DisplayGeometry in{ 200, 150, requiredInputFov(dev, out) };
+  PlanarImage colour(in.width, in.height, 1), depth(in.width, in.height, 1);
+  for (int r = 0; r < in.height; ++r)
+    for (int c = 0; c < in.width; ++c)
+    {
+      const bool nearSide = c + r / 3 < in.width / 2;
+      depth.at(0, r, c) = nearSide ? 0.5f : 5.0f;
+      colour.at(0, r, c) = nearSide ? 1.0f : 0.0f;
+    }
+  PlanarImage c2, d2;
+  WarpStats st;
+  warpToEyeDirections(colour, depth, in, { &dev }, out, c2, d2, &st);
+  std::set<float> values(d2.data.begin(), d2.data.end());
+  EXPECT_EQ(values, (std::set<float>{ 0.5f, 5.0f }));
+  EXPECT_GE(st.maxIterations, 2); // the parallax needed the depth
+  EXPECT_LE(st.maxIterations, 8);
+}
+
+TEST(DistortionWarp, MinifiedDetailIsAveragedNotAliased)
+{
+  // A one-pixel checkerboard seen through a strong minus lens: each output
+  // pixel covers about 2 input pixels, so it must come out near mid-grey;
+  // point sampling would keep full contrast (aliasing).
+  const LensDeviation d = sphere(-20.0); // 1 / (1 - s F) = 0.66
+  const DisplayGeometry out{ 100, 100, 40.0 };
+  const DisplayGeometry in{ 200, 200, requiredInputFov(d, out) };
+  PlanarImage colour(in.width, in.height, 1), depth(in.width, in.height, 1);
+  std::fill(depth.data.begin(), depth.data.end(), INFINITY);
+  for (int r = 0; r < in.height; ++r)
+    for (int c = 0; c < in.width; ++c)
+      colour.at(0, r, c) = static_cast<float>((r + c) % 2);
+  PlanarImage c2, d2;
+  warpToEyeDirections(colour, depth, in, { &d }, out, c2, d2);
+  double worst = 0;
+  for (int r = 30; r < 70; ++r)
+    for (int c = 30; c < 70; ++c)
+      worst = std::max(worst, std::abs(c2.at(0, r, c) - 0.5));
+  EXPECT_LT(worst, 0.2);
+}
+
+TEST(DistortionWarp, ColourFringesThroughAPolycarbonatePrism)
+{
+  // 10 prism diopters base out (+x) of polycarbonate, 1024 px over 20
+  // degrees: a black-white edge's red and blue images lie 1.014 P / V_d
+  // apart (about 10 px), blue deviated more.
+  const LensMaterial m = parseLensMaterial("polycarbonate");
+  std::vector<LensDeviation> channels;
+  for (double nm : { 610.0, 550.0, 465.0 })
+  {
+    LensDeviation::Options o;
+    o.prism = { 10, 0 };
+    o.scale = dispersionScale(m.index, m.abbe, nm);
+    channels.emplace_back(o);
+  }
+  const DisplayGeometry out{ 1024, 16, 20.0 };
+  const DisplayGeometry in{ 2048, 64, requiredInputFov(channels[2], out) };
+  PlanarImage colour(in.width, in.height, 3), depth(in.width, in.height, 1);
+  std::fill(depth.data.begin(), depth.data.end(), INFINITY);
+  // The edge at object tangent 0.1 (seen near the centre through the prism).
+  const double edge = 0.1 / in.pixelTangent() + in.width / 2.0;
+  for (int ch = 0; ch < 3; ++ch)
+    for (int r = 0; r < in.height; ++r)
+      for (int c = 0; c < in.width; ++c)
+        colour.at(ch, r, c) = c >= edge ? 1.0f : 0.0f;
+  PlanarImage c2, d2;
+  warpToEyeDirections(colour, depth, in, { &channels[0], &channels[1], &channels[2] }, out, c2, d2);
+  const double red = edgeColumn(c2, 0, 8), blue = edgeColumn(c2, 2, 8);
+  const double expectedPx = 0.01 * 10 * 1.014 / m.abbe / out.pixelTangent();
+  EXPECT_NEAR(expectedPx, 9.8, 0.2);
+  EXPECT_NEAR(red - blue, expectedPx, 0.05 * expectedPx); // blue moves further toward the apex (-x)
+}
+
+TEST(DistortionWarp, RefusesMismatchedInput)
+{
+  const DisplayGeometry g{ 8, 8, 30.0 };
+  PlanarImage colour(8, 8, 3), depth(8, 4, 1), c2, d2;
+  const LensDeviation none(LensDeviation::Options{});
+  EXPECT_THROW(warpToEyeDirections(colour, depth, g, { &none }, g, c2, d2), LensError);
+  PlanarImage depthOk(8, 8, 1);
+  EXPECT_THROW(warpToEyeDirections(colour, depthOk, g, { &none, &none }, g, c2, d2), LensError);
+}
