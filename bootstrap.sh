@@ -103,10 +103,13 @@ case "${1:-run}" in
     # The OpenImageIO suppressions must still match (Testing/sanitizer-tools.sh):
     # lenssim refusing a truncated PNG (the fuzzers' known-leaky input without
     # its first byte, which only picks the fuzzer's file extension) exits 1
-    # with its leak suppressed by name.
+    # with its leak suppressed by name. With the slow unwinder: the fast one
+    # stops at libstdc++ (built without frame pointers), before any
+    # OpenImageIO frame, so under it no stack could match a function name
+    # (Documentation/Robustness.md).
     leaky=$(mktemp --suffix=.png)
     tail -c +2 Testing/Fuzz/canary/png-read-callback-leak >"$leaky"
-    lenssim_check_suppressions "OpenImageIO_v2_4::PNGInput::PngReadCallback" 1 \
+    ASAN_OPTIONS=fast_unwind_on_malloc=0 lenssim_check_suppressions "OpenImageIO_v2_4::PNGInput::PngReadCallback" 1 \
       build-asan/Application/lenssim apply --lens Data/Lenses/paper --color "$leaky" \
       --depth Data/Images/testcard-depth.exr --fov-h 20 --out "$leaky.out.png"
     rm -f "$leaky" "$leaky.out.png"
