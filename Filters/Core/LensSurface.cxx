@@ -67,25 +67,29 @@ double LensSurface::sag(double x, double y) const
   return catmullRom(rows[0], rows[1], rows[2], rows[3], ty);
 }
 
-glm::dvec2 LensSurface::gradient(double x, double y) const
+namespace
+{
+// Bilinear interpolation of per-node values, clamped at the grid's edge.
+template <typename T>
+T bilinearAt(const std::vector<T>& v, int n, double h, double x, double y)
 {
   int i, j;
   double tx, ty;
-  locate(x, mN, mH, i, tx);
-  locate(y, mN, mH, j, ty);
-  auto G = [&](int a, int b) { return mGrad[static_cast<size_t>(b) * mN + a]; };
-  return (1 - ty) * ((1 - tx) * G(i, j) + tx * G(i + 1, j)) + ty * ((1 - tx) * G(i, j + 1) + tx * G(i + 1, j + 1));
+  locate(x, n, h, i, tx);
+  locate(y, n, h, j, ty);
+  auto V = [&](int a, int b) { return v[static_cast<size_t>(b) * n + a]; };
+  return (1 - ty) * ((1 - tx) * V(i, j) + tx * V(i + 1, j)) + ty * ((1 - tx) * V(i, j + 1) + tx * V(i + 1, j + 1));
+}
+} // namespace
+
+glm::dvec2 LensSurface::gradient(double x, double y) const
+{
+  return bilinearAt(mGrad, mN, mH, x, y);
 }
 
 glm::dmat2 LensSurface::hessian(double x, double y) const
 {
-  int i, j;
-  double tx, ty;
-  locate(x, mN, mH, i, tx);
-  locate(y, mN, mH, j, ty);
-  auto Hn = [&](int a, int b) { return mHess[static_cast<size_t>(b) * mN + a]; };
-  const glm::dvec3 v =
-    (1 - ty) * ((1 - tx) * Hn(i, j) + tx * Hn(i + 1, j)) + ty * ((1 - tx) * Hn(i, j + 1) + tx * Hn(i + 1, j + 1));
+  const glm::dvec3 v = bilinearAt(mHess, mN, mH, x, y);
   return glm::dmat2(v.x, v.y, v.y, v.z);
 }
 
