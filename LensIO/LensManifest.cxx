@@ -6,6 +6,7 @@
 #include "ZemaxPSF.h"
 
 #include <cmath>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -21,7 +22,7 @@ const std::set<std::string>& knownKeys()
 {
   static const std::set<std::string> keys = { "format", "version", "name", "description",
     "horizontal_angles_deg", "vertical_angles_deg", "depth_axis", "depths", "psf_pitch_arcmin",
-    "psf_extent_mm", "projection_distance_mm", "psfs", "wavelengths_nm", "pupil_mm", "provenance" };
+    "psf_extent_mm", "projection_distance_mm", "psfs", "wavelengths_nm", "pupil_mm", "provenance", "deviation" };
   return keys;
 }
 
@@ -46,14 +47,25 @@ std::string lineColumn(const std::string& text, size_t byte)
 class FieldReader
 {
 public:
-  FieldReader(const Json& j, std::string label)
-    : mJ(j), mLabel(std::move(label))
+  // `prefix` names a nested object's fields ("deviation." + field).
+  FieldReader(const Json& j, std::string label, std::string prefix = "")
+    : mJ(j), mLabel(std::move(label)), mPrefix(std::move(prefix))
   {
   }
 
   [[noreturn]] void fail(const std::string& field, const std::string& what) const
   {
-    throw LensError(mLabel + ": field '" + field + "': " + what);
+    throw LensError(mLabel + ": field '" + mPrefix + field + "': " + what);
+  }
+
+  double number(const std::string& field) const
+  {
+    const Json& v = require(field);
+    if (!v.is_number() || !std::isfinite(v.get<double>()))
+    {
+      fail(field, std::string("expected a finite number, found ") + v.dump());
+    }
+    return v.get<double>();
   }
 
   const Json* find(const std::string& field) const
@@ -139,7 +151,86 @@ public:
 private:
   const Json& mJ;
   std::string mLabel;
+  std::string mPrefix;
 };
+
+// The deviation file's channel names: dx_610, dy_610, ... in the order of
+// wavelengths_nm.
+std::vector<std::string> deviationChannelNames(const DeviationMap& d)
+{
+  std::vector<std::string> names;
+  for (double wl : d.wavelengthsNm)
+  {
+    std::ostringstream n;
+    n << wl;
+    names.push_back("dx_" + n.str());
+    names.push_back("dy_" + n.str());
+  }
+  return names;
+}
+
+// Version 2's "deviation" object (Documentation/LensFormat.md).
+DeviationMap parseDeviation(const Json& j, const std::string& label)
+{
+  FieldReader d(j, label, "deviation.");
+  DeviationMap map;
+  map.file = d.string("file");
+  if (map.file.empty())
+  {
+    d.fail("file", "empty file name");
+  }
+  const std::string unit = d.string("unit");
+  if (unit != "tangent")
+  {
+    d.fail("unit", "expected \"tangent\" (exit tangents minus eye tangents), found \"" + unit + "\"");
+  }
+  map.leverMm = d.positive("lever_mm", d.require("lever_mm"));
+  map.fittingCrossYMm = d.number("fitting_cross_y_mm");
+  for (const char* name : { "horizontal_angles_deg", "vertical_angles_deg" })
+  {
+    std::vector<double> axis = d.increasingAxis(name);
+    if (axis.size() < 2)
+    {
+      d.fail(name, "expected at least 2 values (the map's Jacobian needs neighbours)");
+    }
+    if (axis.front() <= -90 || axis.back() >= 90)
+    {
+      d.fail(name, "angles must lie strictly between -90 and 90 degrees");
+    }
+    const double step = (axis.back() - axis.front()) / (axis.size() - 1);
+    for (size_t i = 0; i < axis.size(); ++i)
+    {
+      if (std::abs(axis[i] - (axis.front() + step * i)) > 1e-6 * std::max(1.0, std::abs(step)) + 1e-9)
+      {
+        d.fail(name, "must be evenly spaced; element " + std::to_string(i) + " is off");
+      }
+    }
+    (std::string(name)[0] == 'h' ? map.hAnglesDeg : map.vAnglesDeg) = std::move(axis);
+  }
+  const Json& wl = d.require("wavelengths_nm");
+  if (!wl.is_array() || wl.empty() || wl.size() > 16)
+  {
+    d.fail("wavelengths_nm", "expected an array of 1 to 16 wavelengths");
+  }
+  for (size_t i = 0; i < wl.size(); ++i)
+  {
+    map.wavelengthsNm.push_back(d.positive("wavelengths_nm", wl[i]));
+  }
+  if (map.hAnglesDeg.size() * map.vAnglesDeg.size() > 4000000)
+  {
+    d.fail("horizontal_angles_deg", "the map declares more than 4,000,000 directions");
+  }
+  for (auto it = j.begin(); it != j.end(); ++it)
+  {
+    static const std::set<std::string> known = { "file", "unit", "lever_mm", "fitting_cross_y_mm",
+      "horizontal_angles_deg", "vertical_angles_deg", "wavelengths_nm" };
+    if (!known.count(it.key()))
+    {
+      d.fail(it.key(), "unknown in a deviation map");
+    }
+  }
+  return map;
+}
 
 // A node's file must stay inside the model's folder: no absolute paths, no
 // "..", and no symbolic link that leads out.
@@ -285,9 +376,10 @@ LensModel parseLensManifest(const std::string& text, const std::string& label,
   {
     f.fail("version", std::string("expected an integer, found ") + version.dump());
   }
-  if (version.get<long long>() != kLensFormatVersion)
+  const long long versionNumber = version.get<long long>();
+  if (versionNumber < 1 || versionNumber > kLensFormatVersion)
   {
-    f.fail("version", "unsupported version " + version.dump() + " (this build of lenssim reads version " +
+    f.fail("version", "unsupported version " + version.dump() + " (this build of lenssim reads versions 1 to " +
       std::to_string(kLensFormatVersion) + ")");
   }
 
@@ -470,6 +562,22 @@ LensModel parseLensManifest(const std::string& text, const std::string& label,
     }
   }
   m.unknownKeys = extra;
+  if (const Json* dv = f.find("deviation"))
+  {
+    if (versionNumber < 2)
+    {
+      f.fail("deviation", "a deviation map needs version 2 (this manifest says version 1)");
+    }
+    if (!dv->is_object())
+    {
+      f.fail("deviation", std::string("expected an object, found ") + dv->type_name());
+    }
+    m.deviation = parseDeviation(*dv, label);
+  }
+  else if (versionNumber == 2)
+  {
+    f.fail("deviation", "missing (required in version 2; a model without one is version 1)");
+  }
   if (!unknown.empty() && warnings)
   {
     warnings->push_back(label + ": unknown keys " + unknown +
@@ -509,6 +617,61 @@ LensModel loadLensModel(const std::string& path, std::vector<std::string>* warni
     }
     m.psfs[node] = std::move(psf);
   }
+  if (m.deviation)
+  {
+    DeviationMap& d = *m.deviation;
+    const std::string where = manifest + ": deviation map (" + d.file + ")";
+    const fs::path file = nodeFilePath(folder, d.file, where);
+    ImageFileInfo info;
+    try
+    {
+      d.data = readImageFile(file.string(), &info);
+    }
+    catch (const LensError& e)
+    {
+      throw LensError(where + ": " + e.what());
+    }
+    // OpenEXR keeps channels sorted by name; put them back in the order of
+    // `wavelengths_nm` by their names (dx_610, dy_610, ...) when they have them.
+    const std::vector<std::string> wanted = deviationChannelNames(d);
+    if (info.channelNames.size() == wanted.size() && d.data.channels == static_cast<int>(wanted.size()))
+    {
+      PlanarImage ordered(d.data.width, d.data.height, d.data.channels);
+      bool all = true;
+      for (size_t c = 0; c < wanted.size() && all; ++c)
+      {
+        auto it = std::find(info.channelNames.begin(), info.channelNames.end(), wanted[c]);
+        all = it != info.channelNames.end();
+        if (all)
+          std::copy(d.data.channel(static_cast<int>(it - info.channelNames.begin())),
+            d.data.channel(static_cast<int>(it - info.channelNames.begin())) + d.data.planeSize(),
+            ordered.channel(static_cast<int>(c)));
+      }
+      if (all)
+        d.data = std::move(ordered);
+    }
+    if (d.data.width != static_cast<int>(d.hAnglesDeg.size()) || d.data.height != static_cast<int>(d.vAnglesDeg.size()))
+    {
+      throw LensError(where + ": the image is " + std::to_string(d.data.width) + " x " + std::to_string(d.data.height) +
+        "; fields 'deviation.horizontal_angles_deg' and 'vertical_angles_deg' declare " +
+        std::to_string(d.hAnglesDeg.size()) + " x " + std::to_string(d.vAnglesDeg.size()));
+    }
+    if (d.data.channels != static_cast<int>(2 * d.channels()))
+    {
+      throw LensError(where + ": the image has " + std::to_string(d.data.channels) + " channels; field "
+        "'deviation.wavelengths_nm' needs 2 per wavelength (dx, dy): " + std::to_string(2 * d.channels()));
+    }
+    for (size_t i = 0; i < d.data.data.size(); ++i)
+    {
+      if (!std::isfinite(d.data.data[i]) || std::abs(d.data.data[i]) > 10)
+      {
+        const size_t plane = d.data.planeSize();
+        throw LensError(where + ": sample at row " + std::to_string((i % plane) / d.data.width) + ", column " +
+          std::to_string(i % d.data.width) + ", channel " + std::to_string(i / plane) +
+          " is not a finite deviation of at most 10 (tangent units)");
+      }
+    }
+  }
   return m;
 }
 
@@ -516,7 +679,7 @@ Json lensManifestJson(const LensModel& m)
 {
   Json j = Json::object();
   j["format"] = kLensFormatName;
-  j["version"] = kLensFormatVersion;
+  j["version"] = m.deviation ? 2 : 1;
   j["name"] = m.name;
   if (!m.description.empty())
   {
@@ -567,6 +730,20 @@ Json lensManifestJson(const LensModel& m)
     nodes.push_back(e);
   }
   j["psfs"] = nodes;
+  if (m.deviation)
+  {
+    const DeviationMap& d = *m.deviation;
+    Json dv = Json::object();
+    dv["file"] = "deviation.exr"; // what saveLensModel writes, whatever the loaded name
+
+    dv["unit"] = "tangent";
+    dv["lever_mm"] = d.leverMm;
+    dv["fitting_cross_y_mm"] = d.fittingCrossYMm;
+    dv["horizontal_angles_deg"] = d.hAnglesDeg;
+    dv["vertical_angles_deg"] = d.vAnglesDeg;
+    dv["wavelengths_nm"] = d.wavelengthsNm;
+    j["deviation"] = dv;
+  }
   if (m.unknownKeys.is_object())
   {
     for (auto it = m.unknownKeys.begin(); it != m.unknownKeys.end(); ++it)
@@ -601,6 +778,12 @@ void saveLensModel(const LensModel& m, const std::string& dir)
         psf.channels == 3 ? std::vector<std::string>{ "R", "G", "B" } : std::vector<std::string>{ "Y" };
       writeImageFile((fs::path(staged) / j["psfs"][node]["file"].get<std::string>()).string(), psf, names,
         { { "lenssim:node", m.describeNode(node) } });
+    }
+    if (m.deviation)
+    {
+      const DeviationMap& d = *m.deviation;
+      writeImageFile((fs::path(staged) / "deviation.exr").string(), d.data, deviationChannelNames(d),
+        { { "lenssim:deviation", "exit tangents minus eye tangents" } });
     }
     {
       std::ofstream out(fs::path(staged) / "lens.json");

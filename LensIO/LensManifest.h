@@ -1,5 +1,6 @@
 #pragma once
-// Lens model format, version 1: the manifest `lens.json` and its PSF files.
+// Lens model format, versions 1 and 2 (2 adds the deviation map): the
+// manifest `lens.json`, its PSF files and its deviation file.
 // Documentation/LensFormat.md is the specification; this is its reader and
 // writer.
 #include "LensModel.h"
@@ -10,7 +11,9 @@
 namespace lenssim
 {
 constexpr const char* kLensFormatName = "lenssim-psf-grid";
-constexpr int kLensFormatVersion = 1;
+// The newest version this build reads and writes; a model without a deviation
+// map is still written as version 1.
+constexpr int kLensFormatVersion = 2;
 // Refused up front: a manifest declaring more nodes than this is not a lens
 // anyone measured or generated, and would exhaust memory before failing.
 constexpr size_t kMaxNodes = 1000000;

@@ -44,6 +44,32 @@ struct PSFImage : PlanarImage
 // `where` names the file and node in the message.
 void checkAndNormalisePSF(PSFImage& psf, const std::string& where);
 
+// Format version 2's deviation map (Documentation/LensFormat.md): for each
+// eye direction of its own regular grid (finer than the PSF nodes, so that its
+// Jacobian is smooth), how the lens deviates the line of sight: the exit
+// tangents minus the eye's tangents (dimensionless tangent units), one
+// (dx, dy) pair per wavelength. The lever s and the fitting cross's height
+// y_fc say where the line of sight crosses the lens, for the parallax.
+struct DeviationMap
+{
+  double leverMm = 25.5;
+  double fittingCrossYMm = 0;
+  std::vector<double> hAnglesDeg; // strictly increasing, evenly spaced
+  std::vector<double> vAnglesDeg;
+  std::vector<double> wavelengthsNm; // one per (dx, dy) pair
+  std::string file = "deviation.exr";
+  // width nh, height nv, 2 nw channels (dx, dy per wavelength); a picture:
+  // row 0 is the largest vertical angle.
+  PlanarImage data;
+
+  size_t channels() const { return wavelengthsNm.size(); }
+  // dx or dy (component 0 or 1) of channel c at node (h, v).
+  float at(size_t c, int component, size_t h, size_t v) const
+  {
+    return data.at(static_cast<int>(2 * c + component), static_cast<int>(vAnglesDeg.size() - 1 - v), static_cast<int>(h));
+  }
+};
+
 struct LensModel
 {
   std::string name;
@@ -71,6 +97,9 @@ struct LensModel
   // sets that node's spacingMm on load. The writer emits it for nodes whose
   // spacing came from their file (Zemax listings), so nothing is lost.
   std::vector<double> nodeExtentMm;
+  // Version 2: how the lens deviates each line of sight (distortion,
+  // magnification, swim). Absent: no distortion (version 1).
+  std::optional<DeviationMap> deviation;
 
   size_t nh() const { return hAnglesDeg.size(); }
   size_t nv() const { return vAnglesDeg.size(); }

@@ -64,11 +64,6 @@ LensDeviation::LensDeviation(const Options& o)
     throw LensError("lens deviation: the lens must lie in front of the centre of rotation (s > 0)");
 }
 
-glm::dvec2 LensDeviation::lensPoint(glm::dvec2 t) const
-{
-  return { mO.leverMm * t.x, mO.fittingCrossYMm + mO.leverMm * t.y };
-}
-
 glm::dvec2 LensDeviation::exitTangents(glm::dvec2 t) const
 {
   const glm::dvec2 p = lensPoint(t);
@@ -89,12 +84,7 @@ glm::dmat2 LensDeviation::deviationJacobian(glm::dvec2 t) const
   return glm::dmat2(1.0) - mO.scale * mO.leverMm * 1e-3 * H;
 }
 
-glm::dmat2 LensDeviation::magnification(glm::dvec2 t) const
-{
-  return glm::inverse(deviationJacobian(t));
-}
-
-glm::dvec2 LensDeviation::objectTangents(glm::dvec2 t, double d) const
+glm::dvec2 DeviationModel::objectTangents(glm::dvec2 t, double d) const
 {
   const glm::dvec2 te = exitTangents(t);
   if (std::isinf(d))
@@ -102,7 +92,7 @@ glm::dvec2 LensDeviation::objectTangents(glm::dvec2 t, double d) const
   // The centre of rotation at the origin, looking along -z; the lens point
   // at s t on the plane z = -s. The ray X(l) = L + l D meets the sphere of
   // radius d about the centre of rotation at l >= 0.
-  const double s = mO.leverMm * 1e-3;
+  const double s = leverMm() * 1e-3;
   const glm::dvec3 L(s * t.x, s * t.y, -s), D(te.x, te.y, -1.0);
   const double a = glm::dot(D, D), b = glm::dot(L, D), c = glm::dot(L, L) - d * d;
   const double disc = b * b - a * c;
@@ -113,7 +103,7 @@ glm::dvec2 LensDeviation::objectTangents(glm::dvec2 t, double d) const
   return { X.x / -X.z, X.y / -X.z };
 }
 
-bool LensDeviation::eyeTangents(glm::dvec2 tObject, glm::dvec2& t) const
+bool DeviationModel::eyeTangents(glm::dvec2 tObject, glm::dvec2& t) const
 {
   t = tObject;
   for (int it = 0; it < 30; ++it)
@@ -128,6 +118,93 @@ bool LensDeviation::eyeTangents(glm::dvec2 tObject, glm::dvec2& t) const
   return glm::length(exitTangents(t) - tObject) < 1e-9;
 }
 
+SampledDeviation::SampledDeviation(const DeviationMap& map, size_t channel)
+  : mMap(map), mChannel(channel)
+{
+  const size_t nh = map.hAnglesDeg.size(), nv = map.vAnglesDeg.size();
+  if (channel >= map.channels() || nh < 2 || nv < 2 || map.data.width != static_cast<int>(nh) ||
+    map.data.height != static_cast<int>(nv))
+    throw LensError("deviation map: channel or size out of range");
+  // d(deviation)/dt at the nodes by central differences in tangents (one
+  // sided at the edges).
+  auto tan = [](double deg) { return std::tan(deg * M_PI / 180); };
+  mJacobian.resize(nh * nv);
+  for (size_t v = 0; v < nv; ++v)
+    for (size_t h = 0; h < nh; ++h)
+    {
+      const size_t h0 = h ? h - 1 : 0, h1 = std::min(h + 1, nh - 1);
+      const size_t v0 = v ? v - 1 : 0, v1 = std::min(v + 1, nv - 1);
+      const double dtx = tan(map.hAnglesDeg[h1]) - tan(map.hAnglesDeg[h0]);
+      const double dty = tan(map.vAnglesDeg[v1]) - tan(map.vAnglesDeg[v0]);
+      mJacobian[v * nh + h] = { (map.at(channel, 0, h1, v) - map.at(channel, 0, h0, v)) / dtx,
+        (map.at(channel, 1, h1, v) - map.at(channel, 1, h0, v)) / dtx,
+        (map.at(channel, 0, h, v1) - map.at(channel, 0, h, v0)) / dty,
+        (map.at(channel, 1, h, v1) - map.at(channel, 1, h, v0)) / dty };
+    }
+}
+
+void SampledDeviation::locate(glm::dvec2 t, size_t& h, size_t& v, double& fh, double& fv) const
+{
+  auto cell = [](const std::vector<double>& axis, double deg, size_t& i, double& f) {
+    const double step = (axis.back() - axis.front()) / (axis.size() - 1);
+    const double u = std::clamp((deg - axis.front()) / step, 0.0, static_cast<double>(axis.size() - 1));
+    i = std::min(static_cast<size_t>(u), axis.size() - 2);
+    f = u - i;
+  };
+  cell(mMap.hAnglesDeg, std::atan(t.x) * 180 / M_PI, h, fh);
+  cell(mMap.vAnglesDeg, std::atan(t.y) * 180 / M_PI, v, fv);
+}
+
+glm::dvec2 SampledDeviation::exitTangents(glm::dvec2 t) const
+{
+  size_t h, v;
+  double fh, fv;
+  locate(t, h, v, fh, fv);
+  glm::dvec2 d;
+  for (int k = 0; k < 2; ++k)
+    d[k] = (1 - fv) * ((1 - fh) * mMap.at(mChannel, k, h, v) + fh * mMap.at(mChannel, k, h + 1, v)) +
+      fv * ((1 - fh) * mMap.at(mChannel, k, h, v + 1) + fh * mMap.at(mChannel, k, h + 1, v + 1));
+  return t + d;
+}
+
+glm::dmat2 SampledDeviation::deviationJacobian(glm::dvec2 t) const
+{
+  size_t h, v;
+  double fh, fv;
+  locate(t, h, v, fh, fv);
+  const size_t nh = mMap.hAnglesDeg.size();
+  auto J = [&](size_t a, size_t b) { return mJacobian[b * nh + a]; };
+  const glm::dvec4 j = (1 - fv) * ((1 - fh) * J(h, v) + fh * J(h + 1, v)) + fv * ((1 - fh) * J(h, v + 1) + fh * J(h + 1, v + 1));
+  // Columns: d/dtx, d/dty.
+  return glm::dmat2(1.0) + glm::dmat2(j.x, j.y, j.z, j.w);
+}
+
+DeviationMap sampleDeviationMap(const std::vector<const DeviationModel*>& channels,
+  const std::vector<double>& wavelengthsNm, double reachDeg, double stepDeg)
+{
+  if (channels.empty() || channels.size() != wavelengthsNm.size())
+    throw LensError("deviation map: one deviation per wavelength");
+  DeviationMap m;
+  m.leverMm = channels[0]->leverMm();
+  m.fittingCrossYMm = channels[0]->fittingCrossYMm();
+  m.wavelengthsNm = wavelengthsNm;
+  const int n = 2 * static_cast<int>(std::ceil(reachDeg / stepDeg)) + 1;
+  for (int i = 0; i < n; ++i)
+    m.hAnglesDeg.push_back(-reachDeg + (2 * reachDeg) * i / (n - 1));
+  m.vAnglesDeg = m.hAnglesDeg;
+  m.data = PlanarImage(n, n, static_cast<int>(2 * channels.size()));
+  for (size_t c = 0; c < channels.size(); ++c)
+    for (int v = 0; v < n; ++v)
+      for (int h = 0; h < n; ++h)
+      {
+        const glm::dvec2 t(std::tan(m.hAnglesDeg[h] * M_PI / 180), std::tan(m.vAnglesDeg[v] * M_PI / 180));
+        const glm::dvec2 d = channels[c]->exitTangents(t) - t;
+        m.data.at(static_cast<int>(2 * c), n - 1 - v, h) = static_cast<float>(d.x);
+        m.data.at(static_cast<int>(2 * c + 1), n - 1 - v, h) = static_cast<float>(d.y);
+      }
+  return m;
+}
+
 void singularValues(const glm::dmat2& m, double& sMax, double& sMin)
 {
   // Of m^T m: eigenvalues of a symmetric 2 x 2.
@@ -138,10 +215,10 @@ void singularValues(const glm::dmat2& m, double& sMax, double& sMin)
   sMin = std::sqrt(std::max(0.0, tr / 2 - disc));
 }
 
-DistortionFigures distortionFigures(const LensDeviation& d, double radius)
+DistortionFigures distortionFigures(const DeviationModel& d, const LensDesign* design, double radius)
 {
   DistortionFigures f;
-  const double s = d.options().leverMm, yfc = d.options().fittingCrossYMm;
+  const double s = d.leverMm(), yfc = d.fittingCrossYMm();
   const glm::dmat2 jRef = d.magnification(glm::dvec2(0));
   for (double y = -radius; y <= radius; y += 0.5)
     for (double x = -radius; x <= radius; x += 0.5)
@@ -159,7 +236,6 @@ DistortionFigures distortionFigures(const LensDeviation& d, double radius)
       double gain, swim, unused;
       singularValues(J - glm::dmat2(1.0), gain, unused);
       singularValues(J - jRef, swim, unused);
-      const LensDesign* design = d.options().design;
       const bool clear = !design || plusCylinder(design->surfacePowerAtLensPoint(x, y)).cylinder < 0.5;
       double& g = clear ? f.maxMotionGainClear : f.maxMotionGainPeriphery;
       double& w = clear ? f.maxSwimClear : f.maxSwimPeriphery;

@@ -9,6 +9,7 @@
 // prescription's quadric plus the design) and the prism term is the
 // prescribed (and thinning) prism, pointing to its base. Plain C++.
 #include "LensDesign.h"
+#include "LensModel.h"
 
 #include <glm/glm.hpp>
 
@@ -43,7 +44,39 @@ struct LensMaterial
 // cr39 | polycarbonate | 1.67 | 1.74; throws LensError.
 LensMaterial parseLensMaterial(const std::string& name);
 
-class LensDeviation
+// Which object direction each line of sight sees: the interface the warp
+// and the figures use, served by a lens (LensDeviation, below) or by a lens
+// model's stored map (SampledDeviation).
+class DeviationModel
+{
+public:
+  virtual ~DeviationModel() = default;
+  // Exit tangents t' of the line of sight t: the object direction for an
+  // object at infinity.
+  virtual glm::dvec2 exitTangents(glm::dvec2 t) const = 0;
+  // dt'/dt (dimensionless).
+  virtual glm::dmat2 deviationJacobian(glm::dvec2 t) const = 0;
+  // s and y_fc: where the line of sight crosses the lens.
+  virtual double leverMm() const = 0;
+  virtual double fittingCrossYMm() const = 0;
+
+  // Where the line of sight t crosses the lens (mm, lens coordinates).
+  glm::dvec2 lensPoint(glm::dvec2 t) const { return { leverMm() * t.x, fittingCrossYMm() + leverMm() * t.y }; }
+  // J = (dt'/dt)^-1: eye-direction change per object-direction change (the
+  // magnification matrix; motion gain J - I).
+  glm::dmat2 magnification(glm::dvec2 t) const { return glm::inverse(deviationJacobian(t)); }
+  // The object direction (tangents, seen from the centre of rotation) of the
+  // point at `distanceM` from the centre of rotation on the ray that leaves
+  // the lens point with tangents t'; +inf gives t'. The parallax term: this
+  // differs from t' by about s^2 F / d.
+  glm::dvec2 objectTangents(glm::dvec2 t, double distanceM) const;
+  // The inverse at infinity: the line of sight that sees object tangents
+  // `tObject` (Newton on exitTangents; converges in a few steps wherever the
+  // map is invertible). Returns false where it does not converge.
+  bool eyeTangents(glm::dvec2 tObject, glm::dvec2& t) const;
+};
+
+class LensDeviation : public DeviationModel
 {
 public:
   struct Options
@@ -57,31 +90,41 @@ public:
   };
   explicit LensDeviation(const Options& o);
 
-  // Where the line of sight t crosses the lens (mm, lens coordinates).
-  glm::dvec2 lensPoint(glm::dvec2 t) const;
-  // Exit tangents t' of the line of sight t: the object direction for an
-  // object at infinity.
-  glm::dvec2 exitTangents(glm::dvec2 t) const;
-  // dt'/dt: I - s (Hessian of the whole lens) (dimensionless).
-  glm::dmat2 deviationJacobian(glm::dvec2 t) const;
-  // J = (dt'/dt)^-1: eye-direction change per object-direction change (the
-  // magnification matrix; motion gain J - I).
-  glm::dmat2 magnification(glm::dvec2 t) const;
-  // The object direction (tangents, seen from the centre of rotation) of the
-  // point at `distanceM` from the centre of rotation on the ray that leaves
-  // the lens point with tangents t'; +inf gives t'. The parallax term: this
-  // differs from t' by about s^2 F / d.
-  glm::dvec2 objectTangents(glm::dvec2 t, double distanceM) const;
-  // The inverse at infinity: the line of sight that sees object tangents
-  // `tObject` (Newton on exitTangents; converges in a few steps wherever the
-  // map is invertible). Returns false where it does not converge.
-  bool eyeTangents(glm::dvec2 tObject, glm::dvec2& t) const;
-
+  glm::dvec2 exitTangents(glm::dvec2 t) const override;
+  // I - s (Hessian of the whole lens).
+  glm::dmat2 deviationJacobian(glm::dvec2 t) const override;
+  double leverMm() const override { return mO.leverMm; }
+  double fittingCrossYMm() const override { return mO.fittingCrossYMm; }
   const Options& options() const { return mO; }
 
 private:
   Options mO;
 };
+
+// A lens model's stored deviation map (format version 2), one channel of it:
+// bilinear in angle between its nodes, clamped at its edge; the Jacobian from
+// central differences at the nodes, bilinear between them.
+class SampledDeviation : public DeviationModel
+{
+public:
+  SampledDeviation(const DeviationMap& map, size_t channel);
+  glm::dvec2 exitTangents(glm::dvec2 t) const override;
+  glm::dmat2 deviationJacobian(glm::dvec2 t) const override;
+  double leverMm() const override { return mMap.leverMm; }
+  double fittingCrossYMm() const override { return mMap.fittingCrossYMm; }
+
+private:
+  const DeviationMap& mMap;
+  size_t mChannel;
+  std::vector<glm::dvec4> mJacobian; // (d dx/d tx, d dy/d tx, d dx/d ty, d dy/d ty) per node
+  void locate(glm::dvec2 t, size_t& h, size_t& v, double& fh, double& fv) const;
+};
+
+// Samples `lens` over eye directions (a regular grid of angles, `stepDeg`
+// apart, out to `reachDeg` each way) into a map for a lens model; one channel
+// per deviation given.
+DeviationMap sampleDeviationMap(const std::vector<const DeviationModel*>& channels,
+  const std::vector<double>& wavelengthsNm, double reachDeg, double stepDeg);
 
 // The four maps of a lens over eye directions, and their largest values.
 struct DistortionFigures
@@ -98,7 +141,7 @@ struct DistortionFigures
 // Over lens points within `radiusMm` of the prism reference point, where the
 // design (if any) says what is clear (cylinder below 0.5 D) and what is
 // periphery.
-DistortionFigures distortionFigures(const LensDeviation& d, double radiusMm = 20.0);
+DistortionFigures distortionFigures(const DeviationModel& d, const LensDesign* design, double radiusMm = 20.0);
 
 // The spectral norm of a 2 x 2 matrix and its singular values.
 void singularValues(const glm::dmat2& m, double& sMax, double& sMin);

@@ -29,7 +29,7 @@ float bilinear(const float* plane, int w, int h, double u, double v)
 } // namespace
 
 void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, const DisplayGeometry& in,
-  const std::vector<const LensDeviation*>& perChannel, const DisplayGeometry& out, PlanarImage& colourOut,
+  const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& out, PlanarImage& colourOut,
   PlanarImage& depthOut, WarpStats* stats)
 {
   if (colour.width != in.width || colour.height != in.height || depth.width != in.width ||
@@ -42,7 +42,7 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
   depthOut = PlanarImage(out.width, out.height, 1);
   // The reference channel (the middle one: 550 nm of 610/550/465) finds the
   // depth; the other channels reuse it and differ only in their deviation.
-  const LensDeviation& ref = *perChannel[perChannel.size() / 2];
+  const DeviationModel& ref = *perChannel[perChannel.size() / 2];
   auto toInput = [&](glm::dvec2 t, double& u, double& v) {
     u = t.x / pIn + in.width / 2.0 - 0.5;
     v = in.height / 2.0 - 0.5 - t.y / pIn;
@@ -96,7 +96,7 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
         const int nv = std::clamp(static_cast<int>(std::ceil(fv)), 1, 16);
         for (int ch = 0; ch < colour.channels; ++ch)
         {
-          const LensDeviation& dev = perChannel.size() == 1 ? ref : *perChannel[ch];
+          const DeviationModel& dev = perChannel.size() == 1 ? ref : *perChannel[ch];
           double uc = u, vc = v;
           if (&dev != &ref)
             toInput(dev.objectTangents(t, d), uc, vc);
@@ -134,7 +134,7 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
   }
 }
 
-double requiredInputFov(const LensDeviation& d, const DisplayGeometry& out, double marginPx)
+double requiredInputFov(const DeviationModel& d, const DisplayGeometry& out, double marginPx)
 {
   // The largest horizontal and vertical object tangent any output pixel's
   // border reaches, at infinity; the input is square-pixelled with the

@@ -36,12 +36,12 @@ struct WarpStats
 // clamp to the nearest edge pixel (the convention for borders) and are
 // counted in `outsideShare`.
 void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, const DisplayGeometry& input,
-  const std::vector<const LensDeviation*>& perChannel, const DisplayGeometry& output, PlanarImage& colourOut,
+  const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& output, PlanarImage& colourOut,
   PlanarImage& depthOut, WarpStats* stats = nullptr);
 
 // The field of view (degrees) the input must be rendered with so that every
 // eye direction of `output` finds its object direction inside it (the margin
 // the deviation needs: a minus lens shows more of the world), for objects at
 // infinity, plus `marginPx` output pixels.
-double requiredInputFov(const LensDeviation& d, const DisplayGeometry& output, double marginPx = 2);
+double requiredInputFov(const DeviationModel& d, const DisplayGeometry& output, double marginPx = 2);
 } // namespace lenssim

@@ -70,6 +70,19 @@ TEST(LensManifest, ParsesAValidManifest)
 
 // Every validation error: the mutation, and words the message must hold
 // besides the manifest's name.
+Json validDeviation()
+{
+  Json d = Json::object();
+  d["file"] = "deviation.exr";
+  d["unit"] = "tangent";
+  d["lever_mm"] = 25.5;
+  d["fitting_cross_y_mm"] = 4;
+  d["horizontal_angles_deg"] = { -10, 0, 10 };
+  d["vertical_angles_deg"] = { -5, 5 };
+  d["wavelengths_nm"] = { 550 };
+  return d;
+}
+
 struct BadCase
 {
   const char* what;
@@ -83,7 +96,19 @@ TEST(LensManifest, EveryValidationErrorNamesFileAndField)
     { "format missing", [](Json& j) { j.erase("format"); }, { "'format'", "missing" } },
     { "format wrong", [](Json& j) { j["format"] = "psf"; }, { "'format'", "lenssim-psf-grid" } },
     { "format not string", [](Json& j) { j["format"] = 3; }, { "'format'", "string" } },
-    { "version 2", [](Json& j) { j["version"] = 2; }, { "'version'", "unsupported version 2" } },
+    { "version 3", [](Json& j) { j["version"] = 3; }, { "'version'", "unsupported version 3", "versions 1 to 2" } },
+    { "version 0", [](Json& j) { j["version"] = 0; }, { "'version'", "unsupported version 0" } },
+    { "version 2 without deviation", [](Json& j) { j["version"] = 2; }, { "'deviation'", "required in version 2" } },
+    { "deviation in version 1", [](Json& j) { j["deviation"] = validDeviation(); }, { "'deviation'", "needs version 2" } },
+    { "deviation not object", [](Json& j) { j["version"] = 2; j["deviation"] = 3; }, { "'deviation'", "object" } },
+    { "deviation unit", [](Json& j) { j["version"] = 2; j["deviation"] = validDeviation(); j["deviation"]["unit"] = "deg"; }, { "'deviation.unit'", "tangent" } },
+    { "deviation no file", [](Json& j) { j["version"] = 2; j["deviation"] = validDeviation(); j["deviation"].erase("file"); }, { "'deviation.file'", "missing" } },
+    { "deviation lever", [](Json& j) { j["version"] = 2; j["deviation"] = validDeviation(); j["deviation"]["lever_mm"] = 0; }, { "'deviation.lever_mm'", "positive" } },
+    { "deviation one angle", [](Json& j) { j["version"] = 2; j["deviation"] = validDeviation(); j["deviation"]["vertical_angles_deg"] = { 0 }; }, { "'deviation.vertical_angles_deg'", "at least 2" } },
+    { "deviation uneven", [](Json& j) { j["version"] = 2; j["deviation"] = validDeviation(); j["deviation"]["horizontal_angles_deg"] = { -10, 0, 15 }; }, { "'deviation.horizontal_angles_deg'", "evenly spaced" } },
+    { "deviation 90", [](Json& j) { j["version"] = 2; j["deviation"] = validDeviation(); j["deviation"]["horizontal_angles_deg"] = { 0, 90 }; }, { "'deviation.horizontal_angles_deg'", "-90 and 90" } },
+    { "deviation no wavelengths", [](Json& j) { j["version"] = 2; j["deviation"] = validDeviation(); j["deviation"]["wavelengths_nm"] = Json::array(); }, { "'deviation.wavelengths_nm'", "1 to 16" } },
+    { "deviation unknown key", [](Json& j) { j["version"] = 2; j["deviation"] = validDeviation(); j["deviation"]["gain"] = 1; }, { "'deviation.gain'", "unknown" } },
     { "version string", [](Json& j) { j["version"] = "1"; }, { "'version'", "integer" } },
     { "name missing", [](Json& j) { j.erase("name"); }, { "'name'", "missing" } },
     { "description number", [](Json& j) { j["description"] = 5; }, { "'description'", "string" } },
@@ -206,6 +231,66 @@ TEST(LensManifest, SaveLoadRoundTripIsExact)
   // Saving over an existing model replaces it whole; nothing else is left.
   saveLensModel(back, dir.str("lens"));
   EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 1);
+}
+
+TEST(LensManifest, DeviationMapMakesVersion2AndRoundTrips)
+{
+  test::TempDir dir;
+  LensModel m = test::gaussianLens(2, 2, 1, 9, 1, DepthAxis::VergenceD);
+  saveLensModel(m, dir.str("v1"));
+  EXPECT_EQ(Json::parse(std::ifstream(dir.str("v1/lens.json")))["version"], 1); // no map: still version 1
+  EXPECT_FALSE(fs::exists(dir.str("v1/deviation.exr")));
+  EXPECT_FALSE(loadLensModel(dir.str("v1")).deviation);
+  DeviationMap d;
+  d.leverMm = 26;
+  d.fittingCrossYMm = 4;
+  d.hAnglesDeg = { -20, -10, 0, 10, 20 };
+  d.vAnglesDeg = { -15, 0, 15 };
+  d.wavelengthsNm = { 610, 465 };
+  d.data = PlanarImage(5, 3, 4);
+  for (size_t i = 0; i < d.data.data.size(); ++i)
+    d.data.data[i] = 1e-3f * static_cast<float>(i) - 0.02f;
+  m.deviation = d;
+  saveLensModel(m, dir.str("v2"));
+  const Json j = Json::parse(std::ifstream(dir.str("v2/lens.json")));
+  EXPECT_EQ(j["version"], 2);
+  EXPECT_EQ(j["deviation"]["unit"], "tangent");
+  const LensModel back = loadLensModel(dir.str("v2"));
+  ASSERT_TRUE(back.deviation);
+  EXPECT_EQ(back.deviation->leverMm, 26);
+  EXPECT_EQ(back.deviation->fittingCrossYMm, 4);
+  EXPECT_EQ(back.deviation->hAnglesDeg, d.hAnglesDeg);
+  EXPECT_EQ(back.deviation->vAnglesDeg, d.vAnglesDeg);
+  EXPECT_EQ(back.deviation->wavelengthsNm, d.wavelengthsNm);
+  EXPECT_EQ(back.deviation->data.data, d.data.data); // float32 EXR, lossless
+  // Node (h, v) = (0, 2) is the top-left sample of the picture.
+  EXPECT_EQ(back.deviation->at(0, 0, 0, 2), d.data.at(0, 0, 0));
+  // A map whose picture disagrees with its axes, or holds a NaN, is refused
+  // naming the file and the field.
+  m.deviation->data = PlanarImage(4, 3, 4);
+  saveLensModel(m, dir.str("bad"));
+  try
+  {
+    loadLensModel(dir.str("bad"));
+    ADD_FAILURE() << "a 4 x 3 map for 5 x 3 directions was accepted";
+  }
+  catch (const LensError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("deviation map (deviation.exr)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("horizontal_angles_deg"), std::string::npos) << e.what();
+  }
+  m.deviation->data = PlanarImage(5, 3, 4);
+  m.deviation->data.data[7] = NAN;
+  saveLensModel(m, dir.str("nan"));
+  try
+  {
+    loadLensModel(dir.str("nan"));
+    ADD_FAILURE() << "a NaN deviation was accepted";
+  }
+  catch (const LensError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("row 1, column 2, channel 0"), std::string::npos) << e.what();
+  }
 }
 
 TEST(LensManifest, LoadNormalisesAndReadsIntegerImagesAsLinear)

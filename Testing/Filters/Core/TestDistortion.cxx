@@ -158,7 +158,7 @@ TEST(Distortion, AProgressiveMagnifiesItsNearZoneAndSwimsInThePeriphery)
   singularValues(d.magnification(tNear), sMax, sMin);
   EXPECT_NEAR(0.5 * (sMax + sMin), 1 / (1 - 0.0255 * 2.0), 0.005);
   // Primary gaze: no swim by definition, almost no motion gain (plano far zone).
-  const DistortionFigures f = distortionFigures(d);
+  const DistortionFigures f = distortionFigures(d, &design);
   EXPECT_LT(f.maxMotionGainClear, 0.06);
   EXPECT_GT(f.maxSwimPeriphery, f.maxSwimClear);
   EXPECT_GT(f.maxAnisotropy, 1.02); // the lateral cylinder stretches one meridian
@@ -166,4 +166,40 @@ TEST(Distortion, AProgressiveMagnifiesItsNearZoneAndSwimsInThePeriphery)
   EXPECT_GT(f.maxPrismD, 1.0);
   // The design's gradient is its own prism: zero at the prism reference point.
   EXPECT_NEAR(glm::length(design.gradientAtLensPoint(0, 0)), 0.0, 1e-12);
+}
+
+TEST(Distortion, AStoredMapReproducesTheLens)
+{
+  // The progressive lens sampled every 0.5 degrees (what make-lens stores):
+  // between the nodes the map's deviation is within 4e-5 (0.14 arcmin) of the
+  // lens's, its Jacobian within 7.5e-3 (measured 2.4e-5 and 4.9e-3, largest
+  // where the corridor's power changes fastest).
+  ProgressiveParams p;
+  p.spacingMm = 1.0;
+  const ProgressiveDesign design(p);
+  LensDeviation::Options o;
+  o.fittingCrossYMm = p.fittingCrossYMm;
+  o.prescription = glm::dmat2(-2.0);
+  o.design = &design;
+  const LensDeviation lens(o);
+  const DeviationMap map = sampleDeviationMap({ &lens }, { 550 }, 40, 0.5);
+  EXPECT_EQ(map.hAnglesDeg.size(), 161u);
+  EXPECT_EQ(map.leverMm, 25.5);
+  EXPECT_EQ(map.fittingCrossYMm, 4.0);
+  const SampledDeviation sampled(map, 0);
+  double worstT = 0, worstJ = 0;
+  for (double h = -33.3; h <= 33; h += 1.37)
+    for (double v = -33.1; v <= 30; v += 1.71)
+    {
+      const glm::dvec2 t(std::tan(h * M_PI / 180), std::tan(v * M_PI / 180));
+      worstT = std::max(worstT, glm::length(sampled.exitTangents(t) - lens.exitTangents(t)));
+      const glm::dmat2 a = sampled.deviationJacobian(t), b = lens.deviationJacobian(t);
+      for (int i = 0; i < 2; ++i)
+        for (int j = 0; j < 2; ++j)
+          worstJ = std::max(worstJ, std::abs(a[i][j] - b[i][j]));
+    }
+  EXPECT_LT(worstT, 4e-5);
+  EXPECT_LT(worstJ, 7.5e-3);
+  EXPECT_EQ(sampled.leverMm(), 25.5);
+  EXPECT_THROW(SampledDeviation(map, 1), LensError);
 }
