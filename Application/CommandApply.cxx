@@ -2,6 +2,7 @@
 
 #include "ColorImage.h"
 #include "DepthDependentConvolution.h"
+#include "DistortionWarp.h"
 #include "LensError.h"
 #include "LensSimVersion.h"
 #include "LensSource.h"
@@ -55,6 +56,24 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
   for (const auto& w : warnings)
     std::cerr << "warning: " << w << "\n";
 
+  // Through the lens first: the input is over object directions (seen from
+  // the eye's centre of rotation), the output over eye directions with the
+  // same geometry; what the lens shows from beyond the input's border clamps
+  // to it and is reported.
+  WarpStats warp;
+  double tWarp = 0;
+  const StoredDeviation deviation = storedDeviation(*lens, color.channels);
+  const bool distort = req.distortion && !deviation.perChannel.empty();
+  if (distort)
+  {
+    const auto tw = std::chrono::steady_clock::now();
+    PlanarImage c2, d2;
+    warpToEyeDirections(color, depth, display, deviation.perChannel, display, c2, d2, &warp);
+    color = std::move(c2);
+    depth = std::move(d2);
+    tWarp = seconds(tw);
+  }
+
   const auto t2 = std::chrono::steady_clock::now();
   PixelPSFOptions po;
   po.eps = req.eps;
@@ -96,6 +115,11 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
     << grid->nodeCount() << ", planes " << stats.planesUsed.size() << "/" << grid->nd();
   s << "; clamped: angle " << std::setprecision(1) << 100 * stats.clampedAngleShare << "%, depth "
     << 100 * stats.clampedDepthShare << "%" << std::setprecision(3);
+  if (distort)
+    s << "; distortion: " << std::setprecision(1) << 100 * warp.outsideShare
+      << "% of pixels look beyond the input (clamped to its edge)" << std::setprecision(3) << ", warp " << tWarp << " s";
+  else
+    s << "; no distortion (" << (req.distortion ? "the lens has no deviation map" : "--no-distortion") << ")";
   s << "; time: lens " << tLens << " s, read " << tRead << " s, prepare " << tPrepare << " s, weights "
     << stats.weightsSeconds << " s, convolve " << stats.convolveSeconds << " s, write " << tWrite << " s";
   if (ci.srgb)
@@ -139,6 +163,8 @@ void addApplyCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     ->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--depth-kind", c->depthKind, "distance (along the ray, default) | z (along the view axis)")
     ->check(CLI::IsMember({ "distance", "z" }));
+  cmd->add_flag("--no-distortion{false}", c->distortion,
+    "blur only: do not warp through the lens's deviation map (lens format version 2) first");
   cmd->add_option("--threads", c->threads, "threads (default all cores); the output is the same bits for any")
     ->check(CLI::Range(0, 256));
   cmd->callback([c, &exitCode, commandLine]() {

@@ -15,6 +15,7 @@ struct ApplyRequest
   int rank = 8;
   double eps = 1e-4;
   int threads = 0;
+  bool distortion = true; // warp through the lens's deviation map first (format version 2)
 };
 
 // Runs one apply job and returns its summary line. Throws LensError.

@@ -1,4 +1,5 @@
 #include "CommandInfo.h"
+#include "Distortion.h"
 
 #include "LensManifest.h"
 #include "LensSource.h"
@@ -52,7 +53,7 @@ int runInfo(const InfoOptions& o)
   j["name"] = lens.name;
   j["description"] = lens.description;
   j["format"] = kLensFormatName;
-  j["version"] = kLensFormatVersion;
+  j["version"] = lens.deviation ? 2 : 1;
   j["horizontal_angles_deg"] = lens.hAnglesDeg;
   j["vertical_angles_deg"] = lens.vAnglesDeg;
   j["depth_axis"] = depthAxisName(lens.depthAxis);
@@ -72,6 +73,26 @@ int runInfo(const InfoOptions& o)
     j["provenance"] = lens.provenance;
   if (!lens.unknownKeys.empty())
     j["unknown_keys"] = lens.unknownKeys;
+  if (lens.deviation)
+  {
+    // Over lens points within 20 mm of the prism reference point, through
+    // the middle channel of the stored map.
+    const DeviationMap& d = *lens.deviation;
+    const SampledDeviation dev(d, d.channels() / 2);
+    const DistortionFigures f = distortionFigures(dev, nullptr);
+    Json dj = Json::object();
+    dj["directions"] = Json::array({ d.hAnglesDeg.size(), d.vAnglesDeg.size() });
+    dj["reach_deg"] = Json::array({ d.hAnglesDeg.front(), d.hAnglesDeg.back(), d.vAnglesDeg.front(), d.vAnglesDeg.back() });
+    dj["wavelengths_nm"] = d.wavelengthsNm;
+    dj["lever_mm"] = d.leverMm;
+    dj["fitting_cross_y_mm"] = d.fittingCrossYMm;
+    dj["largest_prism_D"] = f.maxPrismD;
+    dj["magnification"] = Json::array({ f.minMagnification, f.maxMagnification });
+    dj["largest_anisotropy"] = f.maxAnisotropy;
+    dj["largest_motion_gain"] = f.maxMotionGainClear;
+    dj["largest_swim"] = f.maxSwimClear;
+    j["deviation"] = dj;
+  }
 
   Json nodes = Json::array();
   for (size_t node = 0; node < lens.nodeCount(); ++node)
@@ -138,7 +159,21 @@ int runInfo(const InfoOptions& o)
   std::cout << "lens:        " << lens.name << "  (" << o.lens << ")\n";
   if (!lens.description.empty())
     std::cout << "description: " << lens.description << "\n";
-  std::cout << "format:      " << kLensFormatName << " version " << kLensFormatVersion << "\n";
+  std::cout << "format:      " << kLensFormatName << " version " << j["version"].get<int>() << "\n";
+  if (lens.deviation)
+  {
+    const Json& dj = j["deviation"];
+    std::cout << "deviation:   " << dj["directions"][0] << " x " << dj["directions"][1] << " directions over "
+              << dj["reach_deg"][0] << " to " << dj["reach_deg"][1] << " deg, " << lens.deviation->channels()
+              << " wavelength(s); lens " << dj["lever_mm"] << " mm before the centre of rotation, fitting cross "
+              << dj["fitting_cross_y_mm"] << " mm above the prism reference point\n"
+              << "  within 20 mm of the prism reference point: largest prism " << dj["largest_prism_D"].get<double>()
+              << " prism D, magnification " << dj["magnification"][0].get<double>() << " to "
+              << dj["magnification"][1].get<double>() << ", largest anisotropy "
+              << dj["largest_anisotropy"].get<double>() << ", largest swim " << dj["largest_swim"].get<double>() << "\n";
+  }
+  else
+    std::cout << "deviation:   none (no distortion)\n";
   std::cout << "horizontal angles (deg): " << joinNumbers(lens.hAnglesDeg) << "  [" << lens.nh() << "]\n";
   std::cout << "vertical angles (deg):   " << joinNumbers(lens.vAnglesDeg) << "  [" << lens.nv() << "]\n";
   std::cout << "depths (" << depthAxisName(lens.depthAxis) << "):      " << joinNumbers(lens.depths) << "  ["

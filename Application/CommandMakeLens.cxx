@@ -1,5 +1,6 @@
 #include "CommandMakeLens.h"
 
+#include "Distortion.h"
 #include "LensError.h"
 #include "LensGenerator.h"
 #include "LensManifest.h"
@@ -39,6 +40,8 @@ struct MakeLensCli
   double baseCurve = NAN;
   double add = 2.0, corridor = 14.0, inset = 2.5;
   std::string design = "soft";
+  double abbe = 58;
+  std::string material, prism, thinningPrism;
   double nearM = 1.0;
   std::string powerMap;
   std::string maps;
@@ -100,6 +103,35 @@ LensGeneratorOptions toOptions(const MakeLensCli& c, CLI::App& cmd)
   o.insetMm = c.inset;
   o.paperNearM = c.nearM;
   o.design = parseProgressiveStyle(c.design);
+  // --material sets index and Abbe number; explicit --index / --abbe win.
+  if (!c.material.empty())
+  {
+    const LensMaterial mat = parseLensMaterial(c.material);
+    o.index = mat.index;
+    o.abbe = mat.abbe;
+  }
+  if (cmd.count("--index"))
+    o.index = c.index;
+  if (cmd.count("--abbe"))
+    o.abbe = c.abbe;
+  if (!c.prism.empty())
+  {
+    const Prism p = parsePrism(c.prism, "--prism");
+    o.prismD = p.amountD;
+    o.prismBaseDeg = p.baseDeg;
+  }
+  if (!c.thinningPrism.empty())
+  {
+    if (c.thinningPrism == "auto")
+      o.thinningPrismD = autoThinningPrism(o.addD);
+    else
+    {
+      char* end = nullptr;
+      o.thinningPrismD = std::strtod(c.thinningPrism.c_str(), &end);
+      if (*end != '\0' || !(o.thinningPrismD >= 0 && o.thinningPrismD <= 10))
+        throw LensError("--thinning-prism '" + c.thinningPrism + "': expected auto or 0 to 10 prism diopters");
+    }
+  }
   o.threads = c.threads;
   return o;
 }
@@ -163,7 +195,20 @@ void addMakeLensCommand(CLI::App& app, int& exitCode, const std::string& command
   cmd->add_option("--sphere", c->sphere, "single-vision: sphere beyond the distance correction, D")->group(g);
   cmd->add_option("--cylinder", c->cylinder, "single-vision: cylinder, D")->group(g);
   cmd->add_option("--axis", c->axis, "single-vision: cylinder axis, TABO degrees")->check(CLI::Range(0.0, 180.0))->group(g);
-  cmd->add_option("--index", c->index, "single-vision: refractive index (default 1.5)")->check(CLI::Range(1.3, 2.0))->group(g);
+  g = "Lens material and prism (distortion)";
+  cmd->add_option("--index", c->index,
+       "refractive index n_d of the lens material (default 1.5; single-vision also uses it for its\n"
+       "oblique astigmatism)")->check(CLI::Range(1.3, 2.0))->group(g);
+  cmd->add_option("--abbe", c->abbe, "Abbe number V_d of the lens material (default 58): colour fringes, and with\n"
+       "--rgb the lens's own chromatic power")->check(CLI::Range(15.0, 100.0))->group(g);
+  cmd->add_option("--material", c->material, "cr39 (1.498, 58) | polycarbonate (1.586, 30) | 1.67 (32) | 1.74 (33): sets\n"
+       "--index and --abbe; explicit --index or --abbe win")
+    ->check(CLI::IsMember({ "cr39", "polycarbonate", "1.67", "1.74" }))->group(g);
+  cmd->add_option("--prism", c->prism, "prescribed prism AMOUNT,BASE_DEG: prism diopters and the base direction in this\n"
+       "eye's wearer's frame (0 = +x, 90 up, 180 -x, 270 down; the image moves toward the apex)")->group(g);
+  cmd->add_option("--thinning-prism", c->thinningPrism,
+       "progressive: base-down thinning prism in prism diopters, or auto (2/3 of the add); default none")->group(g);
+  g = "Presets";
   cmd->add_option("--base-curve", c->baseCurve, "single-vision: front surface power in D (default best form, Vogel's rule)")
     ->group(g);
   cmd->add_option("--add", c->add, "progressive: addition in D (default 2)")->group(g);

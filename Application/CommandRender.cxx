@@ -51,6 +51,7 @@ void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
 {
   cmd->add_option("--scene", r.sim.scene.scene,
     "builtin:optometry (default: reading card at 40 cm, screen at 70 cm, chart at 5 m), builtin:cubes,\n"
+    "builtin:grid (a tiled wall and floor: straight lines that show distortion),\n"
     "or a model file: glTF/GLB, OBJ (+MTL), PLY, STL, 3DS, VTP");
   cmd->add_option("--lens", r.sim.lens, "LENS: builtin:NAME, a lens.json or its folder (default builtin:progressive)");
   cmd->add_option("--size", r.size, "image size WxH in pixels (default 768x768)");
@@ -69,6 +70,9 @@ void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
   cmd->add_option("--scale", r.sim.scene.scale, "imported models: metres per model unit (instead of --units)");
   cmd->add_option("--up", r.sim.scene.up, "imported models: their up axis x|y|z|-x|-y|-z (default y)")
     ->check(CLI::IsMember({ "x", "y", "z", "-x", "-y", "-z" }));
+  cmd->add_flag("--no-distortion{false}", r.sim.distortion,
+    "blur only: do not warp through the lens's deviation map (lens format version 2; a lens without\n"
+    "one, such as builtin:paper, never distorts)");
   cmd->add_option("--distance-m", r.sim.scene.distanceM,
        "imported models: distance of their nearest point ahead of the eye (default 1 m)")
     ->check(CLI::Range(0.05, 1000.0));
@@ -157,6 +161,8 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     writeColorImage(path("blurred.png"), f.blurred, md);
     writeColorImage(path("blurred.exr"), f.blurred, md);
     writeImageFile(path("depth.exr"), f.depth, { "Z" }, md);
+    if (!f.distorted.data.empty())
+      writeColorImage(path("distorted.png"), f.distorted, md);
     writeImageFile(path("depth-bands.png"), views.snapshot(views.depthBands(), r.sim.width, r.sim.height),
       { "R", "G", "B" }, md);
     writeImageFile(path("psf-slices.png"), views.snapshot(views.psfSlices(), std::max(r.sim.width, 640),
@@ -194,8 +200,14 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
       { "share_outside_angles", f.stats.clampedAngleShare }, { "share_outside_depths", f.stats.clampedDepthShare } };
     if (f.stats.method == BlurMethod::LowRank)
       s["blur"]["lowrank_error_bound"] = f.stats.lowRankErrorBound;
+    if (sim.distortionMargin() > 0)
+      s["distortion"] = { { "margin_px", sim.distortionMargin() }, { "share_outside_input", f.warp.outsideShare },
+        { "depth_iterations_max", f.warp.maxIterations }, { "share_unsettled", f.warp.unsettledShare }, { "largest_footprint_px", f.warp.maxFootprintPx },
+        { "seconds", f.warpSeconds } };
+    else
+      s["distortion"] = { { "off", r.sim.distortion ? "the lens has no deviation map" : "--no-distortion" } };
     s["time_s"] = { { "render", median(tRender) }, { "capture", median(tCapture) }, { "depth", median(tDepth) },
-      { "blur", median(tBlur) }, { "frame", median(tFrame) }, { "frames_timed", tFrame.size() },
+      { "warp", f.warpSeconds }, { "blur", median(tBlur) }, { "frame", median(tFrame) }, { "frames_timed", tFrame.size() },
       { "statistic", r.frames > 1 ? "median over the frames after the first" : "the only frame" } };
     s["display"] = { { "private_xvfb", display.started() } };
     {
@@ -213,13 +225,15 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
   }
   const auto grid = sim.blurFilter()->GetPixelPSFGrid();
   std::ostringstream line;
-  line << std::fixed << std::setprecision(3) << "render: wrote " << r.out << "/ (original, blurred, depth, depth-bands, "
+  line << std::fixed << std::setprecision(3) << "render: wrote " << r.out << "/ (original, "
+       << (f.distorted.data.empty() ? "" : "distorted, ") << "blurred, depth, depth-bands, "
        << "psf-slices, summary.json): scene " << sim.sceneInfo().name << " through " << sim.lens()->name << ", "
        << r.sim.width << "x" << r.sim.height << " at " << r.sim.fovH << " deg; depths " << f.nearestM << " to "
        << f.farthestM << " m; " << blurMethodName(f.stats.method) << "/" << r.sim.mode << ", support "
        << grid->width << " x " << grid->height << " px, windows " << supportRangeText(f.stats) << " px, nodes "
        << f.stats.nodesUsed << "/" << grid->nodeCount() << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "
-       << median(tRender) << ", capture " << median(tCapture) << ", depth " << median(tDepth) << ", blur "
+       << median(tRender) << ", capture " << median(tCapture) << ", depth " << median(tDepth) << ", warp "
+       << f.warpSeconds << ", blur "
        << median(tBlur) << "); total "
        << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s";
   return line.str();

@@ -58,7 +58,7 @@ std::string cacheKey(const std::string& name, const LensGeneratorOptions& o)
   s << LENSSIM_VERSION << "|" << name << "|" << lensPresetName(o.preset) << "|" << o.rightEye << "|"
     << o.eyeRx.sphere << "," << o.eyeRx.cylinder << "," << o.eyeRx.axisDeg << "|" << o.pupilMm << "|"
     << o.wavelengthsNm.size() << "|" << o.accommodationD << "|" << o.pitchArcmin << "|" << o.psfSize << "|"
-    << o.addD << "|" << o.corridorMm << "|" << o.insetMm << "|" << progressiveStyleName(o.design) << "|surface-1|" << o.paperErrorD << "|" << o.paperNearM;
+    << o.addD << "|" << o.corridorMm << "|" << o.insetMm << "|" << progressiveStyleName(o.design) << "|surface-2-deviation|" << o.paperErrorD << "|" << o.paperNearM;
   std::ostringstream hex;
   hex << std::hex << std::setw(16) << std::setfill('0') << std::hash<std::string>{}(s.str());
   return name + "-" + hex.str();

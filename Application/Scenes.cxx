@@ -66,6 +66,30 @@ vtkSmartPointer<vtkTexture> checkerTexture(int cells, const double a[3], const d
   return t;
 }
 
+// White tiles with dark grout lines: `cells` x `cells` tiles, lines
+// `linePx` of `px` pixels wide (long straight lines that make distortion plain).
+vtkSmartPointer<vtkTexture> tileTexture(int cells, int linePx, int px = 512)
+{
+  vtkNew<vtkImageData> img;
+  img->SetDimensions(px, px, 1);
+  img->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
+  auto* p = static_cast<unsigned char*>(img->GetScalarPointer());
+  const int cell = px / cells;
+  for (int j = 0; j < px; ++j)
+    for (int i = 0; i < px; ++i)
+    {
+      const bool line = i % cell < linePx || j % cell < linePx;
+      for (int k = 0; k < 3; ++k)
+        *p++ = line ? 20 : 235;
+    }
+  auto t = vtkSmartPointer<vtkTexture>::New();
+  t->SetInputData(img);
+  t->InterpolateOn();
+  t->MipmapOn();
+  t->RepeatOn();
+  return t;
+}
+
 vtkSmartPointer<vtkActor> planeActor(const double origin[3], const double p1[3], const double p2[3],
   vtkTexture* texture, double repeat = 1, const double color[3] = nullptr)
 {
@@ -258,6 +282,32 @@ void buildCubes(vtkRenderer* ren, SceneInfo& info)
   ren->AddActor(planeActor(o, p1, p2, checkerTexture(2, fa, fb), 12));
 }
 
+void buildGrid(vtkRenderer* ren, SceneInfo& info)
+{
+  info.description = "a tiled wall 1.5 m ahead and a tiled floor 1.2 m below the eye, 10 cm tiles with dark "
+                     "lines (straight lines make distortion and swim plain)";
+  // Wall: 6 x 4 m at z = -1.5, tiles 0.1 m (the texture holds 4 x 4 tiles,
+  // repeated 15 x 10 times).
+  {
+    const double o[3] = { -3, -1.2, -1.5 }, p1[3] = { 3, -1.2, -1.5 }, p2[3] = { -3, 2.8, -1.5 };
+    auto a = planeActor(o, p1, p2, tileTexture(4, 6), 1);
+    vtkNew<vtkTransform> tt;
+    tt->Scale(15, 10, 1);
+    a->GetTexture()->SetTransform(tt);
+    ren->AddActor(a);
+  }
+  // Floor: 6 m wide from the wall to 0.2 m behind the eye.
+  {
+    const double o[3] = { -3, -1.2, 0.2 }, p1[3] = { 3, -1.2, 0.2 }, p2[3] = { -3, -1.2, -1.5 };
+    auto a = planeActor(o, p1, p2, tileTexture(4, 6), 1);
+    vtkNew<vtkTransform> tt;
+    tt->Scale(15, 4.25, 1);
+    a->GetTexture()->SetTransform(tt);
+    ren->AddActor(a);
+  }
+  info.look[1] = -0.25;
+}
+
 // Smallest distance of any vertex from the origin (the default eye), with
 // every actor's transform applied.
 double nearestVertexDistance(vtkRenderer* ren)
@@ -447,7 +497,7 @@ void importFile(const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* win, S
 
 const char* builtinSceneList()
 {
-  return "optometry, cubes";
+  return "optometry, cubes, grid";
 }
 
 SceneInfo buildScene(const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* win)
@@ -464,6 +514,8 @@ SceneInfo buildScene(const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* w
     }
     else if (info.name == "cubes")
       buildCubes(ren, info);
+    else if (info.name == "grid")
+      buildGrid(ren, info);
     else
       throw LensError("--scene '" + o.scene + "': no built-in scene of that name (built-in scenes: " +
         builtinSceneList() + ")");

@@ -4,6 +4,7 @@
 #include "LensError.h"
 #include "LensSource.h"
 #include "vtkDepthDependentConvolution.h"
+#include "vtkDistortionWarp.h"
 #include "WindowCapture.h"
 #include "vtkZBufferToDistance.h"
 
@@ -29,6 +30,18 @@ double since(std::chrono::steady_clock::time_point t)
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
+// The picture without its margin of `m` pixels each side.
+PlanarImage cropMargin(const PlanarImage& p, int m)
+{
+  if (m == 0)
+    return p;
+  PlanarImage out(p.width - 2 * m, p.height - 2 * m, p.channels);
+  for (int c = 0; c < p.channels; ++c)
+    for (int r = 0; r < out.height; ++r)
+      for (int i = 0; i < out.width; ++i)
+        out.at(c, r, i) = p.at(c, r + m, i + m);
+  return out;
+}
 } // namespace
 
 struct Simulator::Pipeline
@@ -38,6 +51,7 @@ struct Simulator::Pipeline
   vtkNew<vtkWindowToImageFilter> color;
   vtkNew<vtkWindowToImageFilter> zbuffer;
   vtkNew<vtkZBufferToDistance> distance;
+  vtkNew<vtkDistortionWarp> warp;
   vtkNew<vtkDepthDependentConvolution> blur;
 };
 
@@ -51,8 +65,14 @@ Simulator::Simulator(const SimulatorOptions& o, std::vector<std::string>* warnin
     throw LensError("--fov-h " + std::to_string(o.fovH) + ": expected 1 to 170 degrees");
   mLens = o.lensModel ? o.lensModel : std::make_shared<const LensModel>(loadLens(o.lens, warnings));
   Pipeline& P = *mP;
+  // With distortion the scene is rendered over a wider field at the same
+  // pixel pitch (a margin of whole pixels each side), so that every eye
+  // direction finds its object and the original is an exact crop.
+  if (o.distortion && mLens->deviation)
+    mMargin = vtkDistortionWarp::MarginFor(*mLens, o.width, o.height, o.fovH);
+  const DisplayGeometry rendered = marginGeometry(display(), mMargin);
   P.window->SetOffScreenRendering(o.offScreen ? 1 : 0);
-  P.window->SetSize(o.width, o.height);
+  P.window->SetSize(rendered.width, rendered.height);
   P.window->SetMultiSamples(0); // the z-buffer must be the scene's own depth
   P.window->AddRenderer(P.renderer);
   mScene = buildScene(o.scene, P.renderer, P.window);
@@ -65,7 +85,7 @@ Simulator::Simulator(const SimulatorOptions& o, std::vector<std::string>* warnin
   cam->SetFocalPoint(look[0], look[1], look[2]);
   cam->SetViewUp(0, 1, 0);
   cam->SetUseHorizontalViewAngle(1);
-  cam->SetViewAngle(o.fovH);
+  cam->SetViewAngle(mMargin > 0 ? rendered.fovHDeg : o.fovH);
 
   P.color->SetInput(P.window);
   P.color->SetInputBufferTypeToRGB();
@@ -77,8 +97,22 @@ Simulator::Simulator(const SimulatorOptions& o, std::vector<std::string>* warnin
   P.zbuffer->ShouldRerenderOff();
   P.distance->SetInputConnection(P.zbuffer->GetOutputPort());
   P.distance->SetCamera(cam);
-  P.blur->SetColorInputConnection(P.color->GetOutputPort());
-  P.blur->SetDepthInputConnection(P.distance->GetOutputPort());
+  if (mMargin > 0)
+  {
+    P.warp->SetColorInputConnection(P.color->GetOutputPort());
+    P.warp->SetDepthInputConnection(P.distance->GetOutputPort());
+    P.warp->SetLens(mLens);
+    P.warp->SetInputFieldOfViewH(rendered.fovHDeg);
+    P.warp->SetOutputFieldOfViewH(o.fovH);
+    P.warp->SetOutputSize(o.width, o.height);
+    P.blur->SetColorInputConnection(P.warp->GetColorOutputPort());
+    P.blur->SetDepthInputConnection(P.warp->GetDepthOutputPort());
+  }
+  else
+  {
+    P.blur->SetColorInputConnection(P.color->GetOutputPort());
+    P.blur->SetDepthInputConnection(P.distance->GetOutputPort());
+  }
   P.blur->SetLens(mLens);
   P.blur->SetFieldOfViewH(o.fovH);
   P.blur->SetMethod(static_cast<int>(parseBlurMethod(o.method)));
@@ -135,16 +169,32 @@ const SimulatorFrame& Simulator::renderFrame()
   P.distance->Update();
   mFrame.depthSeconds = since(t1);
   t1 = std::chrono::steady_clock::now();
+  if (mMargin > 0)
+  {
+    P.warp->Update();
+    mFrame.warp = P.warp->GetLastStats();
+  }
+  mFrame.warpSeconds = since(t1);
+  t1 = std::chrono::steady_clock::now();
   P.blur->Update();
   mFrame.blurSeconds = since(t1);
   mFrame.totalSeconds = since(t0);
   mFrame.stats = P.blur->GetLastStats();
 
-  mFrame.originalSRGB = vtkImageToPicture(P.color->GetOutput(), 1.0 / 255.0);
+  mFrame.originalSRGB = cropMargin(vtkImageToPicture(P.color->GetOutput(), 1.0 / 255.0), mMargin);
   mFrame.original = mFrame.originalSRGB;
   for (float& v : mFrame.original.data)
     v = static_cast<float>(srgbToLinear(v));
-  mFrame.depth = vtkImageToPicture(P.distance->GetOutput(), 1.0);
+  if (mMargin > 0)
+  {
+    mFrame.distorted = vtkImageToPicture(P.warp->GetOutput(0), 1.0);
+    mFrame.depth = vtkImageToPicture(P.warp->GetOutput(1), 1.0);
+  }
+  else
+  {
+    mFrame.distorted = PlanarImage();
+    mFrame.depth = vtkImageToPicture(P.distance->GetOutput(), 1.0);
+  }
   mFrame.blurred = vtkImageToPicture(P.blur->GetOutput(), 1.0);
   mFrame.nearestM = std::numeric_limits<double>::infinity();
   mFrame.farthestM = 0;

@@ -5,6 +5,7 @@
 // scene with a clipping range set tight around it, captures colour and depth
 // from the scene's own window, and blurs.
 #include "DepthDependentConvolution.h"
+#include "DistortionWarp.h"
 #include "Scenes.h"
 
 #include <vtkSmartPointer.h>
@@ -36,6 +37,9 @@ struct SimulatorOptions
   double eps = 1e-4;
   std::string psfScale = "local";
   bool offScreen = true;
+  // Warp through the lens's deviation map (format version 2) before the
+  // blur; off, or a lens without a map, gives the frame as before.
+  bool distortion = true;
 };
 
 struct SimulatorFrame
@@ -44,9 +48,13 @@ struct SimulatorFrame
   PlanarImage original;      // linear light
   PlanarImage depth;         // metres along each ray, inf = background
   PlanarImage blurred;       // linear light
+  // Through the lens, sharp (linear light; empty without distortion). With
+  // distortion, `depth` is over eye directions too (what the blur used).
+  PlanarImage distorted;
+  WarpStats warp;
   BlurStats stats;
   double clippingRange[2] = { 0, 0 };
-  double renderSeconds = 0, captureSeconds = 0, depthSeconds = 0, blurSeconds = 0, totalSeconds = 0;
+  double renderSeconds = 0, captureSeconds = 0, depthSeconds = 0, warpSeconds = 0, blurSeconds = 0, totalSeconds = 0;
   double nearestM = 0, farthestM = 0; // of the geometry in this frame (finite depths)
 };
 
@@ -68,12 +76,16 @@ public:
   const SceneInfo& sceneInfo() const { return mScene; }
   const SimulatorOptions& options() const { return mOptions; }
   DisplayGeometry display() const { return { mOptions.width, mOptions.height, mOptions.fovH }; }
+  // Pixels rendered beyond the picture on each side for the deviation (0
+  // without distortion).
+  int distortionMargin() const { return mMargin; }
 
 private:
   SimulatorOptions mOptions;
   std::shared_ptr<const LensModel> mLens;
   SceneInfo mScene;
   SimulatorFrame mFrame;
+  int mMargin = 0;
   struct Pipeline;
   std::unique_ptr<Pipeline> mP;
 };

@@ -21,6 +21,7 @@ target_link_libraries(LensSimCore PUBLIC LensIO TBB::tbb Threads::Threads glm::g
 # VTK filters: thin adapters over the core.
 add_library(LensSimFilters
   vtkDepthDependentConvolution.cxx
+  vtkDistortionWarp.cxx
   vtkPixelPSFSource.cxx
   vtkZBufferToDistance.cxx)
 include(GenerateExportHeader)

@@ -52,12 +52,12 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
     const int r = std::clamp(static_cast<int>(std::lround(v)), 0, in.height - 1);
     return static_cast<double>(depth.at(0, r, c));
   };
-  std::atomic<long> outside{ 0 };
+  std::atomic<long> outside{ 0 }, unsettled{ 0 };
   std::atomic<int> maxIt{ 0 };
   std::atomic<long> maxFootprintMilli{ 0 };
   tbb::parallel_for(tbb::blocked_range<int>(0, out.height), [&](const tbb::blocked_range<int>& rows) {
     int localIt = 0;
-    long localOutside = 0;
+    long localOutside = 0, localUnsettled = 0;
     double localFoot = 0;
     for (int r = rows.begin(); r < rows.end(); ++r)
       for (int c = 0; c < out.width; ++c)
@@ -82,7 +82,9 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
             break;
         }
         d = depthAt(u, v);
-        localIt = std::max(localIt, it + 1);
+        localIt = std::max(localIt, std::min(it + 1, 8));
+        if (it == 8)
+          ++localUnsettled;
         if (u < -0.5 || v < -0.5 || u > in.width - 0.5 || v > in.height - 0.5)
           ++localOutside;
         depthOut.at(0, r, c) = static_cast<float>(d);
@@ -116,6 +118,7 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
         }
       }
     outside += localOutside;
+    unsettled += localUnsettled;
     int prev = maxIt.load();
     while (localIt > prev && !maxIt.compare_exchange_weak(prev, localIt))
     {
@@ -130,8 +133,53 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
   {
     stats->outsideShare = static_cast<double>(outside) / (static_cast<double>(out.width) * out.height);
     stats->maxIterations = maxIt;
+    stats->unsettledShare = static_cast<double>(unsettled) / (static_cast<double>(out.width) * out.height);
     stats->maxFootprintPx = maxFootprintMilli / 1000.0;
   }
+}
+
+int requiredMarginPx(const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& out)
+{
+  const double p = out.pixelTangent();
+  const double xMax = out.width / 2.0 * p, yMax = out.height / 2.0 * p;
+  double excess = 0; // beyond the output's own edge, in tangent units
+  const int n = 64;
+  for (const DeviationModel* d : perChannel)
+    for (int k = 0; k <= n; ++k)
+    {
+      const double a = -1 + 2.0 * k / n;
+      for (const glm::dvec2 t : { glm::dvec2(a * xMax, yMax), glm::dvec2(a * xMax, -yMax), glm::dvec2(xMax, a * yMax),
+             glm::dvec2(-xMax, a * yMax) })
+      {
+        const glm::dvec2 o = d->exitTangents(t);
+        excess = std::max({ excess, std::abs(o.x) - xMax, std::abs(o.y) - yMax });
+      }
+    }
+  return static_cast<int>(std::ceil((excess + 0.01 * std::max(xMax, yMax)) / p)) + 2;
+}
+
+DisplayGeometry marginGeometry(const DisplayGeometry& out, int margin)
+{
+  const int w = out.width + 2 * margin, h = out.height + 2 * margin;
+  return { w, h, 2 * std::atan(w * out.pixelTangent() / 2) * 180 / M_PI };
+}
+
+StoredDeviation storedDeviation(const LensModel& lens, int channels)
+{
+  StoredDeviation s;
+  if (!lens.deviation)
+    return s;
+  const DeviationMap& map = *lens.deviation;
+  const bool each = static_cast<int>(map.channels()) == channels && channels > 1;
+  s.models.reserve(each ? channels : 1);
+  if (each)
+    for (int c = 0; c < channels; ++c)
+      s.models.emplace_back(map, c);
+  else
+    s.models.emplace_back(map, map.channels() / 2);
+  for (const auto& m : s.models)
+    s.perChannel.push_back(&m);
+  return s;
 }
 
 double requiredInputFov(const DeviationModel& d, const DisplayGeometry& out, double marginPx)

@@ -25,7 +25,8 @@ namespace lenssim
 struct WarpStats
 {
   double outsideShare = 0; // output pixels whose object direction falls outside the input
-  int maxIterations = 0;   // of the depth fixed point
+  int maxIterations = 0;   // of the depth fixed point (8 at most)
+  double unsettledShare = 0; // pixels whose fixed point had not settled after 8 steps (they take the last depth)
   double maxFootprintPx = 0; // the largest input footprint (in input pixels) of one output pixel
 };
 
@@ -44,4 +45,22 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
 // the deviation needs: a minus lens shows more of the world), for objects at
 // infinity, plus `marginPx` output pixels.
 double requiredInputFov(const DeviationModel& d, const DisplayGeometry& output, double marginPx = 2);
+// The same as a pixel margin at the output's pitch: an input of
+// (W + 2 margin) x (H + 2 margin) pixels at the output's pitch holds every
+// object direction for objects at infinity, plus 1% of the field for the
+// parallax of near objects, plus 2 pixels. Its pixel centres coincide with
+// the output's, so without a lens the warp is an exact crop.
+int requiredMarginPx(const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& output);
+// The input geometry that margin gives.
+DisplayGeometry marginGeometry(const DisplayGeometry& output, int marginPx);
+
+// A lens model's stored deviation map as one DeviationModel per colour
+// channel: one per channel when the map has that many wavelengths, else its
+// middle wavelength for all. Empty without a map.
+struct StoredDeviation
+{
+  std::vector<SampledDeviation> models;
+  std::vector<const DeviationModel*> perChannel;
+};
+StoredDeviation storedDeviation(const LensModel& lens, int channels);
 } // namespace lenssim

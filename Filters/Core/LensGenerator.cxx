@@ -1,5 +1,7 @@
 #include "LensGenerator.h"
 
+#include "Distortion.h"
+
 #include "LensError.h"
 #include "LensSimVersion.h"
 
@@ -223,7 +225,7 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
     size_t h, v, d;
     m.nodeCoords(node, h, v, d);
     Job& job = jobs[node];
-    glm::dmat2 E(0.0);
+    glm::dmat2 E(0.0), zone(0.0);
     if (o.preset == LensPreset::Paper)
     {
       if (d + 1 < m.nd() && m.depths[d] < o.paperFarM)
@@ -235,6 +237,7 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
       const NodeOptics n = nodeOptics(o, *design, m.hAnglesDeg[h], m.vAnglesDeg[v],
         objectVergence(m.depthAxis, m.depths[d]));
       E = n.focusError;
+      zone = n.zonePower;
       if (!n.covered && d == 0)
         uncovered.push_back("(" + fmt(m.hAnglesDeg[h]) + ", " + fmt(m.vAnglesDeg[v]) + ")");
     }
@@ -243,6 +246,11 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
       Wavefront w;
       w.pupilDiameterMm = o.pupilMm;
       w.focusError = E + glm::dmat2(o.preset == LensPreset::Paper ? 0.0 : chromaticFocusShift(wl));
+      // The lens's own longitudinal chromatic aberration: its power (the
+      // prescription and the zone) scales with the material's dispersion.
+      if (hasSpectacleLens(o.preset))
+        w.focusError += (dispersionScale(o.index, o.abbe, wl) - 1) *
+          (powerMatrix(toWearer(o.lensRx ? *o.lensRx : o.eyeRx)) + zone);
       w.zernikeUm = zw;
       job.blur = std::max(job.blur, geometricBlurDiameterRad(w));
       job.waves.push_back(w);
@@ -387,8 +395,46 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
     default:
       break;
   }
+  if (hasSpectacleLens(o.preset) && o.deviationMap)
+  {
+    // The whole lens (the distance prescription's quadric plus the design)
+    // with its prism, per wavelength scaled by the material's dispersion.
+    const double reach = std::min(80.0, std::max(50.0, 15.0 + std::max(std::max(std::abs(m.hAnglesDeg.front()),
+      std::abs(m.hAnglesDeg.back())), std::max(std::abs(m.vAnglesDeg.front()), std::abs(m.vAnglesDeg.back())))));
+    std::vector<LensDeviation> devs;
+    devs.reserve(o.wavelengthsNm.size());
+    for (double wl : o.wavelengthsNm)
+      devs.emplace_back(deviationOptions(o, *design, wl));
+    std::vector<const DeviationModel*> ptrs;
+    for (const auto& d : devs)
+      ptrs.push_back(&d);
+    m.deviation = sampleDeviationMap(ptrs, o.wavelengthsNm, reach, 0.5);
+    prov["index"] = o.index;
+    prov["abbe"] = o.abbe;
+    prov["prism"] = { o.prismD, o.prismBaseDeg };
+    prov["thinning_prism_D"] = o.thinningPrismD;
+  }
   m.provenance = prov;
   return m;
+}
+
+bool hasSpectacleLens(LensPreset p)
+{
+  return p == LensPreset::SingleVision || p == LensPreset::Progressive || p == LensPreset::PowerMap;
+}
+
+LensDeviation::Options deviationOptions(const LensGeneratorOptions& o, const LensDesign& design, double wavelengthNm)
+{
+  LensDeviation::Options d;
+  d.leverMm = o.vertexMm + o.rotationCentreMm;
+  d.fittingCrossYMm = o.preset == LensPreset::SingleVision ? 0.0 : 4.0;
+  d.prescription = powerMatrix(toWearer(o.lensRx ? *o.lensRx : o.eyeRx));
+  d.design = &design;
+  // Prescribed and thinning prism add as vectors (thinning is base down).
+  const glm::dvec2 sum = Prism{ o.prismD, o.prismBaseDeg }.tangentOffset() + Prism{ o.thinningPrismD, 270 }.tangentOffset();
+  d.prism = { 100 * glm::length(sum), std::atan2(sum.y, sum.x) * 180 / M_PI };
+  d.scale = dispersionScale(o.index, o.abbe, wavelengthNm);
+  return d;
 }
 
 std::vector<double> parseAxisList(const std::string& text, const std::string& option)

@@ -2,6 +2,7 @@
 // Lens models from optics: a lens design, a wearer and an eye give, at every
 // grid node, a wavefront and then a PSF (brief sections 4 to 6). This is what
 // `lenssim make-lens` and the built-in lenses run. Plain C++.
+#include "Distortion.h"
 #include "LensDesign.h"
 #include "LensModel.h"
 #include "WavefrontPSF.h"
@@ -55,6 +56,14 @@ struct LensGeneratorOptions
   double corridorMm = 14.0;
   double insetMm = 2.5;
   ProgressiveStyle design = ProgressiveStyle::Soft;
+  // Distortion (brief section 8): the lens material's Abbe number (with
+  // `index`), prescribed prism (wearer's frame of this eye) and the thinning
+  // prism (base down, prism diopters). Presets with a spectacle lens get a
+  // deviation map (format version 2); `deviationMap = false` leaves it out.
+  double abbe = 58;
+  double prismD = 0, prismBaseDeg = 0;
+  double thinningPrismD = 0;
+  bool deviationMap = true;
   std::string powerMapPath;
   // Parallel threads for the PSFs (0 = all cores).
   int threads = 0;
@@ -71,6 +80,12 @@ struct NodeOptics
 
 // The design behind the options (presets paper and eye have no lens: zero).
 std::unique_ptr<LensDesign> makeDesign(const LensGeneratorOptions& o);
+// How the lens the options describe deviates lines of sight at a wavelength.
+LensDeviation::Options deviationOptions(const LensGeneratorOptions& o, const LensDesign& design, double wavelengthNm);
+// Whether the preset has a spectacle lens (and so distortion).
+bool hasSpectacleLens(LensPreset p);
+// The thinning prism `auto` stands for: two thirds of the add, base down.
+inline double autoThinningPrism(double addD) { return 2.0 * addD / 3.0; }
 // The wearer's focus at one gaze and object vergence (from the centre of
 // rotation, D), as in brief section 5.
 NodeOptics nodeOptics(const LensGeneratorOptions& o, const LensDesign& design, double hDeg, double vDeg,

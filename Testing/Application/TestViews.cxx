@@ -1,6 +1,7 @@
 // VTK regression tests of the four views on the built-in scenes, against
 // baselines in Testing/Data/Baseline/ (see BaselineCompare.h).
 #include "BaselineCompare.h"
+#include "LensGenerator.h"
 #include "ColorImage.h"
 #include "LensSource.h"
 #include "Views.h"
@@ -46,6 +47,93 @@ TEST(Views, OptometryThroughTheProgressiveLens)
 TEST(Views, CubesThroughThePaperLens)
 {
   checkScene("cubes", "paper");
+}
+
+TEST(Distortion, WithoutADeviationMapTheFrameIsAsBefore)
+{
+  // The paper lens has no deviation map: distortion on or off, the pipeline
+  // is the one without a warp, and the frames are identical bit for bit.
+  SimulatorOptions o;
+  o.scene.scene = "builtin:cubes";
+  o.lens = "builtin:paper";
+  o.width = o.height = 96;
+  Simulator on(o, nullptr);
+  o.distortion = false;
+  Simulator off(o, nullptr);
+  const SimulatorFrame& a = on.renderFrame();
+  const SimulatorFrame& b = off.renderFrame();
+  EXPECT_EQ(on.distortionMargin(), 0);
+  EXPECT_TRUE(a.distorted.data.empty());
+  EXPECT_EQ(a.blurred.data, b.blurred.data);
+  EXPECT_EQ(a.depth.data, b.depth.data);
+  EXPECT_EQ(a.originalSRGB.data, b.originalSRGB.data);
+}
+
+TEST(Distortion, DistortedViewsMatchTheirBaselines)
+{
+  // The sharp picture through the progressive lens (distorted.png), sRGB.
+  for (const char* scene : { "grid", "optometry" })
+  {
+    SimulatorOptions o;
+    o.scene.scene = std::string("builtin:") + scene;
+    o.lens = "builtin:progressive";
+    o.width = o.height = 256;
+    Simulator sim(o, nullptr);
+    PlanarImage p = sim.renderFrame().distorted;
+    for (float& v : p.data)
+      v = static_cast<float>(linearToSrgb(v));
+    EXPECT_EQ(test::compareWithBaseline(p, std::string("distorted-") + scene + "-progressive"), "") << scene;
+  }
+}
+
+TEST(Distortion, TheGridBendsAsTheLensSays)
+{
+  // builtin:grid through the progressive lens: every distorted pixel must
+  // show what the original shows in the object direction an independent
+  // model of the same lens gives (the analytic surface, not the stored map),
+  // and that differs measurably from no bending at all.
+  SimulatorOptions o;
+  o.scene.scene = "builtin:grid";
+  o.lens = "builtin:progressive";
+  o.width = o.height = 256;
+  o.fovH = 50;
+  Simulator sim(o, nullptr);
+  const SimulatorFrame& f = sim.renderFrame();
+  ASSERT_GT(sim.distortionMargin(), 0);
+  ASSERT_EQ(f.distorted.width, 256);
+  LensGeneratorOptions g; // builtin:progressive's options
+  const auto design = makeDesign(g);
+  const LensDeviation lens(deviationOptions(g, *design, 550));
+  const DisplayGeometry d = sim.display();
+  const double p = d.pixelTangent();
+  auto originalAt = [&](glm::dvec2 t) {
+    const double u = t.x / p + d.width / 2.0 - 0.5, v = d.height / 2.0 - 0.5 - t.y / p;
+    const int c = static_cast<int>(std::floor(u)), r = static_cast<int>(std::floor(v));
+    if (c < 0 || r < 0 || c + 1 >= d.width || r + 1 >= d.height)
+      return -1.0;
+    const double fu = u - c, fv = v - r;
+    auto O = [&](int rr, int cc) { return static_cast<double>(f.original.at(1, rr, cc)); };
+    return (1 - fv) * ((1 - fu) * O(r, c) + fu * O(r, c + 1)) + fv * ((1 - fu) * O(r + 1, c) + fu * O(r + 1, c + 1));
+  };
+  double errLens = 0, errNone = 0;
+  int n = 0;
+  for (int r = 140; r < 250; r += 2) // the lower half: the near zone and its lateral cylinder
+    for (int c = 8; c < 248; c += 2)
+    {
+      const glm::dvec2 t(d.xTangent(c), d.yTangent(r));
+      const double want = originalAt(lens.objectTangents(t, f.depth.at(0, r, c)));
+      const double none = originalAt(t);
+      if (want < 0 || none < 0)
+        continue;
+      errLens += std::abs(f.distorted.at(1, r, c) - want);
+      errNone += std::abs(f.distorted.at(1, r, c) - none);
+      ++n;
+    }
+  ASSERT_GT(n, 5000);
+  errLens /= n;
+  errNone /= n;
+  EXPECT_LT(errLens, 0.02);          // mean absolute difference of linear green
+  EXPECT_GT(errNone, 4 * errLens);   // the bending is real, not noise
 }
 
 TEST(Views, BlurredDiffersFromOriginalWhereTheLensBlurs)

@@ -1,0 +1,152 @@
+#include "vtkDistortionWarp.h"
+
+#include "ColorImage.h"
+#include "LensError.h"
+
+#include <vtkDataArray.h>
+#include <vtkFloatArray.h>
+#include <vtkImageData.h>
+#include <vtkInformation.h>
+#include <vtkInformationVector.h>
+#include <vtkObjectFactory.h>
+#include <vtkPointData.h>
+#include <vtkStreamingDemandDrivenPipeline.h>
+
+#include <cmath>
+
+vtkStandardNewMacro(vtkDistortionWarp);
+
+vtkDistortionWarp::vtkDistortionWarp()
+{
+  this->SetNumberOfInputPorts(2);
+  this->SetNumberOfOutputPorts(2);
+}
+
+vtkDistortionWarp::~vtkDistortionWarp() = default;
+
+void vtkDistortionWarp::SetLens(std::shared_ptr<const lenssim::LensModel> lens)
+{
+  if (lens != this->Lens)
+  {
+    this->Lens = std::move(lens);
+    this->Modified();
+  }
+}
+
+void vtkDistortionWarp::PrintSelf(ostream& os, vtkIndent indent)
+{
+  this->Superclass::PrintSelf(os, indent);
+  os << indent << "Lens: " << (this->Lens ? this->Lens->name : std::string("(none)"))
+     << (this->Lens && this->Lens->deviation ? " (deviation map)" : " (no deviation map)") << "\n";
+  os << indent << "InputFieldOfViewH: " << this->InputFieldOfViewH << "\n";
+  os << indent << "OutputFieldOfViewH: " << this->OutputFieldOfViewH << "\n";
+  os << indent << "OutputSize: " << this->OutputSize[0] << " x " << this->OutputSize[1] << "\n";
+}
+
+int vtkDistortionWarp::MarginFor(const lenssim::LensModel& lens, int width, int height, double fovHDeg)
+{
+  const lenssim::StoredDeviation d = lenssim::storedDeviation(lens, lens.channels());
+  if (d.perChannel.empty())
+    return 0;
+  return lenssim::requiredMarginPx(d.perChannel, { width, height, fovHDeg });
+}
+
+int vtkDistortionWarp::FillInputPortInformation(int, vtkInformation* info)
+{
+  info->Set(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkImageData");
+  return 1;
+}
+
+int vtkDistortionWarp::RequestInformation(vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
+{
+  // Both outputs have the output geometry, whatever the input's.
+  const int whole[6] = { 0, this->OutputSize[0] - 1, 0, this->OutputSize[1] - 1, 0, 0 };
+  for (int port = 0; port < 2; ++port)
+  {
+    vtkInformation* info = outputVector->GetInformationObject(port);
+    info->Set(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), whole, 6);
+    vtkDataObject::SetPointDataActiveScalarInfo(info, VTK_FLOAT, -1);
+  }
+  return 1;
+}
+
+int vtkDistortionWarp::RequestUpdateExtent(vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector*)
+{
+  // Any output pixel may look anywhere in the input: ask for all of it.
+  for (int port = 0; port < 2; ++port)
+  {
+    vtkInformation* in = inputVector[port]->GetInformationObject(0);
+    int whole[6];
+    in->Get(vtkStreamingDemandDrivenPipeline::WHOLE_EXTENT(), whole);
+    in->Set(vtkStreamingDemandDrivenPipeline::UPDATE_EXTENT(), whole, 6);
+  }
+  return 1;
+}
+
+int vtkDistortionWarp::RequestData(vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  vtkImageData* colorIn = vtkImageData::GetData(inputVector[0]);
+  vtkImageData* depthIn = vtkImageData::GetData(inputVector[1]);
+  vtkDataArray* cs = colorIn ? colorIn->GetPointData()->GetScalars() : nullptr;
+  vtkDataArray* ds = depthIn ? depthIn->GetPointData()->GetScalars() : nullptr;
+  if (!cs || !ds || ds->GetNumberOfComponents() != 1 || !this->Lens)
+  {
+    vtkErrorMacro("Needs colour and one-component depth inputs, and a lens.");
+    return 0;
+  }
+  int dims[3], ddims[3];
+  colorIn->GetDimensions(dims);
+  depthIn->GetDimensions(ddims);
+  if (dims[0] != ddims[0] || dims[1] != ddims[1])
+  {
+    vtkErrorMacro("Colour and depth differ in size.");
+    return 0;
+  }
+  const int W = dims[0], H = dims[1];
+  const int comps = std::min(3, cs->GetNumberOfComponents());
+  const bool srgb = cs->GetDataType() == VTK_UNSIGNED_CHAR;
+  // VTK images are bottom-up; the core works on pictures (row 0 at the top).
+  lenssim::PlanarImage colour(W, H, comps), depth(W, H, 1);
+  for (int j = 0; j < H; ++j)
+    for (int i = 0; i < W; ++i)
+    {
+      const vtkIdType id = static_cast<vtkIdType>(j) * W + i;
+      for (int k = 0; k < comps; ++k)
+      {
+        const double v = cs->GetComponent(id, k);
+        colour.at(k, H - 1 - j, i) = static_cast<float>(srgb ? lenssim::srgbToLinear(v / 255.0) : v);
+      }
+      depth.at(0, H - 1 - j, i) = static_cast<float>(ds->GetComponent(id, 0));
+    }
+  const lenssim::DisplayGeometry in{ W, H, this->InputFieldOfViewH };
+  const lenssim::DisplayGeometry out{ this->OutputSize[0], this->OutputSize[1], this->OutputFieldOfViewH };
+  lenssim::StoredDeviation d = lenssim::storedDeviation(*this->Lens, comps);
+  const lenssim::LensDeviation none(lenssim::LensDeviation::Options{});
+  if (d.perChannel.empty())
+    d.perChannel = { &none };
+  lenssim::PlanarImage c2, d2;
+  try
+  {
+    lenssim::warpToEyeDirections(colour, depth, in, d.perChannel, out, c2, d2, &this->LastStats);
+  }
+  catch (const lenssim::LensError& e)
+  {
+    vtkErrorMacro(<< e.what());
+    return 0;
+  }
+  auto write = [&](vtkImageData* img, const lenssim::PlanarImage& p, const char* name) {
+    img->SetExtent(0, out.width - 1, 0, out.height - 1, 0, 0);
+    vtkNew<vtkFloatArray> a;
+    a->SetName(name);
+    a->SetNumberOfComponents(p.channels);
+    a->SetNumberOfTuples(static_cast<vtkIdType>(out.width) * out.height);
+    for (int j = 0; j < out.height; ++j)
+      for (int i = 0; i < out.width; ++i)
+        for (int k = 0; k < p.channels; ++k)
+          a->SetComponent(static_cast<vtkIdType>(j) * out.width + i, k, p.at(k, out.height - 1 - j, i));
+    img->GetPointData()->SetScalars(a);
+  };
+  write(vtkImageData::GetData(outputVector, 0), c2, "Color");
+  write(vtkImageData::GetData(outputVector, 1), d2, "Distance");
+  return 1;
+}
