@@ -6,6 +6,7 @@
 #include "LensError.h"
 #include "LensManifest.h"
 #include "LensSimVersion.h"
+#include "PowerMaps.h"
 #include "Views.h"
 #include "vtkDepthDependentConvolution.h"
 
@@ -161,8 +162,16 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     writeColorImage(path("blurred.png"), f.blurred, md);
     writeColorImage(path("blurred.exr"), f.blurred, md);
     writeImageFile(path("depth.exr"), f.depth, { "Z" }, md);
+    std::string distortionLine;
     if (!f.distorted.data.empty())
+    {
       writeColorImage(path("distorted.png"), f.distorted, md);
+      // The lens's distortion maps, from the map the frame used.
+      const DeviationMap& map = *sim.lens()->deviation;
+      const SampledDeviation dev(map, map.channels() / 2);
+      fs::create_directories(fs::path(staged) / "lens-maps");
+      distortionLine = writeDistortionMaps(dev, nullptr, path("lens-maps"), md);
+    }
     writeImageFile(path("depth-bands.png"), views.snapshot(views.depthBands(), r.sim.width, r.sim.height),
       { "R", "G", "B" }, md);
     writeImageFile(path("psf-slices.png"), views.snapshot(views.psfSlices(), std::max(r.sim.width, 640),
@@ -201,7 +210,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     if (f.stats.method == BlurMethod::LowRank)
       s["blur"]["lowrank_error_bound"] = f.stats.lowRankErrorBound;
     if (sim.distortionMargin() > 0)
-      s["distortion"] = { { "margin_px", sim.distortionMargin() }, { "share_outside_input", f.warp.outsideShare },
+      s["distortion"] = { { "figures", distortionLine }, { "margin_px", sim.distortionMargin() }, { "share_outside_input", f.warp.outsideShare },
         { "depth_iterations_max", f.warp.maxIterations }, { "share_unsettled", f.warp.unsettledShare }, { "largest_footprint_px", f.warp.maxFootprintPx },
         { "seconds", f.warpSeconds } };
     else
@@ -226,7 +235,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
   const auto grid = sim.blurFilter()->GetPixelPSFGrid();
   std::ostringstream line;
   line << std::fixed << std::setprecision(3) << "render: wrote " << r.out << "/ (original, "
-       << (f.distorted.data.empty() ? "" : "distorted, ") << "blurred, depth, depth-bands, "
+       << (f.distorted.data.empty() ? "" : "distorted, lens-maps/, ") << "blurred, depth, depth-bands, "
        << "psf-slices, summary.json): scene " << sim.sceneInfo().name << " through " << sim.lens()->name << ", "
        << r.sim.width << "x" << r.sim.height << " at " << r.sim.fovH << " deg; depths " << f.nearestM << " to "
        << f.farthestM << " m; " << blurMethodName(f.stats.method) << "/" << r.sim.mode << ", support "

@@ -37,10 +37,12 @@ namespace
 {
 // One map rendered to a picture: the field, its colour map, iso-lines every
 // 0.5 D, a legend and a title. Image x, y are lens millimetres (wearer's view).
-PlanarImage renderMap(vtkImageData* field, double maxValue, const std::string& title)
+PlanarImage renderMap(vtkImageData* field, double maxValue, const std::string& title, double minValue = 0,
+  double isoStep = 0.5, const char* unit = "D")
 {
   vtkNew<vtkLookupTable> lut;
-  lut->SetRange(0, std::max(0.5, maxValue));
+  maxValue = std::max(maxValue, minValue + isoStep);
+  lut->SetRange(minValue, maxValue);
   lut->SetHueRange(0.66, 0.0);
   lut->Build();
   vtkNew<vtkImageMapToColors> colors;
@@ -50,9 +52,10 @@ PlanarImage renderMap(vtkImageData* field, double maxValue, const std::string& t
   image->GetMapper()->SetInputConnection(colors->GetOutputPort());
   vtkNew<vtkContourFilter> iso;
   iso->SetInputData(field);
-  const int levels = static_cast<int>(std::floor(std::max(0.5, maxValue) / 0.5));
-  for (int i = 1; i <= levels; ++i)
-    iso->SetValue(i - 1, 0.5 * i);
+  // Iso-lines every isoStep from the first multiple above the minimum.
+  int levels = 0;
+  for (double v = std::floor(minValue / isoStep + 1) * isoStep; v < maxValue && levels < 40; v += isoStep)
+    iso->SetValue(levels++, v);
   vtkNew<vtkPolyDataMapper> isoMapper;
   isoMapper->SetInputConnection(iso->GetOutputPort());
   isoMapper->ScalarVisibilityOff();
@@ -63,7 +66,7 @@ PlanarImage renderMap(vtkImageData* field, double maxValue, const std::string& t
   lines->SetPosition(0, 0, 0.01);
   vtkNew<vtkScalarBarActor> bar;
   bar->SetLookupTable(lut);
-  bar->SetTitle("D");
+  bar->SetTitle(unit);
   bar->SetNumberOfLabels(std::min(9, levels + 1));
   bar->SetPosition(0.86, 0.1);
   bar->SetWidth(0.12);
@@ -98,6 +101,63 @@ PlanarImage renderMap(vtkImageData* field, double maxValue, const std::string& t
   return captureWindow(win);
 }
 } // namespace
+
+std::string writeDistortionMaps(const DeviationModel& d, const LensDesign* design, const std::string& folder,
+  const std::map<std::string, std::string>& md)
+{
+  namespace fs = std::filesystem;
+  const int n = 161;
+  const double half = 20.0, s = d.leverMm(), yfc = d.fittingCrossYMm();
+  const char* names[5] = { "prism", "magnification", "anisotropy", "motion-gain", "swim" };
+  vtkNew<vtkImageData> f[5];
+  for (auto& img : f)
+  {
+    img->SetDimensions(n, n, 1);
+    img->SetOrigin(-half, -half, 0);
+    img->SetSpacing(2 * half / (n - 1), 2 * half / (n - 1), 1);
+    img->AllocateScalars(VTK_DOUBLE, 1);
+  }
+  double lo[5], hi[5];
+  std::fill(lo, lo + 5, 1e300);
+  std::fill(hi, hi + 5, -1e300);
+  const glm::dmat2 jRef = d.magnification(glm::dvec2(0));
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i)
+    {
+      const double x = -half + 2 * half * i / (n - 1), y = -half + 2 * half * j / (n - 1);
+      const glm::dvec2 t(x / s, (y - yfc) / s);
+      const glm::dmat2 J = d.magnification(t);
+      double sMax, sMin, gain, swim, unused;
+      singularValues(J, sMax, sMin);
+      singularValues(J - glm::dmat2(1.0), gain, unused);
+      singularValues(J - jRef, swim, unused);
+      const double v[5] = { 100 * glm::length(d.exitTangents(t) - t), 0.5 * (sMax + sMin), sMax / sMin, gain, swim };
+      for (int k = 0; k < 5; ++k)
+      {
+        f[k]->SetScalarComponentFromDouble(i, j, 0, 0, v[k]);
+        lo[k] = std::min(lo[k], v[k]);
+        hi[k] = std::max(hi[k], v[k]);
+      }
+    }
+  const char* titles[5] = { "prism (prism diopters), lens mm, wearer's view",
+    "mean magnification (J's singular values), lens mm", "anisotropy (ratio of J's singular values), lens mm",
+    "motion gain |J - I|, lens mm", "swim |J - J(primary gaze)|, lens mm" };
+  const double steps[5] = { 0.5, 0.01, 0.01, 0.01, 0.01 };
+  const char* units[5] = { "pD", "", "", "", "" };
+  for (int k = 0; k < 5; ++k)
+    writeImageFile((fs::path(folder) / (std::string(names[k]) + ".png")).string(),
+      renderMap(f[k], hi[k], titles[k], k == 0 ? 0.0 : lo[k], steps[k], units[k]), { "R", "G", "B" }, md);
+  const DistortionFigures fig = distortionFigures(d, design);
+  std::ostringstream s2;
+  s2.setf(std::ios::fixed);
+  s2.precision(3);
+  s2 << "distortion within 20 mm of the prism reference point: largest prism " << fig.maxPrismD
+     << " prism D; magnification " << fig.minMagnification << " to " << fig.maxMagnification
+     << "; largest anisotropy " << fig.maxAnisotropy << "; motion gain up to " << fig.maxMotionGainClear
+     << " (clear zones) / " << fig.maxMotionGainPeriphery << " (periphery); swim up to " << fig.maxSwimClear
+     << " / " << fig.maxSwimPeriphery;
+  return s2.str();
+}
 
 std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir, const std::string& commandLine)
 {
@@ -145,6 +205,7 @@ std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir
       }
     }
   HeadlessDisplay display;
+  std::string distortionLine;
   const std::string staged = stagingFolderFor(dir);
   fs::create_directories(staged);
   try
@@ -156,6 +217,8 @@ std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir
     writeImageFile((fs::path(staged) / "cylinder.png").string(),
       renderMap(cylinder, maxCyl, "cylinder (D), lens mm, wearer's view"), { "R", "G", "B" }, md);
     std::ofstream(fs::path(staged) / "power-maps.csv") << csv.str();
+    const LensDeviation dev(deviationOptions(o, *design, 550.0));
+    distortionLine = writeDistortionMaps(dev, design.get(), staged, md);
     replaceFolder(staged, dir);
   }
   catch (...)
@@ -167,6 +230,7 @@ std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir
   std::ostringstream s;
   s << "make-lens: wrote " << dir << "/mean-add.png, cylinder.png, power-maps.csv (max add " << maxAdd
     << " D, max cylinder " << maxCyl << " D over 40 x 40 mm)";
+  s << "\n  and prism.png, magnification.png, anisotropy.png, motion-gain.png, swim.png: " << distortionLine;
   if (const auto* pd = dynamic_cast<const ProgressiveDesign*>(design.get()))
     s << "\n" << progressiveFiguresText(*pd);
   return s.str();

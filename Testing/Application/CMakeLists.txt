@@ -67,7 +67,7 @@ lenssim_cli_test(info-deviation 0 "format: +lenssim-psf-grid version 2.*deviatio
 lenssim_cli_test(make-lens-material 0 "wrote mat-lens/lens.json" make-lens single-vision --sphere -2 --material polycarbonate --prism 2,270 --h-angles 0 --v-angles 0 --depths 0 --out mat-lens)
 lenssim_cli_test(make-lens-bad-prism 1 "--prism '2': expected AMOUNT,BASE_DEG" make-lens single-vision --prism 2 --out bad-prism-lens)
 lenssim_cli_test(make-lens-bad-thinning 1 "--thinning-prism 'lots'" make-lens progressive --thinning-prism lots --out bad-thin-lens)
-lenssim_cli_test(render-grid-distorted 0 "wrote render-grid/ \\(original, distorted, blurred.*scene grid through progressive" render --scene builtin:grid --size 96x96 --out render-grid)
+lenssim_cli_test(render-grid-distorted 0 "wrote render-grid/ \\(original, distorted, lens-maps/, blurred.*scene grid through progressive" render --scene builtin:grid --size 96x96 --out render-grid)
 lenssim_cli_test(apply-lowrank 0 "rank 4, error bound" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --method lowrank --rank 4 --out testcard-lowrank.exr)
 lenssim_cli_test(apply-size-mismatch 1 "depth map is 320 x 240.*must match" apply --lens builtin:paper --color ${DATA}/Lenses/paper/psf_h0_v0_d1.exr --depth ${IMG}/testcard-depth.exr --fov-h 20 --out x.exr)
 lenssim_cli_test(apply-color-as-depth 1 "depth map has one channel" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard.png --fov-h 20 --out x.exr)
@@ -128,7 +128,7 @@ foreach(entry "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb|mm" "OBJ/Wu
   lenssim_cli_test(import-${short} 0 "render: wrote.*depths (0\\.9[7-9]|1\\.0[0-2])[0-9]* to [0-9.]+ m" render --scene ${ASSIMP}/${model}
     --units ${units} --size 128x128 --out import-${short})
 endforeach()
-lenssim_cli_test(make-lens-maps 0 "mean-add.png, cylinder.png.*max add (1\\.99|2\\.00)[0-9]* D.*design soft.*largest cylinder [0-9.]+ D.*near reference point \\(-2.50, -14.00\\) mm: mean power 1.9[0-9] D.*Minkwitz" make-lens progressive --h-angles 0 --v-angles 0 --depths 0 --out maps-lens --maps maps)
+lenssim_cli_test(make-lens-maps 0 "mean-add.png, cylinder.png.*max add (1\\.99|2\\.00)[0-9]* D.*swim.png: distortion within 20 mm.*largest prism [0-9.]+ prism D; magnification 1\\.0[0-9]* to 1\\.0[0-9]*;.*design soft.*largest cylinder [0-9.]+ D.*near reference point \\(-2.50, -14.00\\) mm: mean power 1.9[0-9] D.*Minkwitz" make-lens progressive --h-angles 0 --v-angles 0 --depths 0 --out maps-lens --maps maps)
 lenssim_cli_test(make-lens-maps-hard 0 "design hard, add 2.00 D" make-lens progressive --design hard --h-angles 0 --v-angles 0 --depths 0 --out maps-hard-lens --maps maps-hard)
 lenssim_cli_test(make-lens-bad-design 2 "--design: .*soft" make-lens progressive --design medium --out bad-design-lens)
 lenssim_cli_test(make-lens-maps-eye 1 "has no spectacle lens design to map" make-lens eye --out eye-maps-lens --maps eye-maps)
