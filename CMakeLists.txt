@@ -17,6 +17,8 @@ find_package(PkgConfig REQUIRED)
 # does not install with it: use its pkg-config module instead.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
+# FFmpeg (Debian 12: libavcodec 59) for H.264 video; Debian's VTK has no FFMPEG writer.
+pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(glm REQUIRED)

@@ -7,6 +7,7 @@ add_library(LensSimApp STATIC
   CommandView.cxx
   GroundTruth.cxx
   HeadlessDisplay.cxx
+  HeadPath.cxx
   PowerMaps.cxx
   Scenes.cxx
   Simulator.cxx

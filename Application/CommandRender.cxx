@@ -6,7 +6,10 @@
 #include "LensError.h"
 #include "LensManifest.h"
 #include "LensSimVersion.h"
+#include "HeadPath.h"
 #include "PowerMaps.h"
+#include "Progress.h"
+#include "VideoFile.h"
 #include "Views.h"
 #include "vtkDepthDependentConvolution.h"
 
@@ -19,6 +22,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 namespace lenssim
@@ -124,11 +128,87 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
   if (r.frames < 1 || r.frames > 100000)
     throw LensError("--frames " + std::to_string(r.frames) + ": expected 1 to 100000");
   std::vector<double> tRender, tCapture, tDepth, tBlur, tFrame;
+  // A head path: its frames and video are written into the staging folder
+  // as they come, then everything is moved into place at the end.
+  std::optional<HeadPath> headPath;
+  if (!r.path.empty())
+  {
+    headPath = readHeadPath(r.path);
+    if (r.frames != 1)
+      throw LensError("--path and --frames contradict each other: the path sets the frames");
+    if (r.sim.width % 2 || r.sim.height % 2)
+      throw LensError("--size " + std::to_string(r.sim.width) + "x" + std::to_string(r.sim.height) +
+        ": a video needs an even width and height");
+    if (r.fps < 1 || r.fps > 240)
+      throw LensError("--fps " + std::to_string(r.fps) + ": expected 1 to 240");
+    r.frames = static_cast<int>(std::floor(headPath->duration() * r.fps + 1e-9)) + 1;
+    if (r.frames > 100000)
+      throw LensError(r.path + ": " + std::to_string(r.frames) + " frames at --fps " + std::to_string(r.fps) +
+        "; the limit is 100000");
+  }
+  const std::string staged = stagingFolderFor(r.out);
+  std::error_code ec;
+  fs::create_directories(staged, ec);
+  if (ec)
+    throw LensError(r.out + ": cannot create the output folder (" + ec.message() + ")");
+  struct Cleanup
+  {
+    std::string dir;
+    bool keep = false;
+    ~Cleanup()
+    {
+      std::error_code e;
+      if (!keep)
+        fs::remove_all(dir, e);
+    }
+  } cleanup{ staged };
+  double startPos[3], startFocal[3], startUp[3];
+  sim.camera()->GetPosition(startPos);
+  sim.camera()->GetFocalPoint(startFocal);
+  sim.camera()->GetViewUp(startUp);
+  std::unique_ptr<VideoWriter> video;
+  if (headPath)
+  {
+    fs::create_directories(fs::path(staged) / "frames");
+    video = std::make_unique<VideoWriter>((fs::path(staged) / "video.mp4").string(), r.sim.width, r.sim.height, r.fps);
+  }
+  Progress bar(headPath ? "render --path" : "render");
   for (int i = 0; i < r.frames; ++i)
   {
+    if (headPath)
+    {
+      // The head turns about the eye's centre of rotation: yaw about the
+      // view up, then pitch, then roll, from the starting view each frame.
+      const HeadPose pose = headPath->at(headPath->keys.front().timeS + static_cast<double>(i) / r.fps);
+      vtkCamera* cam = sim.camera();
+      double pos[3] = { startPos[0], startPos[1], startPos[2] };
+      if (pose.hasEye)
+        for (int k = 0; k < 3; ++k)
+          pos[k] = pose.eye[k];
+      cam->SetPosition(pos);
+      cam->SetFocalPoint(startFocal[0] - startPos[0] + pos[0], startFocal[1] - startPos[1] + pos[1],
+        startFocal[2] - startPos[2] + pos[2]);
+      cam->SetViewUp(startUp);
+      cam->Yaw(pose.yawDeg);
+      cam->Pitch(pose.pitchDeg);
+      cam->Roll(pose.rollDeg);
+      cam->OrthogonalizeViewUp();
+    }
     if (i > 0)
       sim.camera()->Yaw(i % 40 < 20 ? 0.25 : -0.25);
     const SimulatorFrame& fr = sim.renderFrame();
+    if (headPath)
+    {
+      const PlanarImage& shown = r.pathImage == "distorted" && !fr.distorted.data.empty() ? fr.distorted : fr.blurred;
+      PlanarImage srgb = shown;
+      for (float& v : srgb.data)
+        v = static_cast<float>(linearToSrgb(std::clamp(v, 0.0f, 1.0f)));
+      char name[32];
+      std::snprintf(name, sizeof(name), "frames/%05d.png", i);
+      writeImageFile((fs::path(staged) / name).string(), srgb, { "R", "G", "B" });
+      video->add(srgb);
+      bar.update(static_cast<size_t>(i + 1), static_cast<size_t>(r.frames));
+    }
     if (i > 0 || r.frames == 1)
     {
       tRender.push_back(fr.renderSeconds);
@@ -142,17 +222,13 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
   };
+  if (video)
+    video->finish();
   const SimulatorFrame& f = sim.lastFrame();
   Views views(sim);
   views.update();
 
-  // Everything is written into a staging folder, then moved into place.
-  const std::string staged = stagingFolderFor(r.out);
-  std::error_code ec;
-  fs::create_directories(staged, ec);
-  if (ec)
-    throw LensError(r.out + ": cannot create the output folder (" + ec.message() + ")");
-  try
+  // Everything is written into the staging folder, then moved into place.
   {
     const std::map<std::string, std::string> md = { { "Software", "lenssim " LENSSIM_VERSION },
       { "ImageDescription", commandLine }, { "lenssim:command_line", commandLine },
@@ -225,12 +301,11 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
       if (!out)
         throw LensError(r.out + "/summary.json: writing failed");
     }
+    if (headPath)
+      s["path"] = { { "file", r.path }, { "frames", r.frames }, { "fps", r.fps }, { "duration_s", headPath->duration() },
+        { "frames_show", r.pathImage }, { "video", "video.mp4 (H.264, yuv420p)" } };
     replaceFolder(staged, r.out);
-  }
-  catch (...)
-  {
-    fs::remove_all(staged, ec);
-    throw;
+    cleanup.keep = true;
   }
   const auto grid = sim.blurFilter()->GetPixelPSFGrid();
   std::ostringstream line;
@@ -243,7 +318,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
        << f.stats.nodesUsed << "/" << grid->nodeCount() << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "
        << median(tRender) << ", capture " << median(tCapture) << ", depth " << median(tDepth) << ", warp "
        << f.warpSeconds << ", blur "
-       << median(tBlur) << "); total "
+       << median(tBlur) << ")" << (headPath ? "; path: " + std::to_string(r.frames) + " frames at " + std::to_string(r.fps) + " fps into frames/ and video.mp4" : std::string()) << "; total "
        << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s";
   return line.str();
 }
@@ -259,6 +334,12 @@ void addRenderCommand(CLI::App& app, int& exitCode, const std::string& commandLi
   cmd->add_option("--out", r->out, "output folder (default ./lenssim-out; replaced whole)");
   cmd->add_option("--frames", r->frames,
     "render a camera pan of N frames and report median stage times (the frame rate); the last is written");
+  cmd->add_option("--path", r->path,
+    "a head path (CSV '# lenssim-path 1': time_s, yaw_deg, pitch_deg, roll_deg[, eye_x_m, eye_y_m,\n"
+    "eye_z_m]; Documentation/Application.md): writes frames/NNNNN.png and video.mp4 (H.264) along it");
+  cmd->add_option("--fps", r->fps, "frames per second along --path (default 25)")->check(CLI::Range(1, 240));
+  cmd->add_option("--path-image", r->pathImage, "what the path's frames show: blurred (default) | distorted (sharp)")
+    ->check(CLI::IsMember({ "blurred", "distorted" }));
   cmd->callback([r, &exitCode, commandLine]() {
     std::cout << runRender(*r, commandLine) << "\n";
     exitCode = 0;

@@ -13,6 +13,9 @@ struct RenderRequest
   std::string out = "lenssim-out";
   std::string eye, look, size;
   int frames = 1; // more: a camera pan of that many frames, median stage times reported
+  std::string path;  // a head path file (HeadPath.h): numbered frames and a video
+  int fps = 25;
+  std::string pathImage = "blurred"; // what the path's frames show: blurred | distorted
 };
 
 // Options shared by render and view (scene, lens, size, camera, method).

@@ -6,10 +6,11 @@ add_library(LensIO
   LensManifest.cxx
   LensModel.cxx
   MemoryLimit.cxx
+  VideoFile.cxx
   ZemaxPSF.cxx)
 target_include_directories(LensIO PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}
   ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(LensIO
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::OIIO)
+  PRIVATE PkgConfig::OIIO PkgConfig::FFMPEG)

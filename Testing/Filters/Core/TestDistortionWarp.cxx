@@ -3,7 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <set>
 
 using namespace lenssim;
@@ -189,3 +191,4 @@ TEST(DistortionWarp, RefusesMismatchedInput)
   PlanarImage depthOk(8, 8, 1);
   EXPECT_THROW(warpToEyeDirections(colour, depthOk, g, { &none, &none }, g, c2, d2), LensError);
 }
+
