@@ -192,3 +192,132 @@ TEST(DistortionWarp, RefusesMismatchedInput)
   EXPECT_THROW(warpToEyeDirections(colour, depthOk, g, { &none, &none }, g, c2, d2), LensError);
 }
 
+
+namespace
+{
+// Sparse round blobs over world directions (tangents): one per lattice cell
+// of 0.1, jittered, sigma 0.006: features far enough apart to be located
+// one by one (the "grid corners" of the test below), smooth enough to be
+// located to a small fraction of a pixel.
+constexpr double kCell = 0.1, kSigma = 0.006;
+glm::dvec2 blobCentre(int i, int j)
+{
+  const double jx = std::fmod(std::abs(i * 0.6180339887 + j * 0.3247179572), 1.0) - 0.5;
+  const double jy = std::fmod(std::abs(i * 0.7548776662 + j * 0.5698402910), 1.0) - 0.5;
+  return { (i + 0.5 + 0.4 * jx) * kCell, (j + 0.5 + 0.4 * jy) * kCell };
+}
+double blobs(double x, double y)
+{
+  const int i = static_cast<int>(std::floor(x / kCell)), j = static_cast<int>(std::floor(y / kCell));
+  double v = 0.1;
+  for (int dj = -1; dj <= 1; ++dj)
+    for (int di = -1; di <= 1; ++di)
+    {
+      const glm::dvec2 c = blobCentre(i + di, j + dj);
+      v += std::exp(-((x - c.x) * (x - c.x) + (y - c.y) * (y - c.y)) / (2 * kSigma * kSigma));
+    }
+  return v;
+}
+
+// The head turned left by yawDeg about the vertical through the eye's centre
+// of rotation: world direction of head direction t (w = R h, R = [[c, s],
+// [-s, c]] on (x, z)), and the inverse.
+glm::dvec2 headToWorld(glm::dvec2 t, double yawDeg)
+{
+  const double th = yawDeg * M_PI / 180, c = std::cos(th), s = std::sin(th);
+  const double wx = c * t.x + s * -1.0, wz = -s * t.x + c * -1.0;
+  return { wx / -wz, t.y / -wz };
+}
+glm::dvec2 worldToHead(glm::dvec2 w, double yawDeg)
+{
+  const double th = yawDeg * M_PI / 180, c = std::cos(th), s = std::sin(th);
+  const double hx = c * w.x - s * -1.0, hz = s * w.x + c * -1.0;
+  return { hx / -hz, w.y / -hz };
+}
+
+PlanarImage headFrame(const DisplayGeometry& g, double yawDeg)
+{
+  PlanarImage p(g.width, g.height, 1);
+  for (int r = 0; r < g.height; ++r)
+    for (int c = 0; c < g.width; ++c)
+    {
+      const glm::dvec2 w = headToWorld({ g.xTangent(c), g.yTangent(r) }, yawDeg);
+      p.at(0, r, c) = static_cast<float>(blobs(w.x, w.y));
+    }
+  return p;
+}
+
+// Centroid (pixels: column, row) of the blob nearest pixel `guess`, over a
+// window of +-half pixels, above the background.
+glm::dvec2 blobCentroid(const PlanarImage& img, glm::dvec2 guess, int half = 9)
+{
+  const int c0 = static_cast<int>(std::lround(guess.x)), r0 = static_cast<int>(std::lround(guess.y));
+  double m = 0, mx = 0, my = 0;
+  for (int r = r0 - half; r <= r0 + half; ++r)
+    for (int c = c0 - half; c <= c0 + half; ++c)
+    {
+      const double v = std::max(0.0, img.at(0, r, c) - 0.1);
+      m += v;
+      mx += v * c;
+      my += v * r;
+    }
+  return { mx / m, my / m };
+}
+} // namespace
+
+TEST(DistortionWarp, SwimOfAHeadTurnMatchesTheMap)
+{
+  // A head yaw of 10 degrees about the eye's centre of rotation, through the
+  // progressive lens, which turns with the head. Frames over object
+  // directions are warped to eye directions, and features (round blobs at
+  // known world directions) are located in the frames before and after the
+  // turn, through the lens and with the bare eye. The lens's image motion in
+  // excess of the bare eye's must match what the lens's deviation map says
+  // (the world point turns with the head in object directions; eyeTangents
+  // says where the eye sees it) within 10%, wherever that excess is at least
+  // a pixel.
+  ProgressiveParams pp;
+  const ProgressiveDesign design(pp);
+  LensDeviation::Options o;
+  o.fittingCrossYMm = pp.fittingCrossYMm;
+  o.design = &design;
+  const LensDeviation lens(o);
+  const DisplayGeometry out{ 640, 640, 70.0 };
+  const DisplayGeometry in = marginGeometry(out, requiredMarginPx({ &lens }, out));
+  PlanarImage depth(in.width, in.height, 1);
+  std::fill(depth.data.begin(), depth.data.end(), INFINITY);
+  const double yaw = 10;
+  PlanarImage wa, wb, unused;
+  warpToEyeDirections(headFrame(in, 0), depth, in, { &lens }, out, wa, unused);
+  warpToEyeDirections(headFrame(in, yaw), depth, in, { &lens }, out, wb, unused);
+  const PlanarImage bareA = headFrame(out, 0), bareB = headFrame(out, yaw);
+  const double p = out.pixelTangent();
+  auto pixel = [&](glm::dvec2 t) { return glm::dvec2(t.x / p + out.width / 2.0 - 0.5, out.height / 2.0 - 0.5 - t.y / p); };
+  auto inside = [&](glm::dvec2 q) { return q.x > 12 && q.y > 12 && q.x < out.width - 13 && q.y < out.height - 13; };
+  std::vector<double> errors;
+  for (int j = -7; j <= -1; ++j)  // below the fitting cross: corridor, near zone, lateral zones
+    for (int i = -6; i <= 5; ++i)
+    {
+      const glm::dvec2 world = blobCentre(i, j); // = its head direction before the turn
+      const glm::dvec2 oA = world, oB = worldToHead(world, yaw);
+      glm::dvec2 tA, tB;
+      if (!lens.eyeTangents(oA, tA) || !lens.eyeTangents(oB, tB))
+        continue;
+      const glm::dvec2 pA = pixel(tA), pB = pixel(tB), qA = pixel(oA), qB = pixel(oB);
+      if (!inside(pA) || !inside(pB) || !inside(qA) || !inside(qB))
+        continue;
+      const glm::dvec2 excess = (pB - pA) - (qB - qA);
+      if (glm::length(excess) < 1.0)
+        continue; // too small to measure to 10%
+      const glm::dvec2 measured =
+        (blobCentroid(wb, pB) - blobCentroid(wa, pA)) - (blobCentroid(bareB, qB) - blobCentroid(bareA, qA));
+      const double err = glm::length(measured - excess) / glm::length(excess);
+      EXPECT_LT(err, 0.10) << "blob " << i << "," << j << ": excess " << excess.x << "," << excess.y
+                           << " px from the map, measured " << measured.x << "," << measured.y;
+      errors.push_back(err);
+    }
+  ASSERT_GE(errors.size(), 10u);
+  std::sort(errors.begin(), errors.end());
+  std::cout << "swim: " << errors.size() << " features, error median " << 100 * errors[errors.size() / 2]
+            << "%, worst " << 100 * errors.back() << "% of the motion in excess of the bare eye's\n";
+}
