@@ -1,6 +1,10 @@
 // The apply job end to end: files in, file out, as a user runs it.
 #include "ColorImage.h"
 #include "CommandApply.h"
+#include "DisplayGeometry.h"
+#include "Distortion.h"
+#include "LensGenerator.h"
+#include "LensManifest.h"
 #include "LensError.h"
 #include "TestLenses.h"
 
@@ -9,6 +13,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <iostream>
 
 using namespace lenssim;
 
@@ -130,4 +135,57 @@ TEST(CommandApply, ZDepthIsConvertedToDistance)
     EXPECT_NE(std::string(e.what()).find("row 5, col 7"), std::string::npos) << e.what();
   }
   EXPECT_FALSE(std::filesystem::exists(r.out));
+}
+
+TEST(CommandApply, ColourFringesThroughAPolycarbonatePrism)
+{
+  // A lens of 10 prism diopters base out (+x) in polycarbonate, made for
+  // R, G, B (make-lens --rgb --material polycarbonate --prism 10,0), applied to
+  // a black-white edge at infinity, 1024 px over 20 degrees: the red and blue
+  // images of the edge lie 1.014 P / V_d apart (about 10 px), blue deviated
+  // more (toward the apex, -x), within 5%.
+  test::TempDir dir;
+  LensGeneratorOptions o;
+  o.preset = LensPreset::SingleVision;
+  o.wavelengthsNm = { 610, 550, 465 };
+  const LensMaterial m = parseLensMaterial("polycarbonate");
+  o.index = m.index;
+  o.abbe = m.abbe;
+  o.prismD = 10;
+  o.prismBaseDeg = 0;
+  o.hAnglesDeg = { 0 };
+  o.vAnglesDeg = { 0 };
+  o.depths = { 0 };
+  saveLensModel(generateLens(o), dir.str("prism-lens"));
+  PlanarImage c(1024, 32, 3), d(1024, 32, 1);
+  const DisplayGeometry g{ 1024, 32, 20.0 };
+  // The edge at object tangent 0.1: the prism shows it near the centre.
+  for (int r = 0; r < 32; ++r)
+    for (int x = 0; x < 1024; ++x)
+    {
+      for (int ch = 0; ch < 3; ++ch)
+        c.at(ch, r, x) = g.xTangent(x) >= 0.1 ? 1.0f : 0.0f;
+      d.at(0, r, x) = INFINITY;
+    }
+  writeColorImage(dir.str("edge.exr"), c);
+  writeImageFile(dir.str("edge-depth.exr"), d, { "Z" });
+  ApplyRequest r;
+  r.lens = dir.str("prism-lens");
+  r.color = dir.str("edge.exr");
+  r.depth = dir.str("edge-depth.exr");
+  r.fovH = 20;
+  r.out = dir.str("fringes.exr");
+  runApply(r, "test");
+  const PlanarImage out = readColorImage(r.out);
+  auto crossing = [&](int ch) {
+    for (int x = 1; x < out.width; ++x)
+      if (out.at(ch, 16, x - 1) < 0.5f && out.at(ch, 16, x) >= 0.5f)
+        return x - 1 + (0.5 - out.at(ch, 16, x - 1)) / static_cast<double>(out.at(ch, 16, x) - out.at(ch, 16, x - 1));
+    return static_cast<double>(NAN);
+  };
+  const double expected = 0.01 * 10 * 1.014 / m.abbe / g.pixelTangent();
+  EXPECT_NEAR(crossing(0) - crossing(2), expected, 0.05 * expected);
+  EXPECT_GT(crossing(0), crossing(2)); // blue deviated more: its edge further toward -x
+  std::cout << "fringes: R - B edge separation " << crossing(0) - crossing(2) << " px, 1.014 P / V_d = " << expected
+            << " px\n";
 }
