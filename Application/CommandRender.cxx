@@ -127,7 +127,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
   // the PSF spectra, the others are what an interactive session sees.
   if (r.frames < 1 || r.frames > 100000)
     throw LensError("--frames " + std::to_string(r.frames) + ": expected 1 to 100000");
-  std::vector<double> tRender, tCapture, tDepth, tBlur, tFrame;
+  std::vector<double> tRender, tCapture, tDepth, tWarp, tBlur, tFrame;
   // A head path: its frames and video are written into the staging folder
   // as they come, then everything is moved into place at the end.
   std::optional<HeadPath> headPath;
@@ -214,6 +214,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
       tRender.push_back(fr.renderSeconds);
       tCapture.push_back(fr.captureSeconds);
       tDepth.push_back(fr.depthSeconds);
+      tWarp.push_back(fr.warpSeconds);
       tBlur.push_back(fr.blurSeconds);
       tFrame.push_back(fr.totalSeconds);
     }
@@ -288,11 +289,11 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     if (sim.distortionMargin() > 0)
       s["distortion"] = { { "figures", distortionLine }, { "margin_px", sim.distortionMargin() }, { "share_outside_input", f.warp.outsideShare },
         { "depth_iterations_max", f.warp.maxIterations }, { "share_unsettled", f.warp.unsettledShare }, { "largest_footprint_px", f.warp.maxFootprintPx },
-        { "seconds", f.warpSeconds } };
+        { "seconds", median(tWarp) } };
     else
       s["distortion"] = { { "off", r.sim.distortion ? "the lens has no deviation map" : "--no-distortion" } };
     s["time_s"] = { { "render", median(tRender) }, { "capture", median(tCapture) }, { "depth", median(tDepth) },
-      { "warp", f.warpSeconds }, { "blur", median(tBlur) }, { "frame", median(tFrame) }, { "frames_timed", tFrame.size() },
+      { "warp", median(tWarp) }, { "blur", median(tBlur) }, { "frame", median(tFrame) }, { "frames_timed", tFrame.size() },
       { "statistic", r.frames > 1 ? "median over the frames after the first" : "the only frame" } };
     s["display"] = { { "private_xvfb", display.started() } };
     {
@@ -317,7 +318,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
        << grid->width << " x " << grid->height << " px, windows " << supportRangeText(f.stats) << " px, nodes "
        << f.stats.nodesUsed << "/" << grid->nodeCount() << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "
        << median(tRender) << ", capture " << median(tCapture) << ", depth " << median(tDepth) << ", warp "
-       << f.warpSeconds << ", blur "
+       << median(tWarp) << ", blur "
        << median(tBlur) << ")" << (headPath ? "; path: " + std::to_string(r.frames) + " frames at " + std::to_string(r.fps) + " fps into frames/ and video.mp4" : std::string()) << "; total "
        << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s";
   return line.str();

@@ -107,27 +107,39 @@ int vtkDistortionWarp::RequestData(vtkInformation*, vtkInformationVector** input
   const bool srgb = cs->GetDataType() == VTK_UNSIGNED_CHAR;
   // VTK images are bottom-up; the core works on pictures (row 0 at the top).
   lenssim::PlanarImage colour(W, H, comps), depth(W, H, 1);
+  // Typed access where the render window gives it (unsigned char colour,
+  // float depth): a virtual call per sample costs more than the warp here.
+  float lut[256];
+  for (int v = 0; v < 256; ++v)
+    lut[v] = static_cast<float>(lenssim::srgbToLinear(v / 255.0));
+  const int nc = cs->GetNumberOfComponents();
+  const auto* c8 = srgb ? static_cast<const unsigned char*>(cs->GetVoidPointer(0)) : nullptr;
+  const auto* df = ds->GetDataType() == VTK_FLOAT ? static_cast<const float*>(ds->GetVoidPointer(0)) : nullptr;
   for (int j = 0; j < H; ++j)
     for (int i = 0; i < W; ++i)
     {
       const vtkIdType id = static_cast<vtkIdType>(j) * W + i;
       for (int k = 0; k < comps; ++k)
-      {
-        const double v = cs->GetComponent(id, k);
-        colour.at(k, H - 1 - j, i) = static_cast<float>(srgb ? lenssim::srgbToLinear(v / 255.0) : v);
-      }
-      depth.at(0, H - 1 - j, i) = static_cast<float>(ds->GetComponent(id, 0));
+        colour.at(k, H - 1 - j, i) = c8 ? lut[c8[id * nc + k]] : static_cast<float>(cs->GetComponent(id, k));
+      depth.at(0, H - 1 - j, i) = df ? df[id] : static_cast<float>(ds->GetComponent(id, 0));
     }
   const lenssim::DisplayGeometry in{ W, H, this->InputFieldOfViewH };
   const lenssim::DisplayGeometry out{ this->OutputSize[0], this->OutputSize[1], this->OutputFieldOfViewH };
-  lenssim::StoredDeviation d = lenssim::storedDeviation(*this->Lens, comps);
-  const lenssim::LensDeviation none(lenssim::LensDeviation::Options{});
-  if (d.perChannel.empty())
-    d.perChannel = { &none };
   lenssim::PlanarImage c2, d2;
   try
   {
-    lenssim::warpToEyeDirections(colour, depth, in, d.perChannel, out, c2, d2, &this->LastStats);
+    if (!this->Plan || this->PlanTime < this->GetMTime() || this->PlanChannels != comps ||
+      this->Plan->input.width != W || this->Plan->input.height != H)
+    {
+      lenssim::StoredDeviation d = lenssim::storedDeviation(*this->Lens, comps);
+      const lenssim::LensDeviation none(lenssim::LensDeviation::Options{});
+      if (d.perChannel.empty())
+        d.perChannel = { &none };
+      this->Plan = std::make_unique<lenssim::WarpPlan>(lenssim::makeWarpPlan(d.perChannel, in, out));
+      this->PlanTime = this->GetMTime();
+      this->PlanChannels = comps;
+    }
+    lenssim::warpToEyeDirections(*this->Plan, colour, depth, c2, d2, &this->LastStats);
   }
   catch (const lenssim::LensError& e)
   {
@@ -140,10 +152,11 @@ int vtkDistortionWarp::RequestData(vtkInformation*, vtkInformationVector** input
     a->SetName(name);
     a->SetNumberOfComponents(p.channels);
     a->SetNumberOfTuples(static_cast<vtkIdType>(out.width) * out.height);
+    float* dst = a->GetPointer(0);
     for (int j = 0; j < out.height; ++j)
       for (int i = 0; i < out.width; ++i)
         for (int k = 0; k < p.channels; ++k)
-          a->SetComponent(static_cast<vtkIdType>(j) * out.width + i, k, p.at(k, out.height - 1 - j, i));
+          dst[(static_cast<size_t>(j) * out.width + i) * p.channels + k] = p.at(k, out.height - 1 - j, i);
     img->GetPointData()->SetScalars(a);
   };
   write(vtkImageData::GetData(outputVector, 0), c2, "Color");

@@ -10,7 +10,9 @@
 // Documentation/Conventions.md). Output port 0: colour over eye directions,
 // float linear, OutputSize pixels over OutputFieldOfViewH; output port 1:
 // depth there (never interpolated: each value exists in the input). The
-// lens is a member (its deviation map, format version 2); a lens without one
+// lens is a member (its deviation map, format version 2), like the kernels
+// of vtkImageSeparableConvolution; the per-pixel plan made from it is kept
+// across frames until the lens or a geometry changes. A lens without one
 // warps nothing (the input is resampled, which with the geometry
 // MarginFor gives is an exact crop).
 #include "LensSimFiltersModule.h"
@@ -66,6 +68,11 @@ protected:
   double OutputFieldOfViewH = 60.0;
   int OutputSize[2] = { 256, 256 };
   lenssim::WarpStats LastStats;
+  // Kept across frames while the lens, the geometries and the channel count
+  // stay (the lens moves with the head): most of a warp's cost.
+  std::unique_ptr<lenssim::WarpPlan> Plan;
+  vtkMTimeType PlanTime = 0;
+  int PlanChannels = 0;
 
 private:
   vtkDistortionWarp(const vtkDistortionWarp&) = delete;

@@ -86,13 +86,17 @@ glm::dmat2 LensDeviation::deviationJacobian(glm::dvec2 t) const
 
 glm::dvec2 DeviationModel::objectTangents(glm::dvec2 t, double d) const
 {
-  const glm::dvec2 te = exitTangents(t);
+  return objectTangentsOfRay(t, exitTangents(t), d, leverMm());
+}
+
+glm::dvec2 objectTangentsOfRay(glm::dvec2 t, glm::dvec2 te, double d, double leverMm)
+{
   if (std::isinf(d))
     return te;
   // The centre of rotation at the origin, looking along -z; the lens point
   // at s t on the plane z = -s. The ray X(l) = L + l D meets the sphere of
   // radius d about the centre of rotation at l >= 0.
-  const double s = leverMm() * 1e-3;
+  const double s = leverMm * 1e-3;
   const glm::dvec3 L(s * t.x, s * t.y, -s), D(te.x, te.y, -1.0);
   const double a = glm::dot(D, D), b = glm::dot(L, D), c = glm::dot(L, L) - d * d;
   const double disc = b * b - a * c;

@@ -76,6 +76,12 @@ public:
   bool eyeTangents(glm::dvec2 tObject, glm::dvec2& t) const;
 };
 
+// The object direction of the point at `distanceM` from the centre of
+// rotation on the ray that leaves the lens point of line of sight t with exit
+// tangents te (what DeviationModel::objectTangents computes, for callers that
+// keep te).
+glm::dvec2 objectTangentsOfRay(glm::dvec2 t, glm::dvec2 te, double distanceM, double leverMm);
+
 class LensDeviation : public DeviationModel
 {
 public:

@@ -28,21 +28,56 @@ float bilinear(const float* plane, int w, int h, double u, double v)
 }
 } // namespace
 
-void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, const DisplayGeometry& in,
-  const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& out, PlanarImage& colourOut,
-  PlanarImage& depthOut, WarpStats* stats)
+WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& in,
+  const DisplayGeometry& out)
 {
+  if (perChannel.empty())
+    throw LensError("warp: expected one lens deviation, or one per colour channel");
+  WarpPlan plan;
+  plan.input = in;
+  plan.output = out;
+  plan.channels = static_cast<int>(perChannel.size());
+  // The reference channel (the middle one: 550 nm of 610/550/465) finds the
+  // depth and sets the footprint; the others differ only in their deviation.
+  const DeviationModel& ref = *perChannel[perChannel.size() / 2];
+  plan.leverMm = ref.leverMm();
+  const size_t n = static_cast<size_t>(out.width) * out.height;
+  plan.exit.resize(n * perChannel.size());
+  plan.footprint.resize(n);
+  const double scale = out.pixelTangent() / in.pixelTangent();
+  tbb::parallel_for(tbb::blocked_range<int>(0, out.height), [&](const tbb::blocked_range<int>& rows) {
+    for (int r = rows.begin(); r < rows.end(); ++r)
+      for (int c = 0; c < out.width; ++c)
+      {
+        const size_t i = static_cast<size_t>(r) * out.width + c;
+        const glm::dvec2 t(out.xTangent(c), out.yTangent(r));
+        for (size_t ch = 0; ch < perChannel.size(); ++ch)
+          plan.exit[ch * n + i] = perChannel[ch]->exitTangents(t);
+        // Object tangents per eye tangent, as input pixels per output pixel:
+        // a step of one output column is +p in x; one row down is -p in y;
+        // input rows grow downward too.
+        const glm::dmat2 J = ref.deviationJacobian(t) * scale;
+        plan.footprint[i] = glm::dmat2(J[0][0], -J[0][1], -J[1][0], J[1][1]);
+      }
+  });
+  return plan;
+}
+
+void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const PlanarImage& depth,
+  PlanarImage& colourOut, PlanarImage& depthOut, WarpStats* stats)
+{
+  const DisplayGeometry& in = plan.input;
+  const DisplayGeometry& out = plan.output;
   if (colour.width != in.width || colour.height != in.height || depth.width != in.width ||
     depth.height != in.height || depth.channels != 1)
     throw LensError("warp: colour and depth must match the input geometry, depth with one channel");
-  if (perChannel.empty() || (perChannel.size() != 1 && static_cast<int>(perChannel.size()) != colour.channels))
+  if (plan.channels != 1 && plan.channels != colour.channels)
     throw LensError("warp: expected one lens deviation, or one per colour channel");
-  const double pIn = in.pixelTangent(), pOut = out.pixelTangent();
+  const double pIn = in.pixelTangent();
   colourOut = PlanarImage(out.width, out.height, colour.channels);
   depthOut = PlanarImage(out.width, out.height, 1);
-  // The reference channel (the middle one: 550 nm of 610/550/465) finds the
-  // depth; the other channels reuse it and differ only in their deviation.
-  const DeviationModel& ref = *perChannel[perChannel.size() / 2];
+  const size_t n = static_cast<size_t>(out.width) * out.height;
+  const int refChannel = plan.channels / 2;
   auto toInput = [&](glm::dvec2 t, double& u, double& v) {
     u = t.x / pIn + in.width / 2.0 - 0.5;
     v = in.height / 2.0 - 0.5 - t.y / pIn;
@@ -62,20 +97,19 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
     for (int r = rows.begin(); r < rows.end(); ++r)
       for (int c = 0; c < out.width; ++c)
       {
+        const size_t i = static_cast<size_t>(r) * out.width + c;
         const glm::dvec2 t(out.xTangent(c), out.yTangent(r));
+        const glm::dvec2 te = plan.exit[refChannel * n + i];
         // The depth fixed point, from the object direction at infinity.
-        glm::dvec2 obj = ref.exitTangents(t);
         double u, v, d = INFINITY;
-        toInput(obj, u, v);
+        toInput(te, u, v);
         int it = 0;
         for (; it < 8; ++it)
         {
           d = depthAt(u, v);
-          const glm::dvec2 next = ref.objectTangents(t, d);
           double un, vn;
-          toInput(next, un, vn);
+          toInput(objectTangentsOfRay(t, te, d, plan.leverMm), un, vn);
           const double moved = std::hypot(un - u, vn - v);
-          obj = next;
           u = un;
           v = vn;
           if (moved < 1e-3)
@@ -88,9 +122,9 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
         if (u < -0.5 || v < -0.5 || u > in.width - 0.5 || v > in.height - 0.5)
           ++localOutside;
         depthOut.at(0, r, c) = static_cast<float>(d);
-        // Footprint: the output pixel's extent mapped into the input, through
-        // the deviation's Jacobian (object tangents per eye tangent).
-        const glm::dmat2 A = ref.deviationJacobian(t) * (pOut / pIn);
+        // Colour over the footprint: nu x nv bilinear samples (one where the
+        // lens does not minify).
+        const glm::dmat2& A = plan.footprint[i];
         const double fu = std::abs(A[0][0]) + std::abs(A[1][0]); // input columns per output pixel
         const double fv = std::abs(A[0][1]) + std::abs(A[1][1]); // input rows per output pixel
         localFoot = std::max(localFoot, std::max(fu, fv));
@@ -98,21 +132,15 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
         const int nv = std::clamp(static_cast<int>(std::ceil(fv)), 1, 16);
         for (int ch = 0; ch < colour.channels; ++ch)
         {
-          const DeviationModel& dev = perChannel.size() == 1 ? ref : *perChannel[ch];
           double uc = u, vc = v;
-          if (&dev != &ref)
-            toInput(dev.objectTangents(t, d), uc, vc);
-          // A box of nu x nv bilinear samples over the footprint (one sample
-          // where the lens does not minify).
+          if (plan.channels > 1 && ch != refChannel)
+            toInput(objectTangentsOfRay(t, plan.exit[ch * n + i], d, plan.leverMm), uc, vc);
           double acc = 0;
           for (int b = 0; b < nv; ++b)
             for (int a = 0; a < nu; ++a)
             {
-              const double du = ((a + 0.5) / nu - 0.5), dv = ((b + 0.5) / nv - 0.5);
-              // Offsets in output pixels (x right, y down in rows), mapped.
-              const double su = A[0][0] * du - A[1][0] * dv;
-              const double sv = -A[0][1] * du + A[1][1] * dv;
-              acc += bilinear(colour.channel(ch), in.width, in.height, uc + su, vc + sv);
+              const glm::dvec2 off = A * glm::dvec2((a + 0.5) / nu - 0.5, (b + 0.5) / nv - 0.5);
+              acc += bilinear(colour.channel(ch), in.width, in.height, uc + off.x, vc + off.y);
             }
           colourOut.at(ch, r, c) = static_cast<float>(acc / (nu * nv));
         }
@@ -131,11 +159,20 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
   });
   if (stats)
   {
-    stats->outsideShare = static_cast<double>(outside) / (static_cast<double>(out.width) * out.height);
+    stats->outsideShare = static_cast<double>(outside) / static_cast<double>(n);
     stats->maxIterations = maxIt;
-    stats->unsettledShare = static_cast<double>(unsettled) / (static_cast<double>(out.width) * out.height);
+    stats->unsettledShare = static_cast<double>(unsettled) / static_cast<double>(n);
     stats->maxFootprintPx = maxFootprintMilli / 1000.0;
   }
+}
+
+void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, const DisplayGeometry& in,
+  const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& out, PlanarImage& colourOut,
+  PlanarImage& depthOut, WarpStats* stats)
+{
+  if (perChannel.empty() || (perChannel.size() != 1 && static_cast<int>(perChannel.size()) != colour.channels))
+    throw LensError("warp: expected one lens deviation, or one per colour channel");
+  warpToEyeDirections(makeWarpPlan(perChannel, in, out), colour, depth, colourOut, depthOut, stats);
 }
 
 int requiredMarginPx(const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& out)

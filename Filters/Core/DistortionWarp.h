@@ -30,6 +30,24 @@ struct WarpStats
   double maxFootprintPx = 0; // the largest input footprint (in input pixels) of one output pixel
 };
 
+// What does not change from frame to frame while the lens and both
+// geometries stay (the lens moves with the head): per output pixel and
+// channel the exit tangents, and the footprint of the reference channel.
+// Computing it is most of a warp's cost; a frame with a plan only finds each
+// pixel's depth and samples.
+struct WarpPlan
+{
+  DisplayGeometry input, output;
+  double leverMm = 0;
+  int channels = 0;                 // deviations: 1 (all colour channels) or one per channel
+  std::vector<glm::dvec2> exit;     // [channel][pixel] exit tangents
+  std::vector<glm::dmat2> footprint; // [pixel] input pixels per output pixel (columns: d/dcol, d/drow)
+};
+WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& input,
+  const DisplayGeometry& output);
+void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const PlanarImage& depth,
+  PlanarImage& colourOut, PlanarImage& depthOut, WarpStats* stats = nullptr);
+
 // `colour` (any number of channels, linear) and `depth` (1 channel, metres
 // from the centre of rotation, +inf allowed) share `input`'s geometry; the
 // output has `output`'s. `perChannel` holds one LensDeviation per colour
