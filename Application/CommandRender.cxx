@@ -185,11 +185,14 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
       if (pose.hasEye)
         for (int k = 0; k < 3; ++k)
           pos[k] = pose.eye[k];
+      // Yaw about the world's vertical (+y) through the eye's centre of
+      // rotation, whatever the starting view's pitch; then pitch and roll
+      // about the head's own axes.
+      const double th = pose.yawDeg * M_PI / 180, c = std::cos(th), s = std::sin(th);
+      const double dir[3] = { startFocal[0] - startPos[0], startFocal[1] - startPos[1], startFocal[2] - startPos[2] };
       cam->SetPosition(pos);
-      cam->SetFocalPoint(startFocal[0] - startPos[0] + pos[0], startFocal[1] - startPos[1] + pos[1],
-        startFocal[2] - startPos[2] + pos[2]);
-      cam->SetViewUp(startUp);
-      cam->Yaw(pose.yawDeg);
+      cam->SetFocalPoint(pos[0] + c * dir[0] + s * dir[2], pos[1] + dir[1], pos[2] - s * dir[0] + c * dir[2]);
+      cam->SetViewUp(c * startUp[0] + s * startUp[2], startUp[1], -s * startUp[0] + c * startUp[2]);
       cam->Pitch(pose.pitchDeg);
       cam->Roll(pose.rollDeg);
       cam->OrthogonalizeViewUp();
