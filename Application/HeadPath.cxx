@@ -1,5 +1,6 @@
 #include "HeadPath.h"
 
+#include "CsvLine.h"
 #include "LensError.h"
 
 #include <algorithm>
@@ -58,15 +59,7 @@ HeadPath readHeadPath(const std::string& path)
     }
     if (line.empty() || line[0] == '#')
       continue;
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ','))
-    {
-      cell.erase(0, cell.find_first_not_of(" \t"));
-      cell.erase(cell.find_last_not_of(" \t") + 1);
-      cells.push_back(cell);
-    }
+    const std::vector<std::string> cells = splitCsvLine(line);
     if (header.empty())
     {
       if (!versioned)

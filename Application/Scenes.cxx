@@ -43,21 +43,18 @@ namespace lenssim
 {
 namespace
 {
-// A procedural texture: checks of two colours, n x n cells.
-vtkSmartPointer<vtkTexture> checkerTexture(int cells, const double a[3], const double b[3], int px = 256)
+// A procedural texture of px x px texels: colour(i, j, rgb) fills texel
+// (i, j); interpolated, mipmapped, repeated.
+template <typename F>
+vtkSmartPointer<vtkTexture> proceduralTexture(int px, F colour)
 {
   vtkNew<vtkImageData> img;
   img->SetDimensions(px, px, 1);
   img->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
   auto* p = static_cast<unsigned char*>(img->GetScalarPointer());
   for (int j = 0; j < px; ++j)
-    for (int i = 0; i < px; ++i)
-    {
-      const bool odd = ((i * cells / px) + (j * cells / px)) % 2;
-      const double* c = odd ? a : b;
-      for (int k = 0; k < 3; ++k)
-        *p++ = static_cast<unsigned char>(255 * c[k]);
-    }
+    for (int i = 0; i < px; ++i, p += 3)
+      colour(i, j, p);
   auto t = vtkSmartPointer<vtkTexture>::New();
   t->SetInputData(img);
   t->InterpolateOn();
@@ -66,28 +63,25 @@ vtkSmartPointer<vtkTexture> checkerTexture(int cells, const double a[3], const d
   return t;
 }
 
+// Checks of two colours, n x n cells.
+vtkSmartPointer<vtkTexture> checkerTexture(int cells, const double a[3], const double b[3], int px = 256)
+{
+  return proceduralTexture(px, [&](int i, int j, unsigned char* rgb) {
+    const double* c = ((i * cells / px) + (j * cells / px)) % 2 ? a : b;
+    for (int k = 0; k < 3; ++k)
+      rgb[k] = static_cast<unsigned char>(255 * c[k]);
+  });
+}
+
 // White tiles with dark grout lines: `cells` x `cells` tiles, lines
-// `linePx` of `px` pixels wide (long straight lines that make distortion plain).
+// `linePx` of `px` texels wide (long straight lines that make distortion plain).
 vtkSmartPointer<vtkTexture> tileTexture(int cells, int linePx, int px = 512)
 {
-  vtkNew<vtkImageData> img;
-  img->SetDimensions(px, px, 1);
-  img->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
-  auto* p = static_cast<unsigned char*>(img->GetScalarPointer());
   const int cell = px / cells;
-  for (int j = 0; j < px; ++j)
-    for (int i = 0; i < px; ++i)
-    {
-      const bool line = i % cell < linePx || j % cell < linePx;
-      for (int k = 0; k < 3; ++k)
-        *p++ = line ? 20 : 235;
-    }
-  auto t = vtkSmartPointer<vtkTexture>::New();
-  t->SetInputData(img);
-  t->InterpolateOn();
-  t->MipmapOn();
-  t->RepeatOn();
-  return t;
+  return proceduralTexture(px, [&](int i, int j, unsigned char* rgb) {
+    const bool line = i % cell < linePx || j % cell < linePx;
+    rgb[0] = rgb[1] = rgb[2] = line ? 20 : 235;
+  });
 }
 
 vtkSmartPointer<vtkActor> planeActor(const double origin[3], const double p1[3], const double p2[3],

@@ -1,5 +1,6 @@
 #include "LensDesign.h"
 
+#include "CsvLine.h"
 #include "LensError.h"
 
 #include <algorithm>
@@ -361,15 +362,7 @@ PowerMapDesign::PowerMapDesign(const std::string& path, double leverMm, double f
       line.pop_back();
     if (line.empty() || line[0] == '#')
       continue;
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ','))
-    {
-      cell.erase(0, cell.find_first_not_of(" \t"));
-      cell.erase(cell.find_last_not_of(" \t") + 1);
-      cells.push_back(cell);
-    }
+    const std::vector<std::string> cells = splitCsvLine(line);
     if (col[0] < 0)
     {
       for (int k = 0; k < 5; ++k)
