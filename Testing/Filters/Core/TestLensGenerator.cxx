@@ -173,3 +173,32 @@ TEST(LensGenerator, SameOutputWhateverTheThreads)
   for (size_t n = 0; n < a.nodeCount(); ++n)
     EXPECT_EQ(a.psfs[n].data, b.psfs[n].data);
 }
+
+TEST(LensGenerator, DeviationMapHoldsPrescriptionPrismAndThinningPrism)
+{
+  // A progressive with 1.5 prism diopters base out (0 deg) prescribed and
+  // 2/3 of the add as thinning prism (base down): through the prism
+  // reference point (no design prism there, no prescription power) the line
+  // of sight is deviated by exactly their vector sum.
+  LensGeneratorOptions o;
+  o.hAnglesDeg = { 0 };
+  o.vAnglesDeg = { 0 };
+  o.depths = { 0 };
+  o.prismD = 1.5;
+  o.prismBaseDeg = 0;
+  o.thinningPrismD = autoThinningPrism(o.addD);
+  const LensModel m = generateLens(o);
+  ASSERT_TRUE(m.deviation);
+  EXPECT_EQ(m.deviation->leverMm, 25.5);
+  EXPECT_EQ(m.deviation->fittingCrossYMm, 4.0);
+  const auto design = makeDesign(o);
+  const LensDeviation lens(deviationOptions(o, *design, 550));
+  const glm::dvec2 tPRP(0, -4.0 / 25.5);
+  const double k = dispersionScale(o.index, o.abbe, 550);
+  const glm::dvec2 d = lens.exitTangents(tPRP) - tPRP;
+  EXPECT_NEAR(d.x, k * 0.015, 1e-9);
+  EXPECT_NEAR(d.y, -k * 0.01 * 2.0 * 2.0 / 3.0, 1e-9);
+  // The eye preset and the paper lens have no spectacle lens: no map (version 1).
+  o.preset = LensPreset::Eye;
+  EXPECT_FALSE(generateLens(o).deviation);
+}
