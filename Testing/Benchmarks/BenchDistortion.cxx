@@ -40,12 +40,20 @@ static void warp(benchmark::State& state, bool lens)
   for (size_t i = 0; i < depth.data.size(); ++i)
     depth.data[i] = 0.4f + static_cast<float>(i % 7);
   PlanarImage c2, d2;
+  // What a frame costs once the per-pixel plan is kept (the lens moves with
+  // the head), and what making the plan costs on top (the first frame).
+  const WarpPlan plan = makeWarpPlan({ &dev }, in, out);
   for (auto _ : state)
   {
-    warpToEyeDirections(colour, depth, in, { &dev }, out, c2, d2);
+    if (state.range(1))
+      warpToEyeDirections(colour, depth, in, { &dev }, out, c2, d2);
+    else
+      warpToEyeDirections(plan, colour, depth, c2, d2);
     benchmark::DoNotOptimize(c2.data.data());
   }
 }
-BENCHMARK_CAPTURE(warp, progressive, true)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(warp, no_lens, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+// Args: size, and 1 to make the plan every frame (0: kept).
+BENCHMARK_CAPTURE(warp, progressive, true)->Args({ 512, 0 })->Args({ 1024, 0 })->Args({ 512, 1 })->Args({ 1024, 1 })
+  ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(warp, no_lens, false)->Args({ 512, 0 })->Args({ 1024, 0 })->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();
