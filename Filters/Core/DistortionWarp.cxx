@@ -175,11 +175,13 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
   warpToEyeDirections(makeWarpPlan(perChannel, in, out), colour, depth, colourOut, depthOut, stats);
 }
 
-int requiredMarginPx(const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& out)
+namespace
 {
-  const double p = out.pixelTangent();
-  const double xMax = out.width / 2.0 * p, yMax = out.height / 2.0 * p;
-  double excess = 0; // beyond the output's own edge, in tangent units
+// Calls f(exit tangents) for lines of sight along the border of a rectangle
+// of half-tangents (xMax, yMax), 65 points a side, through each deviation.
+template <typename F>
+void alongBorder(const std::vector<const DeviationModel*>& perChannel, double xMax, double yMax, F f)
+{
   const int n = 64;
   for (const DeviationModel* d : perChannel)
     for (int k = 0; k <= n; ++k)
@@ -187,11 +189,18 @@ int requiredMarginPx(const std::vector<const DeviationModel*>& perChannel, const
       const double a = -1 + 2.0 * k / n;
       for (const glm::dvec2 t : { glm::dvec2(a * xMax, yMax), glm::dvec2(a * xMax, -yMax), glm::dvec2(xMax, a * yMax),
              glm::dvec2(-xMax, a * yMax) })
-      {
-        const glm::dvec2 o = d->exitTangents(t);
-        excess = std::max({ excess, std::abs(o.x) - xMax, std::abs(o.y) - yMax });
-      }
+        f(d->exitTangents(t));
     }
+}
+} // namespace
+
+int requiredMarginPx(const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& out)
+{
+  const double p = out.pixelTangent();
+  const double xMax = out.width / 2.0 * p, yMax = out.height / 2.0 * p;
+  double excess = 0; // beyond the output's own edge, in tangent units
+  alongBorder(perChannel, xMax, yMax,
+    [&](glm::dvec2 o) { excess = std::max({ excess, std::abs(o.x) - xMax, std::abs(o.y) - yMax }); });
   return static_cast<int>(std::ceil((excess + 0.01 * std::max(xMax, yMax)) / p)) + 2;
 }
 
@@ -225,20 +234,10 @@ double requiredInputFov(const DeviationModel& d, const DisplayGeometry& out, dou
   // border reaches, at infinity; the input is square-pixelled with the
   // output's aspect, so its horizontal field must hold both.
   const double aspect = static_cast<double>(out.width) / out.height;
-  double need = 0;
   const double p = out.pixelTangent();
-  const double xMax = out.width / 2.0 * p + marginPx * p, yMax = out.height / 2.0 * p + marginPx * p;
-  const int n = 64;
-  for (int k = 0; k <= n; ++k)
-  {
-    const double a = -1 + 2.0 * k / n;
-    for (const glm::dvec2 t : { glm::dvec2(a * xMax, yMax), glm::dvec2(a * xMax, -yMax), glm::dvec2(xMax, a * yMax),
-           glm::dvec2(-xMax, a * yMax) })
-    {
-      const glm::dvec2 o = d.exitTangents(t);
-      need = std::max({ need, std::abs(o.x), std::abs(o.y) * aspect });
-    }
-  }
+  double need = 0;
+  alongBorder({ &d }, out.width / 2.0 * p + marginPx * p, out.height / 2.0 * p + marginPx * p,
+    [&](glm::dvec2 o) { need = std::max({ need, std::abs(o.x), std::abs(o.y) * aspect }); });
   return std::min(179.0, 2 * std::atan(need) * 180 / M_PI);
 }
 } // namespace lenssim

@@ -5,7 +5,7 @@ foreach(name TestPixelPSF TestPSFMoments TestDisplayGeometry TestZernike TestRef
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "unit")
 endforeach()
 
-foreach(name TestvtkPixelPSFSource TestvtkDepthDependentConvolution)
+foreach(name TestvtkPixelPSFSource TestvtkDepthDependentConvolution TestvtkDistortionWarp)
   add_executable(${name} ${name}.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensSimFilters GTest::gtest_main)
