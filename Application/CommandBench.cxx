@@ -346,6 +346,9 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     for (int size : sizes)
     {
       SimulatorOptions so;
+      // The blur engines and their ground truth (pupil-sampled renders) see
+      // the scene undistorted: colour and depth over the same directions.
+      so.distortion = false;
       so.scene.scene = c->scene;
       so.lens = c->lens;
       so.width = so.height = size;
@@ -465,6 +468,9 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         go.focusM = c->focusM;
         go.pupilMm = c->pupilMm;
         SimulatorOptions so;
+        // The blur engines and their ground truth (pupil-sampled renders) see
+        // the scene undistorted: colour and depth over the same directions.
+        so.distortion = false;
         so.scene.scene = c->scene;
         so.width = so.height = size;
         const double pixelArcmin = 2 * std::tan(so.fovH * M_PI / 360) / size * 180 * 60 / M_PI;
