@@ -85,7 +85,7 @@ find_package(X11 REQUIRED)
 foreach(name TestViews TestGroundTruth)
   add_executable(${name} ${name}.cxx ${PROJECT_SOURCE_DIR}/Testing/RenderTestMain.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
-  target_link_libraries(${name} PRIVATE LensSimApp GTest::gtest X11::X11 VTK::IOImage VTK::ImagingCore)
+  target_link_libraries(${name} PRIVATE LensSimApp GTest::gtest X11::X11 VTK::IOImage VTK::ImagingCore VTK::FiltersSources VTK::FiltersCore VTK::IOXML)
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "display" SKIP_RETURN_CODE 125
     ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
 endforeach()

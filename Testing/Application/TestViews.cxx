@@ -1,13 +1,18 @@
 // VTK regression tests of the four views on the built-in scenes, against
 // baselines in Testing/Data/Baseline/ (see BaselineCompare.h).
 #include "BaselineCompare.h"
+#include "Distortion.h"
 #include "LensGenerator.h"
+#include "TestLenses.h"
 #include "ColorImage.h"
 #include "LensSource.h"
 #include "Views.h"
 #include "vtkDepthDependentConvolution.h"
 
+#include <vtkAppendPolyData.h>
 #include <vtkImageData.h>
+#include <vtkRegularPolygonSource.h>
+#include <vtkXMLPolyDataWriter.h>
 
 #include <gtest/gtest.h>
 
@@ -134,6 +139,165 @@ TEST(Distortion, TheGridBendsAsTheLensSays)
   errNone /= n;
   EXPECT_LT(errLens, 0.02);          // mean absolute difference of linear green
   EXPECT_GT(errNone, 4 * errLens);   // the bending is real, not noise
+}
+
+namespace
+{
+// Centroids (column, row) of the bright blobs of a picture's green channel
+// (4-connected pixels above `threshold`, weighted by their excess over the
+// background), blobs of 6 to 2000 pixels.
+std::vector<glm::dvec2> blobCentroids(const PlanarImage& p, double threshold, double background)
+{
+  std::vector<glm::dvec2> out;
+  std::vector<char> seen(p.planeSize(), 0);
+  std::vector<int> stack;
+  for (int r0 = 0; r0 < p.height; ++r0)
+    for (int c0 = 0; c0 < p.width; ++c0)
+    {
+      const size_t i0 = static_cast<size_t>(r0) * p.width + c0;
+      if (seen[i0] || p.at(1, r0, c0) <= threshold)
+        continue;
+      double m = 0, mx = 0, my = 0;
+      int n = 0;
+      bool edge = false;
+      stack.assign(1, static_cast<int>(i0));
+      seen[i0] = 1;
+      while (!stack.empty())
+      {
+        const int i = stack.back();
+        stack.pop_back();
+        const int r = i / p.width, c = i % p.width;
+        const double w = p.at(1, r, c) - background;
+        m += w;
+        mx += w * c;
+        my += w * r;
+        ++n;
+        edge = edge || r == 0 || c == 0 || r == p.height - 1 || c == p.width - 1;
+        const int nb[4][2] = { { r - 1, c }, { r + 1, c }, { r, c - 1 }, { r, c + 1 } };
+        for (const auto& q : nb)
+        {
+          if (q[0] < 0 || q[1] < 0 || q[0] >= p.height || q[1] >= p.width)
+            continue;
+          const size_t j = static_cast<size_t>(q[0]) * p.width + q[1];
+          if (!seen[j] && p.at(1, q[0], q[1]) > threshold)
+          {
+            seen[j] = 1;
+            stack.push_back(static_cast<int>(j));
+          }
+        }
+      }
+      if (!edge && n >= 6 && n <= 5000)
+        out.push_back({ mx / m, my / m });
+    }
+  return out;
+}
+
+const glm::dvec2* nearest(const std::vector<glm::dvec2>& v, glm::dvec2 q, double within)
+{
+  const glm::dvec2* best = nullptr;
+  double bd = within;
+  for (const auto& p : v)
+    if (glm::length(p - q) < bd)
+      bd = glm::length(p - q), best = &p;
+  return best;
+}
+} // namespace
+
+TEST(Distortion, SwimOfARenderedHeadTurnMatchesTheMap)
+{
+  // A wall of small white discs 1.2 m ahead (a model file, rendered by
+  // VTK), a head yaw of 10 degrees about the eye's centre of rotation,
+  // through builtin:progressive. Each disc is located in the frames before
+  // and after the turn, through the lens (distorted) and with the bare eye
+  // (the original). Its motion in excess of the bare eye's must match what
+  // the lens's deviation map says (the disc's object direction, measured in
+  // the original, turns with the head; the map says where the eye sees it),
+  // wherever that excess is at least a pixel (measured: median error 5%,
+  // worst 18%, over 76 discs; the synthetic-frame test in
+  // TestDistortionWarp.cxx, free of rasterisation, is within 10% everywhere).
+  test::TempDir dir;
+  vtkNew<vtkAppendPolyData> discs;
+  for (double y = -1.0; y <= 0.45; y += 0.12)
+    for (double x = -1.4; x <= 1.4; x += 0.12)
+    {
+      vtkNew<vtkRegularPolygonSource> d;
+      d->SetNumberOfSides(32);
+      d->SetRadius(0.025);
+      d->SetCenter(x, y, 0);
+      d->SetNormal(0, 0, 1);
+      d->Update();
+      discs->AddInputData(d->GetOutput());
+    }
+  discs->Update();
+  vtkNew<vtkXMLPolyDataWriter> w;
+  w->SetInputData(discs->GetOutput());
+  w->SetFileName(dir.str("discs.vtp").c_str());
+  ASSERT_EQ(w->Write(), 1);
+  SimulatorOptions o;
+  o.scene.scene = dir.str("discs.vtp");
+  o.scene.distanceM = 1.2;
+  o.lens = "builtin:progressive";
+  o.width = o.height = 1024;
+  o.fovH = 80;
+  Simulator sim(o, nullptr);
+  const SimulatorFrame a = sim.renderFrame();
+  const double yaw = 10;
+  sim.camera()->Yaw(yaw); // the view looks straight ahead: its up is the vertical
+  const SimulatorFrame b = sim.renderFrame();
+  const SampledDeviation lens(*sim.lens()->deviation, 0);
+  const DisplayGeometry g = sim.display();
+  const double p = g.pixelTangent();
+  auto toT = [&](glm::dvec2 px) { return glm::dvec2((px.x + 0.5 - g.width / 2.0) * p, (g.height / 2.0 - (px.y + 0.5)) * p); };
+  auto toPx = [&](glm::dvec2 t) { return glm::dvec2(t.x / p + g.width / 2.0 - 0.5, g.height / 2.0 - 0.5 - t.y / p); };
+  // Where the eye sees object direction o of a point at distance d: Newton
+  // on objectTangents (the parallax of a 1.2 m object is included).
+  auto eyeSees = [&](glm::dvec2 obj, double d) {
+    glm::dvec2 t;
+    lens.eyeTangents(obj, t);
+    for (int k = 0; k < 6; ++k)
+      t -= lens.magnification(t) * (lens.objectTangents(t, d) - obj);
+    return t;
+  };
+  const auto qa = blobCentroids(a.original, 0.3, 0.0), qb = blobCentroids(b.original, 0.3, 0.0);
+  const auto ca = blobCentroids(a.distorted, 0.3, 0.0), cb = blobCentroids(b.distorted, 0.3, 0.0);
+  ASSERT_GT(qa.size(), 100u);
+  const double th = yaw * M_PI / 180;
+  std::vector<double> errors;
+  for (const glm::dvec2& qA : qa)
+  {
+    const glm::dvec2 oA = toT(qA);
+    if (oA.y > -0.05)
+      continue; // below the fitting cross only: the corridor, near zone and beside them
+    // The head turned left: the disc's object direction turns right.
+    const double hx = std::cos(th) * oA.x + std::sin(th), hz = std::sin(th) * oA.x - std::cos(th);
+    const glm::dvec2 oBpred(hx / -hz, oA.y / -hz);
+    const glm::dvec2* qB = nearest(qb, toPx(oBpred), 3.0);
+    if (!qB)
+      continue;
+    const glm::dvec2 oB = toT(*qB);
+    const double d = std::sqrt(1.2 * 1.2 * (1 + oA.x * oA.x + oA.y * oA.y)); // the wall is a plane at 1.2 m
+    const glm::dvec2 tA = toPx(eyeSees(oA, d)), tB = toPx(eyeSees(oB, d));
+    const glm::dvec2* cA = nearest(ca, tA, 3.0);
+    const glm::dvec2* cB = nearest(cb, tB, 3.0);
+    if (!cA || !cB)
+      continue;
+    const glm::dvec2 excess = (tB - tA) - (*qB - qA);
+    if (glm::length(excess) < 1.0)
+      continue; // too small to measure to 10%
+    const glm::dvec2 measured = (*cB - *cA) - (*qB - qA);
+    const double err = glm::length(measured - excess) / glm::length(excess);
+    // Each disc within 25%, their median within 10%: the discs are
+    // rasterised without antialiasing (the z-buffer must be the scene's own),
+    // which puts about 0.1 px of noise on each of the four centroids.
+    EXPECT_LT(err, 0.25) << "disc at " << qA.x << "," << qA.y << ": excess " << excess.x << "," << excess.y
+                         << " px from the map, measured " << measured.x << "," << measured.y;
+    errors.push_back(err);
+  }
+  ASSERT_GE(errors.size(), 20u);
+  std::sort(errors.begin(), errors.end());
+  EXPECT_LT(errors[errors.size() / 2], 0.10);
+  std::cout << "rendered swim: " << errors.size() << " discs, error median " << 100 * errors[errors.size() / 2]
+            << "%, worst " << 100 * errors.back() << "% of the motion in excess of the bare eye's\n";
 }
 
 TEST(Views, BlurredDiffersFromOriginalWhereTheLensBlurs)
