@@ -192,30 +192,11 @@ std::vector<glm::dvec2> blobCentroids(const PlanarImage& p, double threshold, do
   return out;
 }
 
-const glm::dvec2* nearest(const std::vector<glm::dvec2>& v, glm::dvec2 q, double within)
+// A wall of white discs (radius 2.5 cm, 12 cm apart: rows and columns of
+// features along straight lines) 1.2 m ahead, as a model file, seen through
+// builtin:progressive at 1024 x 1024 over 80 degrees.
+SimulatorOptions discWall(const test::TempDir& dir)
 {
-  const glm::dvec2* best = nullptr;
-  double bd = within;
-  for (const auto& p : v)
-    if (glm::length(p - q) < bd)
-      bd = glm::length(p - q), best = &p;
-  return best;
-}
-} // namespace
-
-TEST(Distortion, SwimOfARenderedHeadTurnMatchesTheMap)
-{
-  // A wall of small white discs 1.2 m ahead (a model file, rendered by
-  // VTK), a head yaw of 10 degrees about the eye's centre of rotation,
-  // through builtin:progressive. Each disc is located in the frames before
-  // and after the turn, through the lens (distorted) and with the bare eye
-  // (the original). Its motion in excess of the bare eye's must match what
-  // the lens's deviation map says (the disc's object direction, measured in
-  // the original, turns with the head; the map says where the eye sees it),
-  // wherever that excess is at least a pixel (measured: median error 5%,
-  // worst 18%, over 76 discs; the synthetic-frame test in
-  // TestDistortionWarp.cxx, free of rasterisation, is within 10% everywhere).
-  test::TempDir dir;
   vtkNew<vtkAppendPolyData> discs;
   for (double y = -1.0; y <= 0.45; y += 0.12)
     for (double x = -1.4; x <= 1.4; x += 0.12)
@@ -232,14 +213,84 @@ TEST(Distortion, SwimOfARenderedHeadTurnMatchesTheMap)
   vtkNew<vtkXMLPolyDataWriter> w;
   w->SetInputData(discs->GetOutput());
   w->SetFileName(dir.str("discs.vtp").c_str());
-  ASSERT_EQ(w->Write(), 1);
+  w->Write();
   SimulatorOptions o;
   o.scene.scene = dir.str("discs.vtp");
   o.scene.distanceM = 1.2;
   o.lens = "builtin:progressive";
   o.width = o.height = 1024;
   o.fovH = 80;
-  Simulator sim(o, nullptr);
+  return o;
+}
+
+const glm::dvec2* nearest(const std::vector<glm::dvec2>& v, glm::dvec2 q, double within)
+{
+  const glm::dvec2* best = nullptr;
+  double bd = within;
+  for (const auto& p : v)
+    if (glm::length(p - q) < bd)
+      bd = glm::length(p - q), best = &p;
+  return best;
+}
+} // namespace
+
+TEST(Distortion, StraightRowsBendWhereTheMapSays)
+{
+  // The disc wall's rows are straight lines in the original; through the
+  // progressive lens each disc appears where the deviation map sends its
+  // object direction (measured in the original), within 0.6 px (measured
+  // 0.47 px at worst over 208 discs, against shifts of up to 15 px), and the
+  // rows visibly bend in the lower periphery (a disc several pixels off the
+  // straight row).
+  test::TempDir dir;
+  Simulator sim(discWall(dir), nullptr);
+  const SimulatorFrame& f = sim.renderFrame();
+  const SampledDeviation lens(*sim.lens()->deviation, 0);
+  const DisplayGeometry g = sim.display();
+  const double p = g.pixelTangent();
+  auto toT = [&](glm::dvec2 px) { return glm::dvec2((px.x + 0.5 - g.width / 2.0) * p, (g.height / 2.0 - (px.y + 0.5)) * p); };
+  auto toPx = [&](glm::dvec2 t) { return glm::dvec2(t.x / p + g.width / 2.0 - 0.5, g.height / 2.0 - 0.5 - t.y / p); };
+  const auto original = blobCentroids(f.original, 0.3, 0.0), distorted = blobCentroids(f.distorted, 0.3, 0.0);
+  ASSERT_GT(original.size(), 200u);
+  int matched = 0;
+  double worst = 0, bend = 0;
+  for (const glm::dvec2& q : original)
+  {
+    const glm::dvec2 o = toT(q);
+    const double d = 1.2 * std::sqrt(1 + o.x * o.x + o.y * o.y);
+    glm::dvec2 t;
+    ASSERT_TRUE(lens.eyeTangents(o, t));
+    for (int k = 0; k < 6; ++k)
+      t -= lens.magnification(t) * (lens.objectTangents(t, d) - o);
+    const glm::dvec2 predicted = toPx(t);
+    const glm::dvec2* seen = nearest(distorted, predicted, 3.0);
+    if (!seen || predicted.x < 20 || predicted.y < 20 || predicted.x > g.width - 20 || predicted.y > g.height - 20)
+      continue;
+    ++matched;
+    worst = std::max(worst, glm::length(*seen - predicted));
+    bend = std::max(bend, std::abs(seen->y - q.y)); // how far the lens moved it off its straight row
+  }
+  EXPECT_GT(matched, 150);
+  EXPECT_LT(worst, 0.6);
+  EXPECT_GT(bend, 5.0);
+  std::cout << "rows: " << matched << " discs within " << worst << " px of the map; the largest shift off a row "
+            << bend << " px\n";
+}
+
+TEST(Distortion, SwimOfARenderedHeadTurnMatchesTheMap)
+{
+  // A wall of small white discs 1.2 m ahead (a model file, rendered by
+  // VTK), a head yaw of 10 degrees about the eye's centre of rotation,
+  // through builtin:progressive. Each disc is located in the frames before
+  // and after the turn, through the lens (distorted) and with the bare eye
+  // (the original). Its motion in excess of the bare eye's must match what
+  // the lens's deviation map says (the disc's object direction, measured in
+  // the original, turns with the head; the map says where the eye sees it),
+  // wherever that excess is at least a pixel (measured: median error 5%,
+  // worst 18%, over 76 discs; the synthetic-frame test in
+  // TestDistortionWarp.cxx, free of rasterisation, is within 10% everywhere).
+  test::TempDir dir;
+  Simulator sim(discWall(dir), nullptr);
   const SimulatorFrame a = sim.renderFrame();
   const double yaw = 10;
   sim.camera()->Yaw(yaw); // the view looks straight ahead: its up is the vertical
