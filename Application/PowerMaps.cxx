@@ -107,7 +107,7 @@ std::string writeDistortionMaps(const DeviationModel& d, const LensDesign* desig
 {
   namespace fs = std::filesystem;
   const int n = 161;
-  const double half = 20.0, s = d.leverMm(), yfc = d.fittingCrossYMm();
+  const double half = 20.0;
   const char* names[5] = { "prism", "magnification", "anisotropy", "motion-gain", "swim" };
   vtkNew<vtkImageData> f[5];
   for (auto& img : f)
@@ -125,13 +125,8 @@ std::string writeDistortionMaps(const DeviationModel& d, const LensDesign* desig
     for (int i = 0; i < n; ++i)
     {
       const double x = -half + 2 * half * i / (n - 1), y = -half + 2 * half * j / (n - 1);
-      const glm::dvec2 t(x / s, (y - yfc) / s);
-      const glm::dmat2 J = d.magnification(t);
-      double sMax, sMin, gain, swim, unused;
-      singularValues(J, sMax, sMin);
-      singularValues(J - glm::dmat2(1.0), gain, unused);
-      singularValues(J - jRef, swim, unused);
-      const double v[5] = { 100 * glm::length(d.exitTangents(t) - t), 0.5 * (sMax + sMin), sMax / sMin, gain, swim };
+      const DistortionAt at = distortionAt(d, x, y, jRef);
+      const double v[5] = { at.prismD, at.magnification, at.anisotropy, at.motionGain, at.swim };
       for (int k = 0; k < 5; ++k)
       {
         f[k]->SetScalarComponentFromDouble(i, j, 0, 0, v[k]);

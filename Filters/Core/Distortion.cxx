@@ -219,32 +219,36 @@ void singularValues(const glm::dmat2& m, double& sMax, double& sMin)
   sMin = std::sqrt(std::max(0.0, tr / 2 - disc));
 }
 
+DistortionAt distortionAt(const DeviationModel& d, double x, double y, const glm::dmat2& jRef)
+{
+  const glm::dvec2 t(x / d.leverMm(), (y - d.fittingCrossYMm()) / d.leverMm());
+  const glm::dmat2 J = d.magnification(t);
+  double sMax, sMin, gain, swim, unused;
+  singularValues(J, sMax, sMin);
+  singularValues(J - glm::dmat2(1.0), gain, unused);
+  singularValues(J - jRef, swim, unused);
+  return { 100 * glm::length(d.exitTangents(t) - t), 0.5 * (sMax + sMin), sMax / std::max(1e-12, sMin), gain, swim };
+}
+
 DistortionFigures distortionFigures(const DeviationModel& d, const LensDesign* design, double radius)
 {
   DistortionFigures f;
-  const double s = d.leverMm(), yfc = d.fittingCrossYMm();
   const glm::dmat2 jRef = d.magnification(glm::dvec2(0));
   for (double y = -radius; y <= radius; y += 0.5)
     for (double x = -radius; x <= radius; x += 0.5)
     {
       if (x * x + y * y > radius * radius)
         continue;
-      const glm::dvec2 t(x / s, (y - yfc) / s);
-      const glm::dmat2 J = d.magnification(t);
-      double sMax, sMin;
-      singularValues(J, sMax, sMin);
-      f.maxPrismD = std::max(f.maxPrismD, 100 * glm::length(d.exitTangents(t) - t));
-      f.minMagnification = std::min(f.minMagnification, 0.5 * (sMax + sMin));
-      f.maxMagnification = std::max(f.maxMagnification, 0.5 * (sMax + sMin));
-      f.maxAnisotropy = std::max(f.maxAnisotropy, sMax / std::max(1e-12, sMin));
-      double gain, swim, unused;
-      singularValues(J - glm::dmat2(1.0), gain, unused);
-      singularValues(J - jRef, swim, unused);
+      const DistortionAt at = distortionAt(d, x, y, jRef);
+      f.maxPrismD = std::max(f.maxPrismD, at.prismD);
+      f.minMagnification = std::min(f.minMagnification, at.magnification);
+      f.maxMagnification = std::max(f.maxMagnification, at.magnification);
+      f.maxAnisotropy = std::max(f.maxAnisotropy, at.anisotropy);
       const bool clear = !design || plusCylinder(design->surfacePowerAtLensPoint(x, y)).cylinder < 0.5;
       double& g = clear ? f.maxMotionGainClear : f.maxMotionGainPeriphery;
       double& w = clear ? f.maxSwimClear : f.maxSwimPeriphery;
-      g = std::max(g, gain);
-      w = std::max(w, swim);
+      g = std::max(g, at.motionGain);
+      w = std::max(w, at.swim);
     }
   return f;
 }

@@ -132,6 +132,16 @@ private:
 DeviationMap sampleDeviationMap(const std::vector<const DeviationModel*>& channels,
   const std::vector<double>& wavelengthsNm, double reachDeg, double stepDeg);
 
+// What a lens does to the line of sight through lens point (x, y) mm:
+// prism diopters 100 |t' - t|; the mean and the ratio of the singular values
+// of J (magnification, anisotropy); |J - I| (motion gain) and |J - jRef|
+// (swim against the primary gaze's J), spectral norms.
+struct DistortionAt
+{
+  double prismD, magnification, anisotropy, motionGain, swim;
+};
+DistortionAt distortionAt(const DeviationModel& d, double xMm, double yMm, const glm::dmat2& jRef);
+
 // The four maps of a lens over eye directions, and their largest values.
 struct DistortionFigures
 {

@@ -19,7 +19,7 @@ float bilinear(const float* plane, int w, int h, double u, double v)
 {
   u = std::clamp(u, 0.0, w - 1.0);
   v = std::clamp(v, 0.0, h - 1.0);
-  const int c0 = std::min(static_cast<int>(u), w - 2 < 0 ? 0 : w - 2), r0 = std::min(static_cast<int>(v), h - 2 < 0 ? 0 : h - 2);
+  const int c0 = std::min(static_cast<int>(u), std::max(0, w - 2)), r0 = std::min(static_cast<int>(v), std::max(0, h - 2));
   const int c1 = std::min(c0 + 1, w - 1), r1 = std::min(r0 + 1, h - 1);
   const double fu = u - c0, fv = v - r0;
   const double top = (1 - fu) * plane[static_cast<size_t>(r0) * w + c0] + fu * plane[static_cast<size_t>(r0) * w + c1];
