@@ -177,8 +177,8 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
   {
     if (headPath)
     {
-      // The head turns about the eye's centre of rotation: yaw about the
-      // view up, then pitch, then roll, from the starting view each frame.
+      // From the starting view each frame, the head turning about the eye's
+      // centre of rotation (Documentation/Application.md, "Head paths").
       const HeadPose pose = headPath->at(headPath->keys.front().timeS + static_cast<double>(i) / r.fps);
       vtkCamera* cam = sim.camera();
       double pos[3] = { startPos[0], startPos[1], startPos[2] };

@@ -60,6 +60,13 @@ SphereCylinder toWearer(SphereCylinder rx)
   return rx;
 }
 
+// The lens's distance prescription as entered (TABO): --lens-rx, else the
+// eye's refraction (a corrected wearer).
+SphereCylinder lensPrescription(const LensGeneratorOptions& o)
+{
+  return o.lensRx ? *o.lensRx : o.eyeRx;
+}
+
 std::string fmt(double v)
 {
   std::ostringstream s;
@@ -104,7 +111,7 @@ std::unique_ptr<LensDesign> makeDesign(const LensGeneratorOptions& o)
     {
       SingleVisionParams p;
       p.extra = toWearer(o.singleVision);
-      p.prescriptionSphere = (o.lensRx ? *o.lensRx : o.eyeRx).sphere + (o.lensRx ? *o.lensRx : o.eyeRx).cylinder / 2;
+      p.prescriptionSphere = lensPrescription(o).sphere + lensPrescription(o).cylinder / 2;
       p.index = o.index;
       p.baseCurveD = o.baseCurveD;
       p.leverMm = lever;
@@ -133,7 +140,7 @@ NodeOptics nodeOptics(const LensGeneratorOptions& o, const LensDesign& design, d
 {
   NodeOptics n;
   const double tx = std::tan(hDeg * M_PI / 180), ty = std::tan(vDeg * M_PI / 180);
-  const SphereCylinder lensRx = toWearer(o.lensRx ? *o.lensRx : o.eyeRx);
+  const SphereCylinder lensRx = toWearer(lensPrescription(o));
   // A lens prescription that differs from the eye's refraction leaves the
   // difference as a focus error (more plus than needed = myopic blur).
   const glm::dmat2 mismatch = powerMatrix(lensRx) - powerMatrix(toWearer(o.eyeRx));
@@ -218,6 +225,8 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
     std::vector<Wavefront> waves; // empty = delta
     double blur = 0;              // rad, the largest over channels
   };
+  // The whole lens's power matrix, for its chromatic aberration per wavelength.
+  const glm::dmat2 lensPower = powerMatrix(toWearer(lensPrescription(o)));
   std::vector<Job> jobs(m.nodeCount());
   std::vector<std::string> uncovered;
   for (size_t node = 0; node < m.nodeCount(); ++node)
@@ -250,7 +259,7 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
       // prescription and the zone) scales with the material's dispersion.
       if (hasSpectacleLens(o.preset))
         w.focusError += (dispersionScale(o.index, o.abbe, wl) - 1) *
-          (powerMatrix(toWearer(o.lensRx ? *o.lensRx : o.eyeRx)) + zone);
+          (lensPower + zone);
       w.zernikeUm = zw;
       job.blur = std::max(job.blur, geometricBlurDiameterRad(w));
       job.waves.push_back(w);
@@ -357,7 +366,7 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
   prov["preset"] = lensPresetName(o.preset);
   prov["eye"] = o.rightEye ? "right" : "left";
   prov["eye_rx"] = { o.eyeRx.sphere, o.eyeRx.cylinder, o.eyeRx.axisDeg };
-  const SphereCylinder lrx = o.lensRx ? *o.lensRx : o.eyeRx;
+  const SphereCylinder lrx = lensPrescription(o);
   prov["lens_rx"] = { lrx.sphere, lrx.cylinder, lrx.axisDeg };
   prov["accommodation_D"] = o.accommodationD;
   prov["focus"] = o.fixationM ? "fixed:" + fmt(*o.fixationM) : std::string("best");
@@ -428,7 +437,7 @@ LensDeviation::Options deviationOptions(const LensGeneratorOptions& o, const Len
   LensDeviation::Options d;
   d.leverMm = o.vertexMm + o.rotationCentreMm;
   d.fittingCrossYMm = o.preset == LensPreset::SingleVision ? 0.0 : 4.0;
-  d.prescription = powerMatrix(toWearer(o.lensRx ? *o.lensRx : o.eyeRx));
+  d.prescription = powerMatrix(toWearer(lensPrescription(o)));
   d.design = &design;
   // Prescribed and thinning prism add as vectors (thinning is base down).
   const glm::dvec2 sum = Prism{ o.prismD, o.prismBaseDeg }.tangentOffset() + Prism{ o.thinningPrismD, 270 }.tangentOffset();
