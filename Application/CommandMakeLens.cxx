@@ -233,9 +233,11 @@ void addMakeLensCommand(CLI::App& app, int& exitCode, const std::string& command
     std::vector<std::string> warnings;
     const auto t0 = std::chrono::steady_clock::now();
     LensModel lens;
+    // Made once: the lens and its maps share it (a progressive's surface solve).
+    const auto design = makeDesign(o);
     {
       Progress bar("make-lens " + std::string(lensPresetName(o.preset)));
-      lens = generateLens(o, &warnings, [&bar](size_t d, size_t t) { bar.update(d, t); });
+      lens = generateLens(o, &warnings, [&bar](size_t d, size_t t) { bar.update(d, t); }, design.get());
     }
     for (const auto& w : warnings)
       std::cerr << "warning: " << w << "\n";
@@ -246,7 +248,7 @@ void addMakeLensCommand(CLI::App& app, int& exitCode, const std::string& command
               << " at " << *lens.psfPitchArcmin << " arcmin, " << lens.channels() << " channel(s), in " << s
               << " s\n";
     if (!c->maps.empty())
-      std::cout << writePowerMaps(o, c->maps, commandLine) << "\n";
+      std::cout << writePowerMaps(o, *design, c->maps, commandLine) << "\n";
     exitCode = 0;
   });
 }

@@ -154,12 +154,12 @@ std::string writeDistortionMaps(const DeviationModel& d, const LensDesign* desig
   return s2.str();
 }
 
-std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir, const std::string& commandLine)
+std::string writePowerMaps(const LensGeneratorOptions& o, const LensDesign& design, const std::string& dir,
+  const std::string& commandLine)
 {
   namespace fs = std::filesystem;
   if (o.preset == LensPreset::Paper || o.preset == LensPreset::Eye)
     throw LensError(std::string("--maps: preset '") + lensPresetName(o.preset) + "' has no spectacle lens design to map");
-  const auto design = makeDesign(o);
   const double lever = o.vertexMm + o.rotationCentreMm;
   const double fc = o.preset == LensPreset::SingleVision ? 0.0 : 4.0;
   // The lens area the gaze sweeps: 40 x 40 mm about the prism reference point.
@@ -180,7 +180,7 @@ std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir
     for (int i = 0; i < n; ++i)
     {
       const double x = -half + 2 * half * i / (n - 1), y = -half + 2 * half * j / (n - 1);
-      const glm::dmat2 P = design->zonePower(x / lever, (y - fc) / lever);
+      const glm::dmat2 P = design.zonePower(x / lever, (y - fc) / lever);
       const SphereCylinder rx = plusCylinder(P);
       const double se = rx.sphere + rx.cylinder / 2;
       meanAdd->SetScalarComponentFromDouble(i, j, 0, 0, se);
@@ -190,7 +190,7 @@ std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir
       if (i % 4 == 0 && j % 4 == 0)
       {
         // The design's prism: the ray is deviated by -grad f, toward the base.
-        const glm::dvec2 g = design->gradientAtLensPoint(x, y);
+        const glm::dvec2 g = design.gradientAtLensPoint(x, y);
         const double prism = 100 * glm::length(g);
         double base = prism > 0 ? std::atan2(-g.y, -g.x) * 180 / M_PI : 0.0;
         if (base < 0)
@@ -212,8 +212,8 @@ std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir
     writeImageFile((fs::path(staged) / "cylinder.png").string(),
       renderMap(cylinder, maxCyl, "cylinder (D), lens mm, wearer's view"), { "R", "G", "B" }, md);
     std::ofstream(fs::path(staged) / "power-maps.csv") << csv.str();
-    const LensDeviation dev(deviationOptions(o, *design, 550.0));
-    distortionLine = writeDistortionMaps(dev, design.get(), staged, md);
+    const LensDeviation dev(deviationOptions(o, design, 550.0));
+    distortionLine = writeDistortionMaps(dev, &design, staged, md);
     replaceFolder(staged, dir);
   }
   catch (...)
@@ -226,7 +226,7 @@ std::string writePowerMaps(const LensGeneratorOptions& o, const std::string& dir
   s << "make-lens: wrote " << dir << "/mean-add.png, cylinder.png, power-maps.csv (max add " << maxAdd
     << " D, max cylinder " << maxCyl << " D over 40 x 40 mm)";
   s << "\n  and prism.png, magnification.png, anisotropy.png, motion-gain.png, swim.png: " << distortionLine;
-  if (const auto* pd = dynamic_cast<const ProgressiveDesign*>(design.get()))
+  if (const auto* pd = dynamic_cast<const ProgressiveDesign*>(&design))
     s << "\n" << progressiveFiguresText(*pd);
   return s.str();
 }

@@ -14,7 +14,9 @@ namespace lenssim
 {
 // Writes DIR/mean-add.png and DIR/cylinder.png (and DIR/power-maps.csv with the
 // sampled values). Needs an X display (started privately if none).
-std::string writePowerMaps(const LensGeneratorOptions& options, const std::string& dir, const std::string& commandLine);
+// `design` is makeDesign(options).
+std::string writePowerMaps(const LensGeneratorOptions& options, const LensDesign& design, const std::string& dir,
+  const std::string& commandLine);
 // The distortion maps of a lens over 40 x 40 mm about the prism reference
 // point into `folder`: prism.png, magnification.png, anisotropy.png,
 // motion-gain.png, swim.png (brief section 8); returns the figures as a line.

@@ -164,7 +164,7 @@ NodeOptics nodeOptics(const LensGeneratorOptions& o, const LensDesign& design, d
 }
 
 LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* warnings,
-  const std::function<void(size_t, size_t)>& progress)
+  const std::function<void(size_t, size_t)>& progress, const LensDesign* given)
 {
   if (!(o.pupilMm > 0.5 && o.pupilMm <= 10))
     throw LensError("--pupil-mm " + fmt(o.pupilMm) + ": expected 0.5 to 10 mm");
@@ -213,7 +213,8 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
   m.wavelengthsNm = o.wavelengthsNm;
   m.pupilMm = o.pupilMm;
 
-  const auto design = makeDesign(o);
+  std::unique_ptr<LensDesign> made = given ? nullptr : makeDesign(o);
+  const LensDesign* design = given ? given : made.get();
   ZernikeCoefficients zw;
   for (const auto& [j, c] : o.zernikeExaminerUm)
     zw[j] = c * examinerToWearerSign(j);

@@ -93,9 +93,11 @@ NodeOptics nodeOptics(const LensGeneratorOptions& o, const LensDesign& design, d
 
 // Builds the whole model. `progress` (may be empty) gets (done, total).
 // Sampling is checked at every node: when the PSF window cannot hold the
-// blur, LensError says which node and what size or pitch would.
+// blur, LensError says which node and what size or pitch would. `design`:
+// the one makeDesign(o) gives, when the caller has it already (a progressive
+// design is a surface solve); null makes it here.
 LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* warnings = nullptr,
-  const std::function<void(size_t, size_t)>& progress = {});
+  const std::function<void(size_t, size_t)>& progress = {}, const LensDesign* design = nullptr);
 
 // "1", "-20,0,20" or "start:stop:step" (stop included).
 std::vector<double> parseAxisList(const std::string& text, const std::string& option);
