@@ -26,6 +26,14 @@ float bilinear(const float* plane, int w, int h, double u, double v)
   const double bottom = (1 - fu) * plane[static_cast<size_t>(r1) * w + c0] + fu * plane[static_cast<size_t>(r1) * w + c1];
   return static_cast<float>((1 - fv) * top + fv * bottom);
 }
+template <typename T>
+void atomicMax(std::atomic<T>& a, T v)
+{
+  T prev = a.load();
+  while (v > prev && !a.compare_exchange_weak(prev, v))
+  {
+  }
+}
 } // namespace
 
 WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& in,
@@ -147,15 +155,8 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
       }
     outside += localOutside;
     unsettled += localUnsettled;
-    int prev = maxIt.load();
-    while (localIt > prev && !maxIt.compare_exchange_weak(prev, localIt))
-    {
-    }
-    const long foot = static_cast<long>(localFoot * 1000);
-    long prevF = maxFootprintMilli.load();
-    while (foot > prevF && !maxFootprintMilli.compare_exchange_weak(prevF, foot))
-    {
-    }
+    atomicMax(maxIt, localIt);
+    atomicMax(maxFootprintMilli, static_cast<long>(localFoot * 1000));
   });
   if (stats)
   {
@@ -170,8 +171,7 @@ void warpToEyeDirections(const PlanarImage& colour, const PlanarImage& depth, co
   const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& out, PlanarImage& colourOut,
   PlanarImage& depthOut, WarpStats* stats)
 {
-  if (perChannel.empty() || (perChannel.size() != 1 && static_cast<int>(perChannel.size()) != colour.channels))
-    throw LensError("warp: expected one lens deviation, or one per colour channel");
+  // The plan refuses no deviation, the warp a count that fits no channel.
   warpToEyeDirections(makeWarpPlan(perChannel, in, out), colour, depth, colourOut, depthOut, stats);
 }
 
