@@ -298,7 +298,7 @@ std::string progressiveFiguresText(const ProgressiveDesign& d)
   return s.str();
 }
 
-double clearWidth(const LensDesign&, const std::function<glm::dmat2(double, double)>& powerAt, double x0, double y,
+double clearWidth(const std::function<glm::dmat2(double, double)>& powerAt, double x0, double y,
   double threshold, double limit)
 {
   const double step = 0.05;
@@ -330,8 +330,8 @@ ProgressiveFigures progressiveFigures(const ProgressiveDesign& d, double radius)
         f.maxCylinderD = std::max(f.maxCylinderD, plusCylinder(power(x, y)).cylinder);
   const glm::dvec2 nrp = d.nearReferencePoint();
   f.nearPowerD = sphericalEquivalent(power(nrp.x, nrp.y));
-  f.nearWidthMm = clearWidth(d, power, nrp.x, nrp.y, 0.5, radius);
-  f.farWidthMm = clearWidth(d, power, 0.0, p.fittingCrossYMm + 5, 0.5, radius);
+  f.nearWidthMm = clearWidth(power, nrp.x, nrp.y, 0.5, radius);
+  f.farWidthMm = clearWidth(power, 0.0, p.fittingCrossYMm + 5, 0.5, radius);
   // The quintic profile is steepest half way down the corridor.
   f.steepestYMm = p.fittingCrossYMm - 0.5 * p.corridorMm;
   double slope;
@@ -341,7 +341,7 @@ ProgressiveFigures progressiveFigures(const ProgressiveDesign& d, double radius)
   const double lean = std::atan(std::abs(p.insetMm) / (p.fittingCrossYMm - p.nearPointYMm));
   const double slopeAlong = std::abs(slope) * std::cos(lean);
   f.minkwitzWidthMm = 0.5 / slopeAlong / std::cos(lean);
-  f.corridorWidthMm = clearWidth(d, power, d.meridianX(f.steepestYMm), f.steepestYMm, 0.5, radius);
+  f.corridorWidthMm = clearWidth(power, d.meridianX(f.steepestYMm), f.steepestYMm, 0.5, radius);
   return f;
 }
 

@@ -137,7 +137,7 @@ ProgressiveFigures progressiveFigures(const ProgressiveDesign& d, double radiusM
 std::string progressiveFiguresText(const ProgressiveDesign& d);
 // Width (mm) of the run of lens x around x0 at height y where cylinder stays
 // below `thresholdD`, each side limited to `limitMm` from x0.
-double clearWidth(const LensDesign& d, const std::function<glm::dmat2(double, double)>& powerAt, double x0,
+double clearWidth(const std::function<glm::dmat2(double, double)>& powerAt, double x0,
   double y, double thresholdD, double limitMm);
 
 // A lens measured by a lens mapper: CSV with columns x_mm, y_mm, sphere_D,
