@@ -19,6 +19,8 @@ pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 # FFmpeg (Debian 12: libavcodec 59) for H.264 video; Debian's VTK has no FFMPEG writer.
 pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
+# The Open Asset Import Library (Debian 12: 5.2.5) reads the model formats.
+pkg_check_modules(ASSIMP REQUIRED IMPORTED_TARGET assimp)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(glm REQUIRED)

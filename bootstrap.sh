@@ -10,7 +10,7 @@ cd "$(dirname "$0")"
 
 PACKAGES=(cmake g++ make pkg-config libvtk9-dev libopenimageio-dev libglm-dev libfftw3-dev libeigen3-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev libgtest-dev libbenchmark-dev libx11-dev xvfb xauth
-  libavcodec-dev libavformat-dev libswscale-dev libavutil-dev)
+  libavcodec-dev libavformat-dev libswscale-dev libavutil-dev libassimp-dev)
 # Only the test suite needs these: real models to import, clang and its
 # libFuzzer runtime for the fuzzers, llvm-symbolizer (package llvm) so that
 # LeakSanitizer can name the functions its suppressions match. Every other

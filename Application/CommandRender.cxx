@@ -14,6 +14,9 @@
 #include "vtkDepthDependentConvolution.h"
 
 #include <vtkCamera.h>
+#include <vtkNew.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderer.h>
 
 #include <algorithm>
 #include <chrono>
@@ -55,12 +58,20 @@ Json inf2null(double v)
 void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
 {
   cmd->add_option("--scene", r.sim.scene.scene,
-    "builtin:optometry (default: reading card at 40 cm, screen at 70 cm, chart at 5 m), builtin:cubes,\n"
-    "builtin:grid (a tiled wall and floor: straight lines that show distortion),\n"
-    "or a model file: glTF/GLB, OBJ (+MTL), PLY, STL, 3DS, VTP");
+    "builtin:NAME (" + builtinSceneList() + "; default optometry: a reading card at 40 cm, a screen\n"
+    "at 70 cm, a chart at 5 m; grid: straight lines that show distortion), a scene file (.json, format\n"
+    "lenssim-scene, Documentation/SceneFormat.md), or a model file that assimp reads (glTF/GLB, FBX,\n"
+    "COLLADA, OBJ+MTL, 3DS, PLY, STL, X, 3MF, OFF, ...; Documentation/Application.md) or a .vtp");
+  cmd->add_option("--camera", r.sim.scene.camera,
+    "a model file's camera to render from, by name or index (see --list-cameras); --eye/--look override it");
+  cmd->add_flag("--list-cameras", r.listCameras, "print the model file's cameras (name, field of view, position) and stop");
+  cmd->add_option("--import-timeout", r.sim.scene.importTimeoutS,
+       "seconds a model file's import may take before it is stopped (default 120; memory: --max-memory)")
+    ->check(CLI::Range(0.1, 86400.0));
   cmd->add_option("--lens", r.sim.lens, "LENS: builtin:NAME, a lens.json or its folder (default builtin:progressive)");
   cmd->add_option("--size", r.size, "image size WxH in pixels (default 768x768)");
-  cmd->add_option("--fov-h", r.sim.fovH, "horizontal field of view in degrees (default 60)");
+  cmd->add_option_function<double>("--fov-h", [&r](double v) { r.sim.fovH = v; r.fovGiven = true; },
+    "horizontal field of view in degrees (default: the scene's or file camera's, else 60)");
   cmd->add_option("--eye", r.eye, "viewpoint x,y,z in metres (the eye's centre of rotation; default the scene's)");
   cmd->add_option("--look", r.look, "point looked at, x,y,z in metres (default the scene's)");
   cmd->add_option("--method", r.sim.method, "auto | direct | fft | lowrank (see `lenssim apply --help`)")
@@ -70,10 +81,12 @@ void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
   cmd->add_option("--psf-eps", r.sim.eps, "fraction of PSF energy the pixel support may drop (default 1e-4)")
     ->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--psf-scale", r.sim.psfScale, "local | uniform")->check(CLI::IsMember({ "local", "uniform" }));
-  cmd->add_option("--units", r.sim.scene.units, "imported models: m | cm | mm | in (default m)")
+  cmd->add_option("--units", r.sim.scene.units,
+       "a model file's units: m | cm | mm | in (default: as the file states, else m)")
     ->check(CLI::IsMember({ "m", "cm", "mm", "in" }));
   cmd->add_option("--scale", r.sim.scene.scale, "imported models: metres per model unit (instead of --units)");
-  cmd->add_option("--up", r.sim.scene.up, "imported models: their up axis x|y|z|-x|-y|-z (default y)")
+  cmd->add_option("--up", r.sim.scene.up,
+       "a model file's up axis x|y|z|-x|-y|-z (default: as the file states, else y)")
     ->check(CLI::IsMember({ "x", "y", "z", "-x", "-y", "-z" }));
   cmd->add_flag("--no-distortion{false}", r.sim.distortion,
     "blur only: do not warp through the lens's deviation map (lens format version 2; a lens without\n"
@@ -85,6 +98,7 @@ void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
 
 void finishSimulatorOptions(RenderRequest& r)
 {
+  r.sim.fovGiven = r.fovGiven;
   if (!r.size.empty())
   {
     const auto x = r.size.find('x');
@@ -112,10 +126,66 @@ void finishSimulatorOptions(RenderRequest& r)
   }
 }
 
+std::string listSceneCameras(const RenderRequest& r)
+{
+  SceneOptions o = r.sim.scene;
+  o.camera.clear();
+  vtkNew<vtkRenderWindow> window;
+  window->SetOffScreenRendering(1);
+  vtkNew<vtkRenderer> renderer;
+  window->AddRenderer(renderer);
+  const SceneInfo info = buildScene(o, renderer, window);
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out.precision(3);
+  if (info.imports.empty())
+  {
+    out << o.scene << ": not a model file; scene files and built-in scenes set their camera in the file\n";
+    return out.str();
+  }
+  for (const SceneImport& imp : info.imports)
+  {
+    out << imp.file << " (" << imp.reader << "): " << imp.cameras.size() << " camera(s)"
+        << (imp.cameras.empty() ? "" : "; positions in metres in lenssim's frame, after units and up axis") << "\n";
+    for (size_t i = 0; i < imp.cameras.size(); ++i)
+    {
+      const SceneCamera& c = imp.cameras[i];
+      out << "  " << i << " '" << c.name << "': ";
+      if (c.orthographic)
+        out << "orthographic (lenssim renders perspective only)";
+      else
+        out << "fov-h " << std::setprecision(2) << c.fovHDeg << " deg (" << c.convention << ")";
+      out << std::setprecision(3) << ", aspect " << c.aspect << ", eye " << c.eye[0] << "," << c.eye[1] << ","
+          << c.eye[2] << ", look " << c.look[0] << "," << c.look[1] << "," << c.look[2] << "\n";
+    }
+  }
+  return out.str();
+}
+
+nlohmann::ordered_json sceneSummary(const SceneInfo& scene)
+{
+  Json s = { { "name", scene.name }, { "description", scene.description }, { "source", scene.source } };
+  if (!scene.cameraName.empty())
+    s["file_camera"] = scene.cameraName;
+  if (scene.fovHDeg > 0)
+    s["fov_h_deg"] = scene.fovHDeg;
+  Json imports = Json::array();
+  for (const SceneImport& imp : scene.imports)
+    imports.push_back({ { "file", imp.file }, { "reader", imp.reader }, { "import_s", imp.importSeconds },
+      { "metres_per_unit", imp.metresPerUnit }, { "units_from", imp.unitsSource }, { "up", imp.up },
+      { "triangles", imp.triangles }, { "textures_found", imp.texturesFound },
+      { "textures_missing", imp.texturesMissing }, { "warnings", imp.warnings }, { "cameras", imp.cameras.size() } });
+  if (!imports.empty())
+    s["imports"] = imports;
+  return s;
+}
+
 std::string runRender(RenderRequest r, const std::string& commandLine)
 {
   namespace fs = std::filesystem;
   finishSimulatorOptions(r);
+  if (r.listCameras)
+    return listSceneCameras(r);
   const auto t0 = std::chrono::steady_clock::now();
   HeadlessDisplay display;
   std::vector<std::string> warnings;
@@ -262,13 +332,13 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     s["tool"] = "lenssim";
     s["version"] = LENSSIM_VERSION;
     s["command_line"] = commandLine;
-    s["scene"] = { { "name", sim.sceneInfo().name }, { "description", sim.sceneInfo().description },
-      { "depth_range_m", { f.nearestM, f.farthestM } } };
+    s["scene"] = sceneSummary(sim.sceneInfo());
+    s["scene"]["depth_range_m"] = { f.nearestM, f.farthestM };
     double pos[3], fp[3];
     sim.camera()->GetPosition(pos);
     sim.camera()->GetFocalPoint(fp);
     s["camera"] = { { "eye_m", { pos[0], pos[1], pos[2] } }, { "look_m", { fp[0], fp[1], fp[2] } },
-      { "fov_h_deg", r.sim.fovH }, { "size_px", { r.sim.width, r.sim.height } },
+      { "fov_h_deg", sim.options().fovH }, { "size_px", { r.sim.width, r.sim.height } },
       { "clipping_range_m", { f.clippingRange[0], f.clippingRange[1] } } };
     s["lens"] = { { "spec", r.sim.lens }, { "name", sim.lens()->name }, { "description", sim.lens()->description },
       { "grid", { sim.lens()->nh(), sim.lens()->nv(), sim.lens()->nd() } },
@@ -316,7 +386,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
   line << std::fixed << std::setprecision(3) << "render: wrote " << r.out << "/ (original, "
        << (f.distorted.data.empty() ? "" : "distorted, lens-maps/, ") << "blurred, depth, depth-bands, "
        << "psf-slices, summary.json): scene " << sim.sceneInfo().name << " through " << sim.lens()->name << ", "
-       << r.sim.width << "x" << r.sim.height << " at " << r.sim.fovH << " deg; depths " << f.nearestM << " to "
+       << r.sim.width << "x" << r.sim.height << " at " << sim.options().fovH << " deg; depths " << f.nearestM << " to "
        << f.farthestM << " m; " << blurMethodName(f.stats.method) << "/" << r.sim.mode << ", support "
        << grid->width << " x " << grid->height << " px, windows " << supportRangeText(f.stats) << " px, nodes "
        << f.stats.nodesUsed << "/" << grid->nodeCount() << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "

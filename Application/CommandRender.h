@@ -2,6 +2,7 @@
 #include "Simulator.h"
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include <string>
 
@@ -16,12 +17,19 @@ struct RenderRequest
   std::string path;  // a head path file (HeadPath.h): numbered frames and a video
   int fps = 25;
   std::string pathImage = "blurred"; // what the path's frames show: blurred | distorted
+  bool fovGiven = false;
+  bool listCameras = false; // print the model file's cameras and stop
 };
 
 // Options shared by render and view (scene, lens, size, camera, method).
 void addSimulatorOptions(CLI::App* cmd, RenderRequest& r);
 // Parses --size, --eye, --look into the simulator options.
 void finishSimulatorOptions(RenderRequest& r);
+// --list-cameras: the cameras of the model file, one per line (for stdout).
+std::string listSceneCameras(const RenderRequest& r);
+// The scene as summary.json records it: name, source, each import's reader,
+// time, units, textures found and missing, and the file camera used.
+nlohmann::ordered_json sceneSummary(const SceneInfo& scene);
 // Renders headless and writes the outputs into r.out; returns the summary line.
 std::string runRender(RenderRequest r, const std::string& commandLine);
 

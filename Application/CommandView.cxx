@@ -174,6 +174,12 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
   cmd->add_option("--frames", r->frames, "with --screenshot: frames to render first (default 1)");
   cmd->callback([r, script, &exitCode, commandLine]() {
     finishSimulatorOptions(*r);
+    if (r->listCameras)
+    {
+      std::cout << listSceneCameras(*r);
+      exitCode = 0;
+      return;
+    }
     // view needs a display a person can see, unless it only makes a
     // screenshot.
     HeadlessDisplay display(!script->empty());

@@ -1,41 +1,36 @@
 #include "Scenes.h"
 
 #include "LensError.h"
+#include "ModelImport.h"
+#include "SceneFile.h"
+#include "vtkAssimpImporter.h"
 
-#include <vtk3DSImporter.h>
 #include <vtkActor.h>
 #include <vtkActorCollection.h>
-#include <vtkAppendPolyData.h>
 #include <vtkCubeSource.h>
-#include <vtkGLTFImporter.h>
 #include <vtkImageData.h>
-#include <vtkLinearExtrusionFilter.h>
+#include <vtkLight.h>
 #include <vtkMapper.h>
 #include <vtkMath.h>
 #include <vtkMatrix4x4.h>
 #include <vtkNew.h>
-#include <vtkOBJImporter.h>
-#include <vtkPLYReader.h>
 #include <vtkPlaneSource.h>
 #include <vtkPolyData.h>
 #include <vtkPolyDataMapper.h>
 #include <vtkProperty.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
-#include <vtkSTLReader.h>
-#include <vtkSphereSource.h>
 #include <vtkTexture.h>
 #include <vtkTransform.h>
 #include <vtkTransformPolyDataFilter.h>
-#include <vtkUnsignedCharArray.h>
-#include <vtkPointData.h>
 #include <vtkVectorText.h>
 #include <vtkXMLPolyDataReader.h>
 
 #include <algorithm>
-#include <cstring>
 #include <cctype>
+#include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <limits>
 
@@ -43,6 +38,18 @@ namespace lenssim
 {
 namespace
 {
+namespace fs = std::filesystem;
+
+// Data/Scenes/*.json, compiled in (see Application/CMakeLists.txt).
+struct BuiltinScene
+{
+  const char* name;
+  const char* text;
+};
+const BuiltinScene kBuiltinScenes[] = {
+#include "BuiltinScenes.inc"
+};
+
 // A procedural texture of px x px texels: colour(i, j, rgb) fills texel
 // (i, j); interpolated, mipmapped, repeated.
 template <typename F>
@@ -84,68 +91,108 @@ vtkSmartPointer<vtkTexture> tileTexture(int cells, int linePx, int px = 512)
   });
 }
 
-vtkSmartPointer<vtkActor> planeActor(const double origin[3], const double p1[3], const double p2[3],
-  vtkTexture* texture, double repeat = 1, const double color[3] = nullptr)
+// The placement of an object: translate to its position, then yaw about y,
+// pitch about x, roll about z (R = Ry Rx Rz: roll acts first), the head
+// path's convention.
+vtkSmartPointer<vtkTransform> placement(const SceneObject& o)
 {
-  vtkNew<vtkPlaneSource> plane;
-  plane->SetOrigin(origin[0], origin[1], origin[2]);
-  plane->SetPoint1(p1[0], p1[1], p1[2]);
-  plane->SetPoint2(p2[0], p2[1], p2[2]);
-  vtkNew<vtkPolyDataMapper> mapper;
-  mapper->SetInputConnection(plane->GetOutputPort());
-  auto actor = vtkSmartPointer<vtkActor>::New();
-  actor->SetMapper(mapper);
-  if (texture)
-  {
-    // Repeat the texture by scaling the texture coordinates.
-    vtkNew<vtkTransform> tt;
-    tt->Scale(repeat, repeat, 1);
-    texture->SetTransform(tt);
-    actor->SetTexture(texture);
-  }
-  if (color)
-    actor->GetProperty()->SetColor(color[0], color[1], color[2]);
-  actor->GetProperty()->SetAmbient(0.35);
-  actor->GetProperty()->SetDiffuse(0.75);
-  return actor;
+  auto t = vtkSmartPointer<vtkTransform>::New();
+  t->Translate(o.position);
+  t->RotateY(o.rotationDeg[0]);
+  t->RotateX(o.rotationDeg[1]);
+  t->RotateZ(o.rotationDeg[2]);
+  return t;
 }
 
-// Black text lying flat on the plane z = zPlane + 1 mm, `height` m tall
-// letters, left edge at x, baseline at y.
-vtkSmartPointer<vtkActor> textActor(const std::string& text, double x, double y, double z, double height,
-  const double color[3], double tiltXDeg = 0)
+vtkSmartPointer<vtkActor> actorFor(vtkAlgorithm* source, vtkTransform* t)
 {
-  vtkNew<vtkVectorText> vt;
-  vt->SetText(text.c_str());
-  vtkNew<vtkTransform> t;
-  t->Translate(x, y, z);
-  t->RotateX(tiltXDeg);
-  t->Scale(height, height, height);
   vtkNew<vtkTransformPolyDataFilter> tf;
-  tf->SetInputConnection(vt->GetOutputPort());
+  tf->SetInputConnection(source->GetOutputPort());
   tf->SetTransform(t);
   vtkNew<vtkPolyDataMapper> mapper;
   mapper->SetInputConnection(tf->GetOutputPort());
   auto actor = vtkSmartPointer<vtkActor>::New();
   actor->SetMapper(mapper);
+  return actor;
+}
+
+// A w x h rectangle centred at the origin of `t` in its x-y plane, facing
+// +z; texture coordinates 0 to 1 from its lower left corner, scaled by
+// (repeatU, repeatV).
+vtkSmartPointer<vtkActor> planeActor(vtkTransform* t, double w, double h, vtkTexture* texture, double repeatU,
+  double repeatV, const double* color, double ambient, double diffuse)
+{
+  vtkNew<vtkPlaneSource> plane;
+  plane->SetOrigin(-w / 2, -h / 2, 0);
+  plane->SetPoint1(w / 2, -h / 2, 0);
+  plane->SetPoint2(-w / 2, h / 2, 0);
+  auto actor = actorFor(plane, t);
+  if (texture)
+  {
+    vtkNew<vtkTransform> tt;
+    tt->Scale(repeatU, repeatV, 1);
+    texture->SetTransform(tt);
+    actor->SetTexture(texture);
+  }
+  if (color)
+    actor->GetProperty()->SetColor(color[0], color[1], color[2]);
+  actor->GetProperty()->SetAmbient(ambient);
+  actor->GetProperty()->SetDiffuse(diffuse);
+  return actor;
+}
+
+// Flat text in the x-y plane of `t`, left end of its baseline at (x, y, z)
+// there, letters `height` tall; unlit so that it reads as ink.
+vtkSmartPointer<vtkActor> textActor(vtkTransform* t, const std::string& text, double x, double y, double z,
+  double height, const double* color)
+{
+  vtkNew<vtkVectorText> vt;
+  vt->SetText(text.c_str());
+  vtkNew<vtkTransform> lt;
+  lt->DeepCopy(t);
+  lt->Translate(x, y, z);
+  lt->Scale(height, height, height);
+  auto actor = actorFor(vt, lt);
   actor->GetProperty()->SetColor(color[0], color[1], color[2]);
   actor->GetProperty()->SetAmbient(1.0);
   actor->GetProperty()->SetDiffuse(0.0);
   return actor;
 }
 
-vtkSmartPointer<vtkActor> boxActor(double cx, double cy, double cz, double sx, double sy, double sz,
-  vtkTexture* texture, const double color[3])
+// Lines of text on a surface whose top edge is at y = top and left edge at
+// x = left (in the frame of `t`), raised `z` above it: the first baseline
+// first_baseline_m below the top, each next one line_spacing times its own
+// letter height lower; left-aligned after margin_m, or centred on x = 0
+// (vtkVectorText's letters are about 0.8 of their height wide).
+void addLines(vtkRenderer* ren, vtkTransform* t, const SceneObject& o, double top, double left, double z)
+{
+  double y = top - o.firstBaselineM;
+  for (size_t i = 0; i < o.lines.size(); ++i)
+  {
+    const SceneTextLine& line = o.lines[i];
+    if (i > 0)
+      y -= line.heightM * o.lineSpacing;
+    const double x = o.centred ? -line.heightM * 0.8 * line.text.size() / 2 : left + o.marginM;
+    ren->AddActor(textActor(t, line.text, x, y, z, line.heightM, o.ink));
+  }
+}
+
+// A box of `size` centred at `centre`, turned by `t` about that centre.
+// vtkCubeSource's texture coordinates follow its point coordinates (a
+// texture repeats once per metre), so the box is built at its centre and
+// only turned there, not built at the origin and moved.
+vtkSmartPointer<vtkActor> boxActor(vtkTransform* t, const double centre[3], const double size[3], vtkTexture* texture,
+  const double* color)
 {
   vtkNew<vtkCubeSource> cube;
-  cube->SetCenter(cx, cy, cz);
-  cube->SetXLength(sx);
-  cube->SetYLength(sy);
-  cube->SetZLength(sz);
-  vtkNew<vtkPolyDataMapper> mapper;
-  mapper->SetInputConnection(cube->GetOutputPort());
-  auto actor = vtkSmartPointer<vtkActor>::New();
-  actor->SetMapper(mapper);
+  cube->SetCenter(centre[0], centre[1], centre[2]);
+  cube->SetXLength(size[0]);
+  cube->SetYLength(size[1]);
+  cube->SetZLength(size[2]);
+  vtkNew<vtkTransform> about;
+  about->DeepCopy(t);
+  about->Translate(-centre[0], -centre[1], -centre[2]);
+  auto actor = actorFor(cube, about);
   if (texture)
     actor->SetTexture(texture);
   actor->GetProperty()->SetColor(color[0], color[1], color[2]);
@@ -154,162 +201,18 @@ vtkSmartPointer<vtkActor> boxActor(double cx, double cy, double cz, double sx, d
   return actor;
 }
 
-const double kWhite[3] = { 0.95, 0.95, 0.92 };
-const double kBlack[3] = { 0.02, 0.02, 0.02 };
-
-void buildOptometry(vtkRenderer* ren, SceneInfo& info)
+std::string lower(std::string s)
 {
-  info.description = "optometry room: a reading card at 40 cm below eye level, a screen at 70 cm, a letter "
-                     "chart at 5 m, textured floor and walls";
-  const double floorA[3] = { 0.75, 0.7, 0.6 }, floorB[3] = { 0.35, 0.3, 0.25 };
-  const double wallA[3] = { 0.85, 0.85, 0.8 }, wallB[3] = { 0.6, 0.65, 0.7 };
-  // Room: floor 1.2 m below the eye, walls 1.5 m to the sides, back wall at
-  // 5.5 m (the chart hangs just in front of it).
-  {
-    const double o[3] = { -1.5, -1.2, -0.2 }, p1[3] = { 1.5, -1.2, -0.2 }, p2[3] = { -1.5, -1.2, -5.6 };
-    ren->AddActor(planeActor(o, p1, p2, checkerTexture(2, floorA, floorB), 8));
-  }
-  {
-    const double o[3] = { -1.5, -1.2, -5.6 }, p1[3] = { 1.5, -1.2, -5.6 }, p2[3] = { -1.5, 1.3, -5.6 };
-    ren->AddActor(planeActor(o, p1, p2, checkerTexture(2, wallA, wallB), 6));
-  }
-  for (double side : { -1.5, 1.5 })
-  {
-    const double o[3] = { side, -1.2, -0.2 }, p1[3] = { side, -1.2, -5.6 }, p2[3] = { side, 1.3, -0.2 };
-    ren->AddActor(planeActor(o, p1, p2, checkerTexture(2, wallA, wallB), 6));
-  }
-  // Letter chart at 5 m: rows of letters from 20/200 (73 mm) down to 20/20.
-  {
-    const double o[3] = { -0.6, -0.1, -5.0 }, p1[3] = { 0.6, -0.1, -5.0 }, p2[3] = { -0.6, 1.1, -5.0 };
-    ren->AddActor(planeActor(o, p1, p2, nullptr, 1, kWhite));
-    // 20/400 down to 20/40 (a 20/20 letter is 7.3 mm at 5 m: smaller than
-    // a pixel of the default view).
-    const char* rows[] = { "E", "F P", "T O Z", "L P E D", "P E C F D", "E D F C Z P", "F E L O P Z D" };
-    const double sizes[] = { 0.175, 0.0873, 0.0582, 0.0436, 0.0349, 0.0291, 0.0218 };
-    double y = 1.05;
-    for (int i = 0; i < 7; ++i)
-    {
-      y -= sizes[i] * 1.6;
-      const double width = sizes[i] * 0.8 * std::strlen(rows[i]);
-      ren->AddActor(textActor(rows[i], -width / 2, y, -4.999, sizes[i], kBlack));
-    }
-  }
-  // Screen at 70 cm, to the right and below eye level (about 12 degrees
-  // down: the intermediate zone), showing lines of text.
-  {
-    ren->AddActor(boxActor(0.2, -0.17, -0.72, 0.36, 0.23, 0.03, nullptr, kBlack));
-    const double o[3] = { 0.03, -0.27, -0.704 }, p1[3] = { 0.37, -0.27, -0.704 }, p2[3] = { 0.03, -0.07, -0.704 };
-    const double screen[3] = { 0.93, 0.95, 0.97 };
-    ren->AddActor(planeActor(o, p1, p2, nullptr, 1, screen));
-    const char* lines[] = { "INTERMEDIATE ZONE", "Screen at 70 cm", "Progressive lenses", "give a narrow",
-      "corridor for this" };
-    const double codeColor[3] = { 0.1, 0.2, 0.5 };
-    for (int i = 0; i < 5; ++i)
-      ren->AddActor(textActor(lines[i], 0.05, -0.10 - 0.034 * i, -0.703, 0.016, codeColor));
-  }
-  // Reading card at 40 cm from the eye, 28 degrees below eye level, tilted
-  // toward the eye, with text from N12 down to N5 (1.75 to 0.75 mm x-height
-  // scale: N-point sizes as letter heights).
-  {
-    const double a = 28.0 * M_PI / 180.0, d = 0.40;
-    const double cy = -d * std::sin(a), cz = -d * std::cos(a);
-    vtkNew<vtkTransform> t;
-    t->Translate(-0.03, cy, cz);
-    t->RotateX(28.0); // face the eye
-    vtkNew<vtkPlaneSource> plane;
-    plane->SetOrigin(-0.07, -0.05, 0);
-    plane->SetPoint1(0.07, -0.05, 0);
-    plane->SetPoint2(-0.07, 0.05, 0);
-    vtkNew<vtkTransformPolyDataFilter> tf;
-    tf->SetInputConnection(plane->GetOutputPort());
-    tf->SetTransform(t);
-    vtkNew<vtkPolyDataMapper> m;
-    m->SetInputConnection(tf->GetOutputPort());
-    vtkNew<vtkActor> card;
-    card->SetMapper(m);
-    card->GetProperty()->SetColor(kWhite[0], kWhite[1], kWhite[2]);
-    card->GetProperty()->SetAmbient(0.5);
-    ren->AddActor(card);
-    const char* lines[] = { "N12 The quick brown fox", "N10 jumps over the lazy dog", "N8 Progressive lenses have",
-      "N6 a near zone for reading", "N5 and blur at the sides" };
-    const double heights[] = { 0.0042, 0.0035, 0.0028, 0.0021, 0.00175 };
-    double y = 0.04;
-    for (int i = 0; i < 5; ++i)
-    {
-      y -= heights[i] * 2.2;
-      vtkNew<vtkVectorText> vt;
-      vt->SetText(lines[i]);
-      vtkNew<vtkTransform> lt;
-      lt->DeepCopy(t);
-      lt->Translate(-0.065, y, 0.0005);
-      lt->Scale(heights[i], heights[i], heights[i]);
-      vtkNew<vtkTransformPolyDataFilter> ltf;
-      ltf->SetInputConnection(vt->GetOutputPort());
-      ltf->SetTransform(lt);
-      vtkNew<vtkPolyDataMapper> lm;
-      lm->SetInputConnection(ltf->GetOutputPort());
-      vtkNew<vtkActor> la;
-      la->SetMapper(lm);
-      la->GetProperty()->SetColor(kBlack[0], kBlack[1], kBlack[2]);
-      la->GetProperty()->SetAmbient(1.0);
-      la->GetProperty()->SetDiffuse(0.0);
-      ren->AddActor(la);
-    }
-  }
-  // A table under the card and screen.
-  {
-    const double o[3] = { -0.6, -0.45, -0.25 }, p1[3] = { 0.6, -0.45, -0.25 }, p2[3] = { -0.6, -0.45, -0.95 };
-    const double woodA[3] = { 0.55, 0.38, 0.22 }, woodB[3] = { 0.48, 0.32, 0.18 };
-    ren->AddActor(planeActor(o, p1, p2, checkerTexture(16, woodA, woodB), 1));
-  }
-}
-
-void buildCubes(vtkRenderer* ren, SceneInfo& info)
-{
-  info.description = "two textured cubes, one at 1 m and one at 5 m, on a checkered floor (the paper's figure 7)";
-  const double a[3] = { 0.9, 0.85, 0.2 }, b[3] = { 0.15, 0.2, 0.6 };
-  const double c[3] = { 0.9, 0.3, 0.2 }, d[3] = { 0.95, 0.95, 0.95 };
-  ren->AddActor(boxActor(-0.18, -0.05, -1.0, 0.25, 0.25, 0.25, checkerTexture(6, a, b), kWhite));
-  ren->AddActor(boxActor(0.9, 0.1, -5.0, 1.0, 1.0, 1.0, checkerTexture(6, c, d), kWhite));
-  const double fa[3] = { 0.7, 0.7, 0.7 }, fb[3] = { 0.3, 0.3, 0.3 };
-  const double o[3] = { -3, -0.6, -0.3 }, p1[3] = { 3, -0.6, -0.3 }, p2[3] = { -3, -0.6, -8 };
-  ren->AddActor(planeActor(o, p1, p2, checkerTexture(2, fa, fb), 12));
-}
-
-void buildGrid(vtkRenderer* ren, SceneInfo& info)
-{
-  info.description = "a tiled wall 1.5 m ahead and a tiled floor 1.2 m below the eye, 10 cm tiles with dark "
-                     "lines (straight lines make distortion and swim plain)";
-  // Wall: 6 x 4 m at z = -1.5, tiles 0.1 m (the texture holds 4 x 4 tiles,
-  // repeated 15 x 10 times).
-  {
-    const double o[3] = { -3, -1.2, -1.5 }, p1[3] = { 3, -1.2, -1.5 }, p2[3] = { -3, 2.8, -1.5 };
-    auto a = planeActor(o, p1, p2, tileTexture(4, 6), 1);
-    vtkNew<vtkTransform> tt;
-    tt->Scale(15, 10, 1);
-    a->GetTexture()->SetTransform(tt);
-    ren->AddActor(a);
-  }
-  // Floor: 6 m wide from the wall to 0.2 m behind the eye.
-  {
-    const double o[3] = { -3, -1.2, 0.2 }, p1[3] = { 3, -1.2, 0.2 }, p2[3] = { -3, -1.2, -1.5 };
-    auto a = planeActor(o, p1, p2, tileTexture(4, 6), 1);
-    vtkNew<vtkTransform> tt;
-    tt->Scale(15, 4.25, 1);
-    a->GetTexture()->SetTransform(tt);
-    ren->AddActor(a);
-  }
-  info.look[1] = -0.25;
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char ch) { return std::tolower(ch); });
+  return s;
 }
 
 // Smallest distance of any vertex from the origin (the default eye), with
-// every actor's transform applied.
-double nearestVertexDistance(vtkRenderer* ren)
+// every actor's transform applied, over `actors` (all when null).
+double nearestVertexDistance(const std::vector<vtkActor*>& actors)
 {
   double best = std::numeric_limits<double>::infinity();
-  vtkActorCollection* actors = ren->GetActors();
-  actors->InitTraversal();
-  for (vtkActor* a = actors->GetNextActor(); a; a = actors->GetNextActor())
+  for (vtkActor* a : actors)
   {
     auto* pd = a->GetMapper() ? vtkPolyData::SafeDownCast(a->GetMapper()->GetInputAsDataSet()) : nullptr;
     if (!pd || !pd->GetPoints())
@@ -328,135 +231,136 @@ double nearestVertexDistance(vtkRenderer* ren)
   return best;
 }
 
-std::string lower(std::string s)
+double metresPerUnit(const std::string& units)
 {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char ch) { return std::tolower(ch); });
-  return s;
+  if (units == "m")
+    return 1;
+  if (units == "cm")
+    return 0.01;
+  if (units == "mm")
+    return 0.001;
+  if (units == "in")
+    return 0.0254;
+  throw LensError("units '" + units + "': expected m, cm, mm or in");
 }
 
-void importFile(const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* win, SceneInfo& info)
+// Rotation that takes a model's up axis to +y.
+void rotateUp(vtkTransform* t, const std::string& up, const std::string& what)
 {
-  namespace fs = std::filesystem;
-  const std::string path = o.scene;
+  if (up == "z")
+    t->RotateX(-90);
+  else if (up == "-z")
+    t->RotateX(90);
+  else if (up == "x")
+    t->RotateZ(90);
+  else if (up == "-x")
+    t->RotateZ(-90);
+  else if (up == "-y")
+    t->RotateX(180);
+  else if (up != "y")
+    throw LensError(what + " '" + up + "': expected x, y, z, -x, -y or -z");
+}
+
+// The model's units and axes as asked, else as the file states, else metres and y up.
+struct ModelFrame
+{
+  std::string units;  // "" = the file's
+  double scale = 0;   // metres per unit, 0 = from units
+  std::string up;     // "" = the file's
+};
+
+// Imports one model file into `ren` (its actors only, appended), with
+// `outer` applied after units and up axis. Returns what it brought, and the
+// new actors in `added`.
+SceneImport importModel(const std::string& path, const ModelFrame& frame, vtkTransform* outer,
+  const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* win, std::vector<vtkActor*>& added)
+{
+  SceneImport imp;
+  imp.file = path;
   std::error_code ec;
   if (!fs::is_regular_file(path, ec))
-    throw LensError("--scene " + path + ": no such file (expected builtin:NAME or a model file)");
+    throw LensError(path + ": no such file (expected builtin:NAME, a scene file .json or a model file)");
   const std::string ext = lower(fs::path(path).extension().string());
-  info.name = fs::path(path).filename().string();
-  info.description = "imported model " + path;
-  vtkSmartPointer<vtkPolyData> poly;
-  if (ext == ".gltf" || ext == ".glb" || ext == ".obj" || ext == ".3ds")
+  const int before = ren->GetActors()->GetNumberOfItems();
+  double fileMetres = 0;
+  std::string fileUp = "y";
+  std::vector<vtkAssimpImporter::Camera> cameras;
+  if (ext == ".vtp")
   {
-    vtkSmartPointer<vtkImporter> importer;
-    if (ext == ".obj")
-    {
-      auto obj = vtkSmartPointer<vtkOBJImporter>::New();
-      obj->SetFileName(path.c_str());
-      const fs::path mtl = fs::path(path).replace_extension(".mtl");
-      if (fs::exists(mtl, ec))
-        obj->SetFileNameMTL(mtl.string().c_str());
-      // A trailing separator: vtkOBJImporter appends texture names to it.
-      obj->SetTexturePath((fs::absolute(path).parent_path().string() + "/").c_str());
-      importer = obj;
-    }
-    else if (ext == ".3ds")
-    {
-      auto i3 = vtkSmartPointer<vtk3DSImporter>::New();
-      i3->SetFileName(path.c_str());
-      i3->ComputeNormalsOn();
-      importer = i3;
-    }
-    else
-    {
-      auto gl = vtkSmartPointer<vtkGLTFImporter>::New();
-      gl->SetFileName(path.c_str());
-      importer = gl;
-    }
-    importer->SetRenderWindow(win);
-    // The importer fills the window's first renderer: ours.
-    try
-    {
-      importer->Update();
-    }
-    catch (const std::exception& e)
-    {
-      throw LensError("--scene " + path + ": the importer failed (" + e.what() + ")");
-    }
-    // Importers may add lights and cameras of their own; lenssim sets the camera.
-  }
-  else
-  {
-    vtkSmartPointer<vtkAlgorithm> reader;
-    if (ext == ".ply")
-    {
-      auto r = vtkSmartPointer<vtkPLYReader>::New();
-      r->SetFileName(path.c_str());
-      reader = r;
-    }
-    else if (ext == ".stl")
-    {
-      auto r = vtkSmartPointer<vtkSTLReader>::New();
-      r->SetFileName(path.c_str());
-      reader = r;
-    }
-    else if (ext == ".vtp")
-    {
-      auto r = vtkSmartPointer<vtkXMLPolyDataReader>::New();
-      r->SetFileName(path.c_str());
-      reader = r;
-    }
-    else
-      throw LensError("--scene " + path + ": unsupported format '" + ext +
-        "' (glTF/GLB, OBJ with MTL, PLY, STL, 3DS, VTP)");
-    reader->Update();
-    poly = vtkPolyData::SafeDownCast(reader->GetOutputDataObject(0));
+    // VTK's own format: VTK's reader.
+    const auto t0 = std::chrono::steady_clock::now();
+    vtkNew<vtkXMLPolyDataReader> r;
+    r->SetFileName(path.c_str());
+    r->Update();
+    vtkPolyData* poly = r->GetOutput();
     if (!poly || poly->GetNumberOfPoints() == 0)
-      throw LensError("--scene " + path + ": could not be read, or holds no geometry");
+      throw LensError(path + ": could not be read as VTK XML poly data, or holds no geometry");
     vtkNew<vtkPolyDataMapper> m;
     m->SetInputData(poly);
     vtkNew<vtkActor> a;
     a->SetMapper(m);
     a->GetProperty()->SetColor(0.8, 0.75, 0.65);
     ren->AddActor(a);
+    imp.reader = "VTK vtkXMLPolyDataReader";
+    imp.triangles = poly->GetNumberOfPolys();
+    imp.importSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
-  if (ren->GetActors()->GetNumberOfItems() == 0)
-    throw LensError("--scene " + path + ": could not be read, or holds nothing to render");
-
-  // Units and up axis, then placement: nearest point at --distance-m ahead,
-  // centred on the view axis.
-  double scale = o.scale > 0 ? o.scale : 1.0;
-  if (o.scale <= 0)
+  else
   {
-    if (o.units == "cm")
-      scale = 0.01;
-    else if (o.units == "mm")
-      scale = 0.001;
-    else if (o.units == "in")
-      scale = 0.0254;
-    else if (o.units != "m")
-      throw LensError("--units '" + o.units + "': expected m, cm, mm or in");
+    vtkNew<vtkAssimpImporter> importer;
+    importer->SetFileName(path.c_str());
+    importer->SetTimeLimit(o.importTimeoutS);
+    importer->SetRenderWindow(win);
+    importer->Update(); // fills the window's first renderer: ours
+    if (!importer->GetError().empty())
+      throw LensError(importer->GetError());
+    imp.reader = "assimp " + assimpVersion() + " (" + importer->GetFormat() + ")";
+    imp.importSeconds = importer->GetImportSeconds();
+    imp.texturesFound = importer->GetTexturesFound();
+    imp.texturesMissing = importer->GetTexturesMissing();
+    imp.warnings = importer->GetWarnings();
+    imp.triangles = importer->GetNumberOfTriangles();
+    fileMetres = importer->GetMetresPerUnit();
+    imp.unitsSource = importer->GetUnitsSource();
+    fileUp = importer->GetUpAxis();
+    cameras = importer->GetCameras();
   }
+  if (ren->GetActors()->GetNumberOfItems() == before)
+    throw LensError(path + ": holds nothing to render (no meshes with faces, lines or points)");
+
+  // Units, then up axis, then `outer`.
+  if (frame.scale > 0)
+  {
+    imp.metresPerUnit = frame.scale;
+    imp.unitsSource = "given (--scale or metres_per_unit)";
+  }
+  else if (!frame.units.empty())
+  {
+    imp.metresPerUnit = metresPerUnit(frame.units);
+    imp.unitsSource = "given: " + frame.units;
+  }
+  else if (fileMetres > 0)
+    imp.metresPerUnit = fileMetres;
+  else
+  {
+    imp.metresPerUnit = 1;
+    imp.unitsSource = "assumed metres: the format states no unit (--units or --scale)";
+  }
+  imp.up = frame.up.empty() ? fileUp : frame.up;
   vtkNew<vtkTransform> t;
   t->PostMultiply();
-  t->Scale(scale, scale, scale);
-  if (o.up == "z")
-    t->RotateX(-90);
-  else if (o.up == "-z")
-    t->RotateX(90);
-  else if (o.up == "x")
-    t->RotateZ(90);
-  else if (o.up == "-x")
-    t->RotateZ(-90);
-  else if (o.up == "-y")
-    t->RotateX(180);
-  else if (o.up != "y")
-    throw LensError("--up '" + o.up + "': expected x, y, z, -x, -y or -z");
-  // Importers place the parts of a model with each actor's own matrix (glTF
-  // nodes): keep it, and apply units, up axis and placement after it.
+  t->Scale(imp.metresPerUnit, imp.metresPerUnit, imp.metresPerUnit);
+  rotateUp(t, imp.up, "--up");
+  t->Concatenate(outer);
+  // Importers place the parts of a model with each actor's own matrix (the
+  // node hierarchy): keep it, and apply units, up axis and placement after.
   vtkActorCollection* actors = ren->GetActors();
   actors->InitTraversal();
-  for (vtkActor* a = actors->GetNextActor(); a; a = actors->GetNextActor())
+  int index = 0;
+  for (vtkActor* a = actors->GetNextActor(); a; a = actors->GetNextActor(), ++index)
   {
+    if (index < before)
+      continue;
     vtkNew<vtkTransform> each;
     each->PostMultiply();
     if (vtkMatrix4x4* own = a->GetUserMatrix())
@@ -467,58 +371,255 @@ void importFile(const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* win, S
     }
     each->Concatenate(t);
     a->SetUserTransform(each);
+    added.push_back(a);
+  }
+  // Cameras in lenssim's frame (before any placement the caller adds later:
+  // `outer` is live, so read it now as the caller set it).
+  for (const auto& c : cameras)
+  {
+    SceneCamera sc;
+    sc.name = c.name;
+    t->TransformPoint(c.position, sc.eye);
+    t->TransformPoint(c.focalPoint, sc.look);
+    t->TransformVector(c.viewUp, sc.viewUp);
+    vtkMath::Normalize(sc.viewUp);
+    sc.fovHDeg = c.fovHDeg;
+    sc.aspect = c.aspect;
+    sc.orthographic = c.orthographic;
+    sc.convention = c.convention;
+    imp.cameras.push_back(sc);
+  }
+  return imp;
+}
+
+const SceneCamera& pickCamera(const SceneImport& imp, const std::string& which)
+{
+  if (imp.cameras.empty())
+    throw LensError("--camera " + which + ": " + imp.file + " holds no cameras");
+  const SceneCamera* found = nullptr;
+  for (const auto& c : imp.cameras)
+    if (c.name == which)
+      found = &c;
+  if (!found)
+  {
+    char* end = nullptr;
+    const long i = std::strtol(which.c_str(), &end, 10);
+    if (!which.empty() && *end == '\0' && i >= 0 && i < static_cast<long>(imp.cameras.size()))
+      found = &imp.cameras[static_cast<size_t>(i)];
+  }
+  if (!found)
+  {
+    std::string names;
+    for (size_t i = 0; i < imp.cameras.size(); ++i)
+      names += (i ? ", " : "") + std::to_string(i) + " '" + imp.cameras[i].name + "'";
+    throw LensError("--camera " + which + ": no camera of that name or index in " + imp.file + " (" + names + ")");
+  }
+  if (found->orthographic)
+    throw LensError("--camera " + which + ": an orthographic camera; lenssim renders what an eye sees (perspective)");
+  if (!(found->fovHDeg > 1 && found->fovHDeg < 170))
+    throw LensError("--camera " + which + ": its field of view (" + std::to_string(found->fovHDeg) +
+      " degrees) is outside 1 to 170 degrees");
+  return *found;
+}
+
+// One model as the whole scene: units and up axis, then either the file
+// camera asked for or lenssim's placement (nearest point at --distance-m
+// ahead, centred on the view axis).
+void buildModelScene(const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* win, SceneInfo& info)
+{
+  const std::string& path = o.scene;
+  info.name = fs::path(path).filename().string();
+  info.description = "imported model " + path;
+  info.source = path;
+  vtkNew<vtkTransform> place;
+  place->PostMultiply();
+  ModelFrame frame{ o.units, o.scale, o.up };
+  std::vector<vtkActor*> added;
+  SceneImport imp = importModel(path, frame, place, o, ren, win, added);
+  if (!o.camera.empty())
+  {
+    const SceneCamera& c = pickCamera(imp, o.camera);
+    std::copy(c.eye, c.eye + 3, info.eye);
+    std::copy(c.look, c.look + 3, info.look);
+    std::copy(c.viewUp, c.viewUp + 3, info.viewUp);
+    info.fovHDeg = c.fovHDeg;
+    info.cameraName = c.name;
+    info.imports.push_back(imp);
+    return;
   }
   double b[6];
   ren->ComputeVisiblePropBounds(b);
   if (!vtkMath::AreBoundsInitialized(b))
-    throw LensError("--scene " + path + ": nothing visible");
-  t->Translate(-(b[0] + b[1]) / 2, -(b[2] + b[3]) / 2, -o.distanceM - b[5]);
+    throw LensError(path + ": nothing visible");
+  place->Translate(-(b[0] + b[1]) / 2, -(b[2] + b[3]) / 2, -o.distanceM - b[5]);
   // The bounding box's front face is nearer than the model's nearest point
   // unless the model is a box: move it until its nearest vertex is at the
   // distance asked (a few steps converge: the shift acts along the view axis).
   for (int step = 0; step < 6; ++step)
   {
-    const double nearest = nearestVertexDistance(ren);
+    const double nearest = nearestVertexDistance(added);
     if (!std::isfinite(nearest) || std::abs(nearest - o.distanceM) < 1e-4 * o.distanceM)
       break;
-    t->Translate(0, 0, nearest - o.distanceM);
+    place->Translate(0, 0, nearest - o.distanceM);
   }
   info.look[0] = 0;
   info.look[1] = 0;
   info.look[2] = -o.distanceM - (b[5] - b[4]) / 2;
+  info.imports.push_back(imp);
+}
+
+void addObject(const SceneObject& o, const std::string& baseDir, const SceneOptions& opts, vtkRenderer* ren,
+  vtkRenderWindow* win, SceneInfo& info)
+{
+  auto t = placement(o);
+  if (o.type == "checkered-plane")
+    ren->AddActor(planeActor(t, o.size[0], o.size[1], checkerTexture(o.cells, o.colors[0], o.colors[1]), o.repeat,
+      o.repeat, nullptr, 0.35, 0.75));
+  else if (o.type == "line-grid")
+  {
+    // The texture holds 4 x 4 tiles of 128 texels; lines of whole texels.
+    const int linePx = std::max(1, static_cast<int>(std::lround(o.lineWidthM / o.tileM * 128)));
+    ren->AddActor(planeActor(t, o.size[0], o.size[1], tileTexture(4, linePx), o.size[0] / (4 * o.tileM),
+      o.size[1] / (4 * o.tileM), nullptr, 0.35, 0.75));
+  }
+  else if (o.type == "box")
+    ren->AddActor(
+      boxActor(t, o.position, o.size, o.checker ? checkerTexture(o.cells, o.colors[0], o.colors[1]) : nullptr, o.color));
+  else if (o.type == "text-card")
+  {
+    ren->AddActor(planeActor(t, o.size[0], o.size[1], nullptr, 1, 1, o.color, 0.5, 1.0));
+    addLines(ren, t, o, o.size[1] / 2, -o.size[0] / 2, 0.0005);
+  }
+  else if (o.type == "letter-chart")
+  {
+    ren->AddActor(planeActor(t, o.size[0], o.size[1], nullptr, 1, 1, o.color, 0.35, 0.75));
+    addLines(ren, t, o, o.size[1] / 2, -o.size[0] / 2, 0.001);
+  }
+  else if (o.type == "screen")
+  {
+    ren->AddActor(boxActor(t, o.position, o.frameSize, nullptr, o.frameColor));
+    vtkSmartPointer<vtkTexture> image;
+    if (!o.image.empty())
+    {
+      const fs::path p = fs::path(o.image).is_absolute() ? fs::path(o.image) : fs::path(baseDir) / o.image;
+      try
+      {
+        image = vtkAssimpImporter::MakeTexture(readTextureFile(p.string()), false);
+      }
+      catch (const std::exception& e)
+      {
+        throw LensError(info.source + ": screen '" + o.name + "': image " + p.string() + ": " + e.what());
+      }
+      image->RepeatOff();
+    }
+    const double white[3] = { 1, 1, 1 };
+    vtkNew<vtkTransform> display;
+    display->DeepCopy(t);
+    display->Translate(0, 0, o.frameSize[2] / 2 + 0.001);
+    ren->AddActor(planeActor(display, o.size[0], o.size[1], image, 1, 1, image ? white : o.color, 0.35, 0.75));
+    addLines(ren, display, o, o.size[1] / 2, -o.size[0] / 2, 0.001);
+  }
+  else if (o.type == "text")
+    addLines(ren, t, o, 0, 0, 0);
+  else if (o.type == "model")
+  {
+    const fs::path p = fs::path(o.file).is_absolute() ? fs::path(o.file) : fs::path(baseDir) / o.file;
+    ModelFrame frame{ o.units, o.metresPerUnit, o.up };
+    vtkNew<vtkTransform> outer;
+    outer->PostMultiply();
+    outer->Concatenate(t);
+    std::vector<vtkActor*> added;
+    info.imports.push_back(importModel(p.string(), frame, outer, opts, ren, win, added));
+  }
+}
+
+void addLights(const SceneDescription& d, vtkRenderer* ren)
+{
+  for (const SceneLight& l : d.lights)
+  {
+    vtkNew<vtkLight> light;
+    if (l.type == "headlight")
+      light->SetLightTypeToHeadlight();
+    else
+    {
+      light->SetLightTypeToSceneLight();
+      light->SetPosition(l.position[0], l.position[1], l.position[2]);
+      if (l.type == "directional")
+      {
+        light->PositionalOff();
+        light->SetFocalPoint(l.look[0], l.look[1], l.look[2]);
+      }
+      else
+      {
+        light->PositionalOn();
+        light->SetConeAngle(180); // all round
+      }
+    }
+    light->SetColor(l.color[0], l.color[1], l.color[2]);
+    light->SetIntensity(l.intensity);
+    ren->AddLight(light);
+  }
+}
+
+void buildDescription(const SceneDescription& d, const std::string& baseDir, const SceneOptions& o, vtkRenderer* ren,
+  vtkRenderWindow* win, SceneInfo& info)
+{
+  if (!d.name.empty())
+    info.name = d.name;
+  info.description = d.description;
+  for (const SceneObject& obj : d.objects)
+    addObject(obj, baseDir, o, ren, win, info);
+  addLights(d, ren);
+  ren->SetBackground(d.background[0], d.background[1], d.background[2]);
+  std::copy(d.eye, d.eye + 3, info.eye);
+  std::copy(d.look, d.look + 3, info.look);
+  info.fovHDeg = d.fovHDeg;
 }
 } // namespace
 
-const char* builtinSceneList()
+std::string builtinSceneList()
 {
-  return "optometry, cubes, grid";
+  std::string s;
+  for (const auto& b : kBuiltinScenes)
+    s += (s.empty() ? "" : ", ") + std::string(b.name);
+  return s;
+}
+
+const char* builtinSceneText(const std::string& name)
+{
+  for (const auto& b : kBuiltinScenes)
+    if (name == b.name)
+      return b.text;
+  return nullptr;
 }
 
 SceneInfo buildScene(const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* win)
 {
   SceneInfo info;
   const std::string prefix = "builtin:";
+  ren->SetBackground(0.05, 0.05, 0.08);
   if (o.scene.compare(0, prefix.size(), prefix) == 0)
   {
     info.name = o.scene.substr(prefix.size());
-    if (info.name == "optometry")
-    {
-      buildOptometry(ren, info);
-      info.look[1] = -0.05;
-    }
-    else if (info.name == "cubes")
-      buildCubes(ren, info);
-    else if (info.name == "grid")
-      buildGrid(ren, info);
-    else
+    info.source = "builtin";
+    const char* text = builtinSceneText(info.name);
+    if (!text)
       throw LensError("--scene '" + o.scene + "': no built-in scene of that name (built-in scenes: " +
         builtinSceneList() + ")");
+    buildDescription(parseSceneText(text, o.scene), ".", o, ren, win, info);
+  }
+  else if (lower(fs::path(o.scene).extension().string()) == ".json")
+  {
+    info.name = fs::path(o.scene).stem().string();
+    info.source = o.scene;
+    const SceneDescription d = readSceneFile(o.scene);
+    std::error_code ec;
+    buildDescription(d, fs::absolute(o.scene, ec).parent_path().string(), o, ren, win, info);
   }
   else
-  {
-    importFile(o, ren, win, info);
-  }
-  ren->SetBackground(0.05, 0.05, 0.08);
+    buildModelScene(o, ren, win, info);
+  if (!o.camera.empty() && info.cameraName.empty())
+    throw LensError("--camera " + o.camera + ": only a single model file (--scene MODEL) brings cameras");
   double b[6];
   ren->ComputeVisiblePropBounds(b);
   if (!vtkMath::AreBoundsInitialized(b))

@@ -65,17 +65,29 @@ Simulator::Simulator(const SimulatorOptions& o, std::vector<std::string>* warnin
     throw LensError("--fov-h " + std::to_string(o.fovH) + ": expected 1 to 170 degrees");
   mLens = o.lensModel ? o.lensModel : std::make_shared<const LensModel>(loadLens(o.lens, warnings));
   Pipeline& P = *mP;
+  // The scene first: it may bring its own field of view (a scene file's
+  // camera, a model's file camera), which the margin below depends on.
+  P.window->AddRenderer(P.renderer);
+  mScene = buildScene(o.scene, P.renderer, P.window);
+  if (warnings)
+    for (const auto& imp : mScene.imports)
+    {
+      for (const auto& w : imp.texturesMissing)
+        warnings->push_back(imp.file + ": " + w + "; the material's colour is used");
+      for (const auto& w : imp.warnings)
+        warnings->push_back(imp.file + ": " + w);
+    }
+  if (!o.fovGiven && mScene.fovHDeg > 0)
+    mOptions.fovH = mScene.fovHDeg;
   // With distortion the scene is rendered over a wider field at the same
   // pixel pitch (a margin of whole pixels each side), so that every eye
   // direction finds its object and the original is an exact crop.
   if (o.distortion && mLens->deviation)
-    mMargin = vtkDistortionWarp::MarginFor(*mLens, o.width, o.height, o.fovH);
+    mMargin = vtkDistortionWarp::MarginFor(*mLens, o.width, o.height, mOptions.fovH);
   const DisplayGeometry rendered = marginGeometry(display(), mMargin);
   P.window->SetOffScreenRendering(o.offScreen ? 1 : 0);
   P.window->SetSize(rendered.width, rendered.height);
   P.window->SetMultiSamples(0); // the z-buffer must be the scene's own depth
-  P.window->AddRenderer(P.renderer);
-  mScene = buildScene(o.scene, P.renderer, P.window);
   vtkCamera* cam = P.renderer->GetActiveCamera();
   const double* eye = o.eyeGiven ? o.eye : mScene.eye;
   const double* look = o.lookGiven ? o.look : mScene.look;
@@ -83,9 +95,14 @@ Simulator::Simulator(const SimulatorOptions& o, std::vector<std::string>* warnin
     throw LensError("--eye and --look are the same point");
   cam->SetPosition(eye[0], eye[1], eye[2]);
   cam->SetFocalPoint(look[0], look[1], look[2]);
-  cam->SetViewUp(0, 1, 0);
+  // A file camera brings its own up; explicit --eye/--look keep +y.
+  if (o.eyeGiven || o.lookGiven)
+    cam->SetViewUp(0, 1, 0);
+  else
+    cam->SetViewUp(mScene.viewUp);
+  cam->OrthogonalizeViewUp();
   cam->SetUseHorizontalViewAngle(1);
-  cam->SetViewAngle(mMargin > 0 ? rendered.fovHDeg : o.fovH);
+  cam->SetViewAngle(mMargin > 0 ? rendered.fovHDeg : mOptions.fovH);
 
   P.color->SetInput(P.window);
   P.color->SetInputBufferTypeToRGB();
@@ -103,7 +120,7 @@ Simulator::Simulator(const SimulatorOptions& o, std::vector<std::string>* warnin
     P.warp->SetDepthInputConnection(P.distance->GetOutputPort());
     P.warp->SetLens(mLens);
     P.warp->SetInputFieldOfViewH(rendered.fovHDeg);
-    P.warp->SetOutputFieldOfViewH(o.fovH);
+    P.warp->SetOutputFieldOfViewH(mOptions.fovH);
     P.warp->SetOutputSize(o.width, o.height);
     P.blur->SetColorInputConnection(P.warp->GetColorOutputPort());
     P.blur->SetDepthInputConnection(P.warp->GetDepthOutputPort());
@@ -114,7 +131,7 @@ Simulator::Simulator(const SimulatorOptions& o, std::vector<std::string>* warnin
     P.blur->SetDepthInputConnection(P.distance->GetOutputPort());
   }
   P.blur->SetLens(mLens);
-  P.blur->SetFieldOfViewH(o.fovH);
+  P.blur->SetFieldOfViewH(mOptions.fovH);
   P.blur->SetMethod(static_cast<int>(parseBlurMethod(o.method)));
   P.blur->SetMode(static_cast<int>(parseBlurMode(o.mode)));
   P.blur->SetRank(o.rank);

@@ -30,6 +30,7 @@ struct SimulatorOptions
   std::shared_ptr<const LensModel> lensModel; // when set, used instead of `lens`
   int width = 768, height = 768;
   double fovH = 60;
+  bool fovGiven = false; // --fov-h given: it wins over the scene's or file camera's
   bool eyeGiven = false, lookGiven = false;
   double eye[3] = { 0, 0, 0 }, look[3] = { 0, 0, -1 };
   std::string method = "auto", mode = "gather";

@@ -6,6 +6,8 @@ add_library(LensIO
   LensManifest.cxx
   LensModel.cxx
   MemoryLimit.cxx
+  ModelImport.cxx
+  SceneFile.cxx
   VideoFile.cxx
   ZemaxPSF.cxx)
 target_include_directories(LensIO PUBLIC
@@ -13,4 +15,5 @@ target_include_directories(LensIO PUBLIC
   ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(LensIO
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::OIIO PkgConfig::FFMPEG)
+  PRIVATE PkgConfig::OIIO PkgConfig::FFMPEG
+  PUBLIC PkgConfig::ASSIMP Threads::Threads)

@@ -103,7 +103,7 @@ add_test(NAME cli.render-summary-says-what-was-used
           -DALSO_FILE=render-used/summary.json -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
 set_tests_properties(cli.render-summary-says-what-was-used PROPERTIES LABELS "cli"
   ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
-lenssim_cli_test(render-unknown-scene 1 "no built-in scene of that name \\(built-in scenes: optometry, cubes, grid\\)" render --scene builtin:moon --out x)
+lenssim_cli_test(render-unknown-scene 1 "no built-in scene of that name \\(built-in scenes: cubes, grid, optometry\\)" render --scene builtin:moon --out x)
 lenssim_cli_test(render-missing-file 1 "no such file" render --scene /nonexistent.obj --out x)
 lenssim_cli_test(render-bad-size 1 "--size '10x10'" render --size 10x10 --out x)
 lenssim_cli_test(render-bad-eye 1 "--eye '1,2'" render --eye 1,2 --out x)
@@ -128,8 +128,9 @@ foreach(entry "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb|mm" "OBJ/Wu
   list(GET parts 0 model)
   list(GET parts 1 units)
   get_filename_component(short ${model} NAME_WE)
-  # The nearest vertex is placed at 1 m; a face can come a little nearer.
-  lenssim_cli_test(import-${short} 0 "render: wrote.*depths (0\\.9[7-9]|1\\.0[0-2])[0-9]* to [0-9.]+ m" render --scene ${ASSIMP}/${model}
+  # The nearest vertex is placed at 1 m; a face can come a little nearer
+  # (the rock's large facets: 0.95 m).
+  lenssim_cli_test(import-${short} 0 "render: wrote.*depths (0\\.9[4-9]|1\\.0[0-2])[0-9]* to [0-9.]+ m" render --scene ${ASSIMP}/${model}
     --units ${units} --size 128x128 --out import-${short})
 endforeach()
 lenssim_cli_test(make-lens-maps 0 "mean-add.png, cylinder.png.*max add (1\\.99|2\\.00)[0-9]* D.*swim.png: distortion within 20 mm.*largest prism [0-9.]+ prism D; magnification 1\\.0[0-9]* to 1\\.0[0-9]*;.*design soft.*largest cylinder [0-9.]+ D.*near reference point \\(-2.50, -14.00\\) mm: mean power 1.9[0-9] D.*Minkwitz" make-lens progressive --h-angles 0 --v-angles 0 --depths 0 --out maps-lens --maps maps)
