@@ -7,6 +7,7 @@
 
 #include <vtkActor.h>
 #include <vtkActorCollection.h>
+#include <vtkCellArray.h>
 #include <vtkCubeSource.h>
 #include <vtkImageData.h>
 #include <vtkLight.h>
@@ -207,9 +208,59 @@ std::string lower(std::string s)
   return s;
 }
 
-// Smallest distance of any vertex from the origin (the default eye), with
-// every actor's transform applied, over `actors` (all when null).
-double nearestVertexDistance(const std::vector<vtkActor*>& actors)
+// Distance from the origin to the triangle (a, b, c): the closest point is
+// a vertex, a point on an edge or inside (Ericson, Real-Time Collision
+// Detection, 5.1.5, with the query point at the origin).
+double originTriangleDistance(const double a[3], const double b[3], const double c[3])
+{
+  double ab[3], ac[3], ap[3];
+  for (int k = 0; k < 3; ++k)
+  {
+    ab[k] = b[k] - a[k];
+    ac[k] = c[k] - a[k];
+    ap[k] = -a[k];
+  }
+  auto at = [&](double v, double w) {
+    double q[3];
+    for (int k = 0; k < 3; ++k)
+      q[k] = a[k] + v * ab[k] + w * ac[k];
+    return std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+  };
+  const double d1 = vtkMath::Dot(ab, ap), d2 = vtkMath::Dot(ac, ap);
+  if (d1 <= 0 && d2 <= 0)
+    return at(0, 0);
+  double bp[3], cp[3];
+  for (int k = 0; k < 3; ++k)
+  {
+    bp[k] = -b[k];
+    cp[k] = -c[k];
+  }
+  const double d3 = vtkMath::Dot(ab, bp), d4 = vtkMath::Dot(ac, bp);
+  if (d3 >= 0 && d4 <= d3)
+    return at(1, 0);
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0)
+    return at(d1 / (d1 - d3), 0);
+  const double d5 = vtkMath::Dot(ab, cp), d6 = vtkMath::Dot(ac, cp);
+  if (d6 >= 0 && d5 <= d6)
+    return at(0, 1);
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0)
+    return at(0, d2 / (d2 - d6));
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+  {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return at(1 - w, w);
+  }
+  const double denom = 1 / (va + vb + vc);
+  return at(vb * denom, vc * denom);
+}
+
+// Smallest distance from the origin (the default eye) to any point of the
+// actors' surfaces, lines and points, each actor's transform applied: the
+// face of a large box is nearer than all of its corners.
+double nearestSurfaceDistance(const std::vector<vtkActor*>& actors)
 {
   double best = std::numeric_limits<double>::infinity();
   for (vtkActor* a : actors)
@@ -219,14 +270,22 @@ double nearestVertexDistance(const std::vector<vtkActor*>& actors)
       continue;
     vtkNew<vtkMatrix4x4> m;
     a->GetMatrix(m);
+    std::vector<double> p(static_cast<size_t>(pd->GetNumberOfPoints()) * 3);
     for (vtkIdType i = 0; i < pd->GetNumberOfPoints(); ++i)
     {
-      double p[4] = { 0, 0, 0, 1 };
-      pd->GetPoint(i, p);
-      double q[4];
-      m->MultiplyPoint(p, q);
-      best = std::min(best, std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]));
+      double q[4] = { 0, 0, 0, 1 }, w[4];
+      pd->GetPoint(i, q);
+      q[3] = 1;
+      m->MultiplyPoint(q, w); // four components out
+      std::copy(w, w + 3, &p[i * 3]);
+      best = std::min(best, std::sqrt(p[i * 3] * p[i * 3] + p[i * 3 + 1] * p[i * 3 + 1] + p[i * 3 + 2] * p[i * 3 + 2]));
     }
+    vtkCellArray* polys = pd->GetPolys();
+    vtkIdType n = 0;
+    const vtkIdType* ids = nullptr;
+    for (polys->InitTraversal(); polys->GetNextCell(n, ids);)
+      for (vtkIdType k = 1; k + 1 < n; ++k) // fan: triangles come as they are
+        best = std::min(best, originTriangleDistance(&p[ids[0] * 3], &p[ids[k] * 3], &p[ids[k + 1] * 3]));
   }
   return best;
 }
@@ -453,14 +512,23 @@ void buildModelScene(const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* w
     throw LensError(path + ": nothing visible");
   place->Translate(-(b[0] + b[1]) / 2, -(b[2] + b[3]) / 2, -o.distanceM - b[5]);
   // The bounding box's front face is nearer than the model's nearest point
-  // unless the model is a box: move it until its nearest vertex is at the
-  // distance asked (a few steps converge: the shift acts along the view axis).
-  for (int step = 0; step < 6; ++step)
+  // unless the model is a box: move it until its nearest point is at the
+  // distance asked. A shift of s toward the eye brings no point nearer by
+  // more than s, so the steps approach the distance from above.
+  // A sprawling model (legs, branches) may have its nearest point far to the
+  // side: the box's front face then stops at half the distance, so that the
+  // eye never ends up inside the model.
+  double shifted = 0;
+  for (int step = 0; step < 8; ++step)
   {
-    const double nearest = nearestVertexDistance(added);
+    const double nearest = nearestSurfaceDistance(added);
     if (!std::isfinite(nearest) || std::abs(nearest - o.distanceM) < 1e-4 * o.distanceM)
       break;
-    place->Translate(0, 0, nearest - o.distanceM);
+    const double shift = std::min(nearest - o.distanceM, o.distanceM / 2 - shifted);
+    if (shift <= 0)
+      break;
+    place->Translate(0, 0, shift);
+    shifted += shift;
   }
   info.look[0] = 0;
   info.look[1] = 0;

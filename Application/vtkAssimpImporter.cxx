@@ -145,7 +145,11 @@ int vtkAssimpImporter::ImportBegin()
       for (const aiNode* p = n; p; p = p->mParent)
         global = p->mTransformation * global;
     aiMatrix3x3 rot(global);
-    const aiVector3D pos = global * c->mPosition;
+    // assimp 5.2's glTF 2 importer copies the camera node's own translation
+    // into mPosition as well as keeping it in the node: the camera sits at
+    // its node's origin (tested with a translated, rotated, parented node).
+    const aiVector3D local = m.format == "glTF2" ? aiVector3D(0, 0, 0) : c->mPosition;
+    const aiVector3D pos = global * local;
     const aiVector3D look = rot * c->mLookAt;
     const aiVector3D up = rot * c->mUp;
     Camera cam;
@@ -299,10 +303,18 @@ void vtkAssimpImporter::ImportActors(vtkRenderer* renderer)
       v = linearColours ? srgbEncode(v) : std::min(1.0, std::max(0.0, v));
     prop->SetColor(rgb);
     float opacity = 1;
-    if (mat->Get(AI_MATKEY_OPACITY, opacity) == AI_SUCCESS && std::isfinite(opacity))
-      prop->SetOpacity(std::min(1.0f, std::max(0.0f, opacity)) * (hasBase ? c.a : 1.0f));
-    else if (hasBase && c.a < 1)
-      prop->SetOpacity(std::max(0.0f, c.a));
+    if (mat->Get(AI_MATKEY_OPACITY, opacity) != AI_SUCCESS || !std::isfinite(opacity))
+      opacity = 1;
+    opacity = std::min(1.0f, std::max(0.0f, opacity)) * (hasBase ? std::min(1.0f, std::max(0.0f, c.a)) : 1.0f);
+    if (opacity <= 0)
+    {
+      // A wholly invisible material is, in practice, a transparency
+      // convention read the wrong way round (COLLADA's A_ONE and RGB_ZERO,
+      // FBX's TransparencyFactor): shown opaque, and said so.
+      this->Warnings.push_back("material '" + matName + "' has opacity 0; rendered opaque");
+      opacity = 1;
+    }
+    prop->SetOpacity(opacity);
     if (pbr)
     {
       prop->SetInterpolationToPBR();
@@ -479,6 +491,11 @@ void vtkAssimpImporter::ImportActors(vtkRenderer* renderer)
       if (mat < I.properties.size() && I.properties[mat])
       {
         actor->SetProperty(I.properties[mat]);
+        // One depth per pixel: a translucent surface is drawn in the opaque
+        // pass, blended over what was drawn before it, and its depth is the
+        // pixel's (VTK's translucent pass would leave no depth at all).
+        if (I.properties[mat]->GetOpacity() < 1)
+          actor->ForceOpaqueOn();
         if (I.colorTextures[mat] && pd->GetPointData()->GetTCoords())
           actor->SetTexture(I.colorTextures[mat]);
       }

@@ -146,6 +146,8 @@ std::string metaString(const aiScene* s, const char* key)
     if (!scene)
     {
       error = importer.GetErrorString();
+      if (error.find("bad_alloc") != std::string::npos)
+        _exit(kChildMemory); // an importer that caught its own allocation failure
       if (error.empty())
         error = "assimp could not import it";
     }
@@ -154,8 +156,14 @@ std::string metaString(const aiScene* s, const char* key)
       std::ostringstream h;
       h.precision(17);
       h << "format\t" << metaString(scene, "SourceAsset_Format") << "\n";
+      // FBX stores it as a float; other importers may use a double.
+      float unitScaleF = 0;
       double unitScale = 0;
-      if (scene->mMetaData && scene->mMetaData->Get("UnitScaleFactor", unitScale))
+      if (scene->mMetaData && scene->mMetaData->Get("UnitScaleFactor", unitScaleF))
+        unitScale = unitScaleF;
+      else if (scene->mMetaData)
+        scene->mMetaData->Get("UnitScaleFactor", unitScale);
+      if (unitScale > 0)
         h << "unitscale\t" << unitScale << "\n";
       int upAxis = -1, upSign = 1;
       if (scene->mMetaData && scene->mMetaData->Get("UpAxis", upAxis))
@@ -163,6 +171,10 @@ std::string metaString(const aiScene* s, const char* key)
         scene->mMetaData->Get("UpAxisSign", upSign);
         h << "upaxis\t" << upAxis << "\t" << upSign << "\n";
       }
+      // assbin keeps no orthographic width: send it alongside.
+      for (unsigned i = 0; i < scene->mNumCameras; ++i)
+        if (scene->mCameras[i]->mOrthographicWidth > 0)
+          h << "ortho\t" << i << "\t" << scene->mCameras[i]->mOrthographicWidth << "\n";
       header = h.str();
       static Assimp::Exporter exporter; // lives past `importer`'s scene for the blob
       blob = exporter.ExportToBlob(scene, "assbin");
@@ -411,6 +423,7 @@ ImportedModel importModel(const std::string& path, const ModelImportLimits& limi
   size_t blobSize = 0;
   double unitScale = 0;
   int upAxis = -1, upSign = 1;
+  std::vector<std::pair<unsigned, float>> ortho;
   {
     std::istringstream h(data.substr(3, end - 3));
     std::string line;
@@ -426,6 +439,13 @@ ImportedModel importModel(const std::string& path, const ModelImportLimits& limi
         blobSize = std::strtoull(value.c_str(), nullptr, 10);
       else if (key == "upaxis")
         std::sscanf(value.c_str(), "%d\t%d", &upAxis, &upSign);
+      else if (key == "ortho")
+      {
+        unsigned index = 0;
+        float width = 0;
+        if (std::sscanf(value.c_str(), "%u\t%f", &index, &width) == 2)
+          ortho.emplace_back(index, width);
+      }
     }
   }
   if (blobSize != data.size() - end - 2)
@@ -435,6 +455,9 @@ ImportedModel importModel(const std::string& path, const ModelImportLimits& limi
   if (!m.scene)
     throw LensError(path + ": the imported scene could not be taken over (" +
       std::string(m.importer->GetErrorString()) + ")");
+  for (const auto& [index, width] : ortho)
+    if (index < m.scene->mNumCameras)
+      m.scene->mCameras[index]->mOrthographicWidth = width;
   m.format = formatKey(m.formatDescription, ext);
   if (m.formatDescription.empty())
   {
@@ -542,13 +565,16 @@ std::string resolveTexturePath(const std::string& modelPath, const std::string& 
     n.erase(0, 7);
   std::error_code ec;
   const fs::path dir = fs::absolute(modelPath, ec).parent_path();
-  const fs::path p(n);
-  const fs::path first = p.is_absolute() ? p : (dir / p).lexically_normal();
+  // A Windows drive ("D:/projects/...") is absolute on the author's machine
+  // and means nothing here: only the bare file name below can match.
+  const bool drive = n.size() >= 2 && std::isalpha(static_cast<unsigned char>(n[0])) && n[1] == ':';
+  const fs::path p(drive ? n.substr(2) : n);
+  const fs::path first = drive ? dir / p.filename() : p.is_absolute() ? p : (dir / p).lexically_normal();
   if (tried)
     *tried = first.string();
   std::vector<fs::path> candidates{ first };
   const std::string decoded = percentDecoded(n);
-  if (decoded != n)
+  if (decoded != n && !drive)
     candidates.push_back(fs::path(decoded).is_absolute() ? fs::path(decoded) : (dir / decoded).lexically_normal());
   for (const fs::path& c : candidates)
   {

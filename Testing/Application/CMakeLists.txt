@@ -82,7 +82,7 @@ lenssim_cli_test(apply-overwrite-input 1 "never overwrites its inputs" apply --l
 # Tests that render (VTK regression tests against Testing/Data/Baseline/):
 # skipped (125) without an X display.
 find_package(X11 REQUIRED)
-foreach(name TestViews TestGroundTruth)
+foreach(name TestViews TestGroundTruth TestvtkAssimpImporter TestModelCorpus)
   add_executable(${name} ${name}.cxx ${PROJECT_SOURCE_DIR}/Testing/RenderTestMain.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensSimApp GTest::gtest X11::X11 VTK::IOImage VTK::ImagingCore VTK::FiltersSources VTK::FiltersCore VTK::IOXML)
@@ -128,10 +128,50 @@ foreach(entry "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb|mm" "OBJ/Wu
   list(GET parts 0 model)
   list(GET parts 1 units)
   get_filename_component(short ${model} NAME_WE)
-  # The nearest vertex is placed at 1 m; a face can come a little nearer
-  # (the rock's large facets: 0.95 m).
-  lenssim_cli_test(import-${short} 0 "render: wrote.*depths (0\\.9[4-9]|1\\.0[0-2])[0-9]* to [0-9.]+ m" render --scene ${ASSIMP}/${model}
+  # The nearest point of the model is placed at 1 m (the depth map's nearest
+  # is that or, where the nearest point is off screen, a little farther).
+  lenssim_cli_test(import-${short} 0 "render: wrote.*depths (0\\.99[5-9]|1\\.0[0-2])[0-9]* to [0-9.]+ m" render --scene ${ASSIMP}/${model}
     --units ${units} --size 128x128 --out import-${short})
+endforeach()
+# Model files through assimp, guarded: refusals name the file and leave no
+# output folder; cameras are listed and rendered from; summary.json says
+# what was read.
+set(MODELS ${PROJECT_SOURCE_DIR}/Testing/Data/Models)
+function(lenssim_import_refused name regex)
+  add_test(NAME cli.${name}
+    COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};${ARGN};--lens;builtin:eye;--size;64x64;--out;${name}-out" -DEXPECT_RC=1
+            "-DEXPECT_REGEX=${regex}" -DABSENT=${name}-out -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
+  set_tests_properties(cli.${name} PROPERTIES LABELS "badinput"
+    ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
+endfunction()
+lenssim_import_refused(import-malformed-obj "malformed.obj: assimp [0-9.]+ cannot import it: OBJ: Invalid face index" render --scene ${ASSIMP}/invalid/malformed.obj)
+lenssim_import_refused(import-out-of-memory "OutOfMemory.off: the import needed more memory than the limit and was stopped \\(limits: 300 MB, --max-memory" --max-memory 300 render --scene ${ASSIMP}/invalid/OutOfMemory.off)
+lenssim_import_refused(import-unknown-extension "Testing/Data/Models/README.txt: no importer for '.txt' files" render --scene ${MODELS}/README.txt)
+lenssim_import_refused(import-camera-unknown "--camera nope: no camera of that name or index in .*Cameras.gltf \\(0 'nodes\\[1\\]', 1 'nodes\\[2\\]'\\)" render --scene ${ASSIMP}/glTF2/cameras/Cameras.gltf --camera nope)
+lenssim_import_refused(import-camera-orthographic "--camera 1: an orthographic camera" render --scene ${ASSIMP}/glTF2/cameras/Cameras.gltf --camera 1)
+lenssim_import_refused(import-camera-builtin "--camera 0: only a single model file" render --scene builtin:cubes --camera 0)
+lenssim_cli_test(import-list-cameras 0 "Cameras.gltf \\(assimp [0-9.]+ \\(glTF2\\)\\): 2 camera\\(s\\).*0 'nodes\\[1\\]': fov-h 40.11 deg \\(glTF 2: yfov x aspect\\).*1 'nodes\\[2\\]': orthographic" render --scene ${ASSIMP}/glTF2/cameras/Cameras.gltf --list-cameras)
+lenssim_cli_test(import-list-cameras-collada 0 "0 'Camera': fov-h 49.13 deg \\(Collada: full horizontal angle\\)" view --scene ${ASSIMP}/Collada/cameras.dae --list-cameras)
+lenssim_cli_test(import-render-file-camera 0 "scene quad-camera-cm.dae through eye, 96x64 at 40.000 deg; depths 3.00[0-9]* to" render --scene ${MODELS}/quad-camera-cm.dae --camera cam-node --lens builtin:eye --size 96x64 --out import-file-camera)
+add_test(NAME cli.import-summary-says-what-was-read
+  COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};render;--scene;${ASSIMP}/OBJ/spider.obj;--units;cm;--lens;builtin:eye;--size;64x64;--out;import-summary"
+          -DEXPECT_RC=0 -DALSO_FILE=import-summary/summary.json
+          "-DEXPECT_REGEX=\"reader\": \"assimp [0-9.]+ \\(OBJ\\)\",.*\"import_s\":.*\"metres_per_unit\": 0.01,.*\"units_from\": \"given: cm\".*\"textures_found\": \\[.*SpiderTex.jpg"
+          -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
+set_tests_properties(cli.import-summary-says-what-was-read PROPERTIES LABELS "cli"
+  ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
+
+# The corpus of bad scene files: NAME.expected.txt holds the message (a
+# regular expression) that rendering NAME.json must print, with exit code 1.
+file(GLOB bad_scenes ${PROJECT_SOURCE_DIR}/Testing/Data/BadScenes/*.json)
+foreach(file ${bad_scenes})
+  get_filename_component(case ${file} NAME_WE)
+  add_test(NAME badscene.${case}
+    COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};render;--scene;${file};--lens;builtin:eye;--size;64x64;--out;badscene-${case}"
+            -DEXPECT_RC=1 -DEXPECT_FILE=${PROJECT_SOURCE_DIR}/Testing/Data/BadScenes/${case}.expected.txt
+            -DABSENT=badscene-${case} -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
+  set_tests_properties(badscene.${case} PROPERTIES LABELS "badinput"
+    ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
 endforeach()
 lenssim_cli_test(make-lens-maps 0 "mean-add.png, cylinder.png.*max add (1\\.99|2\\.00)[0-9]* D.*swim.png: distortion within 20 mm.*largest prism [0-9.]+ prism D; magnification 1\\.0[0-9]* to 1\\.0[0-9]*;.*design soft.*largest cylinder [0-9.]+ D.*near reference point \\(-2.50, -14.00\\) mm: mean power 1.9[0-9] D.*Minkwitz" make-lens progressive --h-angles 0 --v-angles 0 --depths 0 --out maps-lens --maps maps)
 lenssim_cli_test(make-lens-maps-hard 0 "design hard, add 2.00 D" make-lens progressive --design hard --h-angles 0 --v-angles 0 --depths 0 --out maps-hard-lens --maps maps-hard)

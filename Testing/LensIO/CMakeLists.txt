@@ -1,4 +1,4 @@
-foreach(name TestLensModel TestLensManifest TestImageFile TestZemaxPSF TestAtomicFile TestMemoryLimit TestVideoFile)
+foreach(name TestLensModel TestLensManifest TestImageFile TestZemaxPSF TestAtomicFile TestMemoryLimit TestVideoFile TestModelImport TestSceneFile)
   add_executable(${name} ${name}.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensIO GTest::gtest_main)
@@ -6,3 +6,4 @@ foreach(name TestLensModel TestLensManifest TestImageFile TestZemaxPSF TestAtomi
 endforeach()
 target_link_libraries(TestLensManifest PRIVATE PkgConfig::OIIO)
 target_link_libraries(TestImageFile PRIVATE PkgConfig::OIIO)
+target_link_libraries(TestModelImport PRIVATE PkgConfig::ASSIMP)
