@@ -115,10 +115,13 @@ case "${1:-run}" in
       --depth Data/Images/testcard-depth.exr --fov-h 20 --out "$leaky.out.png"
     rm -f "$leaky" "$leaky.out.png"
     set +e
-    ASAN_OPTIONS="detect_leaks=1" xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" \
+    # allocator_may_return_null: a model importer's failed malloc returns
+    # null to assimp (which reports it) instead of ending the import child
+    # with a report (Documentation/Robustness.md).
+    ASAN_OPTIONS="detect_leaks=1:allocator_may_return_null=1" xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" \
       ctest --test-dir build-asan --output-on-failure -j "$JOBS" -E "^Bench" -LE "display|cli"
     rc1=$?
-    ASAN_OPTIONS="detect_leaks=${LENSSIM_LEAKS_IN_RENDER_TESTS:-0}" xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" \
+    ASAN_OPTIONS="detect_leaks=${LENSSIM_LEAKS_IN_RENDER_TESTS:-0}:allocator_may_return_null=1" xvfb-run -a -s "-screen 0 1600x1200x24 -noreset" \
       ctest --test-dir build-asan --output-on-failure -j "$JOBS" -L "display|cli"
     rc2=$?
     set -e

@@ -411,8 +411,15 @@ ImportedModel importModel(const std::string& path, const ModelImportLimits& limi
       msg.pop_back();
     throw LensError(path + ": assimp " + assimpVersion() + " cannot import it: " + msg);
   }
+#ifdef LENSSIM_ASAN
+  // AddressSanitizer ends a process whose allocation fails with a report
+  // and exit code 1 (operator new reports even with allocator_may_return_null).
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 1)
+    throw LensError(path + ": the import ran out of memory (AddressSanitizer stopped it)" + limitsText);
+#endif
   if (!WIFEXITED(status) || WEXITSTATUS(status) != kChildOk || data.rfind("OK\n", 0) != 0)
-    throw LensError(path + ": the import ended without a result (exit status " + std::to_string(status) + ")");
+    throw LensError(path + ": the import ended without a result (exit status " +
+      std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : status) + ")");
 
   // Header lines up to an empty line, then the assbin blob.
   const size_t end = data.find("\n\n");

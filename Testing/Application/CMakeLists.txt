@@ -161,6 +161,11 @@ add_test(NAME cli.import-summary-says-what-was-read
 set_tests_properties(cli.import-summary-says-what-was-read PROPERTIES LABELS "cli"
   ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
 
+# Scene files: the documented example (a model on the optometry table)
+# and one with a screen image, lights and text, their paths relative to it.
+lenssim_cli_test(scene-example 0 "scene optometry with a duck through eye.*depths 0\\.3[0-9]* to" render --scene ${PROJECT_SOURCE_DIR}/Documentation/examples/duck-on-the-table.json --lens builtin:eye --size 96x96 --out scene-example)
+lenssim_cli_test(scene-screen-lights 0 "scene screen and lights through eye, 96x64 at 40.000 deg; depths 0\\.6[0-9]* to" render --scene ${PROJECT_SOURCE_DIR}/Testing/Data/Scenes/screen-and-lights.json --lens builtin:eye --size 96x64 --out scene-screen)
+
 # The corpus of bad scene files: NAME.expected.txt holds the message (a
 # regular expression) that rendering NAME.json must print, with exit code 1.
 file(GLOB bad_scenes ${PROJECT_SOURCE_DIR}/Testing/Data/BadScenes/*.json)
