@@ -56,6 +56,23 @@ double srgbEncode(double linear)
   return linear <= 0.0031308 ? 12.92 * linear : 1.055 * std::pow(linear, 1 / 2.4) - 0.055;
 }
 
+// Per-vertex 3-vectors (normals, tangents) as a float array; a non-finite
+// one becomes (fx, fy, fz).
+vtkSmartPointer<vtkFloatArray> vectorArray(
+  const aiVector3D* v, unsigned n, const char* name, float fx, float fy, float fz)
+{
+  auto a = vtkSmartPointer<vtkFloatArray>::New();
+  a->SetNumberOfComponents(3);
+  a->SetNumberOfTuples(n);
+  for (unsigned i = 0; i < n; ++i)
+  {
+    const bool fin = std::isfinite(v[i].x) && std::isfinite(v[i].y) && std::isfinite(v[i].z);
+    const float t[3] = { fin ? v[i].x : fx, fin ? v[i].y : fy, fin ? v[i].z : fz };
+    a->SetTypedTuple(i, t);
+  }
+  a->SetName(name);
+  return a;
+}
 } // namespace
 
 vtkSmartPointer<vtkTexture> vtkAssimpImporter::MakeTexture(const lenssim::TextureImage& t, bool srgb)
@@ -398,35 +415,9 @@ void vtkAssimpImporter::ImportActors(vtkRenderer* renderer)
       pd->SetLines(lines);
       pd->SetPolys(polys);
       if (mesh->mNormals)
-      {
-        vtkNew<vtkFloatArray> n;
-        n->SetNumberOfComponents(3);
-        n->SetNumberOfTuples(mesh->mNumVertices);
-        for (unsigned v = 0; v < mesh->mNumVertices; ++v)
-        {
-          const aiVector3D& a = mesh->mNormals[v];
-          const bool fin = std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z);
-          const float t[3] = { fin ? a.x : 0.f, fin ? a.y : 0.f, fin ? a.z : 1.f };
-          n->SetTypedTuple(v, t);
-        }
-        n->SetName("Normals");
-        pd->GetPointData()->SetNormals(n);
-      }
+        pd->GetPointData()->SetNormals(vectorArray(mesh->mNormals, mesh->mNumVertices, "Normals", 0, 0, 1));
       if (mesh->mTangents && mesh->mNormals)
-      {
-        vtkNew<vtkFloatArray> t;
-        t->SetNumberOfComponents(3);
-        t->SetNumberOfTuples(mesh->mNumVertices);
-        for (unsigned v = 0; v < mesh->mNumVertices; ++v)
-        {
-          const aiVector3D& a = mesh->mTangents[v];
-          const bool fin = std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z);
-          const float tt[3] = { fin ? a.x : 1.f, fin ? a.y : 0.f, fin ? a.z : 0.f };
-          t->SetTypedTuple(v, tt);
-        }
-        t->SetName("Tangents");
-        pd->GetPointData()->SetTangents(t);
-      }
+        pd->GetPointData()->SetTangents(vectorArray(mesh->mTangents, mesh->mNumVertices, "Tangents", 1, 0, 0));
       if (mesh->mTextureCoords[0] && mesh->mNumUVComponents[0] >= 2)
       {
         vtkNew<vtkFloatArray> tc;

@@ -101,6 +101,28 @@ public:
 
   void color(const std::string& key, double* out) { numbers(key, out, 3, 0, 1, "sRGB red, green, blue from 0 to 1"); }
 
+  // Two colours, [[r, g, b], [r, g, b]] (a checker's).
+  void colorPair(const std::string& key, double out[2][3])
+  {
+    const Json* v = get(key);
+    if (!v)
+      return;
+    bool ok = v->is_array() && v->size() == 2;
+    for (size_t k = 0; ok && k < 2; ++k)
+    {
+      const Json& c = (*v)[k];
+      ok = c.is_array() && c.size() == 3;
+      for (size_t i = 0; ok && i < 3; ++i)
+      {
+        ok = c[i].is_number() && c[i].get<double>() >= 0 && c[i].get<double>() <= 1;
+        if (ok)
+          out[k][i] = c[i].get<double>();
+      }
+    }
+    if (!ok)
+      fail(key, "expected two sRGB colours [[r, g, b], [r, g, b]], each channel 0 to 1");
+  }
+
   bool boolean(const std::string& key, bool fallback)
   {
     const Json* v = get(key);
@@ -253,17 +275,7 @@ SceneObject parseObject(const Json& j, const std::string& where, const std::stri
   if (type == "checkered-plane")
   {
     o.cells = static_cast<int>(f.number("cells", o.cells, 1, 4096, "checks per texture side"));
-    if (const Json* c = f.get("colors"))
-    {
-      if (!c->is_array() || c->size() != 2)
-        f.fail("colors", "expected two sRGB colours [[r, g, b], [r, g, b]]");
-      for (int k = 0; k < 2; ++k)
-      {
-        Json wrap = { { "c", (*c)[k] } };
-        Fields cf(wrap, where + ".colors[" + std::to_string(k) + "]", source);
-        cf.color("c", o.colors[k]);
-      }
-    }
+    f.colorPair("colors", o.colors);
     o.repeat = f.number("repeat", o.repeat, 1e-3, 1e6, "texture repeats across the plane");
   }
   if (type == "box")
@@ -273,17 +285,7 @@ SceneObject parseObject(const Json& j, const std::string& where, const std::stri
       Fields cf(*c, where + ".checker", source);
       o.checker = true;
       o.cells = static_cast<int>(cf.number("cells", o.cells, 1, 4096, "checks per face side"));
-      if (const Json* cc = cf.get("colors"))
-      {
-        if (!cc->is_array() || cc->size() != 2)
-          cf.fail("colors", "expected two sRGB colours [[r, g, b], [r, g, b]]");
-        for (int k = 0; k < 2; ++k)
-        {
-          Json wrap = { { "c", (*cc)[k] } };
-          Fields kf(wrap, where + ".checker.colors[" + std::to_string(k) + "]", source);
-          kf.color("c", o.colors[k]);
-        }
-      }
+      cf.colorPair("colors", o.colors);
       cf.finish("cells, colors");
     }
   }

@@ -5,6 +5,7 @@
 // a warning, not a failure.
 #include "BaselineCompare.h"
 #include "LensError.h"
+#include "TestFiles.h"
 #include "LensSimVersion.h"
 #include "Scenes.h"
 #include "Simulator.h"
@@ -82,21 +83,7 @@ void stripTextures(vtkRenderer* renderer)
   }
 }
 
-std::string readText(const std::string& p)
-{
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
-fs::path freshDir(const std::string& name)
-{
-  const fs::path d = fs::temp_directory_path() / ("lenssim-" + name + "-" + std::to_string(getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
 
 struct TexturedCase
 {
@@ -109,7 +96,7 @@ TEST(vtkAssimpImporter, TexturedModelsShowTheirTexture)
 {
   // One per format the issue names. The FBX spider names its textures with
   // the author's D:\ paths: copied beside the file, they are found by name.
-  const fs::path fbxDir = freshDir("fbx-spider");
+  const fs::path fbxDir = test::freshDir("fbx-spider");
   fs::copy_file(kModels + "FBX/spider.fbx", fbxDir / "spider.fbx");
   for (const char* t : { "drkwood2.jpg", "wal67ar_small.jpg", "wal69ar_small.jpg", "SpiderTex.jpg", "engineflare1.jpg" })
     fs::copy_file(kModels + "OBJ/" + t, fbxDir / t);
@@ -164,11 +151,11 @@ TEST(vtkAssimpImporter, FileCamerasKeepTheirFormatsFieldOfView)
 {
   // Independent references: the numbers in the files themselves, and for
   // the binary FBX, Blender's default camera (35 mm lens on a 32 mm sensor).
-  const auto gltf = nlohmann::json::parse(readText(kModels + "glTF2/cameras/Cameras.gltf"));
+  const auto gltf = nlohmann::json::parse(test::readText(kModels + "glTF2/cameras/Cameras.gltf"));
   const double yfov = gltf["cameras"][0]["perspective"]["yfov"];
   const double aspect = gltf["cameras"][0]["perspective"]["aspectRatio"];
   std::smatch m;
-  const std::string dae = readText(kModels + "Collada/cameras.dae");
+  const std::string dae = test::readText(kModels + "Collada/cameras.dae");
   ASSERT_TRUE(std::regex_search(dae, m, std::regex("<xfov sid=\"xfov\">([0-9.]+)</xfov>")));
   const double xfov = std::stod(m[1]);
   struct Case
@@ -253,7 +240,7 @@ TEST(vtkAssimpImporter, UnitsComeFromTheFileUnlessGiven)
 
 TEST(vtkAssimpImporter, AMissingTextureIsAWarningAndTheMaterialColourStays)
 {
-  const fs::path d = freshDir("no-textures");
+  const fs::path d = test::freshDir("no-textures");
   fs::copy_file(kModels + "OBJ/spider.obj", d / "spider.obj");
   fs::copy_file(kModels + "OBJ/spider.mtl", d / "spider.mtl");
   SimulatorOptions o;
@@ -282,7 +269,7 @@ TEST(vtkAssimpImporter, AModelOnTheTableOfTheOptometryScene)
   nlohmann::ordered_json scene = nlohmann::ordered_json::parse(builtinSceneText("optometry"));
   scene["objects"].push_back({ { "type", "model" }, { "name", "duck" }, { "file", kModels + "Collada/duck.dae" },
     { "metres_per_unit", 0.05 }, { "position", { 0.15, -0.45, -0.85 } }, { "rotation", { 30, 0, 0 } } });
-  const fs::path d = freshDir("scene-model");
+  const fs::path d = test::freshDir("scene-model");
   const fs::path file = d / "my-room.json";
   std::ofstream(file) << scene.dump(2);
   SimulatorOptions o;

@@ -4,6 +4,7 @@
 // paths and case disagree with the file system.
 #include "ImageFile.h"
 #include "LensError.h"
+#include "TestFiles.h"
 #include "LensSimVersion.h"
 #include "ModelImport.h"
 
@@ -38,13 +39,6 @@ std::string refusal(const std::string& path, const ModelImportLimits& limits = {
   return "";
 }
 
-fs::path freshDir(const std::string& name)
-{
-  const fs::path d = fs::temp_directory_path() / ("lenssim-" + name + "-" + std::to_string(getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
 
 void touch(const fs::path& p)
 {
@@ -56,7 +50,7 @@ void touch(const fs::path& p)
 TEST(ModelImport, RefusalsNameTheFileAndTheReason)
 {
   EXPECT_NE(refusal("/nonexistent/model.obj").find("/nonexistent/model.obj: no such file"), std::string::npos);
-  const fs::path d = freshDir("ext");
+  const fs::path d = test::freshDir("ext");
   touch(d / "notes.xyz");
   const std::string ext = refusal((d / "notes.xyz").string());
   EXPECT_NE(ext.find("no importer for '.xyz' files"), std::string::npos) << ext;
@@ -121,7 +115,7 @@ TEST(ModelImport, TheSceneSurvivesTheChildProcess)
 
 TEST(ModelImport, TexturePathsFromOtherSystems)
 {
-  const fs::path d = freshDir("tex");
+  const fs::path d = test::freshDir("tex");
   touch(d / "model.obj");
   touch(d / "Textures" / "Wall.JPG");
   touch(d / "stone.png");
@@ -143,7 +137,7 @@ TEST(ModelImport, TexturePathsFromOtherSystems)
 
 TEST(ModelImport, TexturesDecodeFromFilesAndMemory)
 {
-  const fs::path d = freshDir("decode");
+  const fs::path d = test::freshDir("decode");
   PlanarImage img(3, 2, 3);
   for (int r = 0; r < 2; ++r)
     for (int c = 0; c < 3; ++c)

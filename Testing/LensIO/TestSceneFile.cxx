@@ -1,6 +1,7 @@
 // The scene file (LensIO/SceneFile.h): the built-in scenes parse, every
 // field survives a write and a read, and mistakes are refused by field.
 #include "LensError.h"
+#include "TestFiles.h"
 #include "LensSimVersion.h"
 #include "SceneFile.h"
 
@@ -16,13 +17,6 @@ namespace fs = std::filesystem;
 
 namespace
 {
-std::string readText(const fs::path& p)
-{
-  std::ifstream in(p);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 std::string refusal(const std::string& text)
 {
@@ -130,7 +124,7 @@ TEST(SceneFile, EveryFieldSurvivesWriteAndRead)
   // And through a file, written atomically.
   const fs::path p = fs::temp_directory_path() / ("lenssim-scene-" + std::to_string(getpid()) + ".json");
   writeSceneFile(p.string(), s);
-  EXPECT_EQ(readText(p), text);
+  EXPECT_EQ(test::readText(p), text);
   fs::remove(p);
 }
 
