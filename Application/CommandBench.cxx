@@ -19,7 +19,9 @@
 #include <vtkImageData.h>
 #include <vtkNew.h>
 #include <vtkPen.h>
+#include <vtkChartLegend.h>
 #include <vtkPlot.h>
+#include <vtkPlotPoints.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
 #include <vtkTable.h>
@@ -241,45 +243,68 @@ std::vector<char> occlusionEdges(const PlanarImage& depth, int radius, double mi
   return edge;
 }
 
-// The Pareto picture: error against time, one series per method (VTK charts).
+// The Pareto picture: error against time on log axes, time in
+// milliseconds; one colour per method and mode, one marker shape per image
+// size, each series named in the legend (VTK charts).
 void plot(const std::vector<Row>& rows, const std::string& path, const std::string& commandLine)
 {
   vtkNew<vtkContextView> view;
   view->GetRenderWindow()->SetOffScreenRendering(1);
-  view->GetRenderWindow()->SetSize(900, 600);
+  view->GetRenderWindow()->SetSize(1000, 640);
   view->GetRenderer()->SetBackground(1, 1, 1);
   vtkNew<vtkChartXY> chart;
   view->GetScene()->AddItem(chart);
   chart->SetShowLegend(true);
-  chart->SetTitle("error against time (each point one method, mode and knob)");
-  chart->GetAxis(vtkAxis::BOTTOM)->SetTitle("log10 time (s)");
-  chart->GetAxis(vtkAxis::LEFT)->SetTitle("log10 max error / peak (exact: -8)");
-  std::map<std::string, std::vector<const Row*>> series;
+  chart->GetLegend()->GetLabelProperties()->SetFontSize(12);
+  chart->SetTitle("error against time: each point one method, mode and knob; lower left is better");
+  chart->GetTitleProperties()->SetFontSize(15);
+  vtkAxis* x = chart->GetAxis(vtkAxis::BOTTOM);
+  vtkAxis* y = chart->GetAxis(vtkAxis::LEFT);
+  x->SetTitle("median time (ms)");
+  y->SetTitle("max error / brightest colour (exact: 1e-8)");
+  for (vtkAxis* a : { x, y })
+  {
+    a->SetLogScale(true);
+    a->GetTitleProperties()->SetFontSize(13);
+    a->GetLabelProperties()->SetFontSize(12);
+  }
+  std::map<std::string, int> colourOf;
+  std::map<int, int> markerOf;
+  const int markers[] = { vtkPlotPoints::CIRCLE, vtkPlotPoints::SQUARE, vtkPlotPoints::DIAMOND, vtkPlotPoints::CROSS,
+    vtkPlotPoints::PLUS };
+  std::map<std::pair<std::string, int>, std::vector<const Row*>> series;
   for (const Row& r : rows)
-    series[r.method + " " + r.mode].push_back(&r);
+  {
+    const std::string name = r.method + " " + r.mode;
+    colourOf.emplace(name, static_cast<int>(colourOf.size()));
+    markerOf.emplace(r.size, static_cast<int>(markerOf.size()));
+    series[{ name, r.size }].push_back(&r);
+  }
   const double colors[][3] = { { 0.1, 0.3, 0.8 }, { 0.85, 0.3, 0.1 }, { 0.1, 0.6, 0.2 }, { 0.6, 0.1, 0.6 },
     { 0.4, 0.4, 0.4 }, { 0.9, 0.6, 0.0 }, { 0.0, 0.6, 0.7 }, { 0.5, 0.3, 0.0 } };
-  int k = 0;
   std::vector<vtkSmartPointer<vtkTable>> keep;
-  for (const auto& [name, pts] : series)
+  for (const auto& [key, pts] : series)
   {
+    const std::string label = key.first + ", " + std::to_string(key.second) + " px";
     auto table = vtkSmartPointer<vtkTable>::New();
-    vtkNew<vtkFloatArray> x, y;
-    x->SetName("time");
-    y->SetName(name.c_str());
-    table->AddColumn(x);
-    table->AddColumn(y);
+    vtkNew<vtkFloatArray> tx, ty;
+    tx->SetName("time_ms");
+    ty->SetName(label.c_str());
+    table->AddColumn(tx);
+    table->AddColumn(ty);
     table->SetNumberOfRows(static_cast<vtkIdType>(pts.size()));
     for (size_t i = 0; i < pts.size(); ++i)
     {
-      table->SetValue(static_cast<vtkIdType>(i), 0, std::log10(std::max(1e-6, pts[i]->medianS)));
-      table->SetValue(static_cast<vtkIdType>(i), 1, std::log10(std::max(1e-8, pts[i]->maxErr)));
+      table->SetValue(static_cast<vtkIdType>(i), 0, 1000 * std::max(1e-6, pts[i]->medianS));
+      table->SetValue(static_cast<vtkIdType>(i), 1, std::max(1e-8, pts[i]->maxErr));
     }
-    vtkPlot* p = chart->AddPlot(vtkChart::POINTS);
+    auto* p = vtkPlotPoints::SafeDownCast(chart->AddPlot(vtkChart::POINTS));
     p->SetInputData(table, 0, 1);
-    const double* c = colors[k++ % 8];
+    const double* c = colors[colourOf[key.first] % 8];
     p->SetColor(static_cast<unsigned char>(255 * c[0]), static_cast<unsigned char>(255 * c[1]),
       static_cast<unsigned char>(255 * c[2]), 255);
+    p->SetMarkerStyle(markers[markerOf[key.second] % 5]);
+    p->SetMarkerSize(9);
     p->SetWidth(2.0);
     keep.push_back(table);
   }

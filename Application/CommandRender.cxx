@@ -322,7 +322,10 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
       fs::create_directories(fs::path(staged) / "lens-maps");
       distortionLine = writeDistortionMaps(dev, nullptr, path("lens-maps"), md);
     }
-    writeImageFile(path("depth-bands.png"), views.snapshot(views.depthBands(), r.sim.width, r.sim.height),
+    // Wider than the frame by the legend strip, taller by the title: the
+    // picture keeps about its own size.
+    writeImageFile(path("depth-bands.png"),
+      views.snapshot(views.depthBands(), r.sim.width * 3 / 2 + 16, r.sim.height + 34),
       { "R", "G", "B" }, md);
     writeImageFile(path("psf-slices.png"), views.snapshot(views.psfSlices(), std::max(r.sim.width, 640),
       std::max(r.sim.height * 2 / 3, 420)), { "R", "G", "B" }, md);

@@ -36,18 +36,24 @@ struct ViewSession
   int lastX = 0, lastY = 0;
   bool dragging = false;
   int screenshots = 0;
+  bool showHelp = false;
   std::string commandLine;
 
   void frame()
   {
     const SimulatorFrame& f = sim->renderFrame();
     views->update();
+    // Two short lines that fit the viewport; h shows every key.
     std::ostringstream s;
     s << std::fixed << std::setprecision(1) << "frame " << 1000 * f.totalSeconds << " ms (render "
       << 1000 * f.renderSeconds << ", blur " << 1000 * f.blurSeconds << ")  "
       << blurMethodName(f.stats.method) << "/" << blurModeName(static_cast<BlurMode>(sim->blurFilter()->GetMode()))
-      << "  nodes " << f.stats.nodesUsed << ", planes " << f.stats.planesUsed.size() << ", windows "
-      << supportRangeText(f.stats) << " px  keys: m method, g/c/l mode, [ ] plane, s screenshot, q quit";
+      << "\nnodes " << f.stats.nodesUsed << ", planes " << f.stats.planesUsed.size() << ", PSF windows "
+      << supportRangeText(f.stats) << " px   h: " << (showHelp ? "hide the keys" : "keys");
+    if (showHelp)
+      s << "\ndrag: turn the head   wheel: walk   shift+click here: that pixel's PSF\n"
+           "m: next method   g / c / l: gather / scatter / layered\n"
+           "[ ]: depth plane of the PSF view   s: screenshot   q: quit";
     views->setStatusText(s.str());
     window->Render();
   }
@@ -139,6 +145,8 @@ void onEvent(vtkObject*, unsigned long event, void* data, void*)
         s->views->setPlane(s->views->plane() - 1);
       else if (key == "bracketright")
         s->views->setPlane(s->views->plane() + 1);
+      else if (key == "h")
+        s->showHelp = !s->showHelp;
       else if (key == "s")
       {
         s->saveScreenshot();
@@ -167,7 +175,7 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
   CLI::App* cmd = app.add_subcommand("view",
     "Open the simulator window (needs an X display): original, blurred, depth bands and PSF slices.\n"
     "Drag to turn the head, wheel to walk, shift+click the blurred view to see that pixel's PSF;\n"
-    "keys: m method, g gather, c scatter, l layered, [ ] depth plane of the PSF view, s screenshot, q quit.");
+    "keys: h help, m method, g gather, c scatter, l layered, [ ] depth plane of the PSF view, s screenshot, q quit.");
   addSimulatorOptions(cmd, *r);
   cmd->add_option("--screenshot", *script,
     "render --frames frames turning the head, save the window to this PNG and quit (for tests and figures)");

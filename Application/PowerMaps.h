@@ -7,6 +7,7 @@
 #include "LensGenerator.h"
 
 #include <map>
+#include <optional>
 
 #include <string>
 
@@ -17,10 +18,19 @@ namespace lenssim
 // `design` is makeDesign(options).
 std::string writePowerMaps(const LensGeneratorOptions& options, const LensDesign& design, const std::string& dir,
   const std::string& commandLine);
+// What the maps mark: the prism reference point (always, the origin), the
+// fitting cross and near reference point where the design has them, and
+// the lens points of the grid's directions.
+struct MapMarks
+{
+  std::optional<glm::dvec2> fittingCross, nearPoint;
+  std::vector<glm::dvec2> nodes;
+};
+
 // The distortion maps of a lens over 40 x 40 mm about the prism reference
 // point into `folder`: prism.png, magnification.png, anisotropy.png,
 // motion-gain.png, swim.png (brief section 8); returns the figures as a line.
 // `design` (may be null) says what is clear zone and what periphery.
 std::string writeDistortionMaps(const DeviationModel& d, const LensDesign* design, const std::string& folder,
-  const std::map<std::string, std::string>& metadata);
+  const std::map<std::string, std::string>& metadata, const MapMarks& marks = {});
 } // namespace lenssim

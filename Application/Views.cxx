@@ -2,6 +2,8 @@
 
 #include "ColorImage.h"
 #include "DepthBuffer.h"
+#include "FigureLayout.h"
+#include "PSFMoments.h"
 #include "PSFMosaic.h"
 #include "WindowCapture.h"
 #include "vtkDepthDependentConvolution.h"
@@ -49,22 +51,6 @@ vtkSmartPointer<vtkImageData> pictureToVTK(const PlanarImage& p, bool encoded)
   return img;
 }
 
-PlanarImage depthBandPicture(const PlanarImage& depth, const LensModel& lens)
-{
-  const bool vergence = lens.depthAxis == DepthAxis::VergenceD;
-  const int bands = static_cast<int>(lens.nd()) + 1;
-  PlanarImage out(depth.width, depth.height, 3);
-  for (int r = 0; r < depth.height; ++r)
-    for (int c = 0; c < depth.width; ++c)
-    {
-      double rgb[3];
-      depthBandColor(depthBand(depth.at(0, r, c), lens.depths, vergence), bands, rgb);
-      for (int k = 0; k < 3; ++k)
-        out.at(k, r, c) = static_cast<float>(rgb[k]);
-    }
-  return out;
-}
-
 std::vector<std::string> depthBandLabels(const LensModel& lens)
 {
   const bool vergence = lens.depthAxis == DepthAxis::VergenceD;
@@ -87,10 +73,9 @@ std::vector<std::string> depthBandLabels(const LensModel& lens)
   labels.push_back("nearer than " + name(planes.front()));
   for (size_t i = 1; i < planes.size(); ++i)
     labels.push_back(name(planes[i - 1]) + " to " + name(planes[i]));
-  if (!std::isinf(planes.back()))
-    labels.push_back("beyond " + name(planes.back()));
-  else
-    labels.push_back("(nothing lies beyond infinity)");
+  // With the last plane at infinity nothing lies beyond it: that band stays
+  // empty and unlabelled (depthBand puts infinite depths in the band before).
+  labels.push_back(std::isinf(planes.back()) ? std::string() : "beyond " + name(planes.back()));
   return labels;
 }
 
@@ -104,6 +89,8 @@ struct Views::Parts
   };
   ImageView original, blurred, bands, psf;
   vtkNew<vtkLegendBoxActor> legend;
+  int legendEntries = 1;
+  std::vector<vtkSmartPointer<vtkTextActor>> psfLabels;
   vtkNew<vtkTextActor> status;
 };
 
@@ -153,27 +140,21 @@ Views::Views(Simulator& sim)
     "blurred through " + sim.lens()->name);
   setupImageView(P.bands.renderer, P.bands.actor, P.bands.title, "depth bands of the lens planes");
   setupImageView(P.psf.renderer, P.psf.actor, P.psf.title, "PSF slices");
-  // Legend: one coloured entry per band.
-  const std::vector<std::string> labels = depthBandLabels(*sim.lens());
-  P.legend->SetNumberOfEntries(static_cast<int>(labels.size()));
-  vtkNew<vtkPlaneSource> swatch; // a filled square drawn in each entry's colour
-  swatch->Update();
-  for (size_t i = 0; i < labels.size(); ++i)
-  {
-    double rgb[3];
-    depthBandColor(static_cast<int>(i), static_cast<int>(labels.size()), rgb);
-    P.legend->SetEntry(static_cast<int>(i), swatch->GetOutput(), labels[i].c_str(), rgb);
-  }
+  // Legend: in a strip of its own beside the picture (bandsLayout), one
+  // entry per band present in the frame; entries are set in update().
   P.legend->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
-  P.legend->GetPositionCoordinate()->SetValue(0.55, 0.02);
-  P.legend->GetPosition2Coordinate()->SetValue(0.44, std::min(0.6, 0.06 * labels.size()));
+  P.legend->GetPosition2Coordinate()->SetCoordinateSystemToNormalizedViewport();
   P.legend->UseBackgroundOn();
-  P.legend->SetBackgroundColor(0, 0, 0);
-  P.legend->SetBackgroundOpacity(0.7);
+  P.legend->SetBackgroundColor(0.05, 0.05, 0.06);
+  P.legend->SetBackgroundOpacity(1.0);
+  P.legend->BorderOff();
   P.legend->GetEntryTextProperty()->SetColor(1, 1, 1);
+  P.legend->GetEntryTextProperty()->SetFontSize(12);
   P.bands.renderer->AddViewProp(P.legend);
-  P.status->GetTextProperty()->SetFontSize(14);
+  P.status->GetTextProperty()->SetFontSize(12);
   P.status->GetTextProperty()->SetColor(0.8, 1, 0.8);
+  P.status->GetTextProperty()->SetBackgroundColor(0, 0, 0);
+  P.status->GetTextProperty()->SetBackgroundOpacity(0.65);
   P.status->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
   P.status->SetPosition(0.01, 0.01);
   P.blurred.renderer->AddViewProp(P.status);
@@ -198,6 +179,11 @@ vtkRenderer* Views::depthBands() const
 vtkRenderer* Views::psfSlices() const
 {
   return mParts->psf.renderer;
+}
+
+vtkLegendBoxActor* Views::depthBandLegend() const
+{
+  return mParts->legend;
 }
 
 void Views::setPlane(int plane)
@@ -230,8 +216,72 @@ void Views::update()
   };
   show(P.original, pictureToVTK(f.originalSRGB, true));
   show(P.blurred, pictureToVTK(f.blurred, false));
-  show(P.bands, pictureToVTK(depthBandPicture(f.depth, *mSim.lens()), false));
+  // Depth bands over the scene as the lens sees it: the distorted picture
+  // where there is one (the depth is over its eye directions), else the
+  // original.
+  const LensModel& lens = *mSim.lens();
+  const bool vergence = lens.depthAxis == DepthAxis::VergenceD;
+  PlanarImage scene = f.originalSRGB;
+  if (f.distorted.width == f.depth.width && f.distorted.height == f.depth.height && f.distorted.channels >= 3)
+  {
+    scene = f.distorted;
+    for (float& v : scene.data)
+      v = static_cast<float>(linearToSrgb(v));
+  }
+  const auto overlay = pictureToVTK(depthBandOverlay(f.depth, scene, lens.depths, vergence), true);
+  P.bands.actor->SetInputData(overlay);
+  P.bands.actor->Modified();
+  const std::vector<double> shares = depthBandShares(f.depth, lens.depths, vergence);
+  const std::vector<std::string> labels = depthBandLabels(lens);
+  std::vector<int> present;
+  for (size_t b = 0; b < shares.size(); ++b)
+    if (shares[b] > 0 && !labels[b].empty())
+      present.push_back(static_cast<int>(b));
+  vtkNew<vtkPlaneSource> swatch; // a filled square drawn in each entry's colour
+  swatch->Update();
+  P.legend->SetNumberOfEntries(static_cast<int>(present.size()));
+  for (size_t i = 0; i < present.size(); ++i)
+  {
+    double rgb[3];
+    depthBandColor(present[i], static_cast<int>(shares.size()), rgb);
+    std::ostringstream e;
+    e << labels[present[i]] << "  " << std::fixed << std::setprecision(shares[present[i]] < 0.1 ? 1 : 0)
+      << 100 * shares[present[i]] << "%";
+    P.legend->SetEntry(static_cast<int>(i), swatch->GetOutput(), e.str().c_str(), rgb);
+  }
+  P.legendEntries = std::max<int>(1, static_cast<int>(present.size()));
+  layoutBands();
   updatePSFView();
+}
+
+void Views::layoutBands()
+{
+  Parts& P = *mParts;
+  vtkImageData* img = P.bands.actor->GetInput();
+  vtkRenderer* ren = P.bands.renderer;
+  if (!img || !ren->GetRenderWindow())
+    return;
+  const int* size = ren->GetSize();
+  if (size[0] <= 0 || size[1] <= 0)
+    return;
+  int dims[3];
+  img->GetDimensions(dims);
+  const BandsLayout L = bandsLayout(size[0], size[1], dims[0], dims[1], P.legendEntries);
+  // The parallel camera puts the picture's centre at the image box's
+  // centre, at the box's scale (y of the view runs down, the world's up).
+  const double wpp = dims[1] / static_cast<double>(L.image.height());
+  const double cx = (dims[0] - 1) / 2.0, cy = (dims[1] - 1) / 2.0;
+  const double fx = cx + (size[0] / 2.0 - (L.image.x0 + L.image.x1) / 2.0) * wpp;
+  const double fy = cy - (size[1] / 2.0 - (L.image.y0 + L.image.y1) / 2.0) * wpp;
+  vtkCamera* cam = ren->GetActiveCamera();
+  cam->ParallelProjectionOn();
+  cam->SetFocalPoint(fx, fy, 0);
+  cam->SetPosition(fx, fy, 1000);
+  cam->SetViewUp(0, 1, 0);
+  cam->SetParallelScale(size[1] / 2.0 * wpp);
+  ren->ResetCameraClippingRange();
+  P.legend->GetPositionCoordinate()->SetValue(L.legend.x0 / double(size[0]), 1 - L.legend.y1 / double(size[1]));
+  P.legend->GetPosition2Coordinate()->SetValue(L.legend.width() / double(size[0]), L.legend.height() / double(size[1]));
 }
 
 void Views::updatePSFView()
@@ -242,92 +292,195 @@ void Views::updatePSFView()
     return;
   const PixelPSFGrid& g = *grid;
   const SimulatorFrame& f = mSim.lastFrame();
-  // Left: the plane's PSFs by angle. Right, top: a slice of the volume of
-  // the central direction's PSFs over all planes (x across the PSF, one
-  // row per plane), by vtkImageReslice. Right, bottom: the PSF at the
-  // picked pixel.
-  const PlanarImage mosaic = psfPlaneMosaic(g, static_cast<size_t>(mPlane));
-  vtkNew<vtkImageData> volume;
-  volume->SetDimensions(g.width, g.height, static_cast<int>(g.nd()));
-  volume->AllocateScalars(VTK_FLOAT, 1);
-  const size_t ch = g.nh() / 2, cv = g.nv() / 2;
-  for (size_t d = 0; d < g.nd(); ++d)
-  {
-    const float* p = g.psf(g.nodeIndex(ch, cv, d), 0);
-    const float peak = *std::max_element(p, p + static_cast<size_t>(g.width) * g.height);
-    for (int r = 0; r < g.height; ++r)
-      for (int c = 0; c < g.width; ++c)
-        volume->SetScalarComponentFromFloat(c, g.height - 1 - r, static_cast<int>(d), 0,
-          peak > 0 ? std::sqrt(p[static_cast<size_t>(r) * g.width + c] / peak) : 0.0f);
-  }
-  vtkNew<vtkImageReslice> reslice;
-  reslice->SetInputData(volume);
-  // The x-z plane through the PSF's centre row.
-  const double axes[16] = { 1, 0, 0, 0, 0, 0, 1, static_cast<double>(g.height / 2), 0, 1, 0, 0, 0, 0, 0, 1 };
-  vtkNew<vtkMatrix4x4> m;
-  m->DeepCopy(axes);
-  reslice->SetResliceAxes(m);
-  reslice->SetOutputDimensionality(2);
-  reslice->SetInterpolationModeToNearestNeighbor();
-  reslice->Update();
-  vtkImageData* sl = reslice->GetOutput();
-  int sd[3];
-  sl->GetDimensions(sd);
-  // Magnified so that it reads next to the mosaic: each PSF column 3 px
-  // wide, each plane a band about a third of the mosaic's height.
-  const int zoom = 3;
-  const int rowsPerPlane = std::max(2, mosaic.height / 3 / std::max<int>(1, static_cast<int>(g.nd())));
-  PlanarImage slice(sd[0] * zoom, sd[1] * rowsPerPlane, 1);
-  for (int j = 0; j < sd[1]; ++j)
-    for (int i = 0; i < sd[0]; ++i)
-      for (int k = 0; k < rowsPerPlane; ++k)
-        for (int z = 0; z < zoom; ++z)
-          slice.at(0, (sd[1] - 1 - j) * rowsPerPlane + k, i * zoom + z) = sl->GetScalarComponentAsFloat(i, j, 0, 0);
+  const LensModel& lens = *mSim.lens();
+  const DisplayGeometry display = mSim.display();
+  // The picked pixel (the centre until one is picked) and the grid
+  // direction nearest to it, whose PSFs through all planes the row shows.
   int col = mPickCol, row = mPickRow;
   if (col < 0 || col >= f.depth.width || row < 0 || row >= f.depth.height)
   {
     col = f.depth.width / 2;
     row = f.depth.height / 2;
   }
-  const PlanarImage pickedRaw = interpolatedPSF(g, mSim.display(), col, row, f.depth.at(0, row, col));
-  PlanarImage picked(pickedRaw.width * zoom, pickedRaw.height * zoom, 1);
-  for (int r = 0; r < picked.height; ++r)
-    for (int c = 0; c < picked.width; ++c)
-      picked.at(0, r, c) = pickedRaw.at(0, r / zoom, c / zoom);
-  const float pk = *std::max_element(picked.data.begin(), picked.data.begin() + picked.planeSize());
-  const int gap = 6;
-  const int rightW = std::max(slice.width, picked.width);
-  PlanarImage canvas(mosaic.width + gap + rightW, std::max(mosaic.height, slice.height + gap + picked.height), 3);
+  const float dist = f.depth.at(0, row, col);
+  const auto nodes = interpolationNodes(g, display, col, row, dist);
+  auto nearestIndex = [](const std::vector<double>& axis, double x) {
+    size_t best = 0;
+    for (size_t i = 1; i < axis.size(); ++i)
+      if (std::abs(axis[i] - x) < std::abs(axis[best] - x))
+        best = i;
+    return best;
+  };
+  const double hDeg = std::atan(display.xTangent(col)) * 180 / M_PI, vDeg = std::atan(display.yTangent(row)) * 180 / M_PI;
+  const size_t th = nearestIndex(g.hAnglesDeg, hDeg), tv = nearestIndex(g.vAnglesDeg, vDeg);
+  const PlanarImage picked = interpolatedPSF(g, display, col, row, dist);
+  // The detail pictures show the PSFs' centre where their energy is: three
+  // RMS radii (of the widest shown) and a pixel, not the whole support.
+  double widest = psfMoments(picked, 0).rmsRadius;
+  for (size_t d = 0; d < g.nd(); ++d)
+    widest = std::max(widest, psfMoments(g.psfs[g.nodeIndex(th, tv, d)], 0).rmsRadius);
+  const int detailR = std::min(std::min(g.width, g.height) / 2, static_cast<int>(std::ceil(3 * widest)) + 1);
+  auto crop = [&](const PlanarImage& p) {
+    PlanarImage out(2 * detailR + 1, 2 * detailR + 1, p.channels);
+    for (int c = 0; c < p.channels; ++c)
+      for (int r = 0; r < out.height; ++r)
+        for (int x = 0; x < out.width; ++x)
+          out.at(c, r, x) = p.at(c, p.height / 2 - detailR + r, p.width / 2 - detailR + x);
+    return out;
+  };
+  const PsfSlicesLayout L = psfSlicesLayout(static_cast<int>(g.nh()), static_cast<int>(g.nv()),
+    static_cast<int>(g.nd()), g.width, g.height, 2 * detailR + 1);
+  PlanarImage canvas(L.width, L.height, 3);
   std::fill(canvas.data.begin(), canvas.data.end(), 0.03f);
-  for (int r = 0; r < mosaic.height; ++r)
-    for (int c = 0; c < mosaic.width; ++c)
+  // A PSF drawn zoomed at (x0, y0): its luminance over its own peak, square
+  // root (so that shape shows, not energy), in `tint`.
+  auto draw = [&](const PlanarImage& psf, int x0, int y0, int zoom, const float tint[3]) {
+    std::vector<float> lum(psf.planeSize(), 0.0f);
+    for (int c = 0; c < psf.channels; ++c)
+      for (size_t i = 0; i < lum.size(); ++i)
+        lum[i] += psf.channel(c)[i] / psf.channels;
+    const float peak = *std::max_element(lum.begin(), lum.end());
+    for (int r = 0; r < psf.height * zoom; ++r)
+      for (int c = 0; c < psf.width * zoom; ++c)
+      {
+        const float v = peak > 0 ? std::sqrt(std::max(0.0f, lum[static_cast<size_t>(r / zoom) * psf.width + c / zoom]) / peak) : 0;
+        for (int k = 0; k < 3; ++k)
+          canvas.at(k, y0 + r, x0 + c) = tint[k] * v;
+      }
+  };
+  const float grey[3] = { 1, 1, 1 }, amber[3] = { 1, 0.8f, 0.35f }, cyan[3] = { 0.45f, 0.85f, 1 };
+  for (size_t v = 0; v < g.nv(); ++v)
+    for (size_t h = 0; h < g.nh(); ++h)
+      draw(g.psfs[g.nodeIndex(h, v, static_cast<size_t>(mPlane))], L.columnX[h] - g.width * L.mosaicZoom / 2,
+        L.rowY[v] - g.height * L.mosaicZoom / 2, L.mosaicZoom, grey);
+  for (size_t d = 0; d < g.nd(); ++d)
+    draw(crop(g.psfs[g.nodeIndex(th, tv, d)]), L.thumbs[d].x0, L.thumbs[d].y0, L.thumbZoom, amber);
+  draw(crop(picked), L.magnified.x0, L.magnified.y0, L.magnifiedZoom, cyan);
+  // The scale bar: whole display pixels, about half a PSF wide.
+  const int barPx = g.width >= 21 ? 10 : g.width >= 9 ? 5 : 1;
+  for (int r = L.scaleBar.y0; r < L.scaleBar.y1; ++r)
+    for (int c = L.scaleBar.x0; c < L.scaleBar.x0 + barPx * L.mosaicZoom; ++c)
       for (int k = 0; k < 3; ++k)
-        canvas.at(k, r, c) = mosaic.at(0, r, c);
-  for (int r = 0; r < slice.height; ++r)
-    for (int c = 0; c < slice.width; ++c)
-    {
-      canvas.at(0, r, mosaic.width + gap + c) = slice.at(0, r, c);
-      canvas.at(1, r, mosaic.width + gap + c) = 0.8f * slice.at(0, r, c);
-      canvas.at(2, r, mosaic.width + gap + c) = 0.3f * slice.at(0, r, c);
-    }
-  for (int r = 0; r < picked.height; ++r)
-    for (int c = 0; c < picked.width; ++c)
-    {
-      const float v = pk > 0 ? std::sqrt(picked.at(0, r, c) / pk) : 0.0f;
-      canvas.at(0, slice.height + gap + r, mosaic.width + gap + c) = 0.3f * v;
-      canvas.at(1, slice.height + gap + r, mosaic.width + gap + c) = 0.8f * v;
-      canvas.at(2, slice.height + gap + r, mosaic.width + gap + c) = v;
-    }
+        canvas.at(k, r, c) = 0.95f;
+  // The frame of the picked PSF, so that its extent reads.
+  for (int c = L.magnified.x0 - 1; c <= L.magnified.x1; ++c)
+    for (int r : { L.magnified.y0 - 1, L.magnified.y1 })
+      for (int k = 0; k < 3; ++k)
+        canvas.at(k, r, c) = 0.35f;
+  for (int r = L.magnified.y0 - 1; r <= L.magnified.y1; ++r)
+    for (int c : { L.magnified.x0 - 1, L.magnified.x1 })
+      for (int k = 0; k < 3; ++k)
+        canvas.at(k, r, c) = 0.35f;
   vtkSmartPointer<vtkImageData> img = pictureToVTK(canvas, true);
   P.psf.actor->SetInputData(img);
   fitImage(P.psf.renderer, img);
-  const LensModel& lens = *mSim.lens();
+
+  // Text, placed at canvas pixels (world x = column, y = height - 1 - row).
+  for (auto& t : P.psfLabels)
+    P.psf.renderer->RemoveViewProp(t);
+  P.psfLabels.clear();
+  auto label = [&](const std::string& text, double x, double y, int size, int hj, const double rgb[3],
+                 double angle = 0) {
+    auto t = vtkSmartPointer<vtkTextActor>::New();
+    t->SetInput(text.c_str());
+    t->GetTextProperty()->SetFontSize(size);
+    t->GetTextProperty()->SetColor(rgb[0], rgb[1], rgb[2]);
+    t->GetTextProperty()->SetJustification(hj);
+    t->GetTextProperty()->SetVerticalJustificationToCentered();
+    t->GetTextProperty()->SetOrientation(angle);
+    t->GetPositionCoordinate()->SetCoordinateSystemToWorld();
+    t->GetPositionCoordinate()->SetValue(x, L.height - 1 - y, 0.1);
+    P.psf.renderer->AddViewProp(t);
+    P.psfLabels.push_back(t);
+  };
+  const double text[3] = { 0.92, 0.92, 0.85 }, dim[3] = { 0.7, 0.7, 0.65 };
+  const bool vergence = lens.depthAxis == DepthAxis::VergenceD;
+  auto planeName = [&](size_t d) {
+    const double x = lens.depths[d];
+    const double m = vergence ? (x > 0 ? 1 / x : INFINITY) : x, D = vergence ? x : (x > 0 ? 1 / x : 0);
+    std::ostringstream s;
+    s << std::setprecision(3);
+    if (std::isinf(m))
+      s << "infinity";
+    else
+      s << m << " m";
+    s << " (" << std::setprecision(3) << D << " D)";
+    return s.str();
+  };
+  auto degText = [](double a) {
+    std::ostringstream s;
+    s << std::setprecision(3) << a;
+    return s.str();
+  };
+  for (size_t h = 0; h < g.nh(); ++h)
+    label(degText(g.hAnglesDeg[h]), L.columnX[h], L.mosaic.y1 + 9, 11, VTK_TEXT_CENTERED, text);
+  for (size_t v = 0; v < g.nv(); ++v)
+    label(degText(g.vAnglesDeg[v]), L.mosaic.x0 - 6, L.rowY[v], 11, VTK_TEXT_RIGHT, text);
+  label("horizontal angle (deg)", (L.mosaic.x0 + L.mosaic.x1) / 2.0, L.mosaic.y1 + 21, 11, VTK_TEXT_CENTERED, dim);
+  label("vertical angle (deg)", 10, (L.mosaic.y0 + L.mosaic.y1) / 2.0, 11, VTK_TEXT_CENTERED, dim, 90);
+  const double arcminPerPx = std::atan(2 * std::tan(display.fovHDeg * M_PI / 360) / display.width) * 180 / M_PI * 60;
+  {
+    std::ostringstream s;
+    s << barPx << " px = " << std::setprecision(3) << barPx * arcminPerPx << " arcmin";
+    label(s.str(), L.scaleBar.x0 + barPx * L.mosaicZoom + 8, (L.scaleBar.y0 + L.scaleBar.y1) / 2.0, 11, VTK_TEXT_LEFT,
+      text);
+  }
+  label("each PSF on its own peak, square root: shape, not energy", L.mosaic.x0, L.scaleBar.y1 + 12, 10,
+    VTK_TEXT_LEFT, dim);
+  {
+    std::ostringstream s;
+    s << "direction (" << degText(g.hAnglesDeg[th]) << ", " << degText(g.vAnglesDeg[tv]) << ") deg through the planes";
+    label(s.str(), L.thumbs.front().x0, L.thumbs.front().y0 - 9, 11, VTK_TEXT_LEFT, text);
+  }
+  for (size_t d = 0; d < g.nd(); ++d)
+  {
+    const std::string name = planeName(d);
+    const size_t cut = name.find(" (");
+    const double cx = (L.thumbs[d].x0 + L.thumbs[d].x1) / 2.0;
+    label(name.substr(0, cut), cx, L.thumbs[d].y1 + 9, 10, VTK_TEXT_CENTERED, static_cast<int>(d) == mPlane ? text : dim);
+    label(name.substr(cut + 2, name.size() - cut - 3), cx, L.thumbs[d].y1 + 21, 10, VTK_TEXT_CENTERED, dim);
+  }
+  // The picked pixel: where, how far, how wide, and from which nodes.
+  const PSFMoments mom = psfMoments(picked, 0);
+  std::ostringstream info;
+  info << std::setprecision(3);
+  info << "pixel (" << col << ", " << row << ") at " << (std::isfinite(dist) ? std::to_string(dist).substr(0, 5) + " m" : std::string("infinity"))
+       << "\nRMS radius " << mom.rmsRadius << " px = " << mom.rmsRadius * arcminPerPx << " arcmin\nfrom the nodes (h, v deg; plane): weight";
+  int zero = 0;
+  for (const InterpolationNode& n : nodes)
+  {
+    if (n.weight <= 0)
+    {
+      ++zero;
+      continue;
+    }
+    info << "\n  " << degText(g.hAnglesDeg[n.h]) << ", " << degText(g.vAnglesDeg[n.v]) << "; " << planeName(n.d) << ": "
+         << std::fixed << std::setprecision(3) << n.weight << std::defaultfloat << std::setprecision(3);
+  }
+  if (zero)
+    info << "\n  (" << zero << " of the 8 corners weigh 0)";
+  mPsfPanelText = info.str();
+  {
+    auto t = vtkSmartPointer<vtkTextActor>::New();
+    t->SetInput(mPsfPanelText.c_str());
+    t->GetTextProperty()->SetFontSize(10);
+    t->GetTextProperty()->SetColor(text[0], text[1], text[2]);
+    t->GetTextProperty()->SetVerticalJustificationToTop();
+    t->GetPositionCoordinate()->SetCoordinateSystemToWorld();
+    t->GetPositionCoordinate()->SetValue(L.info.x0, L.height - 1 - L.info.y0, 0.1);
+    P.psf.renderer->AddViewProp(t);
+    P.psfLabels.push_back(t);
+  }
+  {
+    std::ostringstream s;
+    s << "PSF at the picked pixel (shift+click), centre " << 2 * detailR + 1 << " px";
+    label(s.str(), L.magnified.x0, L.magnified.y0 - 10, 11, VTK_TEXT_LEFT, text);
+  }
   std::ostringstream t;
-  t << "PSF slices: plane " << mPlane << " (" << lens.depths[mPlane]
-    << (lens.depthAxis == DepthAxis::VergenceD ? " D" : " m") << "), " << g.nh() << " x " << g.nv()
-    << " directions; right: centre PSF through all planes; below: PSF at pixel (" << col << ", " << row << ")";
+  t << "PSF slices: plane " << mPlane << ", " << planeName(static_cast<size_t>(mPlane)) << "; " << g.nh() << " x "
+    << g.nv() << " directions (keys [ and ] change the plane)";
   P.psf.title->SetInput(t.str().c_str());
-  P.psf.title->GetTextProperty()->SetFontSize(12);
+  P.psf.title->GetTextProperty()->SetFontSize(13);
 }
 
 PlanarImage Views::snapshot(vtkRenderer* view, int width, int height)
@@ -349,7 +502,10 @@ PlanarImage Views::snapshot(vtkRenderer* view, int width, int height)
     // The camera fit needs the viewport's aspect in this window, which a
     // render would compute; computing it directly saves that render.
     view->ComputeAspect();
-    fitImage(view, actor->GetInput());
+    if (view == mParts->bands.renderer.Get())
+      layoutBands();
+    else
+      fitImage(view, actor->GetInput());
   }
   win->Render();
   PlanarImage p = captureWindow(win);

@@ -23,9 +23,8 @@ namespace lenssim
 // A picture (top-down) as a VTK unsigned char RGB image (bottom-up); linear
 // pictures are sRGB-encoded, `encoded` ones taken as they are.
 vtkSmartPointer<vtkImageData> pictureToVTK(const PlanarImage& picture, bool encoded);
-// The depth-band picture: one colour per band of the lens's depth planes.
-PlanarImage depthBandPicture(const PlanarImage& depth, const LensModel& lens);
-// Legend lines, nearest band first.
+// The name of each depth band of a lens (nd + 1, nearest first; the band
+// beyond an infinite last plane is "", it never holds anything).
 std::vector<std::string> depthBandLabels(const LensModel& lens);
 
 class Views
@@ -48,14 +47,25 @@ public:
   void setPickedPixel(int col, int row);
   void setStatusText(const std::string& text);
 
+  // The PSF view's text about the picked pixel: position, distance, RMS
+  // radius, and the grid nodes with their weights.
+  const std::string& psfPanelText() const { return mPsfPanelText; }
+
   // Renders one view alone, offscreen, into a picture (8-bit sRGB / 255).
   PlanarImage snapshot(vtkRenderer* view, int width, int height);
+
+  // The depth-band view's legend (entries: the bands present, with shares).
+  vtkLegendBoxActor* depthBandLegend() const;
+  // Places the depth-band picture and its legend strip (bandsLayout) for
+  // the view's current size in its window.
+  void layoutBands();
 
 private:
   void updatePSFView();
   Simulator& mSim;
   int mPlane = 0;
   int mPickCol = -1, mPickRow = -1;
+  std::string mPsfPanelText;
   struct Parts;
   std::unique_ptr<Parts> mParts;
 };

@@ -14,7 +14,9 @@ add_library(LensSimCore
   Core/LensGenerator.cxx
   Core/DepthDependentConvolution.cxx
   Core/DepthBuffer.cxx
-  Core/PSFMosaic.cxx)
+  Core/PSFMosaic.cxx
+  Core/ColorScale.cxx
+  Core/FigureLayout.cxx)
 target_include_directories(LensSimCore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/Core)
 target_link_libraries(LensSimCore PUBLIC LensIO TBB::tbb Threads::Threads glm::glm PkgConfig::FFTW3F Eigen3::Eigen)
 

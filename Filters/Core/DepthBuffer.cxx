@@ -72,4 +72,50 @@ void depthBandColor(int band, int bands, double rgb[3])
   rgb[1] = shade * 0.9;
   rgb[2] = shade * (0.85 - 0.8 * t);
 }
+
+std::vector<double> depthBandShares(const PlanarImage& depth, const std::vector<double>& depths, bool vergenceAxis)
+{
+  std::vector<double> shares(depths.size() + 1, 0.0);
+  const size_t n = depth.planeSize();
+  for (size_t i = 0; i < n; ++i)
+  {
+    const double d = depth.data[i];
+    shares[static_cast<size_t>(depthBand(std::isnan(d) ? INFINITY : d, depths, vergenceAxis))] += 1;
+  }
+  for (double& s : shares)
+    s = n ? s / n : 0;
+  return shares;
+}
+
+PlanarImage depthBandOverlay(const PlanarImage& depth, const PlanarImage& scene, const std::vector<double>& depths,
+  bool vergenceAxis)
+{
+  const int bands = static_cast<int>(depths.size()) + 1;
+  std::vector<int> band(depth.planeSize());
+  for (size_t i = 0; i < band.size(); ++i)
+  {
+    const double d = depth.data[i];
+    band[i] = depthBand(std::isnan(d) ? INFINITY : d, depths, vergenceAxis);
+  }
+  PlanarImage out(depth.width, depth.height, 3);
+  const bool sameSize = scene.width == depth.width && scene.height == depth.height && scene.channels >= 1;
+  for (int r = 0; r < depth.height; ++r)
+    for (int c = 0; c < depth.width; ++c)
+    {
+      const size_t i = static_cast<size_t>(r) * depth.width + c;
+      const bool border = (c + 1 < depth.width && band[i + 1] != band[i]) ||
+        (r + 1 < depth.height && band[i + depth.width] != band[i]);
+      double rgb[3];
+      depthBandColor(band[i], bands, rgb);
+      double lum = 0.75;
+      if (sameSize)
+        lum = scene.channels >= 3
+          ? 0.2126 * scene.at(0, r, c) + 0.7152 * scene.at(1, r, c) + 0.0722 * scene.at(2, r, c)
+          : scene.at(0, r, c);
+      const double f = border ? 0.08 : 0.3 + 0.7 * std::clamp(lum, 0.0, 1.0);
+      for (int k = 0; k < 3; ++k)
+        out.at(k, r, c) = static_cast<float>(border ? f : rgb[k] * f);
+    }
+  return out;
+}
 } // namespace lenssim

@@ -32,4 +32,13 @@ int depthBand(double distanceM, const std::vector<double>& depths, bool vergence
 // A distinct colour per band: blue nearest, red beyond the farthest, greens
 // and yellows between. RGB in [0, 1].
 void depthBandColor(int band, int bands, double rgb[3]);
+// The share of pixels in each band (nd + 1 of them; they sum to one). Pixels
+// without geometry (infinite or NaN depth) lie at infinity.
+std::vector<double> depthBandShares(const PlanarImage& depth, const std::vector<double>& depths, bool vergenceAxis);
+// The depth-band picture over the scene: each pixel its band's colour times
+// the scene's own lightness there (so objects stay recognisable), dark
+// lines where the band changes. `sceneSRGB` is the original (sRGB, 0 to 1);
+// the result is sRGB too.
+PlanarImage depthBandOverlay(const PlanarImage& depth, const PlanarImage& sceneSRGB, const std::vector<double>& depths,
+  bool vergenceAxis);
 } // namespace lenssim

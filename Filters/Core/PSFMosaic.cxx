@@ -29,24 +29,42 @@ PlanarImage psfPlaneMosaic(const PixelPSFGrid& g, size_t plane, int gap)
   return m;
 }
 
-PlanarImage interpolatedPSF(const PixelPSFGrid& g, const DisplayGeometry& display, int col, int row, float distanceM)
+std::array<InterpolationNode, 8> interpolationNodes(const PixelPSFGrid& g, const DisplayGeometry& display, int col,
+  int row, float distanceM)
 {
   const AxisWeight h = axisWeight(g.hAnglesDeg, std::atan(display.xTangent(col)) * 180 / M_PI);
   const AxisWeight v = axisWeight(g.vAnglesDeg, std::atan(display.yTangent(row)) * 180 / M_PI);
   const AxisWeight d = axisWeight(g.depths, depthCoordinate(g.depthAxis, distanceM));
-  PlanarImage out(g.width, g.height, g.channels);
+  std::array<InterpolationNode, 8> out;
+  int k = 0;
   for (int e = 0; e < 2; ++e)
     for (int b = 0; b < 2; ++b)
-      for (int a = 0; a < 2; ++a)
+      for (int a = 0; a < 2; ++a, ++k)
       {
-        const float w = (a ? h.t : 1 - h.t) * (b ? v.t : 1 - v.t) * (e ? d.t : 1 - d.t);
-        if (w == 0)
-          continue;
-        const size_t node = g.nodeIndex(h.i0 + a, v.i0 + b, d.i0 + e);
-        for (int c = 0; c < g.channels; ++c)
-          for (size_t i = 0; i < out.planeSize(); ++i)
-            out.channel(c)[i] += w * g.psf(node, c)[i];
+        InterpolationNode& n = out[k];
+        // A weight of zero may sit on a corner past the axis's end: it
+        // names the last node instead.
+        n.h = std::min<size_t>(h.i0 + a, g.nh() - 1);
+        n.v = std::min<size_t>(v.i0 + b, g.nv() - 1);
+        n.d = std::min<size_t>(d.i0 + e, g.nd() - 1);
+        n.node = g.nodeIndex(n.h, n.v, n.d);
+        n.weight = double(a ? h.t : 1 - h.t) * (b ? v.t : 1 - v.t) * (e ? d.t : 1 - d.t);
       }
+  return out;
+}
+
+PlanarImage interpolatedPSF(const PixelPSFGrid& g, const DisplayGeometry& display, int col, int row, float distanceM)
+{
+  PlanarImage out(g.width, g.height, g.channels);
+  for (const InterpolationNode& n : interpolationNodes(g, display, col, row, distanceM))
+  {
+    if (n.weight == 0)
+      continue;
+    const float w = static_cast<float>(n.weight);
+    for (int c = 0; c < g.channels; ++c)
+      for (size_t i = 0; i < out.planeSize(); ++i)
+        out.channel(c)[i] += w * g.psf(n.node, c)[i];
+  }
   return out;
 }
 } // namespace lenssim

@@ -7,6 +7,9 @@
 #include "ColorImage.h"
 #include "LensSource.h"
 #include "Views.h"
+#include "PowerMaps.h"
+#include "DepthBuffer.h"
+#include "PSFMosaic.h"
 #include "vtkDepthDependentConvolution.h"
 
 #include <vtkAppendPolyData.h>
@@ -18,7 +21,14 @@
 
 #include <vtkCamera.h>
 
+#include <filesystem>
 #include <fstream>
+#include <iomanip>
+#include <sstream>
+#include <vtkCoordinate.h>
+#include <vtkLegendBoxActor.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderer.h>
 #include <unistd.h>
 
 using namespace lenssim;
@@ -451,4 +461,125 @@ TEST(Stress, ThousandMovingFramesKeepMemoryFlat)
 #else
   EXPECT_LT(end, after100 * 1.05) << after100 << " MB after 100 frames, " << end << " MB after 1000";
 #endif
+}
+
+TEST(Views, DepthBandLegendBesideThePictureNeverOnIt)
+{
+  // Measured on what VTK draws: the picture's corners projected to the
+  // window and the legend actor's box, at the sizes render and view use.
+  SimulatorOptions o;
+  o.lens = "builtin:progressive";
+  o.width = 320;
+  o.height = 240;
+  Simulator sim(o, nullptr);
+  const SimulatorFrame& f = sim.renderFrame();
+  Views views(sim);
+  views.update();
+  vtkLegendBoxActor* legend = views.depthBandLegend();
+  // Entries: only the bands present, each with its share; shares add to 100%.
+  const auto shares = depthBandShares(f.depth, sim.lens()->depths, sim.lens()->depthAxis == DepthAxis::VergenceD);
+  int present = 0;
+  for (double s : shares)
+    present += s > 0 ? 1 : 0;
+  EXPECT_EQ(legend->GetNumberOfEntries(), present);
+  double percent = 0;
+  for (int i = 0; i < legend->GetNumberOfEntries(); ++i)
+  {
+    const std::string e = legend->GetEntryString(i);
+    EXPECT_EQ(e.find("beyond infinity"), std::string::npos) << e;
+    percent += std::stod(e.substr(e.rfind(' ') + 1));
+  }
+  EXPECT_NEAR(percent, 100, 0.5 * legend->GetNumberOfEntries());
+  for (auto [w, h] : { std::pair<int, int>{ 496, 274 }, { 640, 512 }, { 256, 256 } })
+  {
+    SCOPED_TRACE(std::to_string(w) + "x" + std::to_string(h));
+    vtkNew<vtkRenderWindow> win;
+    win->SetOffScreenRendering(1);
+    win->SetSize(w, h);
+    vtkRenderer* ren = views.depthBands();
+    ren->SetViewport(0, 0, 1, 1);
+    win->AddRenderer(ren);
+    ren->ComputeAspect();
+    views.layoutBands();
+    win->Render();
+    double box[4] = { 1e9, 1e9, -1e9, -1e9 }; // display x0, y0, x1, y1 (y up)
+    for (double x : { -0.5, o.width - 0.5 })
+      for (double y : { -0.5, o.height - 0.5 })
+      {
+        ren->SetWorldPoint(x, y, 0, 1);
+        ren->WorldToDisplay();
+        const double* d = ren->GetDisplayPoint();
+        box[0] = std::min(box[0], d[0]);
+        box[1] = std::min(box[1], d[1]);
+        box[2] = std::max(box[2], d[0]);
+        box[3] = std::max(box[3], d[1]);
+      }
+    const int* p1 = legend->GetPositionCoordinate()->GetComputedDisplayValue(ren);
+    const int* p2 = legend->GetPosition2Coordinate()->GetComputedDisplayValue(ren);
+    const double lx0 = std::min(p1[0], p2[0]), lx1 = std::max(p1[0], p2[0]);
+    const double ly0 = std::min(p1[1], p2[1]), ly1 = std::max(p1[1], p2[1]);
+    const bool overlap = box[0] < lx1 && lx0 < box[2] && box[1] < ly1 && ly0 < box[3];
+    EXPECT_FALSE(overlap) << "picture " << box[0] << "," << box[1] << " to " << box[2] << "," << box[3] << "; legend "
+                          << lx0 << "," << ly0 << " to " << lx1 << "," << ly1;
+    EXPECT_GE(box[0], -1);
+    EXPECT_LE(box[2], w + 1);
+    EXPECT_GT(lx1 - lx0, 50);
+    win->RemoveRenderer(ren);
+  }
+}
+
+TEST(Views, PSFPanelNamesTheNodesAPixelIsInterpolatedFrom)
+{
+  SimulatorOptions o;
+  o.lens = "builtin:paper";
+  o.scene.scene = "builtin:cubes";
+  o.width = 256;
+  o.height = 192;
+  Simulator sim(o, nullptr);
+  const SimulatorFrame& f = sim.renderFrame();
+  Views views(sim);
+  views.update();
+  const int col = 100, row = 120;
+  views.setPickedPixel(col, row);
+  const std::string text = views.psfPanelText();
+  EXPECT_NE(text.find("pixel (100, 120)"), std::string::npos) << text;
+  const auto grid = sim.blurFilter()->GetPixelPSFGrid();
+  const auto nodes = interpolationNodes(*grid, sim.display(), col, row, f.depth.at(0, row, col));
+  // Each node that weighs is listed with its weight; listed weights add to one.
+  double listed = 0;
+  std::istringstream lines(text);
+  std::string line;
+  while (std::getline(lines, line))
+    if (line.rfind("  ", 0) == 0 && line.find(": ") != std::string::npos && line.find("corners") == std::string::npos)
+      listed += std::stod(line.substr(line.rfind(": ") + 2));
+  EXPECT_NEAR(listed, 1.0, 0.005);
+  for (const InterpolationNode& n : nodes)
+    if (n.weight > 0.0005)
+    {
+      std::ostringstream w;
+      w << std::fixed << std::setprecision(3) << n.weight;
+      EXPECT_NE(text.find(w.str()), std::string::npos) << w.str() << "\n" << text;
+    }
+}
+
+TEST(Maps, EveryLensMapMatchesItsBaseline)
+{
+  // The maps of `make-lens progressive --maps`: one style for all of them
+  // (perceptual colour scale, mm axes, labelled iso-lines, reference points,
+  // the grid's lens points).
+  LensGeneratorOptions o;
+  o.preset = LensPreset::Progressive;
+  o.hAnglesDeg = { -20, -10, 0, 10, 20 };
+  o.vAnglesDeg = { -30, -15, 0, 10 };
+  o.depths = { 0 };
+  const auto design = makeDesign(o);
+  const std::string dir = (std::filesystem::temp_directory_path() / ("lenssim-maps-" + std::to_string(getpid()))).string();
+  writePowerMaps(o, *design, dir, "test");
+  for (const char* name : { "mean-add", "cylinder", "prism", "magnification", "anisotropy", "motion-gain", "swim" })
+  {
+    SCOPED_TRACE(name);
+    const PlanarImage map = readImageFile(dir + "/" + name + ".png");
+    EXPECT_EQ(test::compareWithBaseline(map, std::string("map-progressive-") + name), "");
+  }
+  std::filesystem::remove_all(dir);
 }
