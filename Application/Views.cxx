@@ -33,6 +33,23 @@
 
 namespace lenssim
 {
+namespace
+{
+// "0.4 m", "infinity", and with `diopters` " (2.5 D)" after it.
+std::string distanceName(double metres, bool diopters)
+{
+  std::ostringstream s;
+  s << std::setprecision(3);
+  if (std::isinf(metres))
+    s << "infinity";
+  else
+    s << metres << " m";
+  if (diopters)
+    s << " (" << (std::isinf(metres) ? 0.0 : 1.0 / metres) << " D)";
+  return s.str();
+}
+} // namespace
+
 vtkSmartPointer<vtkImageData> pictureToVTK(const PlanarImage& p, bool encoded)
 {
   auto img = vtkSmartPointer<vtkImageData>::New();
@@ -58,17 +75,7 @@ std::vector<std::string> depthBandLabels(const LensModel& lens)
   for (double d : lens.depths)
     planes.push_back(vergence ? (d > 0 ? 1.0 / d : INFINITY) : d);
   std::sort(planes.begin(), planes.end());
-  auto name = [&](double m) {
-    std::ostringstream s;
-    s << std::setprecision(3);
-    if (std::isinf(m))
-      s << "infinity";
-    else
-      s << m << " m";
-    if (vergence)
-      s << " (" << std::setprecision(3) << (std::isinf(m) ? 0.0 : 1.0 / m) << " D)";
-    return s.str();
-  };
+  auto name = [&](double m) { return distanceName(m, vergence); };
   std::vector<std::string> labels;
   labels.push_back("nearer than " + name(planes.front()));
   for (size_t i = 1; i < planes.size(); ++i)
@@ -397,15 +404,7 @@ void Views::updatePSFView()
   const bool vergence = lens.depthAxis == DepthAxis::VergenceD;
   auto planeName = [&](size_t d) {
     const double x = lens.depths[d];
-    const double m = vergence ? (x > 0 ? 1 / x : INFINITY) : x, D = vergence ? x : (x > 0 ? 1 / x : 0);
-    std::ostringstream s;
-    s << std::setprecision(3);
-    if (std::isinf(m))
-      s << "infinity";
-    else
-      s << m << " m";
-    s << " (" << std::setprecision(3) << D << " D)";
-    return s.str();
+    return distanceName(vergence ? (x > 0 ? 1 / x : INFINITY) : x, true);
   };
   auto degText = [](double a) {
     std::ostringstream s;
