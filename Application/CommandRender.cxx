@@ -1,6 +1,8 @@
 #include "CommandRender.h"
 
 #include "AtomicFile.h"
+#include "Binocular.h"
+#include "LensSource.h"
 #include "ColorImage.h"
 #include "HeadlessDisplay.h"
 #include "LensError.h"
@@ -192,6 +194,21 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
   Simulator sim(r.sim, &warnings);
   for (const auto& w : warnings)
     std::cerr << "warning: " << w << "\n";
+  if (r.eyeShiftM[0] != 0 || r.eyeShiftM[1] != 0 || r.eyeShiftM[2] != 0)
+  {
+    // One eye of a pair: the camera moves to that eye's centre of rotation
+    // and keeps the head's direction (the lenses are fixed to the head).
+    double p[3], f[3];
+    sim.camera()->GetPosition(p);
+    sim.camera()->GetFocalPoint(f);
+    for (int k = 0; k < 3; ++k)
+    {
+      p[k] += r.eyeShiftM[k];
+      f[k] += r.eyeShiftM[k];
+    }
+    sim.camera()->SetPosition(p);
+    sim.camera()->SetFocalPoint(f);
+  }
   // A pan of `frames` frames (the last one is written) measures the
   // interactive frame rate: the first frame pays for shader compilation and
   // the PSF spectra, the others are what an interactive session sees.
@@ -400,6 +417,147 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
   return line.str();
 }
 
+std::string runStereoRender(RenderRequest r, const std::string& commandLine)
+{
+  namespace fs = std::filesystem;
+  finishSimulatorOptions(r);
+  if (!r.path.empty() || r.frames != 1)
+    throw LensError("--stereo renders one frame per eye; --path and --frames are for one eye (not yet for a pair)");
+  if (!(r.ipdMm >= 40 && r.ipdMm <= 80))
+    throw LensError("--ipd-mm " + std::to_string(r.ipdMm) + ": expected 40 to 80 mm");
+  HeadlessDisplay display;
+  // The cyclopean view: --eye/--look, else the scene's.
+  double eye[3], look[3];
+  {
+    vtkNew<vtkRenderWindow> window;
+    window->SetOffScreenRendering(1);
+    vtkNew<vtkRenderer> renderer;
+    window->AddRenderer(renderer);
+    SceneOptions so = r.sim.scene;
+    const SceneInfo info = buildScene(so, renderer, window);
+    for (int k = 0; k < 3; ++k)
+    {
+      eye[k] = r.sim.eyeGiven ? r.sim.eye[k] : info.eye[k];
+      look[k] = r.sim.lookGiven ? r.sim.look[k] : info.look[k];
+    }
+  }
+  const HeadFrame head = headFrame(eye, look);
+  glm::dvec3 fixation = head.toWorld(head.toHead(glm::dvec3(look[0], look[1], look[2])));
+  if (!r.fixation.empty())
+  {
+    double f[3];
+    parseTriple(r.fixation, "--fixation", f);
+    fixation = head.toWorld(glm::dvec3(f[0], f[1], f[2]));
+  }
+  // The pair: --lens-right and --lens-left, else --lens for both with the
+  // left one mirrored.
+  std::vector<std::string> warnings;
+  const std::string rightSpec = r.lensRight.empty() ? r.sim.lens : r.lensRight;
+  auto rightLens = r.sim.lensModel ? r.sim.lensModel : std::make_shared<const LensModel>(loadLens(rightSpec, &warnings));
+  std::shared_ptr<const LensModel> leftLens;
+  std::string leftSpec;
+  if (!r.lensLeft.empty())
+  {
+    leftLens = std::make_shared<const LensModel>(loadLens(r.lensLeft, &warnings));
+    leftSpec = r.lensLeft;
+  }
+  else
+  {
+    leftLens = std::make_shared<const LensModel>(mirroredLens(*rightLens));
+    leftSpec = rightSpec + " (mirrored)";
+  }
+  for (const auto& w : warnings)
+    std::cerr << "warning: " << w << "\n";
+  const std::string staged = stagingFolderFor(r.out);
+  std::error_code ec;
+  fs::create_directories(staged, ec);
+  if (ec)
+    throw LensError(r.out + ": cannot create the output folder (" + ec.message() + ")");
+  struct Cleanup
+  {
+    std::string dir;
+    bool keep = false;
+    ~Cleanup()
+    {
+      std::error_code e;
+      if (!keep)
+        fs::remove_all(dir, e);
+    }
+  } cleanup{ staged };
+  Json eyes = Json::object();
+  PlanarImage blurred[2];
+  Gaze gaze[2];
+  std::string lines;
+  for (int side = 0; side < 2; ++side)
+  {
+    const bool rightEye = side == 1;
+    const char* name = rightEye ? "right" : "left";
+    RenderRequest e = r;
+    e.stereo = false;
+    e.out = (fs::path(staged) / name).string();
+    e.sim.lensModel = rightEye ? rightLens : leftLens;
+    e.sim.eyeGiven = e.sim.lookGiven = true;
+    std::copy(eye, eye + 3, e.sim.eye);
+    std::copy(look, look + 3, e.sim.look);
+    const glm::dvec3 centre = eyeCentre(head, r.ipdMm, rightEye);
+    for (int k = 0; k < 3; ++k)
+      e.eyeShiftM[k] = centre[k] - eye[k];
+    e.eye.clear();
+    e.look.clear();
+    lines += "\n  " + std::string(name) + ": " + runRender(e, commandLine);
+    blurred[side] = readImageFile((fs::path(e.out) / "blurred.exr").string());
+    const LensModel& lens = *e.sim.lensModel;
+    std::unique_ptr<SampledDeviation> dev;
+    if (lens.deviation)
+      dev = std::make_unique<SampledDeviation>(*lens.deviation, 0);
+    gaze[side] = gazeAt(dev.get(), head, centre, fixation, lens.deviation ? lens.deviation->leverMm : 25.5);
+    const Gaze& g = gaze[side];
+    auto deg = [](double t) { return std::atan(t) * 180 / M_PI; };
+    eyes[name] = { { "lens", rightEye ? rightSpec : leftSpec }, { "lens_name", lens.name },
+      { "centre_of_rotation_m", { centre.x, centre.y, centre.z } },
+      { "fixation_direction_deg", { deg(g.objectTangents.x), deg(g.objectTangents.y) } },
+      { "line_of_sight_deg", { deg(g.eyeTangents.x), deg(g.eyeTangents.y) } },
+      { "lens_point_mm", { g.lensPointMm.x, g.lensPointMm.y } }, { "prism_D", { g.prismD.x, g.prismD.y } },
+      { "traced_through_lens", lens.deviation.has_value() }, { "converged", g.converged } };
+  }
+  // The stereo pictures, composed from the two finished eye images.
+  PlanarImage sbs = sideBySide(blurred[0], blurred[1], std::max(8, r.sim.width / 32));
+  PlanarImage ana = duboisAnaglyph(blurred[0], blurred[1]);
+  for (PlanarImage* p : { &sbs, &ana })
+    for (float& v : p->data)
+      v = static_cast<float>(linearToSrgb(v));
+  const std::map<std::string, std::string> md = { { "Software", "lenssim " LENSSIM_VERSION },
+    { "lenssim:command_line", commandLine } };
+  writeImageFile((fs::path(staged) / "side-by-side.png").string(), sbs, { "R", "G", "B" }, md);
+  writeImageFile((fs::path(staged) / "anaglyph.png").string(), ana, { "R", "G", "B" }, md);
+  const glm::dvec3 fixHead = head.toHead(fixation);
+  Json s = Json::object();
+  s["tool"] = "lenssim";
+  s["version"] = LENSSIM_VERSION;
+  s["command_line"] = commandLine;
+  s["stereo"] = { { "ipd_mm", r.ipdMm }, { "cyclopean_point_m", { eye[0], eye[1], eye[2] } },
+    { "fixation_head_m", { fixHead.x, fixHead.y, fixHead.z } }, { "fixation_world_m", { fixation.x, fixation.y, fixation.z } },
+    { "eyes", eyes },
+    { "vertical_prism_imbalance_D", gaze[0].prismD.y - gaze[1].prismD.y },
+    { "anaglyph", "red-cyan, Dubois (2001) least-squares matrices on linear light" },
+    { "side_by_side", "left eye on the left (parallel viewing)" } };
+  {
+    AtomicFile out((fs::path(staged) / "summary.json").string());
+    std::ofstream(out.temporaryPath()) << s.dump(2) << "\n";
+    out.commit();
+  }
+  replaceFolder(staged, r.out);
+  cleanup.keep = true;
+  std::ostringstream line;
+  line << std::fixed << std::setprecision(2) << "render --stereo: wrote " << r.out
+       << "/ (left/, right/, side-by-side.png, anaglyph.png, summary.json): IPD " << r.ipdMm << " mm, fixation "
+       << fixHead.x << "," << fixHead.y << "," << fixHead.z << " m; lens points left (" << gaze[0].lensPointMm.x << ", "
+       << gaze[0].lensPointMm.y << ") mm, right (" << gaze[1].lensPointMm.x << ", " << gaze[1].lensPointMm.y
+       << ") mm; vertical prism imbalance " << std::setprecision(3) << gaze[0].prismD.y - gaze[1].prismD.y << " D"
+       << lines;
+  return line.str();
+}
+
 void addRenderCommand(CLI::App& app, int& exitCode, const std::string& commandLine)
 {
   auto r = std::make_shared<RenderRequest>();
@@ -417,8 +575,17 @@ void addRenderCommand(CLI::App& app, int& exitCode, const std::string& commandLi
   cmd->add_option("--fps", r->fps, "frames per second along --path (default 25)")->check(CLI::Range(1, 240));
   cmd->add_option("--path-image", r->pathImage, "what the path's frames show: blurred (default) | distorted (sharp)")
     ->check(CLI::IsMember({ "blurred", "distorted" }));
+  cmd->add_flag("--stereo", r->stereo,
+    "both eyes behind a spectacle pair: left/ and right/ (each what one eye's render writes), side-by-side.png,\n"
+    "anaglyph.png (red-cyan, Dubois) and summary.json (each eye's fixation direction and lens point)");
+  cmd->add_option("--ipd-mm", r->ipdMm, "--stereo: distance between the eyes' centres of rotation (default 64)");
+  cmd->add_option("--lens-right", r->lensRight, "--stereo: the right eye's lens (default --lens)");
+  cmd->add_option("--lens-left", r->lensLeft, "--stereo: the left eye's lens (default --lens mirrored left to right)");
+  cmd->add_option("--fixation", r->fixation,
+    "--stereo: where both eyes look, x,y,z in metres in the head frame (x right, y up, z back from the\n"
+    "cyclopean point; default the scene's look point)");
   cmd->callback([r, &exitCode, commandLine]() {
-    std::cout << runRender(*r, commandLine) << "\n";
+    std::cout << (r->stereo ? runStereoRender(*r, commandLine) : runRender(*r, commandLine)) << "\n";
     exitCode = 0;
   });
 }

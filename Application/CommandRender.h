@@ -18,7 +18,13 @@ struct RenderRequest
   int fps = 25;
   std::string pathImage = "blurred"; // what the path's frames show: blurred | distorted
   bool fovGiven = false;
-  bool listCameras = false; // print the model file's cameras and stop
+  bool listCameras = false;
+  // Both eyes (Binocular.h): a pair of renders from the two centres of
+  // rotation, their lenses, the fixation.
+  bool stereo = false;
+  double ipdMm = 64;
+  std::string lensLeft, lensRight, fixation;
+  double eyeShiftM[3] = { 0, 0, 0 }; // moves the camera after the scene set it (one eye of a pair) // print the model file's cameras and stop
 };
 
 // Options shared by render and view (scene, lens, size, camera, method).
@@ -30,6 +36,9 @@ std::string listSceneCameras(const RenderRequest& r);
 // The scene as summary.json records it: name, source, each import's reader,
 // time, units, textures found and missing, and the file camera used.
 nlohmann::ordered_json sceneSummary(const SceneInfo& scene);
+// Both eyes: left/ and right/ (each what a one-eye render writes),
+// side-by-side.png, anaglyph.png and summary.json into r.out.
+std::string runStereoRender(RenderRequest r, const std::string& commandLine);
 // Renders headless and writes the outputs into r.out; returns the summary line.
 std::string runRender(RenderRequest r, const std::string& commandLine);
 

@@ -166,6 +166,11 @@ set_tests_properties(cli.import-summary-says-what-was-read PROPERTIES LABELS "cl
 lenssim_cli_test(scene-example 0 "scene optometry with a duck through eye.*depths 0\\.3[0-9]* to" render --scene ${PROJECT_SOURCE_DIR}/Documentation/examples/duck-on-the-table.json --lens builtin:eye --size 96x96 --out scene-example)
 lenssim_cli_test(scene-screen-lights 0 "scene screen and lights through eye, 96x64 at 40.000 deg; depths 0\\.6[0-9]* to" render --scene ${PROJECT_SOURCE_DIR}/Testing/Data/Scenes/screen-and-lights.json --lens builtin:eye --size 96x64 --out scene-screen)
 
+# Both eyes: the pair's outputs and what each eye looks through.
+lenssim_cli_test(render-stereo 0 "render --stereo: wrote render-stereo/ \\(left/, right/, side-by-side.png, anaglyph.png, summary.json\\): IPD 62.00 mm, fixation 0.00,-0.19,-0.35 m; lens points left \\([0-9.]+, -[0-9.]+\\) mm, right \\(-[0-9.]+, -[0-9.]+\\) mm" render --stereo --ipd-mm 62 --fixation 0,-0.19,-0.35 --size 96x64 --out render-stereo)
+lenssim_cli_test(render-stereo-bad-ipd 1 "--ipd-mm 20.000000: expected 40 to 80 mm" render --stereo --ipd-mm 20 --size 64x64 --out render-stereo-bad)
+lenssim_cli_test(render-stereo-fixation-behind 1 "--fixation: the point is not in front of the eyes" render --stereo --fixation 0,0,1 --lens builtin:eye --size 64x64 --out render-stereo-behind)
+
 # The corpus of bad scene files: NAME.expected.txt holds the message (a
 # regular expression) that rendering NAME.json must print, with exit code 1.
 file(GLOB bad_scenes ${PROJECT_SOURCE_DIR}/Testing/Data/BadScenes/*.json)

@@ -7,6 +7,7 @@
 #include "ColorImage.h"
 #include "LensSource.h"
 #include "Views.h"
+#include "CommandRender.h"
 #include "PowerMaps.h"
 #include "DepthBuffer.h"
 #include "PSFMosaic.h"
@@ -581,5 +582,69 @@ TEST(Maps, EveryLensMapMatchesItsBaseline)
     const PlanarImage map = readImageFile(dir + "/" + name + ".png");
     EXPECT_EQ(test::compareWithBaseline(map, std::string("map-progressive-") + name), "");
   }
+  std::filesystem::remove_all(dir);
+}
+
+namespace
+{
+// Centroid column and row of the pixels with finite depth.
+std::pair<double, double> depthCentroid(const PlanarImage& depth)
+{
+  double sc = 0, sr = 0, n = 0;
+  for (int r = 0; r < depth.height; ++r)
+    for (int c = 0; c < depth.width; ++c)
+      if (std::isfinite(depth.at(0, r, c)))
+      {
+        sc += c;
+        sr += r;
+        n += 1;
+      }
+  return { n ? sc / n : -1, n ? sr / n : -1 };
+}
+} // namespace
+
+TEST(Stereo, ANearPointAppearsInEachEyeWhereTheIPDSays)
+{
+  // A 1 cm square 40 cm straight ahead of the cyclopean point, nothing else.
+  const std::string dir = (std::filesystem::temp_directory_path() / ("lenssim-stereo-" + std::to_string(getpid()))).string();
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir + "/near.json") << R"({"format": "lenssim-scene", "version": 1, "camera": {"fov_h_deg": 30},
+    "objects": [{"type": "checkered-plane", "position": [0, 0, -0.4], "size": [0.01, 0.01], "cells": 1}]})";
+  RenderRequest r;
+  r.sim.scene.scene = dir + "/near.json";
+  r.sim.lens = "builtin:eye";
+  r.sim.distortion = false;
+  r.size = "201x101";
+  r.stereo = true;
+  r.out = dir + "/out";
+  runStereoRender(r, "test");
+  const DisplayGeometry d{ 201, 101, 30 };
+  // The column whose tangent is t: the display's tangents are linear in the column.
+  auto column = [&](double t) { return (t - d.xTangent(0)) / (d.xTangent(1) - d.xTangent(0)); };
+  const auto left = depthCentroid(readImageFile(r.out + "/left/depth.exr"));
+  const auto right = depthCentroid(readImageFile(r.out + "/right/depth.exr"));
+  EXPECT_NEAR(left.first, column(0.032 / 0.4), 0.5);
+  EXPECT_NEAR(right.first, column(-0.032 / 0.4), 0.5);
+  EXPECT_NEAR(left.first - right.first, column(0.032 / 0.4) - column(-0.032 / 0.4), 0.5);
+  EXPECT_NEAR(left.second, right.second, 0.01); // no vertical disparity straight ahead
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Stereo, PairSideBySideAndAnaglyphMatchTheirBaselines)
+{
+  const std::string dir = (std::filesystem::temp_directory_path() / ("lenssim-pair-" + std::to_string(getpid()))).string();
+  RenderRequest r;
+  r.sim.scene.scene = "builtin:cubes";
+  r.sim.lens = "builtin:paper";
+  r.size = "160x120";
+  r.stereo = true;
+  r.out = dir;
+  runStereoRender(r, "test");
+  EXPECT_EQ(test::compareWithBaseline(readImageFile(dir + "/side-by-side.png"), "stereo-cubes-paper-side-by-side"), "");
+  EXPECT_EQ(test::compareWithBaseline(readImageFile(dir + "/anaglyph.png"), "stereo-cubes-paper-anaglyph"), "");
+  std::ifstream in(dir + "/summary.json");
+  const auto s = nlohmann::json::parse(in);
+  EXPECT_EQ(s["stereo"]["ipd_mm"], 64.0);
+  EXPECT_EQ(s["stereo"]["eyes"]["left"]["lens"], "builtin:paper (mirrored)");
   std::filesystem::remove_all(dir);
 }
