@@ -1,5 +1,7 @@
 #include "CommandApply.h"
 
+#include "DisplayGeometry.h"
+
 #include "ColorImage.h"
 #include "DepthDependentConvolution.h"
 #include "DistortionWarp.h"
@@ -126,6 +128,10 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
     s << "; sRGB input decoded to linear light";
   if (ci.alphaDropped)
     s << "; alpha channel ignored";
+  if (req.displayWidthMm > 0)
+    s << "\nshown " << std::setprecision(1) << req.displayWidthMm << " mm wide: sit with your eye "
+      << viewingDistanceMm(req.displayWidthMm, req.fovH) << " mm from the screen (the input's field of view, "
+      << std::setprecision(2) << req.fovH << " deg, then subtends the wearer's angles)";
   return s.str();
 }
 
@@ -165,6 +171,9 @@ void addApplyCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     ->check(CLI::IsMember({ "distance", "z" }));
   cmd->add_flag("--no-distortion{false}", c->distortion,
     "blur only: do not warp through the lens's deviation map (lens format version 2) first");
+  cmd->add_option("--display-width-mm", c->displayWidthMm,
+       "the output's shown width in mm: apply says where to sit so that it subtends the input's field of view")
+    ->check(CLI::Range(1.0, 100000.0));
   cmd->add_option("--threads", c->threads, "threads (default all cores); the output is the same bits for any")
     ->check(CLI::Range(0, 256));
   cmd->callback([c, &exitCode, commandLine]() {

@@ -16,6 +16,7 @@ struct ApplyRequest
   double eps = 1e-4;
   int threads = 0;
   bool distortion = true; // warp through the lens's deviation map first (format version 2)
+  double displayWidthMm = 0; // shown this wide, apply says where to sit
 };
 
 // Runs one apply job and returns its summary line. Throws LensError.

@@ -1,6 +1,8 @@
 #include "CommandRender.h"
 
 #include "AtomicFile.h"
+#include "DisplayGeometry.h"
+#include "PSFMoments.h"
 #include "Binocular.h"
 #include "LensSource.h"
 #include "ColorImage.h"
@@ -90,6 +92,13 @@ void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
   cmd->add_option("--up", r.sim.scene.up,
        "a model file's up axis x|y|z|-x|-y|-z (default: as the file states, else y)")
     ->check(CLI::IsMember({ "x", "y", "z", "-x", "-y", "-z" }));
+  cmd->add_option("--display-width-mm", r.displayWidthMm,
+       "a calibrated display: the picture's shown width in mm (with --display-px and --viewing-distance-mm:\n"
+       "the field of view becomes 2 atan(W / 2D), overriding --fov-h, so the picture subtends the wearer's angles)")
+    ->check(CLI::Range(1.0, 100000.0));
+  cmd->add_option("--display-px", r.displayPx, "a calibrated display: its pixels across, N or WxH (sets --size)");
+  cmd->add_option("--viewing-distance-mm", r.viewingDistanceMm, "a calibrated display: the viewer's eye to the screen, mm")
+    ->check(CLI::Range(10.0, 100000.0));
   cmd->add_flag("--no-distortion{false}", r.sim.distortion,
     "blur only: do not warp through the lens's deviation map (lens format version 2; a lens without\n"
     "one, such as builtin:paper, never distorts)");
@@ -101,6 +110,32 @@ void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
 void finishSimulatorOptions(RenderRequest& r)
 {
   r.sim.fovGiven = r.fovGiven;
+  const bool display = r.displayWidthMm > 0 || r.viewingDistanceMm > 0 || !r.displayPx.empty();
+  if (display)
+  {
+    if (!(r.displayWidthMm > 0 && r.viewingDistanceMm > 0 && !r.displayPx.empty()))
+      throw LensError("a calibrated display needs all of --display-width-mm, --display-px and --viewing-distance-mm");
+    if (r.fovGiven)
+      throw LensError("--fov-h and a calibrated display contradict each other: the display sets the field of view");
+    std::string px = r.displayPx;
+    if (px.find('x') == std::string::npos)
+    {
+      // N across: the height keeps --size's aspect (square by default).
+      char* end = nullptr;
+      const long n = std::strtol(px.c_str(), &end, 10);
+      if (px.empty() || *end != '\0' || n < 16 || n > 8192)
+        throw LensError("--display-px '" + r.displayPx + "': expected N or WxH, 16 to 8192 pixels a side");
+      const double aspect = r.size.empty() ? double(r.sim.height) / r.sim.width : 1.0;
+      px = std::to_string(n) + "x" + std::to_string(std::max(16L, std::lround(n * aspect)));
+    }
+    if (!r.size.empty() && r.size != px && r.size.substr(0, r.size.find('x')) != px.substr(0, px.find('x')))
+      throw LensError("--size " + r.size + " and --display-px " + r.displayPx + " contradict each other");
+    if (!r.size.empty() && r.displayPx.find('x') == std::string::npos)
+      px = r.displayPx + r.size.substr(r.size.find('x'));
+    r.size = px;
+    r.sim.fovH = calibratedFovHDeg(r.displayWidthMm, r.viewingDistanceMm);
+    r.sim.fovGiven = true;
+  }
   if (!r.size.empty())
   {
     const auto x = r.size.find('x');
@@ -126,6 +161,33 @@ void finishSimulatorOptions(RenderRequest& r)
     parseTriple(r.look, "--look", r.sim.look);
     r.sim.lookGiven = true;
   }
+}
+
+DisplayReport displayReport(const RenderRequest& r, const LensModel& lens, double fovHDeg)
+{
+  DisplayReport d;
+  if (!(r.displayWidthMm > 0))
+    return d;
+  const DisplayGeometry g{ r.sim.width, r.sim.height, fovHDeg };
+  const double pixelArcmin = std::atan(g.pixelTangent()) * 180 / M_PI * 60;
+  const double share = shareOfNodesSharperThan(lens, std::atan(g.pixelTangent()) / 2);
+  std::ostringstream l;
+  l << std::fixed << std::setprecision(1) << "display " << r.displayWidthMm << " mm wide, " << r.sim.width << " x "
+    << r.sim.height << " px: sit with your eye " << r.viewingDistanceMm << " mm from the screen (field of view "
+    << std::setprecision(2) << fovHDeg << " deg, a pixel " << pixelArcmin << " arcmin)";
+  d.line = l.str();
+  if (share > 0)
+  {
+    std::ostringstream w;
+    w << std::fixed << std::setprecision(0) << 100 * share << "% of the lens's nodes have a PSF RMS radius under half a "
+      << "display pixel (" << std::setprecision(2) << pixelArcmin / 2
+      << " arcmin): this display cannot show that blur (more pixels, or sit farther with a wider display)";
+    d.warning = w.str();
+  }
+  d.json = { { "width_mm", r.displayWidthMm }, { "size_px", { r.sim.width, r.sim.height } },
+    { "viewing_distance_mm", r.viewingDistanceMm }, { "fov_h_deg", fovHDeg }, { "pixel_arcmin", pixelArcmin },
+    { "nodes_sharper_than_half_a_pixel", share }, { "warning", d.warning } };
+  return d;
 }
 
 std::string listSceneCameras(const RenderRequest& r)
@@ -194,6 +256,9 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
   Simulator sim(r.sim, &warnings);
   for (const auto& w : warnings)
     std::cerr << "warning: " << w << "\n";
+  const DisplayReport shown = displayReport(r, *sim.lens(), sim.options().fovH);
+  if (!shown.warning.empty())
+    std::cerr << "warning: " << shown.warning << "\n";
   if (r.eyeShiftM[0] != 0 || r.eyeShiftM[1] != 0 || r.eyeShiftM[2] != 0)
   {
     // One eye of a pair: the camera moves to that eye's centre of rotation
@@ -395,6 +460,8 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
       if (!out)
         throw LensError(r.out + "/summary.json: writing failed");
     }
+    if (!shown.line.empty())
+      s["display"] = shown.json;
     if (headPath)
       s["path"] = { { "file", r.path }, { "frames", r.frames }, { "fps", r.fps }, { "duration_s", headPath->duration() },
         { "frames_show", r.pathImage }, { "video", "video.mp4 (H.264, yuv420p)" } };
@@ -414,6 +481,8 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
        << median(tWarp) << ", blur "
        << median(tBlur) << ")" << (headPath ? "; path: " + std::to_string(r.frames) + " frames at " + std::to_string(r.fps) + " fps into frames/ and video.mp4" : std::string()) << "; total "
        << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s";
+  if (!shown.line.empty())
+    line << "\n" << shown.line;
   return line.str();
 }
 

@@ -24,12 +24,25 @@ struct RenderRequest
   bool stereo = false;
   double ipdMm = 64;
   std::string lensLeft, lensRight, fixation;
-  double eyeShiftM[3] = { 0, 0, 0 }; // moves the camera after the scene set it (one eye of a pair) // print the model file's cameras and stop
+  double eyeShiftM[3] = { 0, 0, 0 };
+  // A calibrated display (DisplayGeometry.h): physical width, pixels
+  // (N or WxH), the viewer's distance; 0 / "" when not given.
+  double displayWidthMm = 0, viewingDistanceMm = 0;
+  std::string displayPx;
+  bool fullscreen = false; // view // moves the camera after the scene set it (one eye of a pair) // print the model file's cameras and stop
 };
 
 // Options shared by render and view (scene, lens, size, camera, method).
 void addSimulatorOptions(CLI::App* cmd, RenderRequest& r);
-// Parses --size, --eye, --look into the simulator options.
+// The display's line for the summary and its JSON (where to sit, pixel
+// angle), and a warning when some of the lens's blur is under half a pixel.
+struct DisplayReport
+{
+  std::string line, warning;
+  nlohmann::ordered_json json;
+};
+DisplayReport displayReport(const RenderRequest& r, const LensModel& lens, double fovHDeg);
+// Parses --size, --eye, --look and the display options into the simulator options.
 void finishSimulatorOptions(RenderRequest& r);
 // --list-cameras: the cameras of the model file, one per line (for stdout).
 std::string listSceneCameras(const RenderRequest& r);

@@ -180,6 +180,8 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
   cmd->add_option("--screenshot", *script,
     "render --frames frames turning the head, save the window to this PNG and quit (for tests and figures)");
   cmd->add_option("--frames", r->frames, "with --screenshot: frames to render first (default 1)");
+  cmd->add_flag("--fullscreen", r->fullscreen,
+    "fill the screen (with a calibrated display: --display-width-mm, --display-px, --viewing-distance-mm)");
   cmd->callback([r, script, &exitCode, commandLine]() {
     finishSimulatorOptions(*r);
     if (r->listCameras)
@@ -196,11 +198,18 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
     Simulator sim(r->sim, &warnings);
     for (const auto& w : warnings)
       std::cerr << "warning: " << w << "\n";
+    const DisplayReport shown = displayReport(*r, *sim.lens(), sim.options().fovH);
+    if (!shown.warning.empty())
+      std::cerr << "warning: " << shown.warning << "\n";
+    if (!shown.line.empty())
+      std::cout << "view: " << shown.line << "\n";
     sim.renderFrame();
     Views views(sim);
     vtkNew<vtkRenderWindow> window;
     window->SetWindowName("lenssim " LENSSIM_VERSION);
     window->SetSize(1280, 1024);
+    if (r->fullscreen)
+      window->SetFullScreen(true);
     window->SetMultiSamples(0);
     vtkRenderer* order[4] = { views.original(), views.blurred(), views.depthBands(), views.psfSlices() };
     const double vp[4][4] = { { 0, 0.5, 0.5, 1 }, { 0.5, 0.5, 1, 1 }, { 0, 0, 0.5, 0.5 }, { 0.5, 0, 1, 0.5 } };

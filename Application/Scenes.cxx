@@ -28,6 +28,7 @@
 #include <vtkXMLPolyDataReader.h>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -200,6 +201,67 @@ vtkSmartPointer<vtkActor> boxActor(vtkTransform* t, const double centre[3], cons
   actor->GetProperty()->SetAmbient(0.35);
   actor->GetProperty()->SetDiffuse(0.75);
   return actor;
+}
+
+// Flat polygons given in the x-y plane of `t` (z = `z`), in one colour,
+// unlit like ink.
+vtkSmartPointer<vtkActor> inkActor(vtkPolyData* polys, vtkTransform* t, const double* color)
+{
+  vtkNew<vtkTransformPolyDataFilter> tf;
+  tf->SetInputData(polys);
+  tf->SetTransform(t);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputConnection(tf->GetOutputPort());
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetColor(color[0], color[1], color[2]);
+  actor->GetProperty()->SetAmbient(1.0);
+  actor->GetProperty()->SetDiffuse(0.0);
+  return actor;
+}
+
+// Axis-aligned rectangles [x0, x1] x [y0, y1] at height z, as one poly data.
+vtkSmartPointer<vtkPolyData> rectangles(const std::vector<std::array<double, 4>>& boxes, double z)
+{
+  vtkNew<vtkPoints> pts;
+  vtkNew<vtkCellArray> cells;
+  for (const auto& b : boxes)
+  {
+    const vtkIdType i0 = pts->InsertNextPoint(b[0], b[2], z), i1 = pts->InsertNextPoint(b[1], b[2], z);
+    const vtkIdType i2 = pts->InsertNextPoint(b[1], b[3], z), i3 = pts->InsertNextPoint(b[0], b[3], z);
+    const vtkIdType q[4] = { i0, i1, i2, i3 };
+    cells->InsertNextCell(4, q);
+  }
+  auto pd = vtkSmartPointer<vtkPolyData>::New();
+  pd->SetPoints(pts);
+  pd->SetPolys(cells);
+  return pd;
+}
+
+// A Landolt C of gap g at height z: the ring between radii 1.5 g and 2.5 g,
+// less the band of width g that opens it toward +x (before the rotation
+// that turns it to its side).
+vtkSmartPointer<vtkPolyData> landoltRing(double g, double z)
+{
+  vtkNew<vtkPoints> pts;
+  vtkNew<vtkCellArray> cells;
+  const int n = 360;
+  for (int i = 0; i < n; ++i)
+  {
+    const double a0 = 2 * M_PI * i / n, a1 = 2 * M_PI * (i + 1) / n, am = (a0 + a1) / 2;
+    // The gap: the part of the ring right of the centre within g/2 of the x axis.
+    if (std::cos(am) > 0 && std::abs(2.0 * g * std::sin(am)) < g / 2)
+      continue;
+    const vtkIdType q[4] = { pts->InsertNextPoint(1.5 * g * std::cos(a0), 1.5 * g * std::sin(a0), z),
+      pts->InsertNextPoint(2.5 * g * std::cos(a0), 2.5 * g * std::sin(a0), z),
+      pts->InsertNextPoint(2.5 * g * std::cos(a1), 2.5 * g * std::sin(a1), z),
+      pts->InsertNextPoint(1.5 * g * std::cos(a1), 1.5 * g * std::sin(a1), z) };
+    cells->InsertNextCell(4, q);
+  }
+  auto pd = vtkSmartPointer<vtkPolyData>::New();
+  pd->SetPoints(pts);
+  pd->SetPolys(cells);
+  return pd;
 }
 
 std::string lower(std::string s)
@@ -589,6 +651,33 @@ void addObject(const SceneObject& o, const std::string& baseDir, const SceneOpti
   }
   else if (o.type == "text")
     addLines(ren, t, o, 0, 0, 0);
+  else if (o.type == "landolt-ring")
+  {
+    // Its size from its distance: the gap subtends gap_arcmin at the eye.
+    const double d = std::sqrt(vtkMath::Dot(o.position, o.position));
+    const double g = d * std::tan(o.gapArcmin * M_PI / 180 / 60);
+    ren->AddActor(planeActor(t, 7 * g, 7 * g, nullptr, 1, 1, o.color, 0.35, 0.75));
+    vtkNew<vtkTransform> turn;
+    turn->DeepCopy(t);
+    turn->RotateZ(o.opening == "up" ? 90 : o.opening == "left" ? 180 : o.opening == "down" ? 270 : 0);
+    ren->AddActor(inkActor(landoltRing(g, std::max(1e-4, 0.01 * g)), turn, o.ink));
+  }
+  else if (o.type == "ruler")
+  {
+    const double w = o.size[0], h = o.size[1], top = h / 2, left = -w / 2, line = std::min(0.001, h / 40);
+    ren->AddActor(planeActor(t, w, h, nullptr, 1, 1, o.color, 0.35, 0.75));
+    std::vector<std::array<double, 4>> ticks;
+    const int n = static_cast<int>(std::floor(w * 100 + 1e-9));
+    for (int cm = 0; cm <= n; ++cm)
+    {
+      const double x = left + cm * 0.01, len = h * (cm % 10 == 0 ? 0.55 : cm % 5 == 0 ? 0.4 : 0.25);
+      ticks.push_back({ x - line / 2, x + line / 2, top - len, top });
+    }
+    ren->AddActor(inkActor(rectangles(ticks, 0.0005), t, o.ink));
+    for (int cm = 0; cm <= n; cm += 10)
+      ren->AddActor(textActor(t, std::to_string(cm), left + cm * 0.01 - 0.2 * h * 0.4 * std::to_string(cm).size(),
+        top - 0.85 * h, 0.0005, 0.22 * h, o.ink));
+  }
   else if (o.type == "model")
   {
     const fs::path p = fs::path(o.file).is_absolute() ? fs::path(o.file) : fs::path(baseDir) / o.file;

@@ -172,6 +172,8 @@ const std::vector<std::string>& fieldsOf(const std::string& type)
     { "screen", { "size", "color", "frame_size", "frame_color", "image", "ink", "lines", "first_baseline_m",
                   "line_spacing", "margin_m" } },
     { "text", { "ink", "lines", "line_spacing" } },
+    { "landolt-ring", { "color", "ink", "gap_arcmin", "opening" } },
+    { "ruler", { "size", "color", "ink" } },
   };
   for (const auto& e : table)
     if (e.first == type)
@@ -206,6 +208,11 @@ SceneObject defaultsFor(const std::string& type)
   }
   else if (type == "text")
     o.firstBaselineM = 0;
+  else if (type == "ruler")
+  {
+    o.size[0] = 0.3;
+    o.size[1] = 0.04;
+  }
   else if (type == "checkered-plane" || type == "line-grid")
   {
     o.size[0] = o.size[1] = 2;
@@ -312,6 +319,15 @@ SceneObject parseObject(const Json& j, const std::string& where, const std::stri
     f.color("frame_color", o.frameColor);
     o.image = f.string("image", "");
   }
+  if (type == "landolt-ring")
+  {
+    o.gapArcmin = f.number("gap_arcmin", o.gapArcmin, 0.1, 600, "the gap's angle from the eye, arcmin");
+    o.opening = f.string("opening", o.opening);
+    if (o.opening != "right" && o.opening != "up" && o.opening != "left" && o.opening != "down")
+      f.fail("opening", "'" + o.opening + "': expected right, up, left or down");
+    if (std::hypot(o.position[0], o.position[1], o.position[2]) < 0.05)
+      f.fail("position", "a Landolt ring's size comes from its distance: put it at least 5 cm from the eye");
+  }
   if (type == "text" && o.lines.empty())
     f.fail("lines", "a text object needs at least one line");
   if (type == "model")
@@ -371,7 +387,7 @@ Json pair(const double* v)
 const std::vector<std::string>& sceneObjectTypes()
 {
   static const std::vector<std::string> t = { "model", "checkered-plane", "line-grid", "box", "text-card",
-    "letter-chart", "screen", "text" };
+    "letter-chart", "screen", "text", "landolt-ring", "ruler" };
   return t;
 }
 
@@ -522,6 +538,11 @@ std::string writeSceneText(const SceneDescription& s)
       e["frame_color"] = triple(o.frameColor);
       if (!o.image.empty())
         e["image"] = o.image;
+    }
+    if (o.type == "landolt-ring")
+    {
+      e["gap_arcmin"] = o.gapArcmin;
+      e["opening"] = o.opening;
     }
     if (o.type == "model")
     {

@@ -25,7 +25,7 @@ struct SceneTextLine
 // defaults and are not written).
 struct SceneObject
 {
-  std::string type; // model, checkered-plane, line-grid, box, text-card, letter-chart, screen, text
+  std::string type; // model, checkered-plane, line-grid, box, text-card, letter-chart, screen, text, landolt-ring, ruler
   std::string name;
   double position[3] = { 0, 0, 0 };    // metres: the object's centre (model: its file origin)
   double rotationDeg[3] = { 0, 0, 0 }; // yaw, pitch, roll
@@ -52,6 +52,13 @@ struct SceneObject
   double frameSize[3] = { 0.36, 0.23, 0.03 };
   double frameColor[3] = { 0.02, 0.02, 0.02 };
   std::string image;
+  // landolt-ring: the gap's angle seen from the eye (the origin) at the
+  // ring's distance, in arcmin (the ring is 5 gaps across, its stroke one
+  // gap), and the side the gap opens to: right, up, left, down.
+  double gapArcmin = 10;
+  std::string opening = "right";
+  // ruler: length and width (size[0], size[1]), a tick every cm, longer
+  // every 5 cm, numbered every 10 cm.
   // model: a file assimp reads (relative to the scene file), its units
   // ("" = as the file states, else m, cm, mm, in) or metres per unit (0 =
   // from units), and its up axis ("" = as the file states, else x, y, z, -x,

@@ -24,4 +24,14 @@ void validateDisplay(const DisplayGeometry& d)
       " deg: expected strictly between 0 and 180");
   }
 }
+
+double calibratedFovHDeg(double w, double d)
+{
+  return 2 * std::atan(w / (2 * d)) * 180 / M_PI;
+}
+
+double viewingDistanceMm(double w, double fovHDeg)
+{
+  return w / (2 * std::tan(fovHDeg * M_PI / 360));
+}
 } // namespace lenssim

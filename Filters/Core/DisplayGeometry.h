@@ -20,4 +20,11 @@ struct DisplayGeometry
 
 // Throws LensError when width, height or field of view are out of range.
 void validateDisplay(const DisplayGeometry& display);
+
+// A calibrated display (paper, section 2, formula (1)): a picture shown W mm
+// wide subtends at a viewer D mm away the horizontal angle 2 atan(W / 2D);
+// rendered with that field of view it shows the wearer's angles.
+double calibratedFovHDeg(double displayWidthMm, double viewingDistanceMm);
+// Where to sit for a picture of field of view F shown W mm wide: W / (2 tan(F/2)).
+double viewingDistanceMm(double displayWidthMm, double fovHDeg);
 } // namespace lenssim

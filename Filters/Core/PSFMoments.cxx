@@ -32,4 +32,15 @@ PSFMoments psfMoments(const PlanarImage& psf, int channel)
   }
   return m;
 }
+
+double shareOfNodesSharperThan(const LensModel& lens, double angleRad)
+{
+  if (lens.psfs.empty())
+    return 0;
+  size_t sharp = 0;
+  for (size_t i = 0; i < lens.psfs.size(); ++i)
+    if (psfMoments(lens.psfs[i], 0).rmsRadius * lens.samplePitchRad(i) < angleRad)
+      ++sharp;
+  return static_cast<double>(sharp) / lens.psfs.size();
+}
 } // namespace lenssim

@@ -1,6 +1,7 @@
 #pragma once
 // Energy moments of a PSF picture, in samples, about the geometric centre.
 #include "ImageFile.h"
+#include "LensModel.h"
 
 namespace lenssim
 {
@@ -14,4 +15,9 @@ struct PSFMoments
 };
 
 PSFMoments psfMoments(const PlanarImage& psf, int channel);
+
+// The share of a lens's nodes whose PSF RMS radius (first channel, as an
+// angle) is under `angleRad`: with half a display pixel's angle, the blur a
+// display cannot show (paper, section 2).
+double shareOfNodesSharperThan(const LensModel& lens, double angleRad);
 } // namespace lenssim

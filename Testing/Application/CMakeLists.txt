@@ -103,7 +103,7 @@ add_test(NAME cli.render-summary-says-what-was-used
           -DALSO_FILE=render-used/summary.json -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
 set_tests_properties(cli.render-summary-says-what-was-used PROPERTIES LABELS "cli"
   ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
-lenssim_cli_test(render-unknown-scene 1 "no built-in scene of that name \\(built-in scenes: cubes, grid, optometry\\)" render --scene builtin:moon --out x)
+lenssim_cli_test(render-unknown-scene 1 "no built-in scene of that name \\(built-in scenes: calibration, cubes, grid, optometry\\)" render --scene builtin:moon --out x)
 lenssim_cli_test(render-missing-file 1 "no such file" render --scene /nonexistent.obj --out x)
 lenssim_cli_test(render-bad-size 1 "--size '10x10'" render --size 10x10 --out x)
 lenssim_cli_test(render-bad-eye 1 "--eye '1,2'" render --eye 1,2 --out x)
@@ -170,6 +170,16 @@ lenssim_cli_test(scene-screen-lights 0 "scene screen and lights through eye, 96x
 lenssim_cli_test(render-stereo 0 "render --stereo: wrote render-stereo/ \\(left/, right/, side-by-side.png, anaglyph.png, summary.json\\): IPD 62.00 mm, fixation 0.00,-0.19,-0.35 m; lens points left \\([0-9.]+, -[0-9.]+\\) mm, right \\(-[0-9.]+, -[0-9.]+\\) mm" render --stereo --ipd-mm 62 --fixation 0,-0.19,-0.35 --size 96x64 --out render-stereo)
 lenssim_cli_test(render-stereo-bad-ipd 1 "--ipd-mm 20.000000: expected 40 to 80 mm" render --stereo --ipd-mm 20 --size 64x64 --out render-stereo-bad)
 lenssim_cli_test(render-stereo-fixation-behind 1 "--fixation: the point is not in front of the eyes" render --stereo --fixation 0,0,1 --lens builtin:eye --size 64x64 --out render-stereo-behind)
+
+# A calibrated display: where to sit, the pixel angle, and the warning when
+# some of the lens's blur is under half a display pixel.
+lenssim_cli_test(render-calibrated-display 0 "display 300.0 mm wide, 128 x 96 px: sit with your eye 500.0 mm from the screen \\(field of view 33.40 deg, a pixel 16.1[0-9] arcmin\\)" render --lens builtin:paper --display-width-mm 300 --display-px 128x96 --viewing-distance-mm 500 --out render-display)
+lenssim_cli_test(render-display-warns 0 "warning: 50% of the lens's nodes have a PSF RMS radius under half a display pixel" render --lens builtin:paper --display-width-mm 300 --display-px 128x96 --viewing-distance-mm 500 --out render-display-warn)
+lenssim_cli_test(render-display-incomplete 1 "a calibrated display needs all of --display-width-mm, --display-px and --viewing-distance-mm" render --display-width-mm 300 --out render-display-bad)
+lenssim_cli_test(render-display-and-fov 1 "--fov-h and a calibrated display contradict each other" render --display-width-mm 300 --display-px 128 --viewing-distance-mm 500 --fov-h 40 --out render-display-bad2)
+lenssim_cli_test(apply-where-to-sit 0 "shown 300.0 mm wide: sit with your eye 850.7 mm from the screen" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --display-width-mm 300 --out testcard-sit.png)
+
+lenssim_cli_test(render-calibration 0 "scene calibration through eye, 96x72 at 30.000 deg; depths 1\\.00[0-9]* to" render --scene builtin:calibration --lens builtin:eye --size 96x72 --out render-calibration)
 
 # The corpus of bad scene files: NAME.expected.txt holds the message (a
 # regular expression) that rendering NAME.json must print, with exit code 1.

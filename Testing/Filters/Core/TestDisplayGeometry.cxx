@@ -24,3 +24,14 @@ TEST(DisplayGeometry, OutOfRangeIsAnError)
   EXPECT_THROW(validateDisplay({ 100000, 1, 40 }), LensError);
   EXPECT_NO_THROW(validateDisplay({ 100, 100, 179.9 }));
 }
+
+TEST(DisplayGeometry, ACalibratedDisplayShowsTheWearersAngles)
+{
+  // 300 mm wide at 500 mm: 2 atan(150 / 500).
+  EXPECT_NEAR(calibratedFovHDeg(300, 500), 2 * std::atan(0.3) * 180 / M_PI, 1e-12);
+  EXPECT_NEAR(viewingDistanceMm(300, calibratedFovHDeg(300, 500)), 500, 1e-9);
+  // The pixel at the centre: its angle from the width in pixels.
+  const DisplayGeometry d{ 1920, 1080, calibratedFovHDeg(527, 600) };
+  const double pixelMm = 527.0 / 1920;
+  EXPECT_NEAR(std::atan(d.pixelTangent()), std::atan(pixelMm / 600), 1e-12);
+}
