@@ -293,7 +293,8 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
         ": a video needs an even width and height");
     if (r.fps < 1 || r.fps > 240)
       throw LensError("--fps " + std::to_string(r.fps) + ": expected 1 to 240");
-    r.frames = static_cast<int>(std::floor(headPath->duration() * r.fps + 1e-9)) + 1;
+    r.frames = r.asRecorded ? static_cast<int>(headPath->keys.size())
+                            : static_cast<int>(std::floor(headPath->duration() * r.fps + 1e-9)) + 1;
     if (r.frames > 100000)
       throw LensError(r.path + ": " + std::to_string(r.frames) + " frames at --fps " + std::to_string(r.fps) +
         "; the limit is 100000");
@@ -314,10 +315,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
         fs::remove_all(dir, e);
     }
   } cleanup{ staged };
-  double startPos[3], startFocal[3], startUp[3];
-  sim.camera()->GetPosition(startPos);
-  sim.camera()->GetFocalPoint(startFocal);
-  sim.camera()->GetViewUp(startUp);
+  const CameraPose start = cameraPoseOf(sim.camera());
   std::unique_ptr<VideoWriter> video;
   if (headPath)
   {
@@ -330,27 +328,14 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     if (headPath)
     {
       // From the starting view each frame, the head turning about the eye's
-      // centre of rotation (Documentation/Application.md, "Head paths").
-      const HeadPose pose = headPath->at(headPath->keys.front().timeS + static_cast<double>(i) / r.fps);
-      vtkCamera* cam = sim.camera();
-      double pos[3] = { startPos[0], startPos[1], startPos[2] };
-      if (pose.hasEye)
-        for (int k = 0; k < 3; ++k)
-          pos[k] = pose.eye[k];
-      // Yaw about the world's vertical (+y) through the eye's centre of
-      // rotation, whatever the starting view's pitch; then pitch and roll
-      // about the head's own axes.
-      const double th = pose.yawDeg * M_PI / 180, c = std::cos(th), s = std::sin(th);
-      const double dir[3] = { startFocal[0] - startPos[0], startFocal[1] - startPos[1], startFocal[2] - startPos[2] };
-      cam->SetPosition(pos);
-      cam->SetFocalPoint(pos[0] + c * dir[0] + s * dir[2], pos[1] + dir[1], pos[2] - s * dir[0] + c * dir[2]);
-      cam->SetViewUp(c * startUp[0] + s * startUp[2], startUp[1], -s * startUp[0] + c * startUp[2]);
-      cam->Pitch(pose.pitchDeg);
-      cam->Roll(pose.rollDeg);
-      cam->OrthogonalizeViewUp();
+      // centre of rotation (Documentation/Application.md, "Head paths");
+      // a recorded session replays row by row.
+      const HeadPose pose = r.asRecorded ? headPath->keys[static_cast<size_t>(i)]
+                                         : headPath->at(headPath->keys.front().timeS + static_cast<double>(i) / r.fps);
+      applyHeadPose(sim.camera(), start, pose);
     }
-    if (i > 0)
-      sim.camera()->Yaw(i % 40 < 20 ? 0.25 : -0.25);
+    if (i > 0 && !headPath)
+      sim.camera()->Yaw(i % 40 < 20 ? 0.25 : -0.25); // the pan of --frames (a path sets its own poses)
     const SimulatorFrame& fr = sim.renderFrame();
     if (headPath)
     {
@@ -642,6 +627,8 @@ void addRenderCommand(CLI::App& app, int& exitCode, const std::string& commandLi
     "a head path (CSV '# lenssim-path 1': time_s, yaw_deg, pitch_deg, roll_deg[, eye_x_m, eye_y_m,\n"
     "eye_z_m]; Documentation/Application.md): writes frames/NNNNN.png and video.mp4 (H.264) along it");
   cmd->add_option("--fps", r->fps, "frames per second along --path (default 25)")->check(CLI::Range(1, 240));
+  cmd->add_flag("--as-recorded", r->asRecorded,
+    "with --path: one frame per row of the file, at its pose (replaying a session of `view --record`)");
   cmd->add_option("--path-image", r->pathImage, "what the path's frames show: blurred (default) | distorted (sharp)")
     ->check(CLI::IsMember({ "blurred", "distorted" }));
   cmd->add_flag("--stereo", r->stereo,

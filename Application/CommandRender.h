@@ -17,6 +17,11 @@ struct RenderRequest
   std::string path;  // a head path file (HeadPath.h): numbered frames and a video
   int fps = 25;
   std::string pathImage = "blurred"; // what the path's frames show: blurred | distorted
+  bool asRecorded = false; // --path: one frame per row (a recorded session), not sampled at --fps
+  // view: a usability-test session
+  std::string record, compareLens;
+  bool blind = false;
+  long long seed = -1; // -1: from the clock, logged
   bool fovGiven = false;
   bool listCameras = false;
   // Both eyes (Binocular.h): a pair of renders from the two centres of

@@ -2,6 +2,7 @@
 
 #include "ColorImage.h"
 #include "CommandRender.h"
+#include "HeadPath.h"
 #include "HeadlessDisplay.h"
 #include "LensError.h"
 #include "LensSimVersion.h"
@@ -19,6 +20,7 @@
 #include <vtkRenderWindowInteractor.h>
 #include <vtkRenderer.h>
 
+#include <chrono>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
@@ -31,6 +33,17 @@ struct ViewSession
 {
   Simulator* sim = nullptr;
   Views* views = nullptr;
+  // --compare: the other lens's simulator and views; `shownB` says which is up.
+  Simulator* simA = nullptr;
+  Simulator* simB = nullptr;
+  Views* viewsA = nullptr;
+  Views* viewsB = nullptr;
+  bool shownB = false;
+  bool blind = false, aIsFirst = true;
+  std::string nameA, nameB;
+  SessionRecorder* recorder = nullptr;
+  CameraPose start;
+  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
   vtkRenderWindow* window = nullptr;
   vtkRenderWindowInteractor* interactor = nullptr;
   int lastX = 0, lastY = 0;
@@ -39,10 +52,57 @@ struct ViewSession
   bool showHelp = false;
   std::string commandLine;
 
+  // What the subject is told the lens is: its name, or under --blind only
+  // "lens 1" or "lens 2".
+  std::string lensLabel() const
+  {
+    if (!simB)
+      return sim->lens()->name;
+    const bool first = shownB != aIsFirst;
+    if (blind)
+      return first ? "lens 1" : "lens 2";
+    return shownB ? nameB : nameA;
+  }
+
+  void log(const std::string& event)
+  {
+    if (!recorder)
+      return;
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    recorder->row(headPoseOf(start, sim->camera(), t), lensLabel(),
+      blurMethodName(static_cast<BlurMethod>(sim->blurFilter()->GetMethod())), event);
+  }
+
+  // --compare: the other lens, at the same head pose.
+  void toggleLens()
+  {
+    if (!simB)
+      return;
+    Simulator* to = shownB ? simA : simB;
+    Views* toViews = shownB ? viewsA : viewsB;
+    to->camera()->DeepCopy(sim->camera());
+    vtkRenderer* from[4] = { views->original(), views->blurred(), views->depthBands(), views->psfSlices() };
+    vtkRenderer* next[4] = { toViews->original(), toViews->blurred(), toViews->depthBands(), toViews->psfSlices() };
+    for (int i = 0; i < 4; ++i)
+    {
+      double vp[4];
+      from[i]->GetViewport(vp);
+      window->RemoveRenderer(from[i]);
+      next[i]->SetViewport(vp);
+      window->AddRenderer(next[i]);
+    }
+    sim = to;
+    views = toViews;
+    shownB = !shownB;
+    views->setBlurredTitle("blurred through " + lensLabel());
+    log("toggle " + lensLabel());
+  }
+
   void frame()
   {
     const SimulatorFrame& f = sim->renderFrame();
     views->update();
+    log("");
     // Two short lines that fit the viewport; h shows every key.
     std::ostringstream s;
     s << std::fixed << std::setprecision(1) << "frame " << 1000 * f.totalSeconds << " ms (render "
@@ -53,7 +113,8 @@ struct ViewSession
     if (showHelp)
       s << "\ndrag: turn the head   wheel: walk   shift+click here: that pixel's PSF\n"
            "m: next method   g / c / l: gather / scatter / layered\n"
-           "[ ]: depth plane of the PSF view   s: screenshot   q: quit";
+           "[ ]: depth plane of the PSF view   s: screenshot   q: quit\n"
+           "1..9: rating   space: seen it   t: the other lens (--compare)";
     views->setStatusText(s.str());
     window->Render();
   }
@@ -147,6 +208,21 @@ void onEvent(vtkObject*, unsigned long event, void* data, void*)
         s->views->setPlane(s->views->plane() + 1);
       else if (key == "h")
         s->showHelp = !s->showHelp;
+      else if (key.size() == 1 && key[0] >= '1' && key[0] <= '9')
+      {
+        // A rating, logged with the pose and the lens shown.
+        s->log(std::string("rating ") + key);
+        std::cout << "view: rating " << key << " for " << s->lensLabel() << "\n";
+        return;
+      }
+      else if (key == "space")
+      {
+        s->log("seen");
+        std::cout << "view: seen (" << s->lensLabel() << ")\n";
+        return;
+      }
+      else if (key == "t" && s->simB)
+        s->toggleLens();
       else if (key == "s")
       {
         s->saveScreenshot();
@@ -180,6 +256,12 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
   cmd->add_option("--screenshot", *script,
     "render --frames frames turning the head, save the window to this PNG and quit (for tests and figures)");
   cmd->add_option("--frames", r->frames, "with --screenshot: frames to render first (default 1)");
+  cmd->add_option("--record", r->record,
+    "log the session into this file (the head path format, '# lenssim-path 1', plus lens, method and event\n"
+    "columns: every frame, ratings 1-9, space 'seen', lens toggles); `render --path FILE --as-recorded` replays it");
+  cmd->add_option("--compare", r->compareLens, "LENS_B: a second lens; t toggles between the two at the same head pose");
+  cmd->add_flag("--blind", r->blind, "with --compare: show 'lens 1' and 'lens 2', assigned at random from --seed (logged)");
+  cmd->add_option("--seed", r->seed, "with --blind: the seed of the assignment (default from the clock; logged)");
   cmd->add_flag("--fullscreen", r->fullscreen,
     "fill the screen (with a calibrated display: --display-width-mm, --display-px, --viewing-distance-mm)");
   cmd->callback([r, script, &exitCode, commandLine]() {
@@ -203,6 +285,19 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
       std::cerr << "warning: " << shown.warning << "\n";
     if (!shown.line.empty())
       std::cout << "view: " << shown.line << "\n";
+    if (r->blind && r->compareLens.empty())
+      throw LensError("--blind needs --compare LENS_B (two lenses to tell apart)");
+    std::unique_ptr<Simulator> simB;
+    if (!r->compareLens.empty())
+    {
+      SimulatorOptions ob = r->sim;
+      ob.lens = r->compareLens;
+      ob.lensModel = nullptr;
+      simB = std::make_unique<Simulator>(ob, &warnings);
+    }
+    const unsigned long long seed = r->seed >= 0 ? static_cast<unsigned long long>(r->seed)
+                                                 : static_cast<unsigned long long>(
+                                                     std::chrono::system_clock::now().time_since_epoch().count());
     sim.renderFrame();
     Views views(sim);
     vtkNew<vtkRenderWindow> window;
@@ -221,6 +316,34 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
     ViewSession session;
     session.sim = &sim;
     session.views = &views;
+    session.simA = &sim;
+    session.viewsA = &views;
+    session.nameA = sim.lens()->name;
+    std::unique_ptr<Views> viewsB;
+    if (simB)
+    {
+      simB->camera()->DeepCopy(sim.camera());
+      simB->renderFrame();
+      viewsB = std::make_unique<Views>(*simB);
+      session.simB = simB.get();
+      session.viewsB = viewsB.get();
+      session.nameB = simB->lens()->name;
+      session.blind = r->blind;
+      session.aIsFirst = blindLensAIsFirst(seed);
+      views.setBlurredTitle("blurred through " + session.lensLabel());
+    }
+    session.start = cameraPoseOf(sim.camera());
+    std::unique_ptr<SessionRecorder> recorder;
+    if (!r->record.empty())
+    {
+      std::ostringstream notes;
+      notes << "# lens A: " << r->sim.lens << "\n";
+      if (simB)
+        notes << "# lens B: " << r->compareLens << "\n# blind: " << (r->blind ? "yes" : "no") << "\n# seed: " << seed
+              << "\n";
+      recorder = std::make_unique<SessionRecorder>(r->record, commandLine, notes.str());
+      session.recorder = recorder.get();
+    }
     session.window = window;
     session.commandLine = commandLine;
     if (!script->empty())
@@ -233,6 +356,8 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
         session.frame();
       }
       session.frame();
+      if (recorder)
+        recorder->close();
       writeImageFile(*script, captureWindow(window), { "R", "G", "B" },
         { { "Software", "lenssim " LENSSIM_VERSION }, { "lenssim:command_line", commandLine } });
       std::cout << "view: saved " << *script << " after " << r->frames << " frame(s); last frame "
@@ -255,6 +380,11 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
     session.frame();
     interactor->Initialize();
     interactor->Start();
+    if (recorder)
+    {
+      recorder->close();
+      std::cout << "view: session recorded in " << r->record << "\n";
+    }
     exitCode = 0;
   });
 }

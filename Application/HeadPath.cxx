@@ -1,5 +1,14 @@
 #include "HeadPath.h"
 
+#include "LensSimVersion.h"
+
+#include <vtkCamera.h>
+#include <vtkMath.h>
+#include <vtkNew.h>
+
+#include <filesystem>
+#include <random>
+
 #include "CsvLine.h"
 #include "LensError.h"
 
@@ -120,5 +129,137 @@ HeadPath readHeadPath(const std::string& path)
   if (p.duration() > 3600)
     throw LensError(path + ": the path lasts " + std::to_string(p.duration()) + " s; the limit is one hour");
   return p;
+}
+
+CameraPose cameraPoseOf(vtkCamera* cam)
+{
+  CameraPose p;
+  cam->GetPosition(p.position);
+  cam->GetFocalPoint(p.focal);
+  cam->GetViewUp(p.up);
+  return p;
+}
+
+void applyHeadPose(vtkCamera* cam, const CameraPose& start, const HeadPose& pose)
+{
+  double pos[3] = { start.position[0], start.position[1], start.position[2] };
+  if (pose.hasEye)
+    for (int k = 0; k < 3; ++k)
+      pos[k] = pose.eye[k];
+  // Yaw about the world's vertical (+y) through the eye's centre of
+  // rotation, whatever the starting view's pitch; then pitch and roll
+  // about the head's own axes.
+  const double th = pose.yawDeg * M_PI / 180, c = std::cos(th), s = std::sin(th);
+  const double dir[3] = { start.focal[0] - start.position[0], start.focal[1] - start.position[1],
+    start.focal[2] - start.position[2] };
+  cam->SetPosition(pos);
+  cam->SetFocalPoint(pos[0] + c * dir[0] + s * dir[2], pos[1] + dir[1], pos[2] - s * dir[0] + c * dir[2]);
+  cam->SetViewUp(c * start.up[0] + s * start.up[2], start.up[1], -s * start.up[0] + c * start.up[2]);
+  cam->Pitch(pose.pitchDeg);
+  cam->Roll(pose.rollDeg);
+  cam->OrthogonalizeViewUp();
+}
+
+HeadPose headPoseOf(const CameraPose& start, vtkCamera* cam, double timeS)
+{
+  auto unit = [](const double a[3], const double b[3], double out[3]) {
+    for (int k = 0; k < 3; ++k)
+      out[k] = b[k] - a[k];
+    vtkMath::Normalize(out);
+  };
+  double d0[3], d[3], pos[3], focal[3], up[3];
+  unit(start.position, start.focal, d0);
+  cam->GetPosition(pos);
+  cam->GetFocalPoint(focal);
+  cam->GetViewUp(up);
+  unit(pos, focal, d);
+  HeadPose p;
+  p.timeS = timeS;
+  auto azimuth = [](const double v[3]) { return std::atan2(-v[0], -v[2]) * 180 / M_PI; };
+  auto elevation = [](const double v[3]) { return std::asin(std::clamp(v[1], -1.0, 1.0)) * 180 / M_PI; };
+  p.yawDeg = std::remainder(azimuth(d) - azimuth(d0), 360.0);
+  p.pitchDeg = elevation(d) - elevation(d0);
+  p.hasEye = true;
+  std::copy(pos, pos + 3, p.eye);
+  // Roll: the signed angle, about the line of sight, from the view-up that
+  // yaw and pitch alone give to the camera's.
+  vtkNew<vtkCamera> probe;
+  applyHeadPose(probe, start, p);
+  double u0[3];
+  probe->GetViewUp(u0);
+  double cr[3];
+  vtkMath::Cross(u0, up, cr);
+  const double r = std::atan2(vtkMath::Dot(cr, d), vtkMath::Dot(u0, up)) * 180 / M_PI;
+  // vtkCamera's Roll turns the other way round for some conventions: keep
+  // the sign that reproduces the camera.
+  for (double sign : { 1.0, -1.0 })
+  {
+    p.rollDeg = sign * r;
+    applyHeadPose(probe, start, p);
+    double u1[3];
+    probe->GetViewUp(u1);
+    if (vtkMath::Distance2BetweenPoints(u1, up) < 1e-12)
+      break;
+  }
+  return p;
+}
+
+SessionRecorder::SessionRecorder(const std::string& path, const std::string& commandLine, const std::string& notes)
+  : mPath(path), mPartial(path + ".partial"), mOut(std::make_unique<std::ofstream>(mPartial))
+{
+  if (!*mOut)
+    throw LensError(path + ": cannot write the session (" + mPartial + ")");
+  *mOut << "# lenssim-path 1\n# session recorded by lenssim " LENSSIM_VERSION "\n# command: " << commandLine << "\n";
+  if (!notes.empty())
+    *mOut << notes;
+  *mOut << "time_s,yaw_deg,pitch_deg,roll_deg,eye_x_m,eye_y_m,eye_z_m,lens,method,event\n";
+  mOut->flush();
+}
+
+SessionRecorder::~SessionRecorder()
+{
+  try
+  {
+    close();
+  }
+  catch (...)
+  {
+  }
+}
+
+void SessionRecorder::row(const HeadPose& pose, const std::string& lens, const std::string& method, const std::string& event)
+{
+  if (!mOut)
+    return;
+  // Times strictly increase, as the path format requires.
+  const double t = std::max(pose.timeS, mLastTime + 1e-6);
+  mLastTime = t;
+  auto cell = [](std::string s) {
+    std::replace(s.begin(), s.end(), ',', ';');
+    return s;
+  };
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,", t, pose.yawDeg, pose.pitchDeg, pose.rollDeg,
+    pose.eye[0], pose.eye[1], pose.eye[2]);
+  *mOut << buf << cell(lens) << "," << cell(method) << "," << cell(event) << "\n";
+  mOut->flush();
+}
+
+void SessionRecorder::close()
+{
+  if (!mOut)
+    return;
+  mOut->close();
+  mOut.reset();
+  std::error_code ec;
+  std::filesystem::rename(mPartial, mPath, ec);
+  if (ec)
+    throw LensError(mPath + ": the session could not be moved into place (" + ec.message() + "); it is in " + mPartial);
+}
+
+bool blindLensAIsFirst(unsigned long long seed)
+{
+  std::mt19937_64 rng(seed);
+  return (rng() >> 63) == 0;
 }
 } // namespace lenssim

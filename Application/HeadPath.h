@@ -14,8 +14,12 @@
 // horizontal axis, positive up; roll about the line of sight, positive
 // counter-clockwise as the wearer sees it. The eye columns, when present,
 // place the centre of rotation in the scene (metres).
+#include <fstream>
+#include <memory>
 #include <string>
 #include <vector>
+
+class vtkCamera;
 
 namespace lenssim
 {
@@ -36,5 +40,45 @@ struct HeadPath
 };
 
 // Reads and checks a path file; errors name the file, line and column.
+// Columns beyond the pose (a recorded session's lens, method and event)
+// are allowed and ignored here.
 HeadPath readHeadPath(const std::string& path);
+
+// A camera's position, focal point and view-up: the starting view a pose
+// is relative to.
+struct CameraPose
+{
+  double position[3] = { 0, 0, 0 }, focal[3] = { 0, 0, -1 }, up[3] = { 0, 1, 0 };
+};
+CameraPose cameraPoseOf(vtkCamera* camera);
+// Puts the camera at `pose` relative to `start` (what render --path does:
+// yaw about the world's vertical, then pitch and roll about the head's axes;
+// the eye columns, when present, place the centre of rotation).
+void applyHeadPose(vtkCamera* camera, const CameraPose& start, const HeadPose& pose);
+// The inverse: the pose (with the eye's position) that puts a camera from
+// `start` where `camera` is now, at time `timeS`.
+HeadPose headPoseOf(const CameraPose& start, vtkCamera* camera, double timeS);
+
+// A usability-test session being recorded (`view --record FILE`): the path
+// format, one row per frame and one per event, with the lens shown, the
+// method, and the event ("rating 7", "seen", "toggle lens 2"). Written to
+// FILE.partial row by row (nothing is lost if the session ends abruptly) and
+// renamed to FILE when closed.
+class SessionRecorder
+{
+public:
+  SessionRecorder(const std::string& path, const std::string& commandLine, const std::string& headerNotes);
+  ~SessionRecorder();
+  void row(const HeadPose& pose, const std::string& lens, const std::string& method, const std::string& event);
+  void close();
+
+private:
+  std::string mPath, mPartial;
+  std::unique_ptr<std::ofstream> mOut;
+  double mLastTime = -1;
+};
+
+// Which of the two lenses of `view --compare` is shown as "lens 1" under
+// --blind: true when it is lens A (the --lens one), from the logged seed.
+bool blindLensAIsFirst(unsigned long long seed);
 } // namespace lenssim

@@ -207,6 +207,11 @@ void Views::setPickedPixel(int col, int row)
   updatePSFView();
 }
 
+void Views::setBlurredTitle(const std::string& text)
+{
+  mParts->blurred.title->SetInput(text.c_str());
+}
+
 void Views::setStatusText(const std::string& text)
 {
   mParts->status->SetInput(text.c_str());

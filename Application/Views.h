@@ -46,6 +46,8 @@ public:
   int plane() const { return mPlane; }
   void setPickedPixel(int col, int row);
   void setStatusText(const std::string& text);
+  // The blurred view's title (`view --compare --blind` hides the lens's name).
+  void setBlurredTitle(const std::string& text);
 
   // The PSF view's text about the picked pixel: position, distance, RMS
   // radius, and the grid nodes with their weights.

@@ -181,6 +181,13 @@ lenssim_cli_test(apply-where-to-sit 0 "shown 300.0 mm wide: sit with your eye 85
 
 lenssim_cli_test(render-calibration 0 "scene calibration through eye, 96x72 at 30.000 deg; depths 1\\.00[0-9]* to" render --scene builtin:calibration --lens builtin:eye --size 96x72 --out render-calibration)
 
+# A recorded session replays frame by frame.
+lenssim_cli_test(view-record 0 "view: saved view-record.png after 4 frame\\(s\\)" view --scene builtin:grid --lens builtin:paper --size 64x48 --screenshot view-record.png --frames 4 --record view-record.csv)
+lenssim_cli_test(render-replay 0 "path: 5 frames at 25 fps into frames/ and video.mp4" render --scene builtin:grid --lens builtin:paper --size 64x48 --path ${CMAKE_CURRENT_BINARY_DIR}/view-record.csv --as-recorded --out render-replay)
+set_tests_properties(cli.view-record PROPERTIES FIXTURES_SETUP session)
+set_tests_properties(cli.render-replay PROPERTIES FIXTURES_REQUIRED session)
+lenssim_cli_test(view-blind-needs-compare 1 "--blind needs --compare LENS_B" view --blind --screenshot x.png)
+
 # The corpus of bad scene files: NAME.expected.txt holds the message (a
 # regular expression) that rendering NAME.json must print, with exit code 1.
 file(GLOB bad_scenes ${PROJECT_SOURCE_DIR}/Testing/Data/BadScenes/*.json)

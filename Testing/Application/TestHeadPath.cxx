@@ -4,7 +4,12 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
+
+#include <unistd.h>
+#include <vtkCamera.h>
+#include <vtkNew.h>
 
 using namespace lenssim;
 
@@ -75,4 +80,80 @@ TEST(HeadPath, BadFilesNameFileLineAndColumn)
     EXPECT_NE(msg.find(c.expect), std::string::npos) << c.text << " -> " << msg;
   }
   EXPECT_NE(errorOf(dir.str("missing.csv")).find("cannot open the head path"), std::string::npos);
+}
+
+TEST(HeadPath, APoseRecordedFromACameraPutsAnotherCameraThere)
+{
+  // A starting view that looks down a little (as builtin:grid's does), then
+  // what `view` does to the camera: yaw and pitch about the camera's own
+  // axes (which bring roll with them), a walk.
+  vtkNew<vtkCamera> cam;
+  cam->SetPosition(0, 0, 0);
+  cam->SetFocalPoint(0, -0.25, -1);
+  cam->SetViewUp(0, 1, 0);
+  cam->OrthogonalizeViewUp();
+  const CameraPose start = cameraPoseOf(cam);
+  const double moves[][3] = { { 3, 0, 0 }, { 0, -2, 0 }, { 7.5, 4, 0 }, { -20, 10, 0.3 } };
+  for (const auto& m : moves)
+  {
+    cam->Yaw(m[0]);
+    cam->Pitch(m[1]);
+    cam->OrthogonalizeViewUp();
+    double p[3], f[3];
+    cam->GetPosition(p);
+    cam->GetFocalPoint(f);
+    p[2] -= m[2];
+    f[2] -= m[2];
+    cam->SetPosition(p);
+    cam->SetFocalPoint(f);
+    const HeadPose pose = headPoseOf(start, cam, 1.0);
+    vtkNew<vtkCamera> replay;
+    applyHeadPose(replay, start, pose);
+    double d1[3], d2[3], u1[3], u2[3], p1[3], p2[3];
+    cam->GetDirectionOfProjection(d1);
+    replay->GetDirectionOfProjection(d2);
+    cam->GetViewUp(u1);
+    replay->GetViewUp(u2);
+    cam->GetPosition(p1);
+    replay->GetPosition(p2);
+    for (int k = 0; k < 3; ++k)
+    {
+      EXPECT_NEAR(d1[k], d2[k], 1e-9);
+      EXPECT_NEAR(u1[k], u2[k], 1e-9);
+      EXPECT_NEAR(p1[k], p2[k], 1e-12);
+    }
+  }
+}
+
+TEST(HeadPath, ASessionFileIsAPathWithEventsAndBlindAssignmentIsReproducible)
+{
+  const std::string path = (std::filesystem::temp_directory_path() / ("lenssim-session-" + std::to_string(getpid()) + ".csv")).string();
+  {
+    SessionRecorder rec(path, "test", "# seed: 42\n");
+    HeadPose p;
+    p.hasEye = true;
+    for (int i = 0; i < 4; ++i)
+    {
+      p.timeS = 0.1 * i;
+      p.yawDeg = 2.0 * i;
+      p.pitchDeg = -1.0 * i;
+      rec.row(p, "lens 1", "fft", i == 2 ? "rating 7" : "");
+    }
+    rec.row(p, "lens 2", "fft", "toggle lens 2"); // same time as the last: nudged later
+    EXPECT_TRUE(std::filesystem::exists(path + ".partial"));
+  }
+  EXPECT_FALSE(std::filesystem::exists(path + ".partial"));
+  const HeadPath h = readHeadPath(path);
+  ASSERT_EQ(h.keys.size(), 5u);
+  EXPECT_DOUBLE_EQ(h.keys[3].yawDeg, 6.0);
+  EXPECT_DOUBLE_EQ(h.keys[3].pitchDeg, -3.0);
+  EXPECT_GT(h.keys[4].timeS, h.keys[3].timeS);
+  std::filesystem::remove(path);
+  // The same seed, the same assignment; over many seeds, both.
+  EXPECT_EQ(blindLensAIsFirst(12345), blindLensAIsFirst(12345));
+  int first = 0;
+  for (unsigned long long s = 0; s < 200; ++s)
+    first += blindLensAIsFirst(s) ? 1 : 0;
+  EXPECT_GT(first, 60);
+  EXPECT_LT(first, 140);
 }

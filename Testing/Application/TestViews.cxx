@@ -7,6 +7,7 @@
 #include "ColorImage.h"
 #include "LensSource.h"
 #include "Views.h"
+#include "HeadPath.h"
 #include "CommandRender.h"
 #include "PowerMaps.h"
 #include "DepthBuffer.h"
@@ -647,4 +648,30 @@ TEST(Stereo, PairSideBySideAndAnaglyphMatchTheirBaselines)
   EXPECT_EQ(s["stereo"]["ipd_mm"], 64.0);
   EXPECT_EQ(s["stereo"]["eyes"]["left"]["lens"], "builtin:paper (mirrored)");
   std::filesystem::remove_all(dir);
+}
+
+TEST(Sessions, ReplayedPosesRenderWhatTheSessionShowed)
+{
+  // What `view --record` logs for each frame, applied by `render --path
+  // --as-recorded` to a fresh simulator, renders the same picture.
+  SimulatorOptions o;
+  o.scene.scene = "builtin:grid";
+  o.lens = "builtin:paper";
+  o.width = 96;
+  o.height = 64;
+  Simulator live(o, nullptr), replay(o, nullptr);
+  const CameraPose start = cameraPoseOf(live.camera());
+  for (int i = 0; i < 4; ++i)
+  {
+    live.camera()->Yaw(1.5);
+    live.camera()->Pitch(-0.7);
+    live.camera()->OrthogonalizeViewUp();
+    const PlanarImage shown = live.renderFrame().blurred;
+    applyHeadPose(replay.camera(), start, headPoseOf(start, live.camera(), i));
+    const PlanarImage again = replay.renderFrame().blurred;
+    double worst = 0;
+    for (size_t k = 0; k < shown.data.size(); ++k)
+      worst = std::max(worst, double(std::abs(shown.data[k] - again.data[k])));
+    EXPECT_LT(worst, 1e-6) << "frame " << i;
+  }
 }
