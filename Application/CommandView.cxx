@@ -2,7 +2,9 @@
 
 #include "ColorImage.h"
 #include "CommandRender.h"
+#include "Binocular.h"
 #include "HeadPath.h"
+#include "LensSource.h"
 #include "HeadlessDisplay.h"
 #include "LensError.h"
 #include "LensSimVersion.h"
@@ -15,6 +17,7 @@
 #include <vtkCommand.h>
 #include <vtkImageData.h>
 #include <vtkInteractorStyleUser.h>
+#include <vtkMath.h>
 #include <vtkNew.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderWindowInteractor.h>
@@ -42,6 +45,11 @@ struct ViewSession
   bool blind = false, aIsFirst = true;
   std::string nameA, nameB;
   SessionRecorder* recorder = nullptr;
+  // --stereo: `sim` is the right eye, `left` the left; the blurred view
+  // shows the pair composed by `stereoMode`.
+  Simulator* left = nullptr;
+  double ipdM = 0.064;
+  std::string stereoMode;
   CameraPose start;
   std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
   vtkRenderWindow* window = nullptr;
@@ -102,6 +110,44 @@ struct ViewSession
   {
     const SimulatorFrame& f = sim->renderFrame();
     views->update();
+    if (left)
+    {
+      // The left eye: the right eye's camera moved by the IPD along the
+      // head's x axis (the head is rigid; the lenses move with it).
+      vtkCamera* cr = sim->camera();
+      vtkCamera* cl = left->camera();
+      cl->DeepCopy(cr);
+      double d[3], up[3], x[3], p[3], fp[3];
+      cr->GetDirectionOfProjection(d);
+      cr->GetViewUp(up);
+      vtkMath::Cross(d, up, x);
+      vtkMath::Normalize(x);
+      cr->GetPosition(p);
+      cr->GetFocalPoint(fp);
+      for (int k = 0; k < 3; ++k)
+      {
+        p[k] -= ipdM * x[k];
+        fp[k] -= ipdM * x[k];
+      }
+      cl->SetPosition(p);
+      cl->SetFocalPoint(fp);
+      const PlanarImage& L = left->renderFrame().blurred;
+      const PlanarImage& R = f.blurred;
+      if (stereoMode == "anaglyph")
+        views->setBlurredPicture(duboisAnaglyph(L, R));
+      else if (stereoMode == "interlaced")
+      {
+        // Row-interlaced for line-polarised displays: even rows left.
+        PlanarImage il = R;
+        for (int c = 0; c < il.channels; ++c)
+          for (int r = 0; r < il.height; r += 2)
+            for (int i = 0; i < il.width; ++i)
+              il.at(c, r, i) = L.at(c, r, i);
+        views->setBlurredPicture(il);
+      }
+      else
+        views->setBlurredPicture(sideBySide(L, R, std::max(4, R.width / 32)));
+    }
     log("");
     // Two short lines that fit the viewport; h shows every key.
     std::ostringstream s;
@@ -262,10 +308,22 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
   cmd->add_option("--compare", r->compareLens, "LENS_B: a second lens; t toggles between the two at the same head pose");
   cmd->add_flag("--blind", r->blind, "with --compare: show 'lens 1' and 'lens 2', assigned at random from --seed (logged)");
   cmd->add_option("--seed", r->seed, "with --blind: the seed of the assignment (default from the clock; logged)");
+  cmd->add_flag("--stereo", r->stereo, "both eyes: the blurred view shows the pair (--stereo-mode), the others the right eye");
+  auto mode = std::make_shared<std::string>("side-by-side");
+  cmd->add_option("--stereo-mode", *mode, "side-by-side (default) | anaglyph (red-cyan, Dubois) | interlaced (rows)")
+    ->check(CLI::IsMember({ "side-by-side", "anaglyph", "interlaced" }));
+  cmd->add_option("--ipd-mm", r->ipdMm, "--stereo: distance between the eyes' centres of rotation (default 64)")
+    ->check(CLI::Range(40.0, 80.0));
+  cmd->add_option("--lens-right", r->lensRight, "--stereo: the right eye's lens (default --lens)");
+  cmd->add_option("--lens-left", r->lensLeft, "--stereo: the left eye's lens (default --lens mirrored)");
   cmd->add_flag("--fullscreen", r->fullscreen,
     "fill the screen (with a calibrated display: --display-width-mm, --display-px, --viewing-distance-mm)");
-  cmd->callback([r, script, &exitCode, commandLine]() {
+  cmd->callback([r, script, mode, &exitCode, commandLine]() {
     finishSimulatorOptions(*r);
+    if (r->stereo && !r->compareLens.empty())
+      throw LensError("--stereo and --compare: not together yet (compare lenses one eye at a time)");
+    if (r->stereo && !r->lensRight.empty())
+      r->sim.lens = r->lensRight;
     if (r->listCameras)
     {
       std::cout << listSceneCameras(*r);
@@ -331,6 +389,34 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
       session.blind = r->blind;
       session.aIsFirst = blindLensAIsFirst(seed);
       views.setBlurredTitle("blurred through " + session.lensLabel());
+    }
+    std::unique_ptr<Simulator> leftEye;
+    if (r->stereo)
+    {
+      SimulatorOptions ol = r->sim;
+      ol.lensModel = r->lensLeft.empty() ? std::make_shared<const LensModel>(mirroredLens(*sim.lens()))
+                                         : std::make_shared<const LensModel>(loadLens(r->lensLeft, &warnings));
+      leftEye = std::make_unique<Simulator>(ol, &warnings);
+      // The right eye sits half the IPD right of the cyclopean point.
+      vtkCamera* cam = sim.camera();
+      double d[3], up[3], x[3], p[3], fp[3];
+      cam->GetDirectionOfProjection(d);
+      cam->GetViewUp(up);
+      vtkMath::Cross(d, up, x);
+      vtkMath::Normalize(x);
+      cam->GetPosition(p);
+      cam->GetFocalPoint(fp);
+      for (int k = 0; k < 3; ++k)
+      {
+        p[k] += r->ipdMm * 0.5e-3 * x[k];
+        fp[k] += r->ipdMm * 0.5e-3 * x[k];
+      }
+      cam->SetPosition(p);
+      cam->SetFocalPoint(fp);
+      session.left = leftEye.get();
+      session.ipdM = r->ipdMm * 1e-3;
+      session.stereoMode = *mode;
+      views.setBlurredTitle("both eyes (" + *mode + "), right eye in the other views");
     }
     session.start = cameraPoseOf(sim.camera());
     std::unique_ptr<SessionRecorder> recorder;

@@ -207,6 +207,14 @@ void Views::setPickedPixel(int col, int row)
   updatePSFView();
 }
 
+void Views::setBlurredPicture(const PlanarImage& linear)
+{
+  auto img = pictureToVTK(linear, false);
+  mParts->blurred.actor->SetInputData(img);
+  mParts->blurred.actor->Modified();
+  fitImage(mParts->blurred.renderer, img);
+}
+
 void Views::setBlurredTitle(const std::string& text)
 {
   mParts->blurred.title->SetInput(text.c_str());
@@ -257,8 +265,11 @@ void Views::update()
     double rgb[3];
     depthBandColor(present[i], static_cast<int>(shares.size()), rgb);
     std::ostringstream e;
-    e << labels[present[i]] << "  " << std::fixed << std::setprecision(shares[present[i]] < 0.1 ? 1 : 0)
-      << 100 * shares[present[i]] << "%";
+    e << labels[present[i]] << "  ";
+    if (shares[present[i]] < 0.001)
+      e << "<0.1%"; // present, if only in a few pixels
+    else
+      e << std::fixed << std::setprecision(shares[present[i]] < 0.1 ? 1 : 0) << 100 * shares[present[i]] << "%";
     P.legend->SetEntry(static_cast<int>(i), swatch->GetOutput(), e.str().c_str(), rgb);
   }
   P.legendEntries = std::max<int>(1, static_cast<int>(present.size()));

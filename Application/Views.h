@@ -46,6 +46,9 @@ public:
   int plane() const { return mPlane; }
   void setPickedPixel(int col, int row);
   void setStatusText(const std::string& text);
+  // Shows `linear` (linear light) in the blurred view instead of the
+  // frame's own (view --stereo: the composed pair).
+  void setBlurredPicture(const PlanarImage& linear);
   // The blurred view's title (`view --compare --blind` hides the lens's name).
   void setBlurredTitle(const std::string& text);
 

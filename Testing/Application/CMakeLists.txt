@@ -188,6 +188,11 @@ set_tests_properties(cli.view-record PROPERTIES FIXTURES_SETUP session)
 set_tests_properties(cli.render-replay PROPERTIES FIXTURES_REQUIRED session)
 lenssim_cli_test(view-blind-needs-compare 1 "--blind needs --compare LENS_B" view --blind --screenshot x.png)
 
+foreach(mode side-by-side anaglyph interlaced)
+  lenssim_cli_test(view-stereo-${mode} 0 "view: saved view-stereo-${mode}.png after 2 frame" view --stereo --stereo-mode ${mode} --size 96x64 --frames 2 --screenshot view-stereo-${mode}.png)
+endforeach()
+lenssim_cli_test(view-stereo-and-compare 1 "--stereo and --compare: not together yet" view --stereo --compare builtin:eye --screenshot x.png)
+
 # The corpus of bad scene files: NAME.expected.txt holds the message (a
 # regular expression) that rendering NAME.json must print, with exit code 1.
 file(GLOB bad_scenes ${PROJECT_SOURCE_DIR}/Testing/Data/BadScenes/*.json)

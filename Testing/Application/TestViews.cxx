@@ -489,7 +489,8 @@ TEST(Views, DepthBandLegendBesideThePictureNeverOnIt)
   {
     const std::string e = legend->GetEntryString(i);
     EXPECT_EQ(e.find("beyond infinity"), std::string::npos) << e;
-    percent += std::stod(e.substr(e.rfind(' ') + 1));
+    const std::string pc = e.substr(e.rfind(' ') + 1);
+    percent += pc[0] == '<' ? 0.05 : std::stod(pc);
   }
   EXPECT_NEAR(percent, 100, 0.5 * legend->GetNumberOfEntries());
   for (auto [w, h] : { std::pair<int, int>{ 496, 274 }, { 640, 512 }, { 256, 256 } })
