@@ -299,22 +299,8 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
       throw LensError(r.path + ": " + std::to_string(r.frames) + " frames at --fps " + std::to_string(r.fps) +
         "; the limit is 100000");
   }
-  const std::string staged = stagingFolderFor(r.out);
-  std::error_code ec;
-  fs::create_directories(staged, ec);
-  if (ec)
-    throw LensError(r.out + ": cannot create the output folder (" + ec.message() + ")");
-  struct Cleanup
-  {
-    std::string dir;
-    bool keep = false;
-    ~Cleanup()
-    {
-      std::error_code e;
-      if (!keep)
-        fs::remove_all(dir, e);
-    }
-  } cleanup{ staged };
+  StagedFolder stage(r.out);
+  const std::string& staged = stage.path;
   const CameraPose start = cameraPoseOf(sim.camera());
   std::unique_ptr<VideoWriter> video;
   if (headPath)
@@ -450,8 +436,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     if (headPath)
       s["path"] = { { "file", r.path }, { "frames", r.frames }, { "fps", r.fps }, { "duration_s", headPath->duration() },
         { "frames_show", r.pathImage }, { "video", "video.mp4 (H.264, yuv420p)" } };
-    replaceFolder(staged, r.out);
-    cleanup.keep = true;
+    stage.commit();
   }
   const auto grid = sim.blurFilter()->GetPixelPSFGrid();
   std::ostringstream line;
@@ -469,6 +454,35 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
   if (!shown.line.empty())
     line << "\n" << shown.line;
   return line.str();
+}
+
+void addPairOptions(CLI::App* cmd, RenderRequest& r)
+{
+  cmd->add_option("--ipd-mm", r.ipdMm, "--stereo: distance between the eyes' centres of rotation (default 64)");
+  cmd->add_option("--lens-right", r.lensRight, "--stereo: the right eye's lens (default --lens)");
+  cmd->add_option("--lens-left", r.lensLeft, "--stereo: the left eye's lens (default --lens mirrored left to right)");
+}
+
+StagedFolder::StagedFolder(const std::string& t)
+  : target(t), path(stagingFolderFor(t))
+{
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  if (ec)
+    throw LensError(target + ": cannot create the output folder (" + ec.message() + ")");
+}
+
+StagedFolder::~StagedFolder()
+{
+  std::error_code e;
+  if (!committed)
+    std::filesystem::remove_all(path, e);
+}
+
+void StagedFolder::commit()
+{
+  replaceFolder(path, target);
+  committed = true;
 }
 
 std::string runStereoRender(RenderRequest r, const std::string& commandLine)
@@ -522,22 +536,8 @@ std::string runStereoRender(RenderRequest r, const std::string& commandLine)
   }
   for (const auto& w : warnings)
     std::cerr << "warning: " << w << "\n";
-  const std::string staged = stagingFolderFor(r.out);
-  std::error_code ec;
-  fs::create_directories(staged, ec);
-  if (ec)
-    throw LensError(r.out + ": cannot create the output folder (" + ec.message() + ")");
-  struct Cleanup
-  {
-    std::string dir;
-    bool keep = false;
-    ~Cleanup()
-    {
-      std::error_code e;
-      if (!keep)
-        fs::remove_all(dir, e);
-    }
-  } cleanup{ staged };
+  StagedFolder stage(r.out);
+  const std::string& staged = stage.path;
   Json eyes = Json::object();
   PlanarImage blurred[2];
   Gaze gaze[2];
@@ -600,8 +600,7 @@ std::string runStereoRender(RenderRequest r, const std::string& commandLine)
     std::ofstream(out.temporaryPath()) << s.dump(2) << "\n";
     out.commit();
   }
-  replaceFolder(staged, r.out);
-  cleanup.keep = true;
+  stage.commit();
   std::ostringstream line;
   line << std::fixed << std::setprecision(2) << "render --stereo: wrote " << r.out
        << "/ (left/, right/, side-by-side.png, anaglyph.png, summary.json): IPD " << r.ipdMm << " mm, fixation "
@@ -634,9 +633,7 @@ void addRenderCommand(CLI::App& app, int& exitCode, const std::string& commandLi
   cmd->add_flag("--stereo", r->stereo,
     "both eyes behind a spectacle pair: left/ and right/ (each what one eye's render writes), side-by-side.png,\n"
     "anaglyph.png (red-cyan, Dubois) and summary.json (each eye's fixation direction and lens point)");
-  cmd->add_option("--ipd-mm", r->ipdMm, "--stereo: distance between the eyes' centres of rotation (default 64)");
-  cmd->add_option("--lens-right", r->lensRight, "--stereo: the right eye's lens (default --lens)");
-  cmd->add_option("--lens-left", r->lensLeft, "--stereo: the left eye's lens (default --lens mirrored left to right)");
+  addPairOptions(cmd, *r);
   cmd->add_option("--fixation", r->fixation,
     "--stereo: where both eyes look, x,y,z in metres in the head frame (x right, y up, z back from the\n"
     "cyclopean point; default the scene's look point)");

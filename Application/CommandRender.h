@@ -54,6 +54,22 @@ std::string listSceneCameras(const RenderRequest& r);
 // The scene as summary.json records it: name, source, each import's reader,
 // time, units, textures found and missing, and the file camera used.
 nlohmann::ordered_json sceneSummary(const SceneInfo& scene);
+// --ipd-mm, --lens-right, --lens-left (render and view --stereo).
+void addPairOptions(CLI::App* cmd, RenderRequest& r);
+
+// An output folder built under a temporary name beside its target and put
+// in place whole by commit(); removed if commit() is never reached.
+struct StagedFolder
+{
+  explicit StagedFolder(const std::string& target);
+  ~StagedFolder();
+  StagedFolder(const StagedFolder&) = delete;
+  StagedFolder& operator=(const StagedFolder&) = delete;
+  void commit();
+  std::string target, path;
+  bool committed = false;
+};
+
 // Both eyes: left/ and right/ (each what a one-eye render writes),
 // side-by-side.png, anaglyph.png and summary.json into r.out.
 std::string runStereoRender(RenderRequest r, const std::string& commandLine);

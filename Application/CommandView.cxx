@@ -32,6 +32,26 @@ namespace lenssim
 {
 namespace
 {
+// Moves a camera by `metres` along its own x axis (the head's: right is
+// positive), keeping its direction.
+void shiftSideways(vtkCamera* cam, double metres)
+{
+  double d[3], up[3], x[3], p[3], fp[3];
+  cam->GetDirectionOfProjection(d);
+  cam->GetViewUp(up);
+  vtkMath::Cross(d, up, x);
+  vtkMath::Normalize(x);
+  cam->GetPosition(p);
+  cam->GetFocalPoint(fp);
+  for (int k = 0; k < 3; ++k)
+  {
+    p[k] += metres * x[k];
+    fp[k] += metres * x[k];
+  }
+  cam->SetPosition(p);
+  cam->SetFocalPoint(fp);
+}
+
 struct ViewSession
 {
   Simulator* sim = nullptr;
@@ -114,23 +134,8 @@ struct ViewSession
     {
       // The left eye: the right eye's camera moved by the IPD along the
       // head's x axis (the head is rigid; the lenses move with it).
-      vtkCamera* cr = sim->camera();
-      vtkCamera* cl = left->camera();
-      cl->DeepCopy(cr);
-      double d[3], up[3], x[3], p[3], fp[3];
-      cr->GetDirectionOfProjection(d);
-      cr->GetViewUp(up);
-      vtkMath::Cross(d, up, x);
-      vtkMath::Normalize(x);
-      cr->GetPosition(p);
-      cr->GetFocalPoint(fp);
-      for (int k = 0; k < 3; ++k)
-      {
-        p[k] -= ipdM * x[k];
-        fp[k] -= ipdM * x[k];
-      }
-      cl->SetPosition(p);
-      cl->SetFocalPoint(fp);
+      left->camera()->DeepCopy(sim->camera());
+      shiftSideways(left->camera(), -ipdM);
       const PlanarImage& L = left->renderFrame().blurred;
       const PlanarImage& R = f.blurred;
       if (stereoMode == "anaglyph")
@@ -312,14 +317,13 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
   auto mode = std::make_shared<std::string>("side-by-side");
   cmd->add_option("--stereo-mode", *mode, "side-by-side (default) | anaglyph (red-cyan, Dubois) | interlaced (rows)")
     ->check(CLI::IsMember({ "side-by-side", "anaglyph", "interlaced" }));
-  cmd->add_option("--ipd-mm", r->ipdMm, "--stereo: distance between the eyes' centres of rotation (default 64)")
-    ->check(CLI::Range(40.0, 80.0));
-  cmd->add_option("--lens-right", r->lensRight, "--stereo: the right eye's lens (default --lens)");
-  cmd->add_option("--lens-left", r->lensLeft, "--stereo: the left eye's lens (default --lens mirrored)");
+  addPairOptions(cmd, *r);
   cmd->add_flag("--fullscreen", r->fullscreen,
     "fill the screen (with a calibrated display: --display-width-mm, --display-px, --viewing-distance-mm)");
   cmd->callback([r, script, mode, &exitCode, commandLine]() {
     finishSimulatorOptions(*r);
+    if (r->stereo && !(r->ipdMm >= 40 && r->ipdMm <= 80))
+      throw LensError("--ipd-mm " + std::to_string(r->ipdMm) + ": expected 40 to 80 mm");
     if (r->stereo && !r->compareLens.empty())
       throw LensError("--stereo and --compare: not together yet (compare lenses one eye at a time)");
     if (r->stereo && !r->lensRight.empty())
@@ -398,21 +402,7 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
                                          : std::make_shared<const LensModel>(loadLens(r->lensLeft, &warnings));
       leftEye = std::make_unique<Simulator>(ol, &warnings);
       // The right eye sits half the IPD right of the cyclopean point.
-      vtkCamera* cam = sim.camera();
-      double d[3], up[3], x[3], p[3], fp[3];
-      cam->GetDirectionOfProjection(d);
-      cam->GetViewUp(up);
-      vtkMath::Cross(d, up, x);
-      vtkMath::Normalize(x);
-      cam->GetPosition(p);
-      cam->GetFocalPoint(fp);
-      for (int k = 0; k < 3; ++k)
-      {
-        p[k] += r->ipdMm * 0.5e-3 * x[k];
-        fp[k] += r->ipdMm * 0.5e-3 * x[k];
-      }
-      cam->SetPosition(p);
-      cam->SetFocalPoint(fp);
+      shiftSideways(sim.camera(), r->ipdMm * 0.5e-3);
       session.left = leftEye.get();
       session.ipdM = r->ipdMm * 1e-3;
       session.stereoMode = *mode;
