@@ -18,6 +18,7 @@
 #include "vtkDepthDependentConvolution.h"
 
 #include <vtkCamera.h>
+#include <vtkMath.h>
 #include <vtkNew.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
@@ -31,6 +32,8 @@
 #include <iostream>
 #include <optional>
 #include <sstream>
+
+#include <unistd.h>
 
 namespace lenssim
 {
@@ -489,8 +492,8 @@ std::string runStereoRender(RenderRequest r, const std::string& commandLine)
 {
   namespace fs = std::filesystem;
   finishSimulatorOptions(r);
-  if (!r.path.empty() || r.frames != 1)
-    throw LensError("--stereo renders one frame per eye; --path and --frames are for one eye (not yet for a pair)");
+  if (r.frames != 1)
+    throw LensError("--stereo renders one frame per eye, or a --path; --frames is for one eye");
   if (!(r.ipdMm >= 40 && r.ipdMm <= 80))
     throw LensError("--ipd-mm " + std::to_string(r.ipdMm) + ": expected 40 to 80 mm");
   HeadlessDisplay display;
@@ -542,6 +545,54 @@ std::string runStereoRender(RenderRequest r, const std::string& commandLine)
   PlanarImage blurred[2];
   Gaze gaze[2];
   std::string lines;
+  // A head path moves the head: each eye's centre of rotation turns with it
+  // about the cyclopean point. Each eye gets its own copy of the path with
+  // that centre in the eye columns (a temporary file).
+  std::optional<HeadPath> headPath;
+  std::string pathFor[2];
+  const std::string tmpBase = (fs::temp_directory_path() / ("lenssim-pair-" + std::to_string(getpid()))).string();
+  struct RemoveFiles
+  {
+    std::vector<std::string> files;
+    ~RemoveFiles()
+    {
+      std::error_code e;
+      for (const auto& f : files)
+        fs::remove(f, e);
+    }
+  } tmpFiles;
+  if (!r.path.empty())
+  {
+    headPath = readHeadPath(r.path);
+    vtkNew<vtkCamera> cyclopean;
+    cyclopean->SetPosition(eye);
+    cyclopean->SetFocalPoint(look);
+    cyclopean->SetViewUp(0, 1, 0);
+    cyclopean->OrthogonalizeViewUp();
+    const CameraPose start = cameraPoseOf(cyclopean);
+    for (int side = 0; side < 2; ++side)
+    {
+      pathFor[side] = tmpBase + (side ? "-right.csv" : "-left.csv");
+      tmpFiles.files.push_back(pathFor[side]);
+      std::ofstream out(pathFor[side]);
+      out << "# lenssim-path 1\ntime_s,yaw_deg,pitch_deg,roll_deg,eye_x_m,eye_y_m,eye_z_m\n";
+      out.precision(17);
+      for (const HeadPose& k : headPath->keys)
+      {
+        vtkNew<vtkCamera> cam;
+        applyHeadPose(cam, start, k);
+        double d[3], up[3], x[3], p[3];
+        cam->GetDirectionOfProjection(d);
+        cam->GetViewUp(up);
+        vtkMath::Cross(d, up, x);
+        vtkMath::Normalize(x);
+        cam->GetPosition(p);
+        const double half = (side ? 0.5 : -0.5) * r.ipdMm * 1e-3;
+        out << k.timeS << "," << k.yawDeg << "," << k.pitchDeg << "," << k.rollDeg << "," << p[0] + half * x[0] << ","
+            << p[1] + half * x[1] << "," << p[2] + half * x[2] << "\n";
+      }
+    }
+  }
   for (int side = 0; side < 2; ++side)
   {
     const bool rightEye = side == 1;
@@ -554,11 +605,19 @@ std::string runStereoRender(RenderRequest r, const std::string& commandLine)
     std::copy(eye, eye + 3, e.sim.eye);
     std::copy(look, look + 3, e.sim.look);
     const glm::dvec3 centre = eyeCentre(head, r.ipdMm, rightEye);
-    for (int k = 0; k < 3; ++k)
-      e.eyeShiftM[k] = centre[k] - eye[k];
+    if (headPath)
+      e.path = pathFor[side]; // the eye's centre comes from its path
+    else
+      for (int k = 0; k < 3; ++k)
+        e.eyeShiftM[k] = centre[k] - eye[k];
     e.eye.clear();
     e.look.clear();
-    lines += "\n  " + std::string(name) + ": " + runRender(e, commandLine);
+    std::string eyeLine = runRender(e, commandLine);
+    // Name the folder where it will be, not where it was staged.
+    const size_t at = eyeLine.find(staged);
+    if (at != std::string::npos)
+      eyeLine.replace(at, staged.size(), r.out);
+    lines += "\n  " + std::string(name) + ": " + eyeLine;
     blurred[side] = readImageFile((fs::path(e.out) / "blurred.exr").string());
     const LensModel& lens = *e.sim.lensModel;
     std::unique_ptr<SampledDeviation> dev;
@@ -595,6 +654,9 @@ std::string runStereoRender(RenderRequest r, const std::string& commandLine)
     { "vertical_prism_imbalance_D", gaze[0].prismD.y - gaze[1].prismD.y },
     { "anaglyph", "red-cyan, Dubois (2001) least-squares matrices on linear light" },
     { "side_by_side", "left eye on the left (parallel viewing)" } };
+  if (headPath)
+    s["stereo"]["path"] = { { "file", r.path }, { "note", "each eye's frames/ and video.mp4 in left/ and right/; "
+                                                           "the pair pictures are of the last frame" } };
   {
     AtomicFile out((fs::path(staged) / "summary.json").string());
     std::ofstream(out.temporaryPath()) << s.dump(2) << "\n";

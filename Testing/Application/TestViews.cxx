@@ -676,3 +676,33 @@ TEST(Sessions, ReplayedPosesRenderWhatTheSessionShowed)
     EXPECT_LT(worst, 1e-6) << "frame " << i;
   }
 }
+
+TEST(Stereo, OnAHeadPathTheEyesTurnAboutTheCyclopeanPoint)
+{
+  // A 10 degree turn to the left: the right eye's centre of rotation ends
+  // at 32 mm along the turned head's x axis, Ry(10 deg) (1, 0, 0).
+  const std::string dir = (std::filesystem::temp_directory_path() / ("lenssim-pair-path-" + std::to_string(getpid()))).string();
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir + "/turn.csv") << "# lenssim-path 1\ntime_s,yaw_deg,pitch_deg,roll_deg\n0,0,0,0\n0.2,10,0,0\n";
+  RenderRequest r;
+  r.sim.scene.scene = "builtin:grid";
+  r.sim.lens = "builtin:paper";
+  r.size = "64x48";
+  r.stereo = true;
+  r.path = dir + "/turn.csv";
+  r.fps = 5;
+  r.out = dir + "/out";
+  const std::string line = runStereoRender(r, "test");
+  EXPECT_NE(line.find("right: render: wrote " + r.out + "/right/"), std::string::npos) << line;
+  for (const char* eye : { "left", "right" })
+  {
+    std::ifstream in(r.out + "/" + eye + "/summary.json");
+    const auto s = nlohmann::json::parse(in);
+    const double sign = std::string(eye) == "right" ? 1 : -1, th = 10 * M_PI / 180;
+    EXPECT_NEAR(s["camera"]["eye_m"][0].get<double>(), sign * 0.032 * std::cos(th), 1e-6) << eye;
+    EXPECT_NEAR(s["camera"]["eye_m"][1].get<double>(), 0, 1e-9) << eye;
+    EXPECT_NEAR(s["camera"]["eye_m"][2].get<double>(), -sign * 0.032 * std::sin(th), 1e-6) << eye;
+    EXPECT_TRUE(std::filesystem::exists(r.out + "/" + eye + "/video.mp4"));
+  }
+  std::filesystem::remove_all(dir);
+}
