@@ -521,16 +521,28 @@ std::string runStereoRender(RenderRequest r, const std::string& commandLine)
     fixation = head.toWorld(glm::dvec3(f[0], f[1], f[2]));
   }
   // The pair: --lens-right and --lens-left, else --lens for both with the
-  // left one mirrored.
+  // left one mirrored. With --focus fixed each eye keeps the accommodation
+  // that makes the fixation sharp: built-in lenses are made for that eye and
+  // that distance (generated once, cached).
   std::vector<std::string> warnings;
   const std::string rightSpec = r.lensRight.empty() ? r.sim.lens : r.lensRight;
-  auto rightLens = r.sim.lensModel ? r.sim.lensModel : std::make_shared<const LensModel>(loadLens(rightSpec, &warnings));
+  const bool fixed = r.focus == "fixed";
+  if (!fixed && r.focus != "best")
+    throw LensError("--focus '" + r.focus + "': expected best or fixed");
+  const double distR = glm::length(fixation - eyeCentre(head, r.ipdMm, true)),
+               distL = glm::length(fixation - eyeCentre(head, r.ipdMm, false));
+  auto rightLens = r.sim.lensModel ? r.sim.lensModel
+                                   : std::make_shared<const LensModel>(fixed
+                                       ? loadLens(rightSpec, &warnings, BuiltinVariant{ true, distR })
+                                       : loadLens(rightSpec, &warnings));
   std::shared_ptr<const LensModel> leftLens;
   std::string leftSpec;
-  if (!r.lensLeft.empty())
+  if (!r.lensLeft.empty() || fixed)
   {
-    leftLens = std::make_shared<const LensModel>(loadLens(r.lensLeft, &warnings));
-    leftSpec = r.lensLeft;
+    leftSpec = r.lensLeft.empty() ? rightSpec + " (left eye)" : r.lensLeft;
+    leftLens = std::make_shared<const LensModel>(fixed
+        ? loadLens(r.lensLeft.empty() ? rightSpec : r.lensLeft, &warnings, BuiltinVariant{ false, distL })
+        : loadLens(r.lensLeft, &warnings));
   }
   else
   {
@@ -648,7 +660,7 @@ std::string runStereoRender(RenderRequest r, const std::string& commandLine)
   s["tool"] = "lenssim";
   s["version"] = LENSSIM_VERSION;
   s["command_line"] = commandLine;
-  s["stereo"] = { { "ipd_mm", r.ipdMm }, { "cyclopean_point_m", { eye[0], eye[1], eye[2] } },
+  s["stereo"] = { { "ipd_mm", r.ipdMm }, { "focus", fixed ? "fixed at the fixation" : "best (each object in focus)" }, { "cyclopean_point_m", { eye[0], eye[1], eye[2] } },
     { "fixation_head_m", { fixHead.x, fixHead.y, fixHead.z } }, { "fixation_world_m", { fixation.x, fixation.y, fixation.z } },
     { "eyes", eyes },
     { "vertical_prism_imbalance_D", gaze[0].prismD.y - gaze[1].prismD.y },
@@ -696,6 +708,10 @@ void addRenderCommand(CLI::App& app, int& exitCode, const std::string& commandLi
     "both eyes behind a spectacle pair: left/ and right/ (each what one eye's render writes), side-by-side.png,\n"
     "anaglyph.png (red-cyan, Dubois) and summary.json (each eye's fixation direction and lens point)");
   addPairOptions(cmd, *r);
+  cmd->add_option("--focus", r->focus,
+    "--stereo: best (the eyes focus each object, default) | fixed (they keep the accommodation that makes the\n"
+    "fixation sharp: built-in lenses are made for each eye and that distance, once, then cached)")
+    ->check(CLI::IsMember({ "best", "fixed" }));
   cmd->add_option("--fixation", r->fixation,
     "--stereo: where both eyes look, x,y,z in metres in the head frame (x right, y up, z back from the\n"
     "cyclopean point; default the scene's look point)");

@@ -29,6 +29,7 @@ struct RenderRequest
   bool stereo = false;
   double ipdMm = 64;
   std::string lensLeft, lensRight, fixation;
+  std::string focus = "best"; // --stereo: best | fixed (the eyes keep the fixation's accommodation)
   double eyeShiftM[3] = { 0, 0, 0 };
   // A calibrated display (DisplayGeometry.h): physical width, pixels
   // (N or WxH), the viewer's distance; 0 / "" when not given.

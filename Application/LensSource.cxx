@@ -59,6 +59,8 @@ std::string cacheKey(const std::string& name, const LensGeneratorOptions& o)
     << o.eyeRx.sphere << "," << o.eyeRx.cylinder << "," << o.eyeRx.axisDeg << "|" << o.pupilMm << "|"
     << o.wavelengthsNm.size() << "|" << o.accommodationD << "|" << o.pitchArcmin << "|" << o.psfSize << "|"
     << o.addD << "|" << o.corridorMm << "|" << o.insetMm << "|" << progressiveStyleName(o.design) << "|surface-2-deviation|" << o.paperErrorD << "|" << o.paperNearM;
+  if (o.fixationM)
+    s << "|fixation " << std::setprecision(17) << *o.fixationM; // only then: the plain entries keep their keys
   std::ostringstream hex;
   hex << std::hex << std::setw(16) << std::setfill('0') << std::hash<std::string>{}(s.str());
   return name + "-" + hex.str();
@@ -94,15 +96,29 @@ std::string builtinLensSummary(const std::string& name)
 
 LensModel loadLens(const std::string& spec, std::vector<std::string>* warnings)
 {
+  return loadLens(spec, warnings, BuiltinVariant{});
+}
+
+LensModel loadLens(const std::string& spec, std::vector<std::string>* warnings, const BuiltinVariant& variant)
+{
   const std::string prefix = "builtin:";
+  const bool plain = variant.rightEye && !variant.fixationM;
   if (spec.compare(0, prefix.size(), prefix) != 0)
+  {
+    if (!plain)
+      throw LensError("LENS '" + spec + "': a lens file's PSFs are what they are; for another eye or a fixed focus "
+        "make it so: lenssim make-lens ... --eye left|right --focus fixed:METRES");
     return loadLensModel(spec, warnings);
+  }
   const std::string name = spec.substr(prefix.size());
   for (const auto& b : builtins())
   {
     if (name != b.name)
       continue;
-    const LensGeneratorOptions o = b.options();
+    LensGeneratorOptions o = b.options();
+    o.rightEye = variant.rightEye;
+    if (variant.fixationM)
+      o.fixationM = variant.fixationM;
     const fs::path folder = fs::path(lensCacheFolder()) / cacheKey(name, o);
     std::error_code ec;
     if (fs::exists(folder / "lens.json", ec))
@@ -118,6 +134,14 @@ LensModel loadLens(const std::string& spec, std::vector<std::string>* warnings)
     }
     LensModel m = generateLens(o, warnings);
     m.name = name;
+    if (!plain)
+    {
+      std::ostringstream v;
+      v << std::setprecision(3) << " (" << (variant.rightEye ? "right" : "left") << " eye";
+      if (variant.fixationM)
+        v << ", focused at " << *variant.fixationM << " m";
+      m.name += v.str() + ")";
+    }
     try
     {
       fs::create_directories(folder.parent_path(), ec);

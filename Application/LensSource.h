@@ -3,6 +3,7 @@
 // lens.json or of the folder that holds one.
 #include "LensModel.h"
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,4 +18,15 @@ std::string builtinLensSummary(const std::string& name);
 std::string lensCacheFolder();
 // Loads LENS; warnings from the loader are appended to `warnings`.
 LensModel loadLens(const std::string& spec, std::vector<std::string>* warnings);
+
+// A built-in lens made for one eye of a pair and a fixed focus (the
+// accommodation that makes a point at `fixationM` sharp): generated and
+// cached like the others. Throws LensError for a lens file (a file's PSFs
+// are what they are: make it with `make-lens --eye ... --focus fixed:M`).
+struct BuiltinVariant
+{
+  bool rightEye = true;
+  std::optional<double> fixationM;
+};
+LensModel loadLens(const std::string& spec, std::vector<std::string>* warnings, const BuiltinVariant& variant);
 } // namespace lenssim

@@ -46,7 +46,7 @@ foreach(dir ${bad_cases})
   endif()
 endforeach()
 
-foreach(name TestCommandApply TestHeadPath)
+foreach(name TestCommandApply TestHeadPath TestLensSource)
   add_executable(${name} ${name}.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensSimApp PkgConfig::OIIO GTest::gtest_main)
@@ -192,6 +192,9 @@ foreach(mode side-by-side anaglyph interlaced)
   lenssim_cli_test(view-stereo-${mode} 0 "view: saved view-stereo-${mode}.png after 2 frame" view --stereo --stereo-mode ${mode} --size 96x64 --frames 2 --screenshot view-stereo-${mode}.png)
 endforeach()
 lenssim_cli_test(view-stereo-and-compare 1 "--stereo and --compare: not together yet" view --stereo --compare builtin:eye --screenshot x.png)
+
+lenssim_cli_test(render-stereo-fixed-focus 0 "left: render: wrote render-stereo-fixed/left/.*through eye \\(left eye, focused at 0.40[0-9]* m\\).*right: render: wrote render-stereo-fixed/right/.*through eye \\(right eye, focused at 0.40[0-9]* m\\)" render --stereo --focus fixed --lens builtin:eye --fixation 0,0,-0.4 --size 64x48 --out render-stereo-fixed)
+lenssim_cli_test(render-stereo-fixed-file 1 "a lens file's PSFs are what they are" render --stereo --focus fixed --lens ${DATA}/Lenses/paper --size 64x48 --out render-stereo-fixed-file)
 
 # The corpus of bad scene files: NAME.expected.txt holds the message (a
 # regular expression) that rendering NAME.json must print, with exit code 1.
