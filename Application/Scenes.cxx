@@ -390,10 +390,10 @@ struct ModelFrame
   std::string up;     // "" = the file's
 };
 
-// Imports one model file into `ren` (its actors only, appended), with
+// Adds one model file to `ren` (its actors only, appended), with
 // `outer` applied after units and up axis. Returns what it brought, and the
 // new actors in `added`.
-SceneImport importModel(const std::string& path, const ModelFrame& frame, vtkTransform* outer,
+SceneImport addModel(const std::string& path, const ModelFrame& frame, vtkTransform* outer,
   const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* win, std::vector<vtkActor*>& added)
 {
   SceneImport imp;
@@ -556,7 +556,7 @@ void buildModelScene(const SceneOptions& o, vtkRenderer* ren, vtkRenderWindow* w
   place->PostMultiply();
   ModelFrame frame{ o.units, o.scale, o.up };
   std::vector<vtkActor*> added;
-  SceneImport imp = importModel(path, frame, place, o, ren, win, added);
+  SceneImport imp = addModel(path, frame, place, o, ren, win, added);
   if (!o.camera.empty())
   {
     const SceneCamera& c = pickCamera(imp, o.camera);
@@ -686,7 +686,7 @@ void addObject(const SceneObject& o, const std::string& baseDir, const SceneOpti
     outer->PostMultiply();
     outer->Concatenate(t);
     std::vector<vtkActor*> added;
-    info.imports.push_back(importModel(p.string(), frame, outer, opts, ren, win, added));
+    info.imports.push_back(addModel(p.string(), frame, outer, opts, ren, win, added));
   }
 }
 
