@@ -18,7 +18,6 @@
 #include "vtkDepthDependentConvolution.h"
 
 #include <vtkCamera.h>
-#include <vtkMath.h>
 #include <vtkNew.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
@@ -110,49 +109,53 @@ void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
     ->check(CLI::Range(0.05, 1000.0));
 }
 
+// "WxH", 16 to 8192 pixels a side; errors name the option and what it takes.
+void parseSize(const std::string& text, const std::string& option, const std::string& expected, int& w, int& h)
+{
+  const auto x = text.find('x');
+  // Named strings: strtol's end pointer must not outlive what it points into.
+  const std::string ws = x == std::string::npos ? std::string() : text.substr(0, x);
+  const std::string hs = x == std::string::npos ? std::string() : text.substr(x + 1);
+  char* endW = nullptr;
+  char* endH = nullptr;
+  const long wl = ws.empty() ? -1 : std::strtol(ws.c_str(), &endW, 10);
+  const long hl = hs.empty() ? -1 : std::strtol(hs.c_str(), &endH, 10);
+  if (!endW || !endH || *endW != '\0' || *endH != '\0' || wl < 16 || hl < 16 || wl > 8192 || hl > 8192)
+    throw LensError(option + " '" + text + "': expected " + expected + ", 16 to 8192 pixels a side");
+  w = static_cast<int>(wl);
+  h = static_cast<int>(hl);
+}
+
 void finishSimulatorOptions(RenderRequest& r)
 {
   r.sim.fovGiven = r.fovGiven;
-  const bool display = r.displayWidthMm > 0 || r.viewingDistanceMm > 0 || !r.displayPx.empty();
-  if (display)
+  if (!r.size.empty())
+    parseSize(r.size, "--size", "WxH", r.sim.width, r.sim.height);
+  if (r.displayWidthMm > 0 || r.viewingDistanceMm > 0 || !r.displayPx.empty())
   {
     if (!(r.displayWidthMm > 0 && r.viewingDistanceMm > 0 && !r.displayPx.empty()))
       throw LensError("a calibrated display needs all of --display-width-mm, --display-px and --viewing-distance-mm");
     if (r.fovGiven)
       throw LensError("--fov-h and a calibrated display contradict each other: the display sets the field of view");
-    std::string px = r.displayPx;
-    if (px.find('x') == std::string::npos)
+    int w = 0, h = 0;
+    if (r.displayPx.find('x') != std::string::npos)
+      parseSize(r.displayPx, "--display-px", "N or WxH", w, h);
+    else
     {
       // N across: the height keeps --size's aspect (square by default).
       char* end = nullptr;
-      const long n = std::strtol(px.c_str(), &end, 10);
-      if (px.empty() || *end != '\0' || n < 16 || n > 8192)
+      const long n = std::strtol(r.displayPx.c_str(), &end, 10);
+      if (*end != '\0' || n < 16 || n > 8192)
         throw LensError("--display-px '" + r.displayPx + "': expected N or WxH, 16 to 8192 pixels a side");
-      const double aspect = r.size.empty() ? double(r.sim.height) / r.sim.width : 1.0;
-      px = std::to_string(n) + "x" + std::to_string(std::max(16L, std::lround(n * aspect)));
+      w = static_cast<int>(n);
+      h = std::clamp(static_cast<int>(std::lround(double(n) * r.sim.height / r.sim.width)), 16, 8192);
     }
-    if (!r.size.empty() && r.size != px && r.size.substr(0, r.size.find('x')) != px.substr(0, px.find('x')))
+    if (!r.size.empty() && (w != r.sim.width || h != r.sim.height))
       throw LensError("--size " + r.size + " and --display-px " + r.displayPx + " contradict each other");
-    if (!r.size.empty() && r.displayPx.find('x') == std::string::npos)
-      px = r.displayPx + r.size.substr(r.size.find('x'));
-    r.size = px;
+    r.sim.width = w;
+    r.sim.height = h;
     r.sim.fovH = calibratedFovHDeg(r.displayWidthMm, r.viewingDistanceMm);
     r.sim.fovGiven = true;
-  }
-  if (!r.size.empty())
-  {
-    const auto x = r.size.find('x');
-    // Named strings: strtol's end pointer must not outlive what it points into.
-    const std::string ws = x == std::string::npos ? std::string() : r.size.substr(0, x);
-    const std::string hs = x == std::string::npos ? std::string() : r.size.substr(x + 1);
-    char* endW = nullptr;
-    char* endH = nullptr;
-    const long w = ws.empty() ? -1 : std::strtol(ws.c_str(), &endW, 10);
-    const long h = hs.empty() ? -1 : std::strtol(hs.c_str(), &endH, 10);
-    if (!endW || !endH || *endW != '\0' || *endH != '\0' || w < 16 || h < 16 || w > 8192 || h > 8192)
-      throw LensError("--size '" + r.size + "': expected WxH, 16 to 8192 pixels a side");
-    r.sim.width = static_cast<int>(w);
-    r.sim.height = static_cast<int>(h);
   }
   if (!r.eye.empty())
   {
@@ -593,15 +596,11 @@ std::string runStereoRender(RenderRequest r, const std::string& commandLine)
       {
         vtkNew<vtkCamera> cam;
         applyHeadPose(cam, start, k);
-        double d[3], up[3], x[3], p[3];
-        cam->GetDirectionOfProjection(d);
-        cam->GetViewUp(up);
-        vtkMath::Cross(d, up, x);
-        vtkMath::Normalize(x);
+        shiftSideways(cam, (side ? 0.5 : -0.5) * r.ipdMm * 1e-3);
+        double p[3];
         cam->GetPosition(p);
-        const double half = (side ? 0.5 : -0.5) * r.ipdMm * 1e-3;
-        out << k.timeS << "," << k.yawDeg << "," << k.pitchDeg << "," << k.rollDeg << "," << p[0] + half * x[0] << ","
-            << p[1] + half * x[1] << "," << p[2] + half * x[2] << "\n";
+        out << k.timeS << "," << k.yawDeg << "," << k.pitchDeg << "," << k.rollDeg << "," << p[0] << "," << p[1] << ","
+            << p[2] << "\n";
       }
     }
   }

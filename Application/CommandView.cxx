@@ -17,7 +17,6 @@
 #include <vtkCommand.h>
 #include <vtkImageData.h>
 #include <vtkInteractorStyleUser.h>
-#include <vtkMath.h>
 #include <vtkNew.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderWindowInteractor.h>
@@ -32,26 +31,6 @@ namespace lenssim
 {
 namespace
 {
-// Moves a camera by `metres` along its own x axis (the head's: right is
-// positive), keeping its direction.
-void shiftSideways(vtkCamera* cam, double metres)
-{
-  double d[3], up[3], x[3], p[3], fp[3];
-  cam->GetDirectionOfProjection(d);
-  cam->GetViewUp(up);
-  vtkMath::Cross(d, up, x);
-  vtkMath::Normalize(x);
-  cam->GetPosition(p);
-  cam->GetFocalPoint(fp);
-  for (int k = 0; k < 3; ++k)
-  {
-    p[k] += metres * x[k];
-    fp[k] += metres * x[k];
-  }
-  cam->SetPosition(p);
-  cam->SetFocalPoint(fp);
-}
-
 struct ViewSession
 {
   Simulator* sim = nullptr;

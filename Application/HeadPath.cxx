@@ -160,6 +160,24 @@ void applyHeadPose(vtkCamera* cam, const CameraPose& start, const HeadPose& pose
   cam->OrthogonalizeViewUp();
 }
 
+void shiftSideways(vtkCamera* cam, double metres)
+{
+  double d[3], up[3], x[3], p[3], fp[3];
+  cam->GetDirectionOfProjection(d);
+  cam->GetViewUp(up);
+  vtkMath::Cross(d, up, x);
+  vtkMath::Normalize(x);
+  cam->GetPosition(p);
+  cam->GetFocalPoint(fp);
+  for (int k = 0; k < 3; ++k)
+  {
+    p[k] += metres * x[k];
+    fp[k] += metres * x[k];
+  }
+  cam->SetPosition(p);
+  cam->SetFocalPoint(fp);
+}
+
 HeadPose headPoseOf(const CameraPose& start, vtkCamera* cam, double timeS)
 {
   auto unit = [](const double a[3], const double b[3], double out[3]) {

@@ -55,6 +55,10 @@ CameraPose cameraPoseOf(vtkCamera* camera);
 // yaw about the world's vertical, then pitch and roll about the head's axes;
 // the eye columns, when present, place the centre of rotation).
 void applyHeadPose(vtkCamera* camera, const CameraPose& start, const HeadPose& pose);
+// Moves a camera by `metres` along its own x axis (the head's: right is
+// positive), keeping its direction: one eye of a pair from the other, or
+// from the cyclopean point.
+void shiftSideways(vtkCamera* camera, double metres);
 // The inverse: the pose (with the eye's position) that puts a camera from
 // `start` where `camera` is now, at time `timeS`.
 HeadPose headPoseOf(const CameraPose& start, vtkCamera* camera, double timeS);

@@ -241,11 +241,11 @@ void vtkAssimpImporter::ImportActors(vtkRenderer* renderer)
     const std::string named = path.C_Str();
     const std::string what = "material '" + matName + "'";
     const aiTexture* embedded = s->GetEmbeddedTexture(named.c_str());
-    std::string key, tried;
+    std::string file, tried;
     if (!embedded)
     {
-      key = lenssim::resolveTexturePath(this->FileName, named, &tried);
-      if (key.empty())
+      file = lenssim::resolveTexturePath(this->FileName, named, &tried);
+      if (file.empty())
       {
         const std::string msg = what + ": texture '" + named + "' not found (tried " + tried + ")";
         if (I.failedTextures.insert(msg).second)
@@ -253,9 +253,8 @@ void vtkAssimpImporter::ImportActors(vtkRenderer* renderer)
         return nullptr;
       }
     }
-    else
-      key = "embedded " + named;
-    key += srgb ? " srgb" : "";
+    // One texture object per source and colour space.
+    const std::string key = (embedded ? "embedded " + named : file) + (srgb ? " srgb" : "");
     auto it = I.textures.find(key);
     if (it != I.textures.end())
       return it->second;
@@ -284,10 +283,10 @@ void vtkAssimpImporter::ImportActors(vtkRenderer* renderer)
         }
       }
       else
-        img = lenssim::readTextureFile(key.substr(0, key.size() - (srgb ? 5 : 0)));
+        img = lenssim::readTextureFile(file);
       auto tex = MakeTexture(img, srgb);
       I.textures[key] = tex;
-      const std::string found = what + ": " + (embedded ? "embedded texture '" + named + "'" : key.substr(0, key.size() - (srgb ? 5 : 0)));
+      const std::string found = what + ": " + (embedded ? "embedded texture '" + named + "'" : file);
       if (std::find(this->TexturesFound.begin(), this->TexturesFound.end(), found) == this->TexturesFound.end())
         this->TexturesFound.push_back(found);
       return tex;
