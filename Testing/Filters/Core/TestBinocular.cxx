@@ -2,6 +2,7 @@
 // lens point, with which prism, checked against geometry computed here
 // independently; the mirrored lens; the anaglyph's channels.
 #include "Binocular.h"
+#include "TestOptics.h"
 
 #include <gtest/gtest.h>
 
@@ -12,14 +13,6 @@ using namespace lenssim;
 namespace
 {
 const double kEye[3] = { 0, 0, 0 }, kLook[3] = { 0, 0, -1 };
-
-LensDeviation sphere(double powerD, double leverMm = 25.5)
-{
-  LensDeviation::Options o;
-  o.leverMm = leverMm;
-  o.prescription = glm::dmat2(powerD);
-  return LensDeviation(o);
-}
 } // namespace
 
 TEST(Binocular, EyesLookAtANearPointAsTheIPDSays)
@@ -46,7 +39,7 @@ TEST(Binocular, EyesLookAtANearPointAsTheIPDSays)
 TEST(Binocular, APlanoPairHasNoVerticalDisparity)
 {
   const HeadFrame head = headFrame(kEye, kLook);
-  const LensDeviation plano = sphere(0);
+  const LensDeviation plano = test::sphericalDeviation(0);
   for (glm::dvec3 p : { glm::dvec3(0.1, -0.2, -0.4), glm::dvec3(-0.3, 0.15, -0.7), glm::dvec3(0, -0.3, -0.35) })
   {
     const Gaze gl = gazeAt(&plano, head, eyeCentre(head, 64, false), p);
@@ -61,7 +54,7 @@ TEST(Binocular, PrenticeImbalanceOfAnAnisometropicPair)
 {
   // +1 D right, -1 D left: 10 mm below the optical centres Prentice's rule
   // gives 1 cm x 1 D each way, 2 prism diopters of vertical imbalance.
-  const LensDeviation plus = sphere(1), minus = sphere(-1);
+  const LensDeviation plus = test::sphericalDeviation(1), minus = test::sphericalDeviation(-1);
   const glm::dvec2 t(0, -10.0 / 25.5); // the line of sight through (0, -10 mm)
   const double right = 100 * (plus.exitTangents(t) - t).y, left = 100 * (minus.exitTangents(t) - t).y;
   EXPECT_NEAR(std::abs(right - left), 2.0, 0.04);
@@ -82,7 +75,7 @@ TEST(Binocular, LensPointForANearFixationMatchesTheRayTracedHere)
   // line of sight to lateral X at Z is t = X / (s + (1 - s P)(Z - s)).
   for (double P : { -4.0, 2.5 })
   {
-    const LensDeviation lens = sphere(P, 27);
+    const LensDeviation lens = test::sphericalDeviation(P, 27);
     const HeadFrame head = headFrame(kEye, kLook);
     const glm::dvec3 R = eyeCentre(head, 62, true), L = eyeCentre(head, 62, false);
     const glm::dvec3 fix(0.02, -0.15, -0.38);

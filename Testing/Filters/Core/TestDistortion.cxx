@@ -1,5 +1,6 @@
 #include "Distortion.h"
 #include "LensError.h"
+#include "TestOptics.h"
 
 #include <gtest/gtest.h>
 
@@ -7,24 +8,13 @@
 
 using namespace lenssim;
 
-namespace
-{
-LensDeviation sphere(double F, double leverMm = 25.5)
-{
-  LensDeviation::Options o;
-  o.leverMm = leverMm;
-  o.prescription = glm::dmat2(F);
-  return LensDeviation(o);
-}
-} // namespace
-
 TEST(Distortion, ASphericalLensMagnifiesByOneOverOneMinusSF)
 {
   // tan(eye angle) = tan(object angle) / (1 - s F), exact in this model.
   const double s = 0.0255;
   for (double F : { -4.0, -1.0, 2.0, 5.0 })
   {
-    const LensDeviation d = sphere(F);
+    const LensDeviation d = test::sphericalDeviation(F);
     for (double deg : { 0.0, 10.0, 25.0, 38.0 })
       for (double dir : { 0.0, 1.1, 2.5 })
       {
@@ -62,7 +52,7 @@ TEST(Distortion, PrismFollowsPrenticesRule)
   // 10 mm off the optical centre of an F lens: 1 cm x F prism diopters.
   for (double F : { -6.0, 2.5 })
   {
-    const LensDeviation d = sphere(F);
+    const LensDeviation d = test::sphericalDeviation(F);
     const glm::dvec2 t(10.0 / 25.5, 0); // the lens point at x = 10 mm
     EXPECT_NEAR(d.lensPoint(t).x, 10.0, 1e-12);
     const double prism = 100 * glm::length(d.exitTangents(t) - t);
@@ -101,7 +91,7 @@ TEST(Distortion, ParallaxOfANearObjectMatchesTheExactRay)
   // march along the exit ray in the plane of the gaze and bisect for the
   // point at distance d, then take its direction from the centre.
   const double F = 3.0, s = 0.0255, dist = 0.4;
-  const LensDeviation d = sphere(F);
+  const LensDeviation d = test::sphericalDeviation(F);
   for (double deg : { 5.0, 15.0, 30.0 })
   {
     const double t = std::tan(deg * M_PI / 180);
