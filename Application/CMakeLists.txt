@@ -19,6 +19,8 @@ add_library(LensSimApp STATIC
   CommandInfo.cxx
   CommandMakeLens.cxx
   CommandRender.cxx
+  CommandSweep.cxx
+  StudyTasks.cxx
   CommandView.cxx
   GroundTruth.cxx
   HeadlessDisplay.cxx
@@ -33,7 +35,7 @@ add_library(LensSimApp STATIC
   LensSource.cxx)
 target_include_directories(LensSimApp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${PROJECT_BINARY_DIR}/generated)
 find_package(X11 REQUIRED)
-target_link_libraries(LensSimApp PUBLIC LensSimFilters CLI11::CLI11 X11::X11
+target_link_libraries(LensSimApp PUBLIC LensSimFilters CLI11::CLI11 X11::X11 MPI::MPI_C
   VTK::RenderingCore VTK::RenderingOpenGL2 VTK::RenderingFreeType VTK::RenderingAnnotation VTK::InteractionStyle
   VTK::IOImport VTK::IOGeometry VTK::IOPLY VTK::IOXML VTK::ImagingCore VTK::RenderingContextOpenGL2 VTK::ChartsCore VTK::ViewsContext2D
   VTK::FiltersSources VTK::FiltersGeneral VTK::FiltersCore VTK::CommonTransforms VTK::CommonMath)

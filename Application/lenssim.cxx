@@ -5,6 +5,7 @@
 #include "CommandInfo.h"
 #include "CommandMakeLens.h"
 #include "CommandRender.h"
+#include "CommandSweep.h"
 #include "CommandView.h"
 #include "FFTWPlans.h"
 #include "LensError.h"
@@ -47,6 +48,7 @@ int main(int argc, char** argv)
   lenssim::addInfoCommand(app, exitCode);
   lenssim::addMakeLensCommand(app, exitCode, commandLine);
   lenssim::addRenderCommand(app, exitCode, commandLine);
+  lenssim::addSweepCommand(app, exitCode, commandLine);
   lenssim::addViewCommand(app, exitCode, commandLine);
   try
   {

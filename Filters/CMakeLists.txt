@@ -17,7 +17,9 @@ add_library(LensSimCore
   Core/PSFMosaic.cxx
   Core/ColorScale.cxx
   Core/FigureLayout.cxx
-  Core/Binocular.cxx)
+  Core/Binocular.cxx
+  Core/ImageQuality.cxx
+  Core/LensFigures.cxx)
 target_include_directories(LensSimCore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/Core)
 target_link_libraries(LensSimCore PUBLIC LensIO TBB::tbb Threads::Threads glm::glm PkgConfig::FFTW3F Eigen3::Eigen)
 

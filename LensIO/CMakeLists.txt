@@ -8,6 +8,7 @@ add_library(LensIO
   MemoryLimit.cxx
   ModelImport.cxx
   SceneFile.cxx
+  StudyFile.cxx
   VideoFile.cxx
   ZemaxPSF.cxx)
 target_include_directories(LensIO PUBLIC

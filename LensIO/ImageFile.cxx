@@ -104,6 +104,13 @@ void writeImageFile(const std::string& path, const PlanarImage& image,
   {
     spec.attribute("compression", "zip");
   }
+  // OpenImageIO stamps OpenEXR files with the time of writing (capDate)
+  // unless told otherwise: without it the same lens or frame writes the same
+  // bytes, which a study's reruns and its workers rely on.
+  if (fmt == "openexr")
+  {
+    spec.attribute("DateTime", "");
+  }
   for (const auto& [key, value] : attributes)
   {
     spec.attribute(key, value);
