@@ -10,12 +10,15 @@ cd "$(dirname "$0")"
 
 PACKAGES=(cmake g++ make pkg-config libvtk9-dev libopenimageio-dev libglm-dev libfftw3-dev libeigen3-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev libgtest-dev libbenchmark-dev libx11-dev xvfb xauth
-  libavcodec-dev libavformat-dev libswscale-dev libavutil-dev libassimp-dev)
+  libavcodec-dev libavformat-dev libswscale-dev libavutil-dev libassimp-dev
+  openmpi-bin libopenmpi-dev)
 # Only the test suite needs these: real models to import, clang and its
 # libFuzzer runtime for the fuzzers, llvm-symbolizer (package llvm) so that
-# LeakSanitizer can name the functions its suppressions match. Every other
-# tool the test command runs (xvfb-run, xauth, ctest) is in PACKAGES above.
-TEST_PACKAGES=(assimp-testmodels clang libclang-rt-14-dev llvm)
+# LeakSanitizer can name the functions its suppressions match, and
+# scikit-image (Debian's Python), the independent reference of the study
+# figures' similarity index. Every other tool the test command runs
+# (xvfb-run, xauth, ctest, mpirun) is in PACKAGES above.
+TEST_PACKAGES=(assimp-testmodels clang libclang-rt-14-dev llvm python3-skimage)
 BUILD_DIR=${LENSSIM_BUILD_DIR:-build}
 JOBS=${LENSSIM_JOBS:-$(nproc)}
 

@@ -87,6 +87,12 @@ std::vector<Json> parameterValues(const Json& v, const StudyLensParameter& p, co
     }
     else if (!e.is_string() || e.get<std::string>().empty())
       fail("expected a string (" + std::string(p.help) + ") or a list of them");
+    else if (*p.choices)
+    {
+      const std::string all = std::string("|") + p.choices + "|";
+      if (all.find("|" + e.get<std::string>() + "|") == std::string::npos)
+        fail("'" + e.get<std::string>() + "': expected " + p.help);
+    }
     return e;
   };
   std::vector<Json> out;
@@ -224,16 +230,16 @@ const std::vector<StudyLensParameter>& studyLensParameters()
     { "add_D", "number", 0.25, 4.0, "progressive: addition, D (make-lens --add)" },
     { "corridor_mm", "number", 6, 30, "progressive: corridor length, mm (--corridor-mm)" },
     { "inset_mm", "number", -8, 8, "progressive: near-zone inset, mm (--inset-mm)" },
-    { "design", "string", 0, 0, "progressive: soft or hard (--design)" },
+    { "design", "string", 0, 0, "progressive: soft or hard (--design)", "soft|hard" },
     { "thinning_prism_D", "number", 0, 10, "progressive: base-down thinning prism, prism D (--thinning-prism)" },
     { "sphere_D", "number", -30, 30, "single-vision: sphere beyond the distance correction, D (--sphere)" },
     { "cylinder_D", "number", -10, 10, "single-vision: cylinder, D (--cylinder)" },
     { "axis_deg", "number", 0, 180, "single-vision: cylinder axis, TABO degrees (--axis)" },
     { "eye_rx", "string", 0, 0, "the wearer's refraction S,C,AXIS (--eye-rx)" },
-    { "eye", "string", 0, 0, "right or left (--eye)" },
+    { "eye", "string", 0, 0, "right or left (--eye)", "right|left" },
     { "age_years", "number", 0, 120, "the wearer's age, years (--age)" },
     { "pupil_mm", "number", 1, 9, "pupil diameter, mm (--pupil-mm)" },
-    { "material", "string", 0, 0, "cr39, polycarbonate, 1.67 or 1.74 (--material)" },
+    { "material", "string", 0, 0, "cr39, polycarbonate, 1.67 or 1.74 (--material)", "cr39|polycarbonate|1.67|1.74" },
     { "index", "number", 1.3, 2.0, "refractive index n_d (--index)" },
     { "abbe", "number", 15, 100, "Abbe number V_d (--abbe)" },
     { "rgb", "boolean", 0, 0, "three wavelengths, 610/550/465 nm (--rgb)" },
@@ -263,7 +269,7 @@ const std::vector<std::pair<std::string, std::string>>& studyOutputs()
 
 std::string stableHash(const std::string& text)
 {
-  uint64_t h = 1469598103934665603ull;
+  uint64_t h = 14695981039346656037ull; // the FNV offset basis
   for (unsigned char c : text)
   {
     h ^= c;

@@ -79,6 +79,7 @@ struct StudyLensParameter
   const char* kind; // "number", "string", "boolean"
   double lo, hi;    // numbers
   const char* help; // unit and meaning, for messages and documentation
+  const char* choices = ""; // strings: the values allowed, "a|b|c" ("" = any, checked later)
 };
 const std::vector<StudyLensParameter>& studyLensParameters();
 // What a job may write (outputs), with a line each.

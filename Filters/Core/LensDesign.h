@@ -157,6 +157,7 @@ public:
   glm::dmat2 powerAtLensPoint(double xMm, double yMm) const;
   bool coversLensPoint(double xMm, double yMm) const;
   const LensSurface& surface() const { return mSurface; }
+  double fittingCrossYMm() const { return mGaze.fittingCrossYMm; }
 
 private:
   struct Sample

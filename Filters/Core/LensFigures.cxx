@@ -10,6 +10,8 @@ LensFigures lensFigures(const LensDesign* design, const DeviationModel* deviatio
   double fittingCrossY = 0;
   if (progressive)
     fittingCrossY = progressive->params().fittingCrossYMm;
+  else if (measured)
+    fittingCrossY = measured->fittingCrossYMm();
   else if (deviation)
     fittingCrossY = deviation->fittingCrossYMm();
   f.farPoint = { 0.0, fittingCrossY + 5.0 };

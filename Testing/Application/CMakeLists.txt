@@ -245,3 +245,25 @@ endforeach()
 add_test(NAME cli.kill-midway COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/KillMidway.sh $<TARGET_FILE:lenssim>)
 set_tests_properties(cli.kill-midway PROPERTIES LABELS "cli"
   ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
+
+# Studies (lenssim sweep): serial, --jobs 2 and mpirun -n 3 give the same
+# outputs; failures recorded; --dry-run writes nothing; a killed sweep
+# resumes (Sweep.sh says how).
+add_test(NAME cli.sweep COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/Sweep.sh $<TARGET_FILE:lenssim>)
+set_tests_properties(cli.sweep PROPERTIES LABELS "cli" TIMEOUT 600
+  ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
+lenssim_cli_test(sweep-no-study 2 "STUDY is required" sweep --out sweep-none)
+lenssim_cli_test(sweep-bad-jobs 2 "--jobs: Value 0 not in range" sweep ${DATA}/Studies/adds-and-designs.json --jobs 0 --out sweep-bad-jobs)
+lenssim_cli_test(sweep-dry-run 0 "sweep --dry-run: .*adds-and-designs.json: study adds-and-designs, 12 jobs .*to do +lens +lenses/prog_add_D-1_design-soft-.*to do +reference +references/optometry__reading__512x512-.*nothing written" sweep ${DATA}/Studies/adds-and-designs.json --dry-run --out sweep-dry-run)
+
+# The corpus of bad study files: NAME.expected.txt holds the message that
+# `lenssim sweep NAME.json` must print, with exit code 1 and nothing written.
+file(GLOB bad_studies ${PROJECT_SOURCE_DIR}/Testing/Data/BadStudies/*.json)
+foreach(file ${bad_studies})
+  get_filename_component(case ${file} NAME_WE)
+  add_test(NAME badstudy.${case}
+    COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};sweep;${file};--out;badstudy-${case}"
+            -DEXPECT_RC=1 -DEXPECT_FILE=${PROJECT_SOURCE_DIR}/Testing/Data/BadStudies/${case}.expected.txt
+            -DABSENT=badstudy-${case} -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
+  set_tests_properties(badstudy.${case} PROPERTIES LABELS "badinput")
+endforeach()

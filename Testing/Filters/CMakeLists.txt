@@ -1,9 +1,17 @@
-foreach(name TestPixelPSF TestPSFMoments TestDisplayGeometry TestZernike TestRefraction TestWavefrontPSF TestLensSurface TestLensDesign TestDistortion TestDistortionWarp TestLensGenerator TestDepthDependentConvolution TestDepthBuffer TestPSFMosaic TestDepthDependentConvolutionExtremes TestFFTWPlans TestColorScale TestFigureLayout TestBinocular)
+foreach(name TestPixelPSF TestPSFMoments TestDisplayGeometry TestZernike TestRefraction TestWavefrontPSF TestLensSurface TestLensDesign TestDistortion TestDistortionWarp TestLensGenerator TestDepthDependentConvolution TestDepthBuffer TestPSFMosaic TestDepthDependentConvolutionExtremes TestFFTWPlans TestColorScale TestFigureLayout TestBinocular TestImageQuality TestLensFigures)
   add_executable(${name} Core/${name}.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensSimCore GTest::gtest_main)
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "unit")
 endforeach()
+# The similarity index's independent reference is scikit-image, run by
+# Debian's own Python (python3-skimage, a test dependency of the bootstrap).
+find_program(LENSSIM_DEBIAN_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT LENSSIM_DEBIAN_PYTHON)
+  set(LENSSIM_DEBIAN_PYTHON python3)
+endif()
+target_compile_definitions(TestImageQuality PRIVATE LENSSIM_PYTHON="${LENSSIM_DEBIAN_PYTHON}"
+  LENSSIM_SSIM_REFERENCE="${CMAKE_CURRENT_SOURCE_DIR}/Core/ssim_reference.py")
 
 foreach(name TestvtkPixelPSFSource TestvtkDepthDependentConvolution TestvtkDistortionWarp)
   add_executable(${name} ${name}.cxx)
