@@ -36,9 +36,9 @@ install_missing() {
   fi
 }
 
-build() {
+build() { # [target]: everything by default
   cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
-  cmake --build "$BUILD_DIR" -j "$JOBS"
+  cmake --build "$BUILD_DIR" -j "$JOBS" ${1:+--target "$1"}
 }
 
 case "${1:-run}" in
@@ -48,7 +48,8 @@ case "${1:-run}" in
     ;;
   run)
     install_missing "${PACKAGES[@]}"
-    build
+    # The main job needs lenssim alone, not the tests and benchmarks.
+    build lenssim
     shift || true
     # The main job: the built-in optometry scene through the built-in
     # progressive lens, into ./lenssim-out/ (a private Xvfb if no display).
@@ -98,7 +99,7 @@ case "${1:-run}" in
     export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$PWD/Testing/sanitizer-suppressions-ubsan.txt"
     # (fast_unwind_on_malloc=0 would deadlock in libgcc when llvmpipe JIT-registers
     # its frames, so the default fast unwinder it is.) Executables that render
-    # keep libraries loaded (Testing/SanitizerDlcloseShim.h) so that Mesa's
+    # keep libraries loaded (Application/SanitizerDlcloseShim.h) so that Mesa's
     # leaks can be named and suppressed; all 197 tests pass with leak
     # detection on (LENSSIM_LEAKS_IN_RENDER_TESTS=1). By default the tests
     # that render run with it off: LeakSanitizer's own tracer crashed once

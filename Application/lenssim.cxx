@@ -19,7 +19,7 @@
 
 // Sanitizer builds only (see the header): libraries stay loaded so that
 // leak reports can name them.
-#include "../Testing/SanitizerDlcloseShim.h"
+#include "SanitizerDlcloseShim.h"
 
 int main(int argc, char** argv)
 {

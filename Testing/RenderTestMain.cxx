@@ -5,7 +5,7 @@
 // After gtest: Xlib defines macros (None, Bool) that clash with it.
 #include <X11/Xlib.h>
 
-#include "SanitizerDlcloseShim.h"
+#include "../Application/SanitizerDlcloseShim.h"
 
 #include <cstdlib>
 #include <cstdio>
