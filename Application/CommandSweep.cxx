@@ -51,6 +51,7 @@
 #include <sstream>
 #include <thread>
 
+#include <X11/Xlib.h>
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -923,8 +924,20 @@ void addSweepCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     }
     if (mpi)
       MPI_Barrier(MPI_COMM_WORLD);
-    // The tasks render headless: one display for this rank's tasks.
+    // The tasks render headless: one display for this rank's tasks. The
+    // sweep holds a connection to it throughout: an X server started
+    // without -noreset (xvfb-run's default) resets whenever its last client
+    // leaves, and a task connecting during a reset would fail.
     HeadlessDisplay display;
+    struct HeldConnection
+    {
+      Display* d = XOpenDisplay(nullptr);
+      ~HeldConnection()
+      {
+        if (d)
+          XCloseDisplay(d);
+      }
+    } held;
     Sweep sweep(*c, plan, c->jobs, rank, ranks);
     if (rank == 0)
     {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # `lenssim sweep` as a user runs it (Documentation/Studies.md):
-#  1. a small study (two lenses x two scenes, one scene a broken model file)
-#     gives the same results.csv and job folders, byte for byte, run
+#  1. a small study (two lenses x two scenes x two views, one scene a broken
+#     model file, one view a head turn with its video) gives the same
+#     results.csv and job folders, byte for byte, run
 #     serially, with --jobs 2 and under mpirun -n 3 --oversubscribe; the
 #     failing jobs are recorded (results.csv, failures.json) and the rest
 #     complete (exit 4: finished, with failures);
@@ -20,6 +21,7 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_va
 fail() { echo "sweep test: $*" >&2; exit 1; }
 
 printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n' > broken.obj
+printf '# lenssim-path 1\ntime_s,yaw_deg,pitch_deg,roll_deg,eye_x_m,eye_y_m,eye_z_m\n0,0,0,0,0,0,0\n0.3,8,0,0,0,0,0\n' > turn.csv
 cat > study.json <<'EOF'
 {
   "format": "lenssim-study",
@@ -30,8 +32,9 @@ cat > study.json <<'EOF'
       "h_angles_deg": "-20,20", "v_angles_deg": "-20,20", "depths": "0.4,2" }
   ],
   "scenes": ["builtin:cubes", "broken.obj"],
+  "views": [ { "name": "ahead" }, { "name": "turn", "path": "turn.csv", "fps": 10 } ],
   "sizes": ["64x48"],
-  "outputs": ["blurred.png", "summary.json"]
+  "outputs": ["blurred.png", "summary.json", "video.mp4"]
 }
 EOF
 
@@ -45,17 +48,19 @@ for r in serial two mpi; do
   rc_var=rc_$r
   [ "${!rc_var}" -eq 4 ] || { cat $r.log; fail "$r: exit ${!rc_var}, expected 4 (finished, two jobs failed)"; }
 done
-grep -q "sweep: wrote serial/ .*2 of 4 jobs finished, 2 failed" serial.log || { cat serial.log; fail "serial: unexpected summary"; }
+grep -q "sweep: wrote serial/ .*4 of 8 jobs finished, 4 failed" serial.log || { cat serial.log; fail "serial: unexpected summary"; }
 grep -q "3 MPI ranks" mpi.log || { cat mpi.log; fail "mpi: the sweep did not run on 3 ranks"; }
 grep -q "on rank [12]" mpi.log || { cat mpi.log; fail "mpi: no task ran on ranks 1 or 2"; }
-[ "$(wc -l < serial/results.csv)" -eq 5 ] || fail "results.csv: expected a header and 4 rows"
-[ "$(grep -c ',ok,' serial/results.csv)" -eq 2 ] || fail "results.csv: expected 2 finished jobs"
+[ "$(wc -l < serial/results.csv)" -eq 9 ] || fail "results.csv: expected a header and 8 rows"
+[ "$(grep -c ',ok,' serial/results.csv)" -eq 4 ] || fail "results.csv: expected 4 finished jobs"
 grep ',failed,' serial/results.csv | grep -q "broken.obj" || fail "results.csv: the failed rows do not name the broken model"
 grep -q '"message": ".*broken.obj' serial/failures.json || fail "failures.json does not name the broken model"
-ls serial/jobs | grep -q '^prog_add_D-2.5__cubes-' || fail "no job folder for add 2.5 on cubes"
+ls serial/jobs | grep -q '^prog_add_D-2.5__cubes__ahead-' || fail "no job folder for add 2.5 on cubes"
 for f in blurred.png summary.json result.json; do
-  ls serial/jobs/prog_add_D-1__cubes-*/$f >/dev/null || fail "job folder without $f"
+  ls serial/jobs/prog_add_D-1__cubes__ahead-*/$f >/dev/null || fail "job folder without $f"
 done
+[ -s serial/jobs/prog_add_D-1__cubes__turn-*/video.mp4 ] || fail "the head turn's job has no video"
+[ ! -e serial/jobs/prog_add_D-1__cubes__ahead-*/video.mp4 ] || fail "a view without a path has a video"
 for f in contact-sheet.png timings.csv plots/ssim-vs-add_D.png study.json; do
   [ -s "serial/$f" ] || fail "missing serial/$f"
 done
@@ -71,13 +76,13 @@ done
 before=$(find serial | sort | md5sum)
 "$lenssim" sweep study.json --out serial --dry-run > dry.log
 [ "$(find serial | sort | md5sum)" = "$before" ] || fail "--dry-run changed the sweep's folder"
-grep -q "finished job .*prog_add_D-1__cubes" dry.log || { cat dry.log; fail "--dry-run does not list the finished job"; }
+grep -q "finished job .*prog_add_D-1__cubes__turn" dry.log || { cat dry.log; fail "--dry-run does not list the finished job"; }
 grep -q "to do .*job .*broken" dry.log || { cat dry.log; fail "--dry-run does not list the failed job as to do"; }
 "$lenssim" sweep study.json --out fresh --dry-run > /dev/null
 [ ! -e fresh ] || fail "--dry-run created the output folder"
 
 # 3. Killed midway, then resumed.
-sed -e 's/"add_D": \[1, 2.5\]/"add_D": [1, 1.5, 2, 2.5]/' -e 's/"broken.obj"/"builtin:grid"/' study.json > long.json
+sed -e 's/"add_D": \[1, 2.5\]/"add_D": [1, 1.5, 2, 2.5]/' -e 's/"broken.obj"/"builtin:grid"/' -e '/"views"/d' -e 's/, "video.mp4"//' study.json > long.json
 "$lenssim" sweep long.json --out whole > whole.log 2>&1 || { cat whole.log; fail "the uninterrupted run failed"; }
 setsid "$lenssim" sweep long.json --out killed > killed.log 2>&1 &
 pid=$!
