@@ -19,7 +19,8 @@ add_library(LensSimCore
   Core/FigureLayout.cxx
   Core/Binocular.cxx
   Core/ImageQuality.cxx
-  Core/LensFigures.cxx)
+  Core/LensFigures.cxx
+  Core/SimdKernels.cxx)
 target_include_directories(LensSimCore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/Core)
 target_link_libraries(LensSimCore PUBLIC LensIO TBB::tbb Threads::Threads glm::glm PkgConfig::FFTW3F Eigen3::Eigen)
 

@@ -3,6 +3,9 @@
 #include "LensError.h"
 
 #include <atomic>
+#include <cerrno>
+#include <csignal>
+#include <cstdlib>
 #include <filesystem>
 #include <unistd.h>
 
@@ -16,6 +19,29 @@ std::string uniqueSuffix()
   static std::atomic<unsigned> counter{ 0 };
   return std::to_string(::getpid()) + "-" + std::to_string(counter++);
 }
+}
+
+int removeStaleTemporaries(const std::string& target)
+{
+  const fs::path t(target);
+  const std::string head = "." + t.stem().string() + ".tmp-", ext = t.extension().string();
+  std::error_code ec;
+  int removed = 0;
+  for (const auto& e : fs::directory_iterator(t.parent_path().empty() ? fs::path(".") : t.parent_path(), ec))
+  {
+    const std::string name = e.path().filename().string();
+    if (name.compare(0, head.size(), head) != 0 || name.size() < head.size() + ext.size() ||
+      name.compare(name.size() - ext.size(), ext.size(), ext) != 0)
+      continue;
+    const long pid = std::strtol(name.c_str() + head.size(), nullptr, 10);
+    // kill(pid, 0) fails with ESRCH for a process that is gone.
+    if (pid > 0 && (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH))
+      continue;
+    std::error_code rm;
+    if (fs::remove(e.path(), rm))
+      ++removed;
+  }
+  return removed;
 }
 
 AtomicFile::AtomicFile(std::string targetPath)

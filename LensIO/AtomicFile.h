@@ -30,6 +30,11 @@ private:
 // the old folder, if any, is moved aside first and removed after.
 void replaceFolder(const std::string& staged, const std::string& target);
 
+// Removes what killed writers of `target` left: its temporaries whose
+// process is gone (a temporary names its writer's process id). Returns how
+// many were removed.
+int removeStaleTemporaries(const std::string& target);
+
 // A fresh sibling folder name for staging `target`.
 std::string stagingFolderFor(const std::string& target);
 

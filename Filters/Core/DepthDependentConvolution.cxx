@@ -2,13 +2,11 @@
 
 #include "FFTWPlans.h"
 #include "LensError.h"
+#include "SimdKernels.h"
 #include "MemoryLimit.h"
 
 #include <Eigen/Dense>
 #include <fftw3.h>
-#ifdef __SSE2__
-#include <emmintrin.h>
-#endif
 #include <tbb/parallel_for.h>
 #include <tbb/info.h>
 #include <tbb/task_arena.h>
@@ -1023,34 +1021,13 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
       auto kernelSpectrum = [&](size_t ki, int cp) {
         return I.spectrum(lowRank ? ki : static_cast<size_t>(nodes[ki]), cp, NR, NW, ry, rx);
       };
-      // Complex products on interleaved float pairs, two at a time with SSE2
-      // (std::complex's operator* goes through a NaN-checking library call
-      // without -ffast-math, several times slower).
+      // Complex products on interleaved float pairs (SimdKernels.h: the
+      // processor's widest vector path; std::complex's operator* goes
+      // through a NaN-checking library call without -ffast-math).
       auto multiplyInto = [&](const std::complex<float>* a, const std::vector<std::complex<float>>& k,
                             std::complex<float>* dst, bool accumulate) {
-        const float* x = reinterpret_cast<const float*>(a);
-        const float* y = reinterpret_cast<const float*>(k.data());
-        float* d = reinterpret_cast<float*>(dst);
-        size_t i = 0;
-#ifdef __SSE2__
-        const __m128 sign = _mm_set_ps(1.0f, -1.0f, 1.0f, -1.0f);
-        for (; i + 4 <= 2 * NC; i += 4)
-        {
-          const __m128 av = _mm_loadu_ps(x + i), bv = _mm_loadu_ps(y + i);
-          const __m128 bre = _mm_shuffle_ps(bv, bv, _MM_SHUFFLE(2, 2, 0, 0));
-          const __m128 bim = _mm_shuffle_ps(bv, bv, _MM_SHUFFLE(3, 3, 1, 1));
-          const __m128 asw = _mm_shuffle_ps(av, av, _MM_SHUFFLE(2, 3, 0, 1));
-          const __m128 prod = _mm_add_ps(_mm_mul_ps(av, bre), _mm_mul_ps(_mm_mul_ps(asw, bim), sign));
-          _mm_storeu_ps(d + i, accumulate ? _mm_add_ps(_mm_loadu_ps(d + i), prod) : prod);
-        }
-#endif
-        for (; i < 2 * NC; i += 2)
-        {
-          const float re = x[i] * y[i] - x[i + 1] * y[i + 1];
-          const float im = x[i] * y[i + 1] + x[i + 1] * y[i];
-          d[i] = accumulate ? d[i] + re : re;
-          d[i + 1] = accumulate ? d[i + 1] + im : im;
-        }
+        complexMultiply(reinterpret_cast<const float*>(a), reinterpret_cast<const float*>(k.data()),
+          reinterpret_cast<float*>(dst), NC, accumulate);
       };
       auto toComplex = [](fftwf_complex* p) { return reinterpret_cast<std::complex<float>*>(p); };
 
@@ -1082,9 +1059,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
             {
               const float* src = real.p + static_cast<size_t>(r + ry) * NW + rx;
               const float* w = wmap + static_cast<size_t>(r) * t.w;
-              float* d = a + static_cast<size_t>(r) * t.w;
-              for (int c = 0; c < t.w; ++c)
-                d[c] += w[c] * src[c];
+              multiplyAdd(a + static_cast<size_t>(r) * t.w, w, src, static_cast<size_t>(t.w));
             }
           }
         }

@@ -267,3 +267,10 @@ foreach(file ${bad_studies})
             -DABSENT=badstudy-${case} -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
   set_tests_properties(badstudy.${case} PROPERTIES LABELS "badinput")
 endforeach()
+# An image sequence in one process, killed midway and resumed with
+# --skip-existing (ApplyResume.sh says how).
+add_test(NAME cli.apply-resume COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ApplyResume.sh $<TARGET_FILE:lenssim> ${DATA})
+set_tests_properties(cli.apply-resume PROPERTIES LABELS "cli"
+  ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
+lenssim_cli_test(apply-sequence-needs-outputs 2 "--color, --depth and --out \\(or --list\\) is required" apply --lens builtin:paper --fov-h 20)
+lenssim_cli_test(apply-sequence-no-frames 1 "--color nowhere_%04d.png: no file matches the pattern" apply --lens builtin:paper --color nowhere_%04d.png --depth d_%04d.exr --fov-h 20 --out o_%04d.png)

@@ -13,6 +13,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 
 using namespace lenssim;
@@ -188,4 +189,141 @@ TEST(CommandApply, ColourFringesThroughAPolycarbonatePrism)
   EXPECT_GT(crossing(0), crossing(2)); // blue deviated more: its edge further toward -x
   std::cout << "fringes: R - B edge separation " << crossing(0) - crossing(2) << " px, 1.014 P / V_d = " << expected
             << " px\n";
+}
+
+namespace
+{
+// Frames that differ: a moving bar, its depth stepping from near to far.
+void writeSequence(const test::TempDir& dir, int frames)
+{
+  std::filesystem::create_directories(dir.path() / "frames");
+  for (int f = 1; f <= frames; ++f)
+  {
+    PlanarImage c(64, 48, 3), d(64, 48, 1);
+    for (int r = 0; r < 48; ++r)
+      for (int x = 0; x < 64; ++x)
+      {
+        const bool bar = x >= 8 * f && x < 8 * f + 6;
+        for (int ch = 0; ch < 3; ++ch)
+          c.at(ch, r, x) = bar ? 1.0f : 0.1f * ch + 0.02f * (r % 5);
+        d.at(0, r, x) = bar ? 0.5f : 1.0f + 0.5f * f;
+      }
+    char name[64];
+    std::snprintf(name, sizeof name, "frames/color_%04d.exr", f);
+    writeColorImage(dir.str(name), c);
+    std::snprintf(name, sizeof name, "frames/depth_%04d.exr", f);
+    writeImageFile(dir.str(name), d, { "Z" });
+  }
+}
+
+ApplyRequest sequenceRequest(const test::TempDir& dir, const std::string& method)
+{
+  ApplyRequest r;
+  r.lens = "builtin:paper";
+  r.fovH = 8;
+  r.method = method;
+  r.color = dir.str("frames/color_%04d.exr");
+  r.depth = dir.str("frames/depth_%04d.exr");
+  r.out = dir.str("out/blurred_%04d.exr");
+  return r;
+}
+} // namespace
+
+TEST(CommandApply, ASequenceEqualsPerFrameRunsBitwise)
+{
+  for (const char* method : { "fft", "direct" })
+  {
+    test::TempDir dir;
+    writeSequence(dir, 4);
+    const ApplyRequest seq = sequenceRequest(dir, method);
+    const std::string line = runApply(seq, "x");
+    EXPECT_NE(line.find("apply: 4 frames (4 blurred)"), std::string::npos) << line;
+    for (int f = 1; f <= 4; ++f)
+    {
+      char name[64];
+      ApplyRequest one = seq;
+      std::snprintf(name, sizeof name, "frames/color_%04d.exr", f);
+      one.color = dir.str(name);
+      std::snprintf(name, sizeof name, "frames/depth_%04d.exr", f);
+      one.depth = dir.str(name);
+      one.out = dir.str("one.exr");
+      runApply(one, "x");
+      std::snprintf(name, sizeof name, "out/blurred_%04d.exr", f);
+      const PlanarImage a = readImageFile(dir.str(name)), b = readImageFile(one.out);
+      ASSERT_EQ(a.data.size(), b.data.size());
+      EXPECT_TRUE(a.data == b.data) << method << ": frame " << f << " differs from its own run";
+    }
+  }
+}
+
+TEST(CommandApply, AListFileIsTheSameSequence)
+{
+  test::TempDir dir;
+  writeSequence(dir, 2);
+  runApply(sequenceRequest(dir, "fft"), "x");
+  std::ofstream(dir.str("frames.txt")) << "# colour, depth, output (relative to this file)\n"
+                                       << "frames/color_0001.exr, frames/depth_0001.exr, listed/a.exr\n\n"
+                                       << "frames/color_0002.exr,frames/depth_0002.exr,listed/b.exr\n";
+  ApplyRequest r;
+  r.lens = "builtin:paper";
+  r.fovH = 8;
+  r.method = "fft";
+  r.list = dir.str("frames.txt");
+  EXPECT_NE(runApply(r, "x").find("apply: 2 frames"), std::string::npos);
+  EXPECT_TRUE(readImageFile(dir.str("listed/b.exr")).data == readImageFile(dir.str("out/blurred_0002.exr")).data);
+  std::ofstream(dir.str("bad.txt")) << "frames/color_0001.exr,frames/depth_0001.exr\n";
+  r.list = dir.str("bad.txt");
+  try
+  {
+    runApply(r, "x");
+    ADD_FAILURE() << "a line without its output was accepted";
+  }
+  catch (const LensError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("bad.txt: line 1: expected color,depth,out"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CommandApply, SkipExistingLeavesFinishedFramesAlone)
+{
+  test::TempDir dir;
+  writeSequence(dir, 3);
+  ApplyRequest r = sequenceRequest(dir, "fft");
+  r.skipExisting = true;
+  runApply(r, "x");
+  const auto first = std::filesystem::last_write_time(dir.str("out/blurred_0001.exr"));
+  std::filesystem::remove(dir.str("out/blurred_0002.exr"));
+  const std::string line = runApply(r, "x");
+  EXPECT_NE(line.find("3 frames (1 blurred, 2 already there"), std::string::npos) << line;
+  EXPECT_EQ(std::filesystem::last_write_time(dir.str("out/blurred_0001.exr")), first);
+  EXPECT_TRUE(std::filesystem::exists(dir.str("out/blurred_0002.exr")));
+}
+
+TEST(CommandApply, SequenceErrorsNameTheFrame)
+{
+  test::TempDir dir;
+  writeSequence(dir, 3);
+  auto message = [](const ApplyRequest& r) {
+    try
+    {
+      runApply(r, "x");
+    }
+    catch (const LensError& e)
+    {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  ApplyRequest r = sequenceRequest(dir, "fft");
+  r.out = dir.str("out.exr");
+  EXPECT_NE(message(r).find("needs a frame pattern (%04d) in each of --color, --depth and --out"), std::string::npos);
+  r = sequenceRequest(dir, "fft");
+  std::filesystem::remove(dir.str("frames/depth_0002.exr"));
+  EXPECT_NE(message(r).find("frame 2: " + dir.str("frames/depth_0002.exr") + " does not exist"), std::string::npos);
+  writeImageFile(dir.str("frames/depth_0002.exr"), PlanarImage(32, 48, 1), { "Z" });
+  writeColorImage(dir.str("frames/color_0002.exr"), PlanarImage(32, 48, 3));
+  EXPECT_NE(message(r).find("color_0002.exr: 32 x 48, but the sequence's first frame is 64 x 48"), std::string::npos)
+    << message(r);
+  r.color = dir.str("frames/colour_%d%d.exr");
+  EXPECT_NE(message(r).find("a frame pattern holds one %d or %0Nd"), std::string::npos);
 }

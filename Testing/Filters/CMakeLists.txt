@@ -1,9 +1,15 @@
-foreach(name TestPixelPSF TestPSFMoments TestDisplayGeometry TestZernike TestRefraction TestWavefrontPSF TestLensSurface TestLensDesign TestDistortion TestDistortionWarp TestLensGenerator TestDepthDependentConvolution TestDepthBuffer TestPSFMosaic TestDepthDependentConvolutionExtremes TestFFTWPlans TestColorScale TestFigureLayout TestBinocular TestImageQuality TestLensFigures)
+foreach(name TestPixelPSF TestPSFMoments TestDisplayGeometry TestZernike TestRefraction TestWavefrontPSF TestLensSurface TestLensDesign TestDistortion TestDistortionWarp TestLensGenerator TestDepthDependentConvolution TestDepthBuffer TestPSFMosaic TestDepthDependentConvolutionExtremes TestFFTWPlans TestColorScale TestFigureLayout TestBinocular TestImageQuality TestLensFigures TestSimdKernels)
   add_executable(${name} Core/${name}.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensSimCore GTest::gtest_main)
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "unit")
 endforeach()
+# The engine's tests once more on the scalar path (the default run takes
+# the processor's widest vector path; TestSimdKernels compares every path).
+gtest_discover_tests(TestDepthDependentConvolution DISCOVERY_MODE PRE_TEST TEST_PREFIX "simd-scalar."
+  PROPERTIES LABELS "unit" ENVIRONMENT "LENSSIM_SIMD=scalar")
+gtest_discover_tests(TestSimdKernels DISCOVERY_MODE PRE_TEST TEST_PREFIX "simd-scalar."
+  PROPERTIES LABELS "unit" ENVIRONMENT "LENSSIM_SIMD=scalar")
 # The similarity index's independent reference is scikit-image, run by
 # Debian's own Python (python3-skimage, a test dependency of the bootstrap).
 find_program(LENSSIM_DEBIAN_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include <unistd.h>
+
 using namespace lenssim;
 namespace fs = std::filesystem;
 
@@ -57,4 +59,19 @@ TEST(AtomicFile, ReplaceFolderSwapsWholeFolder)
   EXPECT_FALSE(fs::exists(target + "/stale.txt"));
   EXPECT_FALSE(fs::exists(staged));
   EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 1);
+}
+
+TEST(AtomicFile, StaleTemporariesOfGoneWritersAreRemoved)
+{
+  test::TempDir dir;
+  const std::string target = dir.str("frame.png");
+  // Process ids above the kernel's limit (at most 2^22) are never alive.
+  std::ofstream(dir.str(".frame.tmp-999999999-0.png")) << "half";
+  const std::string mine = dir.str(".frame.tmp-" + std::to_string(::getpid()) + "-7.png");
+  std::ofstream(mine) << "being written";
+  std::ofstream(dir.str(".other.tmp-999999999-0.png")) << "another target's";
+  EXPECT_EQ(removeStaleTemporaries(target), 1);
+  EXPECT_FALSE(std::filesystem::exists(dir.str(".frame.tmp-999999999-0.png")));
+  EXPECT_TRUE(std::filesystem::exists(mine)); // a live writer's
+  EXPECT_TRUE(std::filesystem::exists(dir.str(".other.tmp-999999999-0.png")));
 }

@@ -1,0 +1,35 @@
+#pragma once
+// The convolution engine's inner loops in three builds, chosen at run time:
+// scalar (any x86-64), AVX2 with FMA, AVX-512F. One binary runs on
+// baseline x86-64 and uses what the processor has; LENSSIM_SIMD=scalar,
+// avx2 or avx512 forces a path (tests compare every path with the scalar
+// one; a path the processor lacks is refused by name). Results differ
+// between paths by float rounding only (FMA rounds once where the scalar
+// path rounds twice); on one path they are the same bit for bit.
+#include <cstddef>
+#include <string>
+
+namespace lenssim
+{
+enum class SimdPath
+{
+  Scalar,
+  AVX2,
+  AVX512
+};
+
+// The path in use: LENSSIM_SIMD if set (LensError for an unknown name or one
+// the processor cannot run), else the widest the processor has.
+SimdPath simdPath();
+const char* simdPathName(SimdPath p);
+// Whether this processor can run the path.
+bool simdPathSupported(SimdPath p);
+// For tests: use this path from now on (LensError if unsupported).
+void setSimdPath(SimdPath p);
+
+// d = a * b, or d += a * b with `accumulate`, over n interleaved complex
+// numbers (re, im pairs).
+void complexMultiply(const float* a, const float* b, float* d, size_t n, bool accumulate);
+// d[i] += w[i] * s[i] for i < n.
+void multiplyAdd(float* d, const float* w, const float* s, size_t n);
+} // namespace lenssim
