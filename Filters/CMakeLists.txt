@@ -13,6 +13,9 @@ add_library(LensSimCore
   Core/DistortionWarp.cxx
   Core/LensGenerator.cxx
   Core/DepthDependentConvolution.cxx
+  Core/ConvolutionWeights.cxx
+  Core/DirectConvolution.cxx
+  Core/FFTConvolution.cxx
   Core/DepthBuffer.cxx
   Core/PSFMosaic.cxx
   Core/ColorScale.cxx

@@ -14,6 +14,7 @@
 //    convolutions; an approximation with a stated error bound.
 // Modes: gather (the paper's: PSF of the receiving pixel), scatter (PSF of the
 // source pixel), layered (depth bands composited back to front).
+#include "ConvolutionWeights.h"
 #include "DisplayGeometry.h"
 #include "PixelPSF.h"
 
@@ -99,26 +100,6 @@ struct BlurStats
 // The PSF windows a frame used, in pixels, for people: "21 x 23" or
 // "9-21 x 9-23" (smallest-largest width x height).
 std::string supportRangeText(const BlurStats& stats);
-
-// Clamped trilinear weights of pixels in the grid (brief section 1).
-struct AxisWeight
-{
-  int i0 = 0;     // node index
-  float t = 0.0f; // weight of node i0 + 1; 1 - t for node i0
-  bool clamped = false;
-};
-AxisWeight axisWeight(const std::vector<double>& nodes, double x);
-// A pixel's depth coordinate on the grid's depth axis: metres, or diopters
-// (1 / distance, 0 at infinity).
-double depthCoordinate(DepthAxis axis, float distanceM);
-
-// Up to 8 (node, weight) pairs of one pixel.
-struct NodeWeights
-{
-  int count = 0;
-  std::array<int, 8> node{};
-  std::array<float, 8> weight{};
-};
 
 // Converts a z-depth map (distance along the view axis) into distance along
 // each pixel's ray, in place: d = z sqrt(1 + xt^2 + yt^2).

@@ -1,0 +1,303 @@
+#pragma once
+// Inside the depth-dependent convolution: what its methods share. Each
+// method has its own file behind one small interface, convolve(engine,
+// frame): DirectConvolution.cxx (direct, the reference), FFTConvolution.cxx
+// (fft and lowrank, tiled); the weights are in ConvolutionWeights.h, the
+// tiling and the kernel spectra here. Not part of the engine's API.
+#include "ConvolutionWeights.h"
+#include "DepthDependentConvolution.h"
+#include "FFTWPlans.h"
+
+#include <fftw3.h>
+
+#include <complex>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <tuple>
+#include <vector>
+
+namespace lenssim
+{
+struct FFTPlans
+{
+  fftwf_plan forward = nullptr;  // r2c
+  fftwf_plan backward = nullptr; // c2r
+};
+
+// Measured plans: planning takes a fraction of a second once per size and
+// the transforms run markedly faster than with estimated plans.
+inline FFTPlans plansFor(int rows, int cols)
+{
+  return { fftwPlan(FFTKind::RealToComplex2D, rows, cols, true), fftwPlan(FFTKind::ComplexToReal2D, rows, cols, true) };
+}
+
+template <typename T>
+struct FFTWBuffer
+{
+  T* p = nullptr;
+  explicit FFTWBuffer(size_t n) { p = static_cast<T*>(fftwf_malloc(sizeof(T) * n)); }
+  ~FFTWBuffer() { fftwf_free(p); }
+  FFTWBuffer(const FFTWBuffer&) = delete;
+  FFTWBuffer& operator=(const FFTWBuffer&) = delete;
+};
+
+struct Tile
+{
+  int x0, y0, w, h;
+};
+
+// Layered compositing ends by dividing the premultiplied colour by the
+// accumulated coverage: where a blurred foreground edge lets the view through
+// to a hole in the layer behind (the unknown background behind it), the
+// visible colours fill in, so a constant image stays constant.
+inline float normaliseCoverage(float premultiplied, float coverage)
+{
+  return coverage > 1e-6f ? premultiplied / coverage : premultiplied;
+}
+// Clamped access to a colour channel.
+struct Channel
+{
+  const float* p;
+  int W, H;
+  float at(int r, int c) const { return p[static_cast<size_t>(clampi(r, 0, H - 1)) * W + clampi(c, 0, W - 1)]; }
+  // Row r (clamped) from column c0 on, n values with clamping at both ends,
+  // into dst: the block fill of the tiled transforms.
+  void copyRow(int r, int c0, int n, float* dst) const
+  {
+    const float* row = p + static_cast<size_t>(clampi(r, 0, H - 1)) * W;
+    int i = 0;
+    for (; i < n && c0 + i < 0; ++i)
+      dst[i] = row[0];
+    const int inside = std::min(n, W - c0) - i;
+    if (inside > 0)
+    {
+      std::copy(row + c0 + i, row + c0 + i + inside, dst + i);
+      i += inside;
+    }
+    for (; i < n; ++i)
+      dst[i] = row[W - 1];
+  }
+};
+
+// One frame as a method sees it: the inputs and their weights, where the
+// result goes, and what the method reports back for the frame's statistics.
+struct ConvolutionFrame
+{
+  const PlanarImage& color;
+  const FrameWeights& fw;
+  int W, H, C;     // region size, output channels
+  int ox, oy;      // region origin in the display
+  bool whole;      // the region is the whole display
+  BlurMode mode;
+  bool prune;
+  // Runs body(i) for i < n in parallel batches (progress and abort between them).
+  std::function<void(size_t, const std::function<void(size_t)>&)> runParallel;
+  PlanarImage& out;
+  std::vector<char>& nodeUsed;
+  std::mutex& usedMutex;
+  // Reported: the PSF windows convolved, the smallest transform, the tiles.
+  std::array<int, 2> windowMin{ 0, 0 }, windowMax{ 0, 0 };
+  int transformMin = 0;
+  size_t tilesUsed = 0;
+  bool layered() const { return mode == BlurMode::Layered; }
+  bool scatter() const { return mode != BlurMode::Gather; }
+};
+
+// The engine's state across frames: the grid and display, the tiles and
+// transform size, the kernels (nodes or the lowrank basis) and their
+// spectra, prepared on first use.
+struct DepthDependentConvolution::Impl
+{
+  const PixelPSFGrid& g;
+  DisplayGeometry display;
+  int Sw, Sh, Rx, Ry, Cp;
+  // Tiles and transforms.
+  int N = 0;
+  std::vector<Tile> tiles;
+  // Kernels: the grid's nodes, or the lowrank basis. Spectra are prepared on
+  // first use, once per lens and display, and reused across frames.
+  bool lowRank = false;
+  int K = 0;                                 // basis terms (lowrank)
+  std::vector<std::vector<float>> basis;     // [cp * K + k] -> Sh * Sw picture
+  std::vector<std::vector<double>> coeff;    // [cp] -> node * K + k
+  // Spectra of the kernels cropped to a tile's support, per transform size:
+  // prepared on first use and reused across frames. Entries are shared so a
+  // tile keeps what it uses while older entries are evicted.
+  struct Spectrum
+  {
+    std::once_flag once;
+    std::vector<std::complex<float>> data;
+    size_t lastFrame = 0; // the last frame that used it
+  };
+  using SpectrumKey = std::tuple<size_t, int, int, int, int, int>; // kernel, cp, rows, cols, ry, rx
+  std::mutex spectraMutex;
+  std::map<SpectrumKey, std::shared_ptr<Spectrum>> spectra;
+  double spectraBytes = 0;
+  size_t frame = 0;
+  bool evictedThisFrame = false;
+  // The cache holds at most twice every kernel's spectrum at the largest
+  // transform (what estimateBytes counts): a node serves the tiles of up to
+  // four cells, which may want different windows and transform sizes. When a
+  // new spectrum does not fit, those the frame has not used go (once per
+  // frame); if it still does not fit, it is made for the tile alone.
+  double spectraLimit = 0;
+
+  Impl(const PixelPSFGrid& grid, const DisplayGeometry& d)
+    : g(grid), display(d), Sw(grid.width), Sh(grid.height), Rx(grid.radiusX()), Ry(grid.radiusY()),
+      Cp(grid.channels)
+  {
+  }
+
+  size_t kernelCount() const { return lowRank ? static_cast<size_t>(K) : g.nodeCount(); }
+
+  const float* kernel(size_t k, int cp) const
+  {
+    return lowRank ? basis[cp * K + k].data() : g.psf(k, cp);
+  }
+
+  // The spectrum of kernel k, channel cp, cropped to half-widths (rx, ry)
+  // about its centre, on a rows x cols transform.
+  std::shared_ptr<const Spectrum> spectrum(size_t k, int cp, int rows, int cols, int ry, int rx)
+  {
+    const SpectrumKey key{ k, cp, rows, cols, ry, rx };
+    const double bytes = 8.0 * rows * (cols / 2 + 1);
+    std::shared_ptr<Spectrum> e;
+    {
+      std::lock_guard<std::mutex> lock(spectraMutex);
+      auto it = spectra.find(key);
+      if (it != spectra.end())
+        e = it->second;
+      else
+      {
+        e = std::make_shared<Spectrum>();
+        if (spectraBytes + bytes > spectraLimit && !evictedThisFrame)
+        {
+          // Entries in use by a tile stay alive through its shared pointer.
+          evictedThisFrame = true;
+          for (auto i = spectra.begin(); i != spectra.end();)
+            if (i->second->lastFrame != frame)
+            {
+              spectraBytes -= 8.0 * std::get<2>(i->first) * (std::get<3>(i->first) / 2 + 1);
+              i = spectra.erase(i);
+            }
+            else
+              ++i;
+        }
+        if (spectraBytes + bytes <= spectraLimit)
+        {
+          spectra.emplace(key, e);
+          spectraBytes += bytes;
+        }
+      }
+      e->lastFrame = frame;
+    }
+    std::call_once(e->once, [&] {
+      const FFTPlans p = plansFor(rows, cols);
+      const size_t nn = static_cast<size_t>(rows) * cols, nc = static_cast<size_t>(rows) * (cols / 2 + 1);
+      FFTWBuffer<float> in(nn);
+      FFTWBuffer<fftwf_complex> out(nc);
+      std::fill(in.p, in.p + nn, 0.0f);
+      const float* psf = kernel(k, cp);
+      // Kernel centre at index 0, wrapped: K[(kr mod rows), (kc mod cols)] =
+      // PSF(Ry + kr, Rx + kc). Scaled by 1/(rows cols) for the unnormalised
+      // inverse.
+      const float scale = 1.0f / (static_cast<float>(rows) * cols);
+      for (int r = Ry - ry; r <= Ry + ry; ++r)
+        for (int c = Rx - rx; c <= Rx + rx; ++c)
+        {
+          const int kr = ((r - Ry) % rows + rows) % rows, kc = ((c - Rx) % cols + cols) % cols;
+          in.p[static_cast<size_t>(kr) * cols + kc] = psf[static_cast<size_t>(r) * Sw + c] * scale;
+        }
+      fftwf_execute_dft_r2c(p.forward, in.p, out.p);
+      const auto* o = reinterpret_cast<const std::complex<float>*>(out.p);
+      e->data.assign(o, o + nc);
+    });
+    return e;
+  }
+
+  void prepareKernels()
+  {
+    const double NC = static_cast<double>(N) * (N / 2 + 1);
+    spectraLimit = 2 * 8.0 * NC * Cp * kernelCount();
+  }
+
+  // Called at the start of a frame.
+  void startFrame()
+  {
+    std::lock_guard<std::mutex> lock(spectraMutex);
+    ++frame;
+    evictedThisFrame = false;
+  }
+
+  // The transform side for a block of n pixels: the smallest of a ladder of
+  // fast sizes (each step at most a third larger, so few plans are made),
+  // never beyond the engine's transform size N.
+  int transformSide(int n) const
+  {
+    for (int m : { 8, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 112, 128, 160, 192, 224, 256, 320, 384, 448, 512, 640,
+           768, 896, 1024, 1280, 1536, 1792, 2048 })
+      if (m >= n)
+        return std::min(m, N);
+    return std::min(fftFriendlySize(n), N);
+  }
+
+  // Tiles aligned to the grid's angular cells, each no larger than the
+  // transform allows, covering the region (x0, y0, w, h) of the display;
+  // tile coordinates are relative to the region.
+  std::vector<Tile> planTiles(int tileW, int tileH, int rx0, int ry0, int rw, int rh) const
+  {
+    auto segments = [](const std::vector<int>& cuts, int n, int maxLen) {
+      std::vector<int> b{ 0 };
+      for (int c : cuts)
+        if (c > b.back() && c < n)
+          b.push_back(c);
+      b.push_back(n);
+      std::vector<std::pair<int, int>> seg;
+      for (size_t i = 0; i + 1 < b.size(); ++i)
+      {
+        const int len = b[i + 1] - b[i];
+        const int pieces = (len + maxLen - 1) / maxLen;
+        for (int p = 0; p < pieces; ++p)
+        {
+          const int s = b[i] + static_cast<int>(static_cast<long long>(len) * p / pieces);
+          const int e = b[i] + static_cast<int>(static_cast<long long>(len) * (p + 1) / pieces);
+          seg.emplace_back(s, e - s);
+        }
+      }
+      return seg;
+    };
+    std::vector<int> colCuts, rowCuts;
+    for (double h : g.hAnglesDeg)
+    {
+      // First column whose direction is at or right of the node.
+      const double xt = std::tan(h * M_PI / 180);
+      colCuts.push_back(static_cast<int>(std::ceil(xt / display.pixelTangent() + display.width / 2.0 - 0.5)));
+    }
+    for (double v : g.vAnglesDeg)
+    {
+      const double yt = std::tan(v * M_PI / 180);
+      rowCuts.push_back(static_cast<int>(std::floor(display.height / 2.0 - yt / display.pixelTangent() - 0.5)) + 1);
+    }
+    std::sort(rowCuts.begin(), rowCuts.end());
+    for (int& c : colCuts)
+      c -= rx0;
+    for (int& r : rowCuts)
+      r -= ry0;
+    std::vector<Tile> out;
+    for (const auto& [y0, h] : segments(rowCuts, rh, tileH))
+      for (const auto& [x0, w] : segments(colCuts, rw, tileW))
+        out.push_back({ x0, y0, w, h });
+    return out;
+  }
+};
+
+
+// The methods.
+void convolveDirect(const DepthDependentConvolution::Impl& I, ConvolutionFrame& f);
+void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f);
+// Lowrank: the K-term basis of each PSF channel and its coefficients
+// (FFTConvolution.cxx); returns the bound on |error| / max|colour|.
+double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank);
+} // namespace lenssim

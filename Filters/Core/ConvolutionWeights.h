@@ -1,0 +1,88 @@
+#pragma once
+// The weights of the depth-dependent convolution (brief section 1): each
+// pixel's PSF is the trilinear mix of the grid nodes around its direction
+// and depth. Shared by every method (DirectConvolution.cxx,
+// FFTConvolution.cxx); plain C++.
+#include "DisplayGeometry.h"
+#include "ImageFile.h"
+#include "PixelPSF.h"
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace lenssim
+{
+// Clamped trilinear weights of pixels in the grid (brief section 1).
+struct AxisWeight
+{
+  int i0 = 0;     // node index
+  float t = 0.0f; // weight of node i0 + 1; 1 - t for node i0
+  bool clamped = false;
+};
+AxisWeight axisWeight(const std::vector<double>& nodes, double x);
+// A pixel's depth coordinate on the grid's depth axis: metres, or diopters
+// (1 / distance, 0 at infinity).
+double depthCoordinate(DepthAxis axis, float distanceM);
+
+// Up to 8 (node, weight) pairs of one pixel.
+struct NodeWeights
+{
+  int count = 0;
+  std::array<int, 8> node{};
+  std::array<float, 8> weight{};
+};
+
+inline int clampi(int v, int lo, int hi)
+{
+  return v < lo ? lo : (v > hi ? hi : v);
+}
+
+// One frame's weights: separable angle weights per column and row, depth
+// weights per pixel (and the depth band of each pixel for layered), with
+// what the frame clamped and which depth planes it used.
+struct FrameWeights
+{
+  int W = 0, H = 0, nh = 1, nv = 1;
+  std::vector<AxisWeight> col, row, depth;
+  std::vector<uint8_t> band; // layered: depth band per pixel
+
+  void expand(int c, int r, NodeWeights& out) const
+  {
+    c = clampi(c, 0, W - 1);
+    r = clampi(r, 0, H - 1);
+    const AxisWeight& h = col[c];
+    const AxisWeight& v = row[r];
+    const AxisWeight& d = depth[static_cast<size_t>(r) * W + c];
+    out.count = 0;
+    for (int e = 0; e < 2; ++e)
+    {
+      const float wd = e ? d.t : 1.0f - d.t;
+      if (wd == 0.0f)
+        continue;
+      for (int b = 0; b < 2; ++b)
+      {
+        const float wv = b ? v.t : 1.0f - v.t;
+        if (wv == 0.0f)
+          continue;
+        for (int a = 0; a < 2; ++a)
+        {
+          const float wh = a ? h.t : 1.0f - h.t;
+          if (wh == 0.0f)
+            continue;
+          out.node[out.count] = ((d.i0 + e) * nv + (v.i0 + b)) * nh + (h.i0 + a);
+          out.weight[out.count] = wh * wv * wd;
+          ++out.count;
+        }
+      }
+    }
+  }
+
+  size_t angleClamped = 0, depthClamped = 0; // pixels outside the grid's angles, depths
+  std::vector<char> planeUsed;               // per depth plane
+};
+
+// The weights of a region (W x H pixels from (ox, oy)) of the display.
+FrameWeights frameWeights(const PixelPSFGrid& g, const DisplayGeometry& display, const PlanarImage& depth, int ox,
+  int oy, bool bands);
+} // namespace lenssim

@@ -1,0 +1,417 @@
+// The tiled FFT methods: fft (exact) and lowrank (a K-term PSF basis).
+// Tiles aligned to the grid's angular cells; per tile only the nodes whose
+// weight is non-zero there, each on the smallest transform that holds the
+// tile with its own support's apron; kernel spectra prepared once and reused
+// across frames (ConvolutionMethods.h). Gather: one forward transform per
+// colour channel, one inverse per node and channel, weighted by the
+// receiving pixels. Scatter and layered: the weighted sources transformed
+// per node, products summed in the frequency domain.
+#include "ConvolutionMethods.h"
+
+#include "LensError.h"
+#include "SimdKernels.h"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+
+namespace lenssim
+{
+double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank)
+{
+  double bound = 0;
+  if (rank < 1)
+    throw LensError("--rank " + std::to_string(rank) + ": expected at least 1");
+  I.lowRank = true;
+  const size_t n = I.g.nodeCount();
+  I.K = static_cast<int>(std::min<size_t>(rank, n));
+  const size_t S = static_cast<size_t>(I.Sw) * I.Sh;
+  I.basis.assign(static_cast<size_t>(I.Cp) * I.K, std::vector<float>(S));
+  I.coeff.assign(I.Cp, std::vector<double>(n * I.K));
+  bound = 0;
+  for (int cp = 0; cp < I.Cp; ++cp)
+  {
+    // SVD through the Gram matrix of the PSFs (n x n, n = nodes): the
+    // left singular vectors are its eigenvectors.
+    Eigen::MatrixXd M(n, S);
+    for (size_t k = 0; k < n; ++k)
+    {
+      const float* p = I.g.psf(k, cp);
+      for (size_t i = 0; i < S; ++i)
+        M(k, i) = p[i];
+    }
+    Eigen::MatrixXd G = M * M.transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(G);
+    double channelBound = 0;
+    Eigen::MatrixXd B(I.K, S);
+    for (int k = 0; k < I.K; ++k)
+    {
+      const int col = static_cast<int>(n) - 1 - k; // eigenvalues ascend
+      const double sigma2 = std::max(es.eigenvalues()(col), 0.0);
+      Eigen::VectorXd u = es.eigenvectors().col(col);
+      if (sigma2 <= 1e-30)
+      {
+        B.row(k).setZero();
+        continue;
+      }
+      B.row(k) = (M.transpose() * u / std::sqrt(sigma2)).transpose();
+      for (size_t i = 0; i < S; ++i)
+        I.basis[cp * I.K + k][i] = static_cast<float>(B(k, i));
+    }
+    // Coefficients by projection (exact least squares on the orthonormal basis).
+    Eigen::MatrixXd A = M * B.transpose(); // n x K
+    for (size_t c = 0; c < n; ++c)
+    {
+      double l1 = 0;
+      Eigen::RowVectorXd approx = A.row(c) * B;
+      for (size_t i = 0; i < S; ++i)
+        l1 += std::abs(M(c, i) - approx(i));
+      channelBound = std::max(channelBound, l1);
+      for (int k = 0; k < I.K; ++k)
+        I.coeff[cp][c * I.K + k] = A(c, k);
+    }
+    // Float basis and rounding add a little: a margin of 1e-5.
+    bound = std::max(bound, channelBound + 1e-5);
+  }
+  return bound;
+}
+
+void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
+{
+  const PixelPSFGrid& g = I.g;
+  const PlanarImage& color = f.color;
+  const FrameWeights& fw = f.fw;
+  const int W = f.W, H = f.H, C = f.C;
+  auto& runParallel = f.runParallel;
+  PlanarImage& out = f.out;
+  std::vector<char>& nodeUsed = f.nodeUsed;
+  std::mutex& usedMutex = f.usedMutex;
+  std::array<int, 2>& windowMin = f.windowMin;
+  std::array<int, 2>& windowMax = f.windowMax;
+  const int Sw = I.Sw, Sh = I.Sh, Rx = I.Rx, Ry = I.Ry;
+  const bool fwdScatter = f.scatter(), layered = f.layered();
+  // Layered bands, composited back to front: far bands first.
+  const int nBands = static_cast<int>(g.nd()) + 1;
+  std::vector<int> bandOrder;
+  for (int b = 0; b < nBands; ++b)
+    bandOrder.push_back(g.depthAxis == DepthAxis::DistanceM ? nBands - 1 - b : b);
+  // --- tiled FFT: exact (fft) or low-rank ----------------------------------
+  const int N = I.N;
+  const bool whole = f.whole;
+  const int ox = f.ox, oy = f.oy;
+  size_t& tilesUsed = f.tilesUsed;
+  int& transformMin = f.transformMin;
+  const bool lowRank = I.lowRank;
+  const int K = I.K;
+  // Each tile is convolved over the largest own support of the nodes that
+  // weigh in it (at the grid's eps), on the smallest transform that holds
+  // the tile with that apron: sharp regions of the field cost less. The
+  // low-rank basis mixes every node, so it keeps the common support.
+  const bool ownSupports =
+    !lowRank && g.nodeRadiusX.size() == g.nodeCount() && g.nodeRadiusY.size() == g.nodeCount();
+  I.startFrame();
+
+  const std::vector<Tile> regionTiles =
+    whole ? std::vector<Tile>() : I.planTiles(N - Sw + 1, N - Sh + 1, ox, oy, W, H);
+  const std::vector<Tile>& tiles = whole ? I.tiles : regionTiles;
+  tilesUsed = tiles.size();
+  std::vector<std::array<int, 4>> tileShape(tiles.size()); // support w, h; transform rows, cols
+  runParallel(tiles.size(), [&](size_t ti) {
+    const Tile t = tiles[ti];
+    std::vector<char> localUsed(g.nodeCount(), 0);
+    // The nodes that weigh in the tile: those of its pixels (gather) or of
+    // the sources whose light can reach it within the common support
+    // (scatter), clamped edge sources included.
+    std::vector<char> present(g.nodeCount(), 0);
+    std::vector<int> nodes;
+    {
+      const int px0 = fwdScatter ? t.x0 - Rx : t.x0, py0 = fwdScatter ? t.y0 - Ry : t.y0;
+      const int pw = fwdScatter ? t.w + Sw - 1 : t.w, ph = fwdScatter ? t.h + Sh - 1 : t.h;
+      NodeWeights nw;
+      for (int r = 0; r < ph; ++r)
+        for (int c = 0; c < pw; ++c)
+        {
+          fw.expand(px0 + c, py0 + r, nw);
+          for (int k = 0; k < nw.count; ++k)
+            if (!present[nw.node[k]])
+            {
+              present[nw.node[k]] = 1;
+              nodes.push_back(nw.node[k]);
+            }
+        }
+    }
+    if (!f.prune)
+    {
+      // Unpruned: every node of the grid, whether its weight is zero here or not.
+      nodes.resize(g.nodeCount());
+      for (size_t k = 0; k < nodes.size(); ++k)
+        nodes[k] = static_cast<int>(k);
+    }
+    std::sort(nodes.begin(), nodes.end()); // a fixed order: same bits whatever the schedule
+    for (int n : nodes)
+      localUsed[n] = 1;
+    // The tile's support. A scatter source farther than rx from the tile
+    // belongs to a node of support below that distance, so its light stops
+    // short of the tile.
+    const bool tileSupport = ownSupports && f.prune;
+    int rx = tileSupport ? 0 : Rx, ry = tileSupport ? 0 : Ry;
+    for (size_t k = 0; tileSupport && k < nodes.size(); ++k)
+    {
+      rx = std::max(rx, g.nodeRadiusX[nodes[k]]);
+      ry = std::max(ry, g.nodeRadiusY[nodes[k]]);
+    }
+    const int bw = t.w + 2 * rx, bh = t.h + 2 * ry; // block with its apron
+    // A circular convolution of the block with a kernel of half-width rx
+    // is exact on the tile when the transform is at least bw wide.
+    // Unpruned models everything: the common support on the engine's
+    // transform in every tile.
+    const int NR = f.prune ? I.transformSide(bh) : N, NW = f.prune ? I.transformSide(bw) : N;
+    tileShape[ti] = { 2 * rx + 1, 2 * ry + 1, NR, NW };
+    const size_t NN = static_cast<size_t>(NR) * NW, NC = static_cast<size_t>(NR) * (NW / 2 + 1);
+    const FFTPlans plans = plansFor(NR, NW);
+    FFTWBuffer<float> real(NN);
+    FFTWBuffer<fftwf_complex> spec(NC);
+    std::vector<std::vector<std::complex<float>>> F;
+    // Expanded weights of the block's pixels (clamped sources for scatter,
+    // the tile itself for gather).
+    const int ex0 = fwdScatter ? t.x0 - rx : t.x0, ey0 = fwdScatter ? t.y0 - ry : t.y0;
+    const int ew = fwdScatter ? bw : t.w, eh = fwdScatter ? bh : t.h;
+    const size_t npix = static_cast<size_t>(ew) * eh;
+    // Low-rank weights mix every node, so they are summed once for all
+    // basis terms: lowMaps[(ki * Cp + cp) * npix + p].
+    std::vector<float> lowMaps(lowRank ? static_cast<size_t>(K) * I.Cp * npix : 0, 0.0f);
+    if (lowRank)
+    {
+      NodeWeights nw;
+      for (int r = 0; r < eh; ++r)
+        for (int c = 0; c < ew; ++c)
+        {
+          fw.expand(ex0 + c, ey0 + r, nw);
+          const size_t p = static_cast<size_t>(r) * ew + c;
+          for (int k = 0; k < nw.count; ++k)
+            for (int cp = 0; cp < I.Cp; ++cp)
+            {
+              const double* a = I.coeff[cp].data() + static_cast<size_t>(nw.node[k]) * K;
+              for (int ki = 0; ki < K; ++ki)
+                lowMaps[(static_cast<size_t>(ki) * I.Cp + cp) * npix + p] += static_cast<float>(nw.weight[k] * a[ki]);
+            }
+        }
+    }
+    // Kernel list and, per kernel and PSF channel, the weight of each
+    // expanded pixel.
+    const size_t nk = lowRank ? static_cast<size_t>(K) : nodes.size();
+    // Weight maps over the expanded pixels. A node's weight is the product
+    // of its column, row and depth factors, filled in one sequential pass
+    // per node.
+    std::vector<float> nodeMap(lowRank ? 0 : npix), colFactor(ew);
+    auto factor = [](const AxisWeight& a, int idx) {
+      return (a.i0 == idx ? 1.0f - a.t : 0.0f) + (a.i0 + 1 == idx ? a.t : 0.0f);
+    };
+    size_t mappedKernel = static_cast<size_t>(-1);
+    auto weightMap = [&](size_t ki, int cp) -> const float* {
+      if (lowRank)
+        return lowMaps.data() + (ki * I.Cp + cp) * npix;
+      if (mappedKernel == ki)
+        return nodeMap.data();
+      const int node = nodes[ki];
+      const int hc = node % fw.nh, vc = (node / fw.nh) % fw.nv, dc = node / (fw.nh * fw.nv);
+      for (int c = 0; c < ew; ++c)
+        colFactor[c] = factor(fw.col[clampi(ex0 + c, 0, W - 1)], hc);
+      for (int r = 0; r < eh; ++r)
+      {
+        const int cr = clampi(ey0 + r, 0, H - 1);
+        const float rowFactor = factor(fw.row[cr], vc);
+        float* dst = nodeMap.data() + static_cast<size_t>(r) * ew;
+        if (rowFactor == 0.0f)
+        {
+          std::fill(dst, dst + ew, 0.0f);
+          continue;
+        }
+        const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(cr) * W;
+        for (int c = 0; c < ew; ++c)
+          dst[c] = colFactor[c] == 0.0f ? 0.0f
+                                        : rowFactor * colFactor[c] * factor(depthRow[clampi(ex0 + c, 0, W - 1)], dc);
+      }
+      mappedKernel = ki;
+      return nodeMap.data();
+    };
+    auto kernelSpectrum = [&](size_t ki, int cp) {
+      return I.spectrum(lowRank ? ki : static_cast<size_t>(nodes[ki]), cp, NR, NW, ry, rx);
+    };
+    // Complex products on interleaved float pairs (SimdKernels.h: the
+    // processor's widest vector path; std::complex's operator* goes
+    // through a NaN-checking library call without -ffast-math).
+    auto multiplyInto = [&](const std::complex<float>* a, const std::vector<std::complex<float>>& k,
+                          std::complex<float>* dst, bool accumulate) {
+      complexMultiply(reinterpret_cast<const float*>(a), reinterpret_cast<const float*>(k.data()),
+        reinterpret_cast<float*>(dst), NC, accumulate);
+    };
+    auto toComplex = [](fftwf_complex* p) { return reinterpret_cast<std::complex<float>*>(p); };
+
+    if (!fwdScatter)
+    {
+      // Gather: one forward transform per colour channel, then per kernel
+      // one inverse per channel, weighted by the receiving pixels.
+      F.assign(C, std::vector<std::complex<float>>(NC));
+      for (int ch = 0; ch < C; ++ch)
+      {
+        Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
+        std::fill(real.p, real.p + NN, 0.0f);
+        for (int r = 0; r < bh; ++r)
+          src.copyRow(t.y0 - ry + r, t.x0 - rx, bw, real.p + static_cast<size_t>(r) * NW);
+        fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
+        std::copy(toComplex(spec.p), toComplex(spec.p) + NC, F[ch].begin());
+      }
+      std::vector<float> acc(static_cast<size_t>(C) * t.w * t.h, 0.0f);
+      for (size_t ki = 0; ki < nk; ++ki)
+      {
+        for (int ch = 0; ch < C; ++ch)
+        {
+          const int cp = std::min(ch, I.Cp - 1);
+          const float* wmap = weightMap(ki, cp);
+          multiplyInto(F[ch].data(), kernelSpectrum(ki, cp)->data, toComplex(spec.p), false);
+          fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
+          float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
+          for (int r = 0; r < t.h; ++r)
+          {
+            const float* src = real.p + static_cast<size_t>(r + ry) * NW + rx;
+            const float* w = wmap + static_cast<size_t>(r) * t.w;
+            multiplyAdd(a + static_cast<size_t>(r) * t.w, w, src, static_cast<size_t>(t.w));
+          }
+        }
+      }
+      for (int ch = 0; ch < C; ++ch)
+        for (int r = 0; r < t.h; ++r)
+          for (int c = 0; c < t.w; ++c)
+            out.at(ch, t.y0 + r, t.x0 + c) =
+              std::max(0.0f, acc[(static_cast<size_t>(ch) * t.h + r) * t.w + c]);
+    }
+    else
+    {
+      // Scatter: per kernel one forward transform of the weighted sources
+      // per channel, products summed in the frequency domain, one inverse
+      // per channel. Layered: per depth band with its coverage.
+      const int bands = layered ? nBands : 1;
+      std::vector<std::vector<std::complex<float>>> accL(C, std::vector<std::complex<float>>(NC));
+      std::vector<std::vector<std::complex<float>>> accA(layered ? I.Cp : 0, std::vector<std::complex<float>>(NC));
+      std::vector<float> result(static_cast<size_t>(C) * t.w * t.h, 0.0f);
+      std::vector<float> resultA(layered ? result.size() : 0, 0.0f);
+      std::vector<float> bandMask(static_cast<size_t>(bw) * bh, 1.0f);
+      for (int bi = 0; bi < bands; ++bi)
+      {
+        const int band = layered ? bandOrder[bi] : -1;
+        if (layered)
+        {
+          bool any = false;
+          for (int r = 0; r < bh; ++r)
+            for (int c = 0; c < bw; ++c)
+            {
+              const int cr = clampi(ey0 + r, 0, H - 1), cc = clampi(ex0 + c, 0, W - 1);
+              const bool in = fw.band[static_cast<size_t>(cr) * W + cc] == band;
+              bandMask[static_cast<size_t>(r) * bw + c] = in ? 1.0f : 0.0f;
+              any |= in;
+            }
+          if (!any)
+            continue;
+        }
+        for (auto& a : accL)
+          std::fill(a.begin(), a.end(), std::complex<float>(0));
+        for (auto& a : accA)
+          std::fill(a.begin(), a.end(), std::complex<float>(0));
+        std::vector<float> wmap(static_cast<size_t>(bw) * bh);
+        for (size_t ki = 0; ki < nk; ++ki)
+        {
+          for (int cp = 0; cp < I.Cp; ++cp)
+          {
+            bool nonzero = false;
+            const float* wk = weightMap(ki, cp);
+            for (size_t p = 0; p < wmap.size(); ++p)
+            {
+              wmap[p] = wk[p] * bandMask[p];
+              nonzero |= wmap[p] != 0.0f;
+            }
+            if (!nonzero)
+              continue;
+            const auto kernelSpec = kernelSpectrum(ki, cp);
+            const auto& ks = kernelSpec->data;
+            for (int ch = cp; ch < C; ch += (I.Cp == 1 ? 1 : C))
+            {
+              Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
+              std::fill(real.p, real.p + NN, 0.0f);
+              for (int r = 0; r < bh; ++r)
+                for (int c = 0; c < bw; ++c)
+                  real.p[static_cast<size_t>(r) * NW + c] =
+                    wmap[static_cast<size_t>(r) * bw + c] * src.at(ey0 + r, ex0 + c);
+              fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
+              multiplyInto(toComplex(spec.p), ks, accL[ch].data(), true);
+            }
+            if (layered)
+            {
+              std::fill(real.p, real.p + NN, 0.0f);
+              for (int r = 0; r < bh; ++r)
+                for (int c = 0; c < bw; ++c)
+                  real.p[static_cast<size_t>(r) * NW + c] = wmap[static_cast<size_t>(r) * bw + c];
+              fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
+              multiplyInto(toComplex(spec.p), ks, accA[cp].data(), true);
+            }
+          }
+        }
+        std::vector<float> coverage;
+        if (layered)
+        {
+          coverage.assign(static_cast<size_t>(I.Cp) * t.w * t.h, 0.0f);
+          for (int cp = 0; cp < I.Cp; ++cp)
+          {
+            std::copy(accA[cp].begin(), accA[cp].end(), toComplex(spec.p));
+            fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
+            for (int r = 0; r < t.h; ++r)
+              for (int c = 0; c < t.w; ++c)
+                coverage[(static_cast<size_t>(cp) * t.h + r) * t.w + c] =
+                  std::clamp(real.p[static_cast<size_t>(r + ry) * NW + c + rx], 0.0f, 1.0f);
+          }
+        }
+        for (int ch = 0; ch < C; ++ch)
+        {
+          std::copy(accL[ch].begin(), accL[ch].end(), toComplex(spec.p));
+          fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
+          for (int r = 0; r < t.h; ++r)
+            for (int c = 0; c < t.w; ++c)
+            {
+              const float L = std::max(0.0f, real.p[static_cast<size_t>(r + ry) * NW + c + rx]);
+              const size_t at = (static_cast<size_t>(ch) * t.h + r) * t.w + c;
+              float& o = result[at];
+              if (layered)
+              {
+                const float a = coverage[(static_cast<size_t>(std::min(ch, I.Cp - 1)) * t.h + r) * t.w + c];
+                o = L + (1.0f - a) * o;
+                resultA[at] = a + (1.0f - a) * resultA[at];
+              }
+              else
+                o = L;
+            }
+        }
+      }
+      for (int ch = 0; ch < C; ++ch)
+        for (int r = 0; r < t.h; ++r)
+          for (int c = 0; c < t.w; ++c)
+          {
+            const size_t at = (static_cast<size_t>(ch) * t.h + r) * t.w + c;
+            out.at(ch, t.y0 + r, t.x0 + c) = layered ? normaliseCoverage(result[at], resultA[at]) : result[at];
+          }
+    }
+    std::lock_guard<std::mutex> lock(usedMutex);
+    for (size_t k = 0; k < nodeUsed.size(); ++k)
+      nodeUsed[k] |= localUsed[k];
+  });
+  windowMin = { Sw, Sh };
+  windowMax = { 0, 0 };
+  transformMin = N;
+  for (const auto& ts : tileShape)
+  {
+    windowMin = { std::min(windowMin[0], ts[0]), std::min(windowMin[1], ts[1]) };
+    windowMax = { std::max(windowMax[0], ts[0]), std::max(windowMax[1], ts[1]) };
+    transformMin = std::min({ transformMin, ts[2], ts[3] });
+  }
+}
+} // namespace lenssim

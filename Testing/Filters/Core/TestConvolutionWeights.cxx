@@ -1,0 +1,96 @@
+// The engine's weights (ConvolutionWeights.h): clamped trilinear weights on
+// each axis, their expansion into the 8 (at most) nodes of a pixel, and what
+// a frame reports about clamping, planes and depth bands.
+#include "ConvolutionWeights.h"
+
+#include "TestLenses.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace lenssim;
+
+TEST(ConvolutionWeights, AxisWeightsInterpolateAndClamp)
+{
+  const std::vector<double> nodes{ -10, 0, 20 };
+  AxisWeight a = axisWeight(nodes, 5);
+  EXPECT_EQ(a.i0, 1);
+  EXPECT_FLOAT_EQ(a.t, 0.25f);
+  EXPECT_FALSE(a.clamped);
+  a = axisWeight(nodes, -30);
+  EXPECT_EQ(a.i0, 0);
+  EXPECT_EQ(a.t, 0.0f);
+  EXPECT_TRUE(a.clamped);
+  a = axisWeight(nodes, 25); // beyond the last: all on it
+  EXPECT_EQ(a.i0, 2);
+  EXPECT_EQ(a.t, 0.0f);
+  EXPECT_TRUE(a.clamped);
+  a = axisWeight({ 3.0 }, 3.0); // one node: weight one, clamped only off it
+  EXPECT_EQ(a.i0, 0);
+  EXPECT_FALSE(a.clamped);
+  EXPECT_TRUE(axisWeight({ 3.0 }, 4.0).clamped);
+  EXPECT_DOUBLE_EQ(depthCoordinate(DepthAxis::VergenceD, 0.5f), 2.0);
+  EXPECT_DOUBLE_EQ(depthCoordinate(DepthAxis::VergenceD, INFINITY), 0.0);
+}
+
+TEST(ConvolutionWeights, EachPixelsWeightsSumToOneOverItsNodes)
+{
+  // The PSFs' contents do not matter here, only the grid's axes.
+  LensModel lens = test::gaussianLens(3, 2, 2, 5);
+  PixelPSFGrid g;
+  g.hAnglesDeg = lens.hAnglesDeg;
+  g.vAnglesDeg = lens.vAnglesDeg;
+  g.depths = lens.depths; // 0.5 and 1.5 m
+  g.psfs.resize(lens.nodeCount());
+  const DisplayGeometry display{ 40, 30, 60 };
+  PlanarImage depth(40, 30, 1);
+  for (int r = 0; r < 30; ++r)
+    for (int c = 0; c < 40; ++c)
+      depth.at(0, r, c) = c < 10 ? 0.3f : (c < 30 ? 1.0f : INFINITY);
+  const FrameWeights fw = frameWeights(g, display, depth, 0, 0, true);
+  NodeWeights nw;
+  for (int r = 0; r < 30; r += 3)
+    for (int c = 0; c < 40; c += 3)
+    {
+      fw.expand(c, r, nw);
+      ASSERT_GE(nw.count, 1);
+      ASSERT_LE(nw.count, 8);
+      double sum = 0;
+      for (int k = 0; k < nw.count; ++k)
+      {
+        EXPECT_GT(nw.weight[k], 0.0f);
+        EXPECT_LT(static_cast<size_t>(nw.node[k]), g.nodeCount());
+        sum += nw.weight[k];
+      }
+      EXPECT_NEAR(sum, 1.0, 1e-6) << r << "," << c;
+    }
+  // 60 degrees across a grid of +-20 degrees: the outer columns clamp; a
+  // third of the pixels is nearer than the first plane or at infinity.
+  EXPECT_GT(fw.angleClamped, 0u);
+  EXPECT_EQ(fw.depthClamped, static_cast<size_t>(30 * (10 + 10)));
+  EXPECT_EQ(fw.planeUsed, (std::vector<char>{ 1, 1 }));
+  // Bands: 0 nearer than the first plane, 1 between, 2 beyond the last.
+  EXPECT_EQ(fw.band[0], 0);
+  EXPECT_EQ(fw.band[20], 1);
+  EXPECT_EQ(fw.band[35], 2);
+  // A region's weights are the whole frame's at the same display pixels.
+  const PlanarImage sub = [&] {
+    PlanarImage s(10, 5, 1);
+    for (int r = 0; r < 5; ++r)
+      for (int c = 0; c < 10; ++c)
+        s.at(0, r, c) = depth.at(0, 12 + r, 25 + c);
+    return s;
+  }();
+  const FrameWeights part = frameWeights(g, display, sub, 25, 12, false);
+  NodeWeights a, b;
+  part.expand(3, 2, a);
+  fw.expand(28, 14, b);
+  ASSERT_EQ(a.count, b.count);
+  for (int k = 0; k < a.count; ++k)
+  {
+    EXPECT_EQ(a.node[k], b.node[k]);
+    EXPECT_FLOAT_EQ(a.weight[k], b.weight[k]);
+  }
+  EXPECT_TRUE(part.band.empty()); // bands only when asked (layered)
+}
