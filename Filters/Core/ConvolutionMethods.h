@@ -101,6 +101,8 @@ struct ConvolutionFrame
   std::array<int, 2> windowMin{ 0, 0 }, windowMax{ 0, 0 };
   int transformMin = 0;
   size_t tilesUsed = 0;
+  // Layered: the depth bands (nd + 1) in compositing order, back to front.
+  std::vector<int> bandOrder;
   bool layered() const { return mode == BlurMode::Layered; }
   bool scatter() const { return mode != BlurMode::Gather; }
 };

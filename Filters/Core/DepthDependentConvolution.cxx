@@ -271,6 +271,10 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     usedMutex };
   frame.windowMin = windowMin;
   frame.windowMax = windowMax;
+  // Far bands first.
+  const int nBands = static_cast<int>(g.nd()) + 1;
+  for (int b = 0; b < nBands; ++b)
+    frame.bandOrder.push_back(g.depthAxis == DepthAxis::DistanceM ? nBands - 1 - b : b);
   if (mMethod == BlurMethod::Direct)
     convolveDirect(I, frame);
   else

@@ -22,11 +22,8 @@ void convolveDirect(const DepthDependentConvolution::Impl& I, ConvolutionFrame& 
   std::array<int, 2>& windowMax = f.windowMax;
   const int Sw = I.Sw, Sh = I.Sh, Rx = I.Rx, Ry = I.Ry;
   const bool fwdScatter = f.scatter(), layered = f.layered();
-  // Layered bands, composited back to front: far bands first.
-  const int nBands = static_cast<int>(g.nd()) + 1;
-  std::vector<int> bandOrder;
-  for (int b = 0; b < nBands; ++b)
-    bandOrder.push_back(g.depthAxis == DepthAxis::DistanceM ? nBands - 1 - b : b);
+  const int nBands = static_cast<int>(f.bandOrder.size());
+  const std::vector<int>& bandOrder = f.bandOrder;
   // Padded, clamped colour planes and flipped node PSFs make the inner
   // loop a contiguous dot product.
   const int PW = W + Sw - 1, PH = H + Sh - 1;

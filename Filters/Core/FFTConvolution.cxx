@@ -91,11 +91,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
   std::array<int, 2>& windowMax = f.windowMax;
   const int Sw = I.Sw, Sh = I.Sh, Rx = I.Rx, Ry = I.Ry;
   const bool fwdScatter = f.scatter(), layered = f.layered();
-  // Layered bands, composited back to front: far bands first.
-  const int nBands = static_cast<int>(g.nd()) + 1;
-  std::vector<int> bandOrder;
-  for (int b = 0; b < nBands; ++b)
-    bandOrder.push_back(g.depthAxis == DepthAxis::DistanceM ? nBands - 1 - b : b);
+  const int nBands = static_cast<int>(f.bandOrder.size());
+  const std::vector<int>& bandOrder = f.bandOrder;
   // --- tiled FFT: exact (fft) or low-rank ----------------------------------
   const int N = I.N;
   const bool whole = f.whole;
