@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <array>
+#include <cstdint>
+#include <cstring>
 #include <filesystem>
 
 namespace lenssim
@@ -18,6 +21,42 @@ double linearToSrgb(double v)
 {
   v = std::clamp(v, 0.0, 1.0);
   return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055;
+}
+
+// The 8-bit sRGB code of a linear value, round(255 srgb(v)), without a pow
+// per sample: that code is monotonic in v, so it is the number of the 255
+// thresholds at or below v, each the smallest float that reaches its code
+// (found once by bisection on the floats with the same formula, so every
+// input gets exactly the code the formula gives). Writing a 1024 x 1024 PNG
+// spent most of its time in pow before.
+float encodeSrgb8(float v)
+{
+  static const std::array<float, 256> threshold = [] {
+    auto code = [](float x) { return static_cast<int>(std::round(linearToSrgb(x) * 255.0)); };
+    std::array<float, 256> t{};
+    t[0] = -INFINITY;
+    for (int k = 1; k < 256; ++k)
+    {
+      // Floats in [0, 1] are ordered as their bit patterns.
+      uint32_t lo = 0, hi = 0x3f800000u; // 0.0f, 1.0f; code(1) = 255 >= k
+      while (lo < hi)
+      {
+        const uint32_t mid = lo + (hi - lo) / 2;
+        float x;
+        std::memcpy(&x, &mid, sizeof x);
+        if (code(x) >= k)
+          hi = mid;
+        else
+          lo = mid + 1;
+      }
+      std::memcpy(&t[static_cast<size_t>(k)], &lo, sizeof(float));
+    }
+    return t;
+  }();
+  if (!(v > 0.0f))
+    return 0.0f; // negative, zero and NaN: code 0, as the formula clamps
+  const int k = static_cast<int>(std::upper_bound(threshold.begin() + 1, threshold.end(), v) - threshold.begin()) - 1;
+  return static_cast<float>(k / 255.0);
 }
 
 bool isLinearFloatFormat(const std::string& path)
@@ -48,6 +87,12 @@ PlanarImage readColorImage(const std::string& path, ColorImageInfo* info)
   PlanarImage out(img.width, img.height, keep);
   std::copy(img.data.begin(), img.data.begin() + out.data.size(), out.data.begin());
   ci.srgb = !fi.isFloat;
+  // 8-bit files hold 256 values: each is decoded once, the first time it
+  // appears (keyed by its code); a sample that is not that code's value
+  // (16-bit files) takes the formula. Exact either way.
+  std::array<float, 256> code, linear{};
+  code.fill(NAN);
+  const bool eightBit = ci.srgb && fi.bitsPerSample == 8;
   for (float& v : out.data)
   {
     if (!std::isfinite(v) || v < 0.0f)
@@ -58,8 +103,21 @@ PlanarImage readColorImage(const std::string& path, ColorImageInfo* info)
         std::to_string(px % out.width) + ") is " + std::to_string(v) +
         "; colour must be finite and non-negative (linear light)");
     }
-    if (ci.srgb)
+    if (!ci.srgb)
+      continue;
+    const long k = eightBit ? std::lround(v * 255.0f) : -1;
+    if (k < 0 || k > 255)
+    {
       v = static_cast<float>(srgbToLinear(v));
+      continue;
+    }
+    const size_t i = static_cast<size_t>(k);
+    if (std::isnan(code[i]))
+    {
+      code[i] = v;
+      linear[i] = static_cast<float>(srgbToLinear(v));
+    }
+    v = code[i] == v ? linear[i] : static_cast<float>(srgbToLinear(v));
   }
   if (info)
     *info = ci;
@@ -92,7 +150,7 @@ void writeColorImage(const std::string& path, const PlanarImage& linear,
   }
   PlanarImage enc = linear;
   for (float& v : enc.data)
-    v = static_cast<float>(std::round(linearToSrgb(v) * 255.0) / 255.0);
+    v = encodeSrgb8(v);
   std::map<std::string, std::string> md = metadata;
   md["oiio:ColorSpace"] = "sRGB";
   writeImageFile(path, enc, names, md);

@@ -20,6 +20,9 @@ struct ColorImageInfo
 
 double srgbToLinear(double v);
 double linearToSrgb(double v);
+// What an 8-bit sRGB output stores for a linear value, as a float (code /
+// 255): exactly round(255 linearToSrgb(v)) / 255, by table (no pow per sample).
+float encodeSrgb8(float v);
 
 // Reads a colour image into linear light: 1 (grey) or 3 (RGB) channels; an
 // alpha channel is dropped (and said so in `info`); 2 channels are grey +

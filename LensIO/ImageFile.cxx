@@ -111,6 +111,12 @@ void writeImageFile(const std::string& path, const PlanarImage& image,
   {
     spec.attribute("DateTime", "");
   }
+  // zlib level 3, not libpng's 6: a 1024 x 1024 blurred frame encodes in
+  // 0.043 s instead of 0.095 s for 22% more bytes (Benchmarks.md).
+  if (fmt == "png")
+  {
+    spec.attribute("png:compressionLevel", 3);
+  }
   for (const auto& [key, value] : attributes)
   {
     spec.attribute(key, value);

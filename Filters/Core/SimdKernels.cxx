@@ -84,12 +84,16 @@ __attribute__((target("avx512f"))) void multiplyAddAVX512(float* d, const float*
 }
 #endif
 
-SimdPath widest()
+// The default: AVX2 where the processor has it. Measured on this project's
+// machine (Benchmarks.md): AVX-512 is no faster than AVX2 on these
+// memory-bound loops (the 9 x 9 x 8 grid at 1024: 187 ms against 182 ms,
+// scalar 207 ms) and lowers the clock of the whole core on some processors.
+SimdPath preferred()
 {
-  if (simdPathSupported(SimdPath::AVX512))
-    return SimdPath::AVX512;
   if (simdPathSupported(SimdPath::AVX2))
     return SimdPath::AVX2;
+  if (simdPathSupported(SimdPath::AVX512))
+    return SimdPath::AVX512;
   return SimdPath::Scalar;
 }
 
@@ -97,7 +101,7 @@ SimdPath fromEnvironment()
 {
   const char* e = std::getenv("LENSSIM_SIMD");
   if (!e || !*e)
-    return widest();
+    return preferred();
   const std::string v = e;
   SimdPath p;
   if (v == "scalar")

@@ -19,7 +19,9 @@ enum class SimdPath
 };
 
 // The path in use: LENSSIM_SIMD if set (LensError for an unknown name or one
-// the processor cannot run), else the widest the processor has.
+// the processor cannot run), else AVX2 where the processor has it (faster
+// here than AVX-512 on these memory-bound loops: Benchmarks.md), else
+// AVX-512, else scalar.
 SimdPath simdPath();
 const char* simdPathName(SimdPath p);
 // Whether this processor can run the path.

@@ -5,7 +5,7 @@ foreach(name TestPixelPSF TestPSFMoments TestDisplayGeometry TestZernike TestRef
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "unit")
 endforeach()
 # The engine's tests once more on the scalar path (the default run takes
-# the processor's widest vector path; TestSimdKernels compares every path).
+# the default vector path; TestSimdKernels compares every path).
 gtest_discover_tests(TestDepthDependentConvolution DISCOVERY_MODE PRE_TEST TEST_PREFIX "simd-scalar."
   PROPERTIES LABELS "unit" ENVIRONMENT "LENSSIM_SIMD=scalar")
 gtest_discover_tests(TestSimdKernels DISCOVERY_MODE PRE_TEST TEST_PREFIX "simd-scalar."

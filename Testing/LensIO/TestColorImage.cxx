@@ -1,0 +1,67 @@
+// sRGB encoding of 8-bit outputs: the table gives exactly what the formula
+// gives, on dense samples and on both sides of every code's threshold.
+#include "ColorImage.h"
+
+#include "TestLenses.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+using namespace lenssim;
+
+namespace
+{
+float byFormula(float v)
+{
+  return static_cast<float>(std::round(linearToSrgb(v) * 255.0) / 255.0);
+}
+} // namespace
+
+TEST(ColorImage, EightBitEncodingEqualsTheFormula)
+{
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-0.1f, 1.1f);
+  for (int i = 0; i < 2000000; ++i)
+  {
+    const float v = u(rng);
+    ASSERT_EQ(encodeSrgb8(v), byFormula(v)) << v;
+  }
+  // Every float between 0 and 1 whose code differs from the previous
+  // float's: walk the codes' boundaries by the formula and check the floats
+  // next to each.
+  for (int k = 1; k < 256; ++k)
+  {
+    const double x = srgbToLinear((k - 0.5) / 255.0);
+    float f = static_cast<float>(x);
+    for (int step = 0; step < 64; ++step)
+      f = std::nextafter(f, -1.0f);
+    for (int step = 0; step < 128; ++step, f = std::nextafter(f, 2.0f))
+      ASSERT_EQ(encodeSrgb8(f), byFormula(f)) << "code " << k << " at " << f;
+  }
+  EXPECT_EQ(encodeSrgb8(NAN), 0.0f);
+  EXPECT_EQ(encodeSrgb8(-1.0f), 0.0f);
+  EXPECT_EQ(encodeSrgb8(7.0f), 1.0f);
+  EXPECT_EQ(encodeSrgb8(1.0f), 1.0f);
+}
+
+TEST(ColorImage, EightBitDecodingEqualsTheFormula)
+{
+  test::TempDir dir;
+  PlanarImage codes(256, 1, 3);
+  for (int k = 0; k < 256; ++k)
+    for (int c = 0; c < 3; ++c)
+      codes.at(c, 0, k) = static_cast<float>(k) / 255.0f;
+  writeImageFile(dir.str("codes.png"), codes, { "R", "G", "B" });
+  ColorImageInfo info;
+  const PlanarImage lin = readColorImage(dir.str("codes.png"), &info);
+  const PlanarImage raw = readImageFile(dir.str("codes.png")); // OpenImageIO's values, 0 to 1
+  EXPECT_TRUE(info.srgb);
+  for (int k = 0; k < 256; ++k)
+    ASSERT_EQ(lin.at(1, 0, k), static_cast<float>(srgbToLinear(raw.at(1, 0, k)))) << k;
+  // Round trip: encoding the decoded codes gives the codes back.
+  for (int k = 0; k < 256; ++k)
+    ASSERT_EQ(encodeSrgb8(lin.at(0, 0, k)), static_cast<float>(k / 255.0)) << k;
+}
