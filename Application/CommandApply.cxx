@@ -354,7 +354,8 @@ void addApplyCommand(CLI::App& app, int& exitCode, const std::string& commandLin
   CLI::App* cmd = app.add_subcommand("apply",
     "Blur an RGB-D image through a lens: every pixel gets the PSF interpolated from the lens grid at its\n"
     "direction and depth (the paper's method, section 4). Integer colour images are sRGB (blurred in linear\n"
-    "light), float images linear.");
+    "light), float images linear. A sequence: frame patterns in --color, --depth and --out (or --list),\n"
+    "blurred in one process; --skip-existing resumes it.");
   cmd->add_option("--lens", c->lens, "LENS: builtin:NAME, a lens.json or its folder (default builtin:progressive)");
   // A file that exists, or a frame pattern (checked frame by frame).
   const CLI::Validator fileOrPattern(

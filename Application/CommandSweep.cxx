@@ -870,7 +870,8 @@ void addSweepCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     "per job (jobs/KEY-HASH/), results.csv (each lens's figures and each image's similarity index against the\n"
     "view through no lens, overall and per depth band), timings.csv, failures.json, contact-sheet.png and\n"
     "plots/. Each task runs in its own process; a rerun with the same arguments skips finished jobs.\n"
-    "Under MPI (mpirun -n N lenssim sweep ...) rank 0 hands out the tasks to every rank, itself included.");
+    "Under MPI (mpirun -n N lenssim sweep ...) rank 0 hands out the tasks to every rank, itself included.\n"
+    "Exit 0: every job finished; 4: finished, some jobs failed (failures.json); 1: a bad study file.");
   cmd->add_option("STUDY", c->study, "the study file (.json, format lenssim-study)")->required();
   cmd->add_option("--out", c->out, "the sweep's folder (made if missing; a rerun resumes it)")->required();
   cmd->add_option("--jobs", c->jobs, "local workers, each running one task at a time (default 1; under MPI each\n"
