@@ -1,5 +1,7 @@
 #include "CommandBench.h"
 
+#include "InvariantConvolution.h"
+
 #include "AtomicFile.h"
 #include "ColorImage.h"
 #include "GroundTruth.h"
@@ -275,6 +277,8 @@ void plot(const std::vector<Row>& rows, const std::string& path, const std::stri
   std::map<std::pair<std::string, int>, std::vector<const Row*>> series;
   for (const Row& r : rows)
   {
+    if (std::isnan(r.maxErr))
+      continue; // the invariant reference: a time, not a point of the trade
     const std::string name = r.method + " " + r.mode;
     colourOf.emplace(name, static_cast<int>(colourOf.size()));
     markerOf.emplace(r.size, static_cast<int>(markerOf.size()));
@@ -480,6 +484,35 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         std::cerr << "bench: " << size << " " << r.method << " " << r.mode << " " << r.knob << ": "
                   << r.medianS * 1000 << " ms\n";
       }
+      {
+        // The reference the speed goals are stated against: one spatially
+        // invariant FFT convolution of the same frame with the grid's widest
+        // PSF (InvariantConvolution.h).
+        const auto grid = makePixelPSFs(*sim.lens(), disp, { 1e-4, PSFScale::Local });
+        const size_t node = widestNode(grid);
+        const InvariantConvolution inv(size, size, grid.psf(node, 0), grid.width, grid.height);
+        PlanarImage out = inv.apply(color); // warm: plans
+        std::vector<double> times;
+        for (int i = 0; i < c->repetitions; ++i)
+        {
+          const auto t0 = std::chrono::steady_clock::now();
+          out = inv.apply(color);
+          times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        }
+        std::sort(times.begin(), times.end());
+        Row r;
+        r.scene = c->scene;
+        r.size = size;
+        r.method = "invariant";
+        r.mode = "-";
+        r.knob = "widest PSF";
+        r.medianS = times[times.size() / 2];
+        r.speedup = directTime.count(0) ? directTime[0] / r.medianS : 0;
+        r.maxErr = r.rmsErr = NAN; // not the same blur: no error
+        r.windows = std::to_string(grid.width) + " x " + std::to_string(grid.height);
+        rows.push_back(r);
+        std::cerr << "bench: " << size << " invariant reference: " << r.medianS * 1000 << " ms\n";
+      }
     }
     // Ground truth for defocus with occlusion: the eye alone focused at
     // --focus-m, accumulation over the pupil against each mode with geometric
@@ -537,22 +570,32 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         }
       }
     }
+    auto orEmpty = [](double v) {
+      std::ostringstream o;
+      if (!std::isnan(v))
+        o << v;
+      return o.str();
+    };
     std::ostringstream csv, table;
     csv << "scene,size_px,method,mode,knobs,median_time_s,speedup_vs_direct,max_error_rel_peak,rms_error_rel_peak,"
            "lowrank_bound_rel_max_colour,nodes_used,psf_windows_px,peak_memory_MB,row_memory_MB\n";
-    table << std::left << std::setw(6) << "size" << std::setw(9) << "method" << std::setw(9) << "mode"
+    table << std::left << std::setw(6) << "size" << std::setw(11) << "method" << std::setw(9) << "mode"
           << std::setw(16) << "knobs" << std::right << std::setw(12) << "median ms" << std::setw(10) << "speed-up"
           << std::setw(12) << "max err" << std::setw(12) << "rms err" << std::setw(16) << "windows px" << std::setw(9)
           << "peak MB" << std::setw(8) << "row MB" << "\n";
     for (const Row& r : rows)
     {
       csv << r.scene << "," << r.size << "," << r.method << "," << r.mode << "," << r.knob << "," << r.medianS
-          << "," << r.speedup << "," << r.maxErr << "," << r.rmsErr << "," << (r.bound >= 0 ? std::to_string(r.bound) : "")
+          << "," << r.speedup << "," << orEmpty(r.maxErr) << "," << orEmpty(r.rmsErr) << "," << (r.bound >= 0 ? std::to_string(r.bound) : "")
           << "," << r.nodes << "," << r.windows << "," << r.peakRssMB << "," << r.rowMB << "\n";
-      table << std::left << std::setw(6) << r.size << std::setw(9) << r.method << std::setw(9) << r.mode
+      std::ostringstream errs; // the invariant reference is another blur: no error
+      if (std::isnan(r.maxErr))
+        errs << std::setw(12) << "-" << std::setw(12) << "-";
+      else
+        errs << std::scientific << std::setprecision(1) << std::setw(12) << r.maxErr << std::setw(12) << r.rmsErr;
+      table << std::left << std::setw(6) << r.size << std::setw(11) << r.method << std::setw(9) << r.mode
             << std::setw(16) << r.knob << std::right << std::fixed << std::setprecision(2) << std::setw(12)
-            << r.medianS * 1000 << std::setw(10) << std::setprecision(1) << r.speedup << std::scientific
-            << std::setprecision(1) << std::setw(12) << r.maxErr << std::setw(12) << r.rmsErr << std::fixed
+            << r.medianS * 1000 << std::setw(10) << std::setprecision(1) << r.speedup << errs.str() << std::fixed
             << std::setw(16) << r.windows << std::setprecision(0) << std::setw(9) << r.peakRssMB << std::setw(8)
             << r.rowMB << "\n";
     }

@@ -23,7 +23,8 @@ add_library(LensSimCore
   Core/Binocular.cxx
   Core/ImageQuality.cxx
   Core/LensFigures.cxx
-  Core/SimdKernels.cxx)
+  Core/SimdKernels.cxx
+  Core/InvariantConvolution.cxx)
 target_include_directories(LensSimCore PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/Core)
 target_link_libraries(LensSimCore PUBLIC LensIO TBB::tbb Threads::Threads glm::glm PkgConfig::FFTW3F Eigen3::Eigen)
 

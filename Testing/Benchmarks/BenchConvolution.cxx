@@ -3,6 +3,7 @@
 //   build/Testing/Benchmarks/BenchConvolution --benchmark_repetitions=5
 // RGB float images throughout.
 #include "DepthDependentConvolution.h"
+#include "InvariantConvolution.h"
 #include "LensGenerator.h"
 #include "LensSource.h"
 
@@ -147,58 +148,16 @@ void invariantFFT(benchmark::State& state, const std::string& which)
 {
   const int size = static_cast<int>(state.range(0));
   Setup& s = setup(which, size);
-  const int S = s.grid->width;
-  // A size FFTW handles fast (2^a 3^b 5^c 7^d), as the engine uses.
-  int n = size + S;
-  for (;; ++n)
-  {
-    int r = n;
-    for (int f : { 2, 3, 5, 7 })
-      while (r % f == 0)
-        r /= f;
-    if (r == 1 && n % 2 == 0)
-      break;
-  }
-  float* in = fftwf_alloc_real(static_cast<size_t>(n) * n);
-  fftwf_complex* spec = fftwf_alloc_complex(static_cast<size_t>(n) * (n / 2 + 1));
-  fftwf_complex* kern = fftwf_alloc_complex(static_cast<size_t>(n) * (n / 2 + 1));
-  fftwf_plan f = fftwf_plan_dft_r2c_2d(n, n, in, spec, FFTW_MEASURE);
-  fftwf_plan b = fftwf_plan_dft_c2r_2d(n, n, spec, in, FFTW_MEASURE);
-  std::fill(in, in + static_cast<size_t>(n) * n, 0.0f);
-  const float* p = s.grid->psf(0, 0);
-  for (int r = 0; r < S; ++r)
-    for (int c = 0; c < S; ++c)
-      in[static_cast<size_t>((r - S / 2 + n) % n) * n + (c - S / 2 + n) % n] = p[r * S + c];
-  fftwf_execute_dft_r2c(f, in, kern);
-  PlanarImage out(size, size, 3);
+  // The reference of the speed goals (InvariantConvolution.h): the same RGB
+  // frame, one PSF of the grid's support, the spectrum made beforehand.
+  const InvariantConvolution inv(size, size, s.grid->psf(widestNode(*s.grid), 0), s.grid->width, s.grid->height);
+  PlanarImage out;
   for (auto _ : state)
   {
-    for (int ch = 0; ch < 3; ++ch)
-    {
-      std::fill(in, in + static_cast<size_t>(n) * n, 0.0f);
-      for (int r = 0; r < size; ++r)
-        std::copy(s.color.channel(ch) + static_cast<size_t>(r) * size, s.color.channel(ch) + static_cast<size_t>(r + 1) * size,
-          in + static_cast<size_t>(r) * n);
-      fftwf_execute_dft_r2c(f, in, spec);
-      for (size_t i = 0; i < static_cast<size_t>(n) * (n / 2 + 1); ++i)
-      {
-        const float re = spec[i][0] * kern[i][0] - spec[i][1] * kern[i][1];
-        const float im = spec[i][0] * kern[i][1] + spec[i][1] * kern[i][0];
-        spec[i][0] = re;
-        spec[i][1] = im;
-      }
-      fftwf_execute_dft_c2r(b, spec, in);
-      for (int r = 0; r < size; ++r)
-        std::copy(in + static_cast<size_t>(r) * n, in + static_cast<size_t>(r) * n + size,
-          out.channel(ch) + static_cast<size_t>(r) * size);
-    }
+    out = inv.apply(s.color);
     benchmark::DoNotOptimize(out.data.data());
   }
-  fftwf_destroy_plan(f);
-  fftwf_destroy_plan(b);
-  fftwf_free(in);
-  fftwf_free(spec);
-  fftwf_free(kern);
+  state.counters["fft_n"] = inv.transformSide();
 }
 } // namespace
 

@@ -1,4 +1,4 @@
-foreach(name TestPixelPSF TestPSFMoments TestDisplayGeometry TestZernike TestRefraction TestWavefrontPSF TestLensSurface TestLensDesign TestDistortion TestDistortionWarp TestLensGenerator TestDepthDependentConvolution TestDepthBuffer TestPSFMosaic TestDepthDependentConvolutionExtremes TestFFTWPlans TestColorScale TestFigureLayout TestBinocular TestImageQuality TestLensFigures TestSimdKernels TestConvolutionWeights)
+foreach(name TestPixelPSF TestPSFMoments TestDisplayGeometry TestZernike TestRefraction TestWavefrontPSF TestLensSurface TestLensDesign TestDistortion TestDistortionWarp TestLensGenerator TestDepthDependentConvolution TestDepthBuffer TestPSFMosaic TestDepthDependentConvolutionExtremes TestFFTWPlans TestColorScale TestFigureLayout TestBinocular TestImageQuality TestLensFigures TestSimdKernels TestConvolutionWeights TestInvariantConvolution)
   add_executable(${name} Core/${name}.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensSimCore GTest::gtest_main)
