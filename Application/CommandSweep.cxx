@@ -744,7 +744,16 @@ public:
       MPI_Recv(&id, 1, MPI_INT, 0, kTagTask, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
       if (id < 0)
         return;
-      const Outcome o = runBlocking(static_cast<size_t>(id));
+      Outcome o;
+      try
+      {
+        o = runBlocking(static_cast<size_t>(id));
+      }
+      catch (const std::exception& e)
+      {
+        // Reported, not thrown: rank 0 waits for every rank's answer.
+        o = { false, e.what() };
+      }
       report = Json({ { "task", id }, { "ok", o.ok }, { "message", o.message } }).dump();
     }
   }
