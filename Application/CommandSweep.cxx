@@ -622,8 +622,8 @@ constexpr int kTagRequest = 1, kTagTask = 2;
 class Sweep
 {
 public:
-  Sweep(const SweepCli& c, const StudyPlan& plan, int workers, int rank, int ranks)
-    : mC(c), mPlan(plan), mSched(plan), mWorkers(workers), mRank(rank), mRanks(ranks)
+  Sweep(const SweepCli& c, const StudyPlan& plan, int workers, int ranks)
+    : mC(c), mPlan(plan), mSched(plan), mWorkers(workers), mRanks(ranks)
   {
     mOut = fs::absolute(c.out).lexically_normal().string();
     mStudy = fs::absolute(c.study).lexically_normal().string();
@@ -648,14 +648,9 @@ public:
   // other ranks, until every task is settled.
   void coordinate()
   {
-    size_t before = 0;
     for (size_t t = 0; t < mPlan.tasks.size(); ++t)
       if (taskFinished(mPlan, t, mOut))
-      {
         mSched.markDone(t);
-        ++before;
-      }
-    mDoneBefore = before;
     const size_t jobsBefore = countJobs(Scheduler::Done);
     std::cerr << "sweep: " << mPlan.study.jobs.size() << " jobs (" << mPlan.study.lenses.size() << " lenses, "
               << mPlan.references.size() << " reference views); " << jobsBefore << " jobs already finished, "
@@ -834,11 +829,11 @@ private:
   SweepCli mC;
   const StudyPlan& mPlan;
   Scheduler mSched;
-  int mWorkers, mRank, mRanks;
+  int mWorkers, mRanks;
   std::string mOut, mStudy, mExe;
   int mThreads = 1;
   double mMemoryMb = 0;
-  size_t mDoneBefore = 0, mRan = 0;
+  size_t mRan = 0;
   Clock::time_point mStart = Clock::now();
 };
 
@@ -948,7 +943,7 @@ void addSweepCommand(CLI::App& app, int& exitCode, const std::string& commandLin
           XCloseDisplay(d);
       }
     } held;
-    Sweep sweep(*c, plan, c->jobs, rank, ranks);
+    Sweep sweep(*c, plan, c->jobs, ranks);
     if (rank == 0)
     {
       sweep.coordinate();
