@@ -518,10 +518,15 @@ std::string writePlots(const StudyPlan& p, const Scheduler& sched, const std::st
   const fs::path dir = fs::path(out) / "plots";
   fs::create_directories(dir);
   HeadlessDisplay display;
+  const auto lensColumns = lensFigureColumns();
   int written = 0;
   for (const auto& param : numeric)
     for (const auto& name : figures)
     {
+      // A lens's own figure is the same in every job of that lens: one
+      // series per lens setting, one point per lens.
+      const bool ofLens = std::find(lensColumns.begin(), lensColumns.end(), name) != lensColumns.end();
+      std::set<size_t> lensesSeen;
       // Series: the jobs that agree on everything but `param`.
       std::map<std::string, std::vector<std::pair<double, double>>> series;
       for (size_t k = 0; k < s.jobs.size(); ++k)
@@ -530,10 +535,17 @@ std::string writePlots(const StudyPlan& p, const Scheduler& sched, const std::st
         const StudyLens& l = s.lenses[j.lens];
         if (fig[k].is_null() || !fig[k].contains(name) || !fig[k][name].is_number() || !l.params.contains(param))
           continue;
+        if (ofLens && !lensesSeen.insert(j.lens).second)
+          continue;
         std::string key = l.entry;
         for (auto it = l.swept.begin(); it != l.swept.end(); ++it)
           if (it.key() != param)
             key += " " + it.key() + "=" + numberText(it.value());
+        if (ofLens)
+        {
+          series[key].push_back({ l.params.at(param).get<double>(), fig[k][name].get<double>() });
+          continue;
+        }
         key += ", " + s.scenes[j.scene].name + "/" + s.views[j.view].name;
         if (j.key.find("__" + std::to_string(j.width) + "x") != std::string::npos)
           key += " " + std::to_string(j.width) + "px";

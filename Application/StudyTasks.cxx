@@ -491,12 +491,18 @@ bool taskFinished(const StudyPlan& plan, size_t task, const std::string& outDir)
   }
 }
 
-std::vector<std::string> figureColumns(const Study& study)
+std::vector<std::string> lensFigureColumns()
 {
   std::vector<std::string> cols;
   const Json lens = lensFiguresJson(LensFigures{});
   for (auto it = lens.begin(); it != lens.end(); ++it)
     cols.push_back(it.key());
+  return cols;
+}
+
+std::vector<std::string> figureColumns(const Study& study)
+{
+  std::vector<std::string> cols = lensFigureColumns();
   const auto names = depthBandNames(study.depthBandEdgesM);
   cols.push_back(kImageFigures[0]);
   for (const auto& n : names)

@@ -55,8 +55,10 @@ StudyPlan planStudy(const std::string& studyPath);
 // Whether a task's folder is there, whole, for these parameters.
 bool taskFinished(const StudyPlan& plan, size_t task, const std::string& outDir);
 
-// The figures' columns of results.csv (units in the names), in order.
+// The figures' columns of results.csv (units in the names), in order: the
+// lens's own first (lensFigureColumns), then the image's.
 std::vector<std::string> figureColumns(const Study& study);
+std::vector<std::string> lensFigureColumns();
 
 // Runs one task in this process: its folder is staged and renamed, its
 // times go to outDir/.sweep/timings/. Throws LensError for a job that
