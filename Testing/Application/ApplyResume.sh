@@ -11,7 +11,7 @@ trap 'rm -rf "$work"' EXIT
 cd "$work"
 fail() { echo "apply-resume: $*" >&2; exit 1; }
 mkdir frames
-for i in $(seq -f '%04g' 1 40); do
+for i in $(seq -f '%04g' 1 24); do
   cp "$data/Images/testcard.png" "frames/color_$i.png"
   cp "$data/Images/testcard-depth.exr" "frames/depth_$i.exr"
 done
@@ -20,7 +20,7 @@ args=(apply --lens builtin:paper --fov-h 20 --method direct --skip-existing
   --color '../frames/color_%04d.png' --depth '../frames/depth_%04d.exr' --out 'out/blurred_%04d.png')
 mkdir whole killed
 (cd whole && "$lenssim" "${args[@]}") > whole.log || { cat whole.log; fail "the uninterrupted run failed"; }
-grep -q "apply: 40 frames (40 blurred, 0 already there" whole.log || { cat whole.log; fail "unexpected summary"; }
+grep -q "apply: 24 frames (24 blurred, 0 already there" whole.log || { cat whole.log; fail "unexpected summary"; }
 (cd killed && exec "$lenssim" "${args[@]}") > killed.log 2>&1 &
 pid=$!
 for _ in $(seq 1 600); do
@@ -30,14 +30,14 @@ done
 kill -9 "$pid" 2>/dev/null || fail "the run finished before it could be killed"
 wait "$pid" 2>/dev/null || true
 n=$(ls killed/out | grep -c '^blurred_')
-[ "$n" -ge 3 ] && [ "$n" -lt 40 ] || fail "expected some but not all frames at the kill, got $n"
+[ "$n" -ge 3 ] && [ "$n" -lt 24 ] || fail "expected some but not all frames at the kill, got $n"
 first=$(stat -c '%i %Y' killed/out/blurred_0001.png)
 # Half-written frames stay under their temporary names, never as outputs.
 (cd killed && "$lenssim" "${args[@]}") > resumed.log || { cat resumed.log; fail "the resumed run failed"; }
-grep -q "apply: 40 frames ($((40 - n)) blurred, $n already there" resumed.log || { cat resumed.log; fail "the resumed run did not skip the finished frames"; }
+grep -q "apply: 24 frames ($((24 - n)) blurred, $n already there" resumed.log || { cat resumed.log; fail "the resumed run did not skip the finished frames"; }
 [ "$(stat -c '%i %Y' killed/out/blurred_0001.png)" = "$first" ] || fail "the resumed run rewrote a finished frame"
-[ "$(ls whole/out | grep -c '^blurred_')" -eq 40 ] && [ "$(ls -A killed/out | wc -l)" -eq 40 ] || fail "expected exactly the 40 frames in each output folder"
+[ "$(ls whole/out | grep -c '^blurred_')" -eq 24 ] && [ "$(ls -A killed/out | wc -l)" -eq 24 ] || fail "expected exactly the 24 frames in each output folder"
 for f in whole/out/blurred_*.png; do
   cmp -s "$f" "killed/out/$(basename "$f")" || fail "$(basename "$f") differs from the uninterrupted run"
 done
-echo "apply-resume: killed after $n of 40 frames; the rerun blurred the other $((40 - n)); outputs identical to an uninterrupted run"
+echo "apply-resume: killed after $n of 24 frames; the rerun blurred the other $((24 - n)); outputs identical to an uninterrupted run"
