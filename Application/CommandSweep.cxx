@@ -76,7 +76,7 @@ struct SweepCli
 
 struct TaskCli
 {
-  std::string study, out;
+  std::string study, out, hash;
   int task = -1;
   int threads = 0;
 };
@@ -796,7 +796,7 @@ private:
     std::ostringstream mem;
     mem << std::fixed << std::setprecision(0) << std::max(64.0, mMemoryMb);
     return { "--max-memory", mem.str(), "sweep-task", "--study", mStudy, "--out", mOut, "--task", std::to_string(t),
-      "--threads", std::to_string(mThreads) };
+      "--hash", mPlan.tasks[t].hash, "--threads", std::to_string(mThreads) };
   }
   std::string logOf(size_t t) const
   {
@@ -975,14 +975,17 @@ void addSweepCommand(CLI::App& app, int& exitCode, const std::string& commandLin
   task->add_option("--study", t->study)->required();
   task->add_option("--out", t->out)->required();
   task->add_option("--task", t->task)->required();
+  task->add_option("--hash", t->hash); // the task the sweep means: a study edited meanwhile is refused
   task->add_option("--threads", t->threads);
   task->callback([t, &exitCode]() {
     std::unique_ptr<tbb::global_control> limit;
     if (t->threads > 0)
       limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, t->threads);
     const StudyPlan plan = planStudy(t->study);
-    if (t->task < 0)
-      throw LensError("sweep-task: --task must be a task number");
+    if (t->task < 0 || static_cast<size_t>(t->task) >= plan.tasks.size())
+      throw LensError("sweep-task: no task " + std::to_string(t->task) + " in " + t->study);
+    if (!t->hash.empty() && plan.tasks[static_cast<size_t>(t->task)].hash != t->hash)
+      throw LensError(t->study + ": the study file changed while the sweep ran; run the sweep again");
     runStudyTask(plan, static_cast<size_t>(t->task), t->out);
     exitCode = 0;
   });
