@@ -668,11 +668,7 @@ std::string runStereoRender(RenderRequest r, const std::string& commandLine)
   if (headPath)
     s["stereo"]["path"] = { { "file", r.path }, { "note", "each eye's frames/ and video.mp4 in left/ and right/; "
                                                            "the pair pictures are of the last frame" } };
-  {
-    AtomicFile out((fs::path(staged) / "summary.json").string());
-    std::ofstream(out.temporaryPath()) << s.dump(2) << "\n";
-    out.commit();
-  }
+  writeTextFile((fs::path(staged) / "summary.json").string(), s.dump(2) + "\n");
   stage.commit();
   std::ostringstream line;
   line << std::fixed << std::setprecision(2) << "render --stereo: wrote " << r.out

@@ -3,6 +3,7 @@
 #include "AtomicFile.h"
 #include "HeadlessDisplay.h"
 #include "ImageFile.h"
+#include "JsonFields.h"
 #include "LensError.h"
 #include "LensSimVersion.h"
 #include "MemoryLimit.h"
@@ -81,25 +82,6 @@ struct TaskCli
   int threads = 0;
 };
 
-Json readJsonFile(const std::string& path)
-{
-  std::ifstream in(path);
-  if (!in)
-    throw LensError(path + ": cannot be opened for reading");
-  return Json::parse(in);
-}
-
-void writeText(const std::string& path, const std::string& text)
-{
-  AtomicFile f(path);
-  {
-    std::ofstream out(f.temporaryPath());
-    out << text;
-    if (!out)
-      throw LensError(path + ": writing failed");
-  }
-  f.commit();
-}
 
 std::string baseName(const std::string& folder) { return fs::path(folder).filename().string(); }
 
@@ -321,8 +303,8 @@ void writeResults(const StudyPlan& p, const Scheduler& sched, const std::string&
       csv << "," << (ok && fig.contains(f) ? numberText(fig.at(f)) : "");
     csv << "\n";
   }
-  writeText((fs::path(out) / "results.csv").string(), csv.str());
-  writeText((fs::path(out) / "failures.json").string(), failures.dump(2) + "\n");
+  writeTextFile((fs::path(out) / "results.csv").string(), csv.str());
+  writeTextFile((fs::path(out) / "failures.json").string(), failures.dump(2) + "\n");
 }
 
 // timings.csv: what each task took, from its timing record (this run's or
@@ -348,7 +330,7 @@ void writeTimings(const StudyPlan& p, const std::string& out)
       csv << "," << (j["seconds"].contains(s) ? numberText(j["seconds"][s]) : "");
     csv << "\n";
   }
-  writeText((fs::path(out) / "timings.csv").string(), csv.str());
+  writeTextFile((fs::path(out) / "timings.csv").string(), csv.str());
 }
 
 // A picture's box-filtered copy that fits in `box` pixels a side.
@@ -488,9 +470,7 @@ std::string writeContactSheet(const StudyPlan& p, const Scheduler& sched, const 
   ren->ResetCameraClippingRange();
   win->Render();
   const std::string path = (fs::path(out) / "contact-sheet.png").string();
-  AtomicFile f(path);
-  writeImageFile(f.temporaryPath(), captureWindow(win), { "R", "G", "B" }, { { "Software", "lenssim " LENSSIM_VERSION } });
-  f.commit();
+  writeImageFile(path, captureWindow(win), { "R", "G", "B" }, { { "Software", "lenssim " LENSSIM_VERSION } }); // staged inside
   return "contact-sheet.png (" + std::to_string(rows.size()) + " x " + std::to_string(cols.size()) + ")";
 }
 
@@ -599,10 +579,8 @@ std::string writePlots(const StudyPlan& p, const Scheduler& sched, const std::st
       }
       view->GetRenderWindow()->Render();
       const std::string path = (dir / (name + "-vs-" + param + ".png")).string();
-      AtomicFile f(path);
-      writeImageFile(f.temporaryPath(), captureWindow(view->GetRenderWindow()), { "R", "G", "B" },
+      writeImageFile(path, captureWindow(view->GetRenderWindow()), { "R", "G", "B" },
         { { "Software", "lenssim " LENSSIM_VERSION } });
-      f.commit();
       ++written;
     }
   return std::to_string(written) + " plots in plots/";
@@ -937,7 +915,7 @@ void addSweepCommand(CLI::App& app, int& exitCode, const std::string& commandLin
       std::ifstream in(c->study, std::ios::binary);
       std::ostringstream copy;
       copy << in.rdbuf();
-      writeText((fs::path(c->out) / "study.json").string(), copy.str());
+      writeTextFile((fs::path(c->out) / "study.json").string(), copy.str());
     }
     if (mpi)
       MPI_Barrier(MPI_COMM_WORLD);

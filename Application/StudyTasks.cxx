@@ -7,6 +7,7 @@
 #include "Distortion.h"
 #include "HeadlessDisplay.h"
 #include "ImageQuality.h"
+#include "JsonFields.h"
 #include "LensError.h"
 #include "LensFigures.h"
 #include "LensManifest.h"
@@ -38,29 +39,7 @@ Json number(double v)
 
 void writeJson(const std::string& path, const Json& j)
 {
-  AtomicFile f(path);
-  {
-    std::ofstream out(f.temporaryPath());
-    out << j.dump(2) << "\n";
-    if (!out)
-      throw LensError(path + ": writing failed");
-  }
-  f.commit();
-}
-
-Json readJson(const std::string& path)
-{
-  std::ifstream in(path);
-  if (!in)
-    throw LensError(path + ": cannot be opened for reading");
-  try
-  {
-    return Json::parse(in);
-  }
-  catch (const std::exception& e)
-  {
-    throw LensError(path + ": not valid JSON (" + e.what() + ")");
-  }
+  writeTextFile(path, j.dump(2) + "\n");
 }
 
 // The lens's own figures as results.csv names them.
@@ -289,7 +268,7 @@ void runJobTask(const StudyPlan& plan, const StudyTask& t, const std::string& ou
     fs::remove(blurredPng);
   const double figuresS = since(tf);
 
-  const Json lensFig = readJson((lensDir / "figures.json").string());
+  const Json lensFig = readJsonFile((lensDir / "figures.json").string());
   Json fig = lensFig.at("figures");
   fig["ssim"] = number(ssim.mean);
   const auto names = depthBandNames(s.depthBandEdgesM);
@@ -467,11 +446,11 @@ bool taskFinished(const StudyPlan& plan, size_t task, const std::string& outDir)
   try
   {
     if (t.kind == StudyTaskKind::Lens)
-      return fs::exists(dir / "figures.json", ec) && readJson((dir / "figures.json").string()).value("hash", "") == t.hash;
+      return fs::exists(dir / "figures.json", ec) && readJsonFile((dir / "figures.json").string()).value("hash", "") == t.hash;
     if (t.kind == StudyTaskKind::Reference)
       return fs::exists(dir / "blurred.png", ec) && fs::exists(dir / "reference.json", ec) &&
-        readJson((dir / "reference.json").string()).value("hash", "") == t.hash;
-    if (!fs::exists(dir / "result.json", ec) || readJson((dir / "result.json").string()).value("hash", "") != t.hash)
+        readJsonFile((dir / "reference.json").string()).value("hash", "") == t.hash;
+    if (!fs::exists(dir / "result.json", ec) || readJsonFile((dir / "result.json").string()).value("hash", "") != t.hash)
       return false;
     const StudyJob& job = plan.study.jobs[t.index];
     for (const auto& o : plan.study.outputs)

@@ -7,6 +7,7 @@
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <unistd.h>
 
 namespace lenssim
@@ -19,6 +20,18 @@ std::string uniqueSuffix()
   static std::atomic<unsigned> counter{ 0 };
   return std::to_string(::getpid()) + "-" + std::to_string(counter++);
 }
+}
+
+void writeTextFile(const std::string& path, const std::string& text)
+{
+  AtomicFile f(path);
+  {
+    std::ofstream out(f.temporaryPath(), std::ios::binary);
+    out << text;
+    if (!out)
+      throw LensError(path + ": writing failed");
+  }
+  f.commit();
 }
 
 int removeStaleTemporaries(const std::string& target)

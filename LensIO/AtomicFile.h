@@ -26,6 +26,10 @@ private:
   bool mCommitted = false;
 };
 
+// Writes `text` to `path` through an AtomicFile; LensError naming the path
+// if it cannot.
+void writeTextFile(const std::string& path, const std::string& text);
+
 // Replaces the folder `target` by the complete folder `staged` (a sibling):
 // the old folder, if any, is moved aside first and removed after.
 void replaceFolder(const std::string& staged, const std::string& target);

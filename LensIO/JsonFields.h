@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <fstream>
 #include <set>
 #include <sstream>
 #include <string>
@@ -15,6 +16,22 @@
 namespace lenssim
 {
 using Json = nlohmann::ordered_json;
+
+// A JSON file; LensError naming it if it cannot be read or parsed.
+inline Json readJsonFile(const std::string& path)
+{
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    throw LensError(path + ": cannot be opened for reading");
+  try
+  {
+    return Json::parse(in);
+  }
+  catch (const std::exception& e)
+  {
+    throw LensError(path + ": not valid JSON (" + e.what() + ")");
+  }
+}
 
 // Reads the fields of one JSON object, each at most once, and reports the
 // ones left unread: a misspelt key is an error, not a silent default.

@@ -432,13 +432,6 @@ std::string writeSceneText(const SceneDescription& s)
 
 void writeSceneFile(const std::string& path, const SceneDescription& scene)
 {
-  AtomicFile f(path);
-  {
-    std::ofstream out(f.temporaryPath(), std::ios::binary);
-    out << writeSceneText(scene);
-    if (!out)
-      throw LensError(path + ": could not be written");
-  }
-  f.commit();
+  writeTextFile(path, writeSceneText(scene));
 }
 } // namespace lenssim

@@ -216,6 +216,20 @@ void readLensEntry(const Json& j, size_t index, const Study& study, std::vector<
   }
 }
 
+const std::set<std::string> kMethods = { "auto", "direct", "fft", "lowrank" };
+const std::set<std::string> kModes = { "gather", "scatter", "layered" };
+
+// "WxH", 16 to 4096 pixels a side; false for anything else.
+bool parseSizeText(const std::string& text, std::pair<int, int>& wh)
+{
+  int w = 0, h = 0;
+  char tail = 0;
+  if (std::sscanf(text.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w < 16 || h < 16 || w > 4096 || h > 4096)
+    return false;
+  wh = { w, h };
+  return true;
+}
+
 std::array<double, 3> triple(JsonFields& f, const std::string& key)
 {
   std::array<double, 3> v{};
@@ -305,18 +319,7 @@ Study readStudy(const std::string& path, const std::string& version)
 {
   Study s;
   s.source = path;
-  std::ifstream in(path);
-  if (!in)
-    throw LensError(path + ": cannot be opened for reading");
-  Json j;
-  try
-  {
-    j = Json::parse(in);
-  }
-  catch (const std::exception& e)
-  {
-    throw LensError(path + ": not valid JSON (" + e.what() + ")");
-  }
+  const Json j = readJsonFile(path);
   JsonFields f(j, "", path);
   const std::string format = f.string("format", "", true);
   if (format != "lenssim-study")
@@ -455,14 +458,12 @@ Study readStudy(const std::string& path, const std::string& version)
   std::vector<std::pair<int, int>> wh;
   for (size_t i = 0; i < sizes.size(); ++i)
   {
-    int w = 0, h = 0;
-    char tail = 0;
-    if (std::sscanf(sizes[i].c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w < 16 || h < 16 || w > 4096 || h > 4096)
+    wh.emplace_back();
+    if (!parseSizeText(sizes[i], wh.back()))
       throw LensError(path + ": sizes[" + std::to_string(i) + "]: '" + sizes[i] + "': expected \"WxH\", 16 to 4096 pixels a side");
-    wh.push_back({ w, h });
   }
-  const auto methods = strings("methods", { "auto" }, { "auto", "direct", "fft", "lowrank" }, "auto, direct, fft or lowrank");
-  const auto modes = strings("modes", { "gather" }, { "gather", "scatter", "layered" }, "gather, scatter or layered");
+  const auto methods = strings("methods", { "auto" }, kMethods, "auto, direct, fft or lowrank");
+  const auto modes = strings("modes", { "gather" }, kModes, "gather, scatter or layered");
   std::set<std::string> outputNames;
   std::string outputList;
   for (const auto& o : studyOutputs())
@@ -516,16 +517,13 @@ Study readStudy(const std::string& path, const std::string& version)
       p.scene = named("scene", s.scenes);
       p.view = named("view", s.views);
       const std::string size = jf.string("size", sizes[0]);
-      int w = 0, h = 0;
-      char tail = 0;
-      if (std::sscanf(size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w < 16 || h < 16 || w > 4096 || h > 4096)
+      if (!parseSizeText(size, p.size))
         jf.fail("size", "'" + size + "': expected \"WxH\", 16 to 4096 pixels a side");
-      p.size = { w, h };
       p.method = jf.string("method", methods[0]);
-      if (!std::set<std::string>{ "auto", "direct", "fft", "lowrank" }.count(p.method))
+      if (!kMethods.count(p.method))
         jf.fail("method", "expected auto, direct, fft or lowrank");
       p.mode = jf.string("mode", modes[0]);
-      if (!std::set<std::string>{ "gather", "scatter", "layered" }.count(p.mode))
+      if (!kModes.count(p.mode))
         jf.fail("mode", "expected gather, scatter or layered");
       jf.finish("lens, scene, view, size, method, mode");
       picks.push_back(p);

@@ -43,15 +43,15 @@ double depthCoordinate(DepthAxis axis, float d)
   return std::isinf(d) ? 0.0 : 1.0 / static_cast<double>(d);
 }
 
-FrameWeights frameWeights(const PixelPSFGrid& g, const DisplayGeometry& display, const PlanarImage& depth, int ox,
-  int oy, bool bands)
+FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, const PlanarImage& depth, int ox, int oy,
+  bool bands)
 {
   const int W = depth.width, H = depth.height;
   FrameWeights fw;
   fw.W = W;
   fw.H = H;
-  fw.nh = static_cast<int>(g.nh());
-  fw.nv = static_cast<int>(g.nv());
+  fw.nh = static_cast<int>(g.hAnglesDeg.size());
+  fw.nv = static_cast<int>(g.vAnglesDeg.size());
   fw.col.resize(W);
   fw.row.resize(H);
   fw.depth.resize(static_cast<size_t>(W) * H);
@@ -66,7 +66,7 @@ FrameWeights frameWeights(const PixelPSFGrid& g, const DisplayGeometry& display,
     fw.row[r] = axisWeight(g.vAnglesDeg, std::atan(display.yTangent(oy + r)) * 180 / M_PI);
     rowClamped[r] = fw.row[r].clamped;
   }
-  fw.planeUsed.assign(g.nd(), 0);
+  fw.planeUsed.assign(g.depths.size(), 0);
   std::vector<char>& planeUsed = fw.planeUsed;
   size_t& angleClamped = fw.angleClamped;
   size_t& depthClamped = fw.depthClamped;

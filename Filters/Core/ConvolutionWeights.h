@@ -82,7 +82,22 @@ struct FrameWeights
   std::vector<char> planeUsed;               // per depth plane
 };
 
+// The axes of a grid (a PixelPSFGrid's or a LensModel's): nodes are
+// numbered ((d nv + v) nh + h), as both number them.
+struct GridAxes
+{
+  const std::vector<double>& hAnglesDeg;
+  const std::vector<double>& vAnglesDeg;
+  const std::vector<double>& depths;
+  DepthAxis depthAxis;
+};
+
 // The weights of a region (W x H pixels from (ox, oy)) of the display.
-FrameWeights frameWeights(const PixelPSFGrid& g, const DisplayGeometry& display, const PlanarImage& depth, int ox,
-  int oy, bool bands);
+FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, const PlanarImage& depth, int ox, int oy,
+  bool bands);
+inline FrameWeights frameWeights(const PixelPSFGrid& g, const DisplayGeometry& display, const PlanarImage& depth,
+  int ox, int oy, bool bands)
+{
+  return frameWeights(GridAxes{ g.hAnglesDeg, g.vAnglesDeg, g.depths, g.depthAxis }, display, depth, ox, oy, bands);
+}
 } // namespace lenssim

@@ -1,6 +1,6 @@
 #include "ImageQuality.h"
 
-#include "DepthDependentConvolution.h"
+#include "ConvolutionWeights.h"
 #include "LensError.h"
 #include "PSFMoments.h"
 
@@ -167,42 +167,33 @@ PlanarImage psfRmsRadiusMap(const LensModel& lens, const PlanarImage& depth, con
     cy[k] = m.centroidY * arcmin;
     m2[k] = (m.rmsRadius * m.rmsRadius) * arcmin * arcmin + cx[k] * cx[k] + cy[k] * cy[k];
   }
-  std::vector<AxisWeight> col(static_cast<size_t>(display.width)), row(static_cast<size_t>(display.height));
-  for (int c = 0; c < display.width; ++c)
-    col[static_cast<size_t>(c)] = axisWeight(lens.hAnglesDeg, std::atan(display.xTangent(c)) * 180 / M_PI);
-  for (int r = 0; r < display.height; ++r)
-    row[static_cast<size_t>(r)] = axisWeight(lens.vAnglesDeg, std::atan(display.yTangent(r)) * 180 / M_PI);
-  const size_t nh = lens.nh(), nv = lens.nv();
+  // The engine's own weights (ConvolutionWeights.h): the same nodes, the
+  // same weights as the blur used.
+  const FrameWeights fw =
+    frameWeights(GridAxes{ lens.hAnglesDeg, lens.vAnglesDeg, lens.depths, lens.depthAxis }, display, depth, 0, 0, false);
   PlanarImage out(display.width, display.height, 1);
+  NodeWeights nw;
   for (int r = 0; r < display.height; ++r)
     for (int c = 0; c < display.width; ++c)
     {
-      const size_t i = static_cast<size_t>(r) * display.width + c;
-      const AxisWeight d = axisWeight(lens.depths, depthCoordinate(lens.depthAxis, depth.data[i]));
-      const AxisWeight& hw = col[static_cast<size_t>(c)];
-      const AxisWeight& vw = row[static_cast<size_t>(r)];
+      fw.expand(c, r, nw);
       double e = 0, sx = 0, sy = 0, s2 = 0;
-      for (int a = 0; a < 2; ++a)
-        for (int b = 0; b < 2; ++b)
-          for (int z = 0; z < 2; ++z)
-          {
-            const double wgt = (a ? hw.t : 1.0 - hw.t) * (b ? vw.t : 1.0 - vw.t) * (z ? d.t : 1.0 - d.t);
-            if (wgt == 0)
-              continue;
-            const size_t node = ((d.i0 + z) * nv + (vw.i0 + b)) * nh + (hw.i0 + a);
-            const double we = wgt * energy[node];
-            e += we;
-            sx += we * cx[node];
-            sy += we * cy[node];
-            s2 += we * m2[node];
-          }
+      for (int k = 0; k < nw.count; ++k)
+      {
+        const size_t node = static_cast<size_t>(nw.node[k]);
+        const double we = nw.weight[k] * energy[node];
+        e += we;
+        sx += we * cx[node];
+        sy += we * cy[node];
+        s2 += we * m2[node];
+      }
       double v = 0;
       if (e > 0)
       {
         const double mx = sx / e, my = sy / e;
         v = std::sqrt(std::max(0.0, s2 / e - mx * mx - my * my));
       }
-      out.data[i] = static_cast<float>(v);
+      out.data[static_cast<size_t>(r) * display.width + c] = static_cast<float>(v);
     }
   return out;
 }
