@@ -248,6 +248,7 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
       bo.method = parseBlurMethod(req.method);
       bo.mode = parseBlurMode(req.mode);
       bo.rank = req.rank;
+      bo.tolerance = req.tolerance;
       engine = std::make_unique<DepthDependentConvolution>(grid, display, bo);
       tPrepare = seconds(t2);
     }
@@ -321,9 +322,8 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
   const double tWarpOne = tWarp.empty() ? 0 : tWarp[0];
   s << "apply: " << req.out << " (" << out.width << " x " << out.height << ", " << out.channels << " ch) "
     << "method " << blurMethodName(stats.method) << ", mode " << req.mode;
-  if (stats.method == BlurMethod::LowRank)
-    s << ", rank " << stats.rank << ", error bound " << std::setprecision(6) << stats.lowRankErrorBound
-      << " x max colour" << std::setprecision(3);
+  if (!approximationText(stats).empty())
+    s << ", " << approximationText(stats);
   s << "; PSF support " << grid->width << " x " << grid->height << " px, windows used " << supportRangeText(stats) << " px"
     << " (eps " << std::defaultfloat << req.eps << ": error <= " << psfCropErrorBound(req.eps) << " x max colour)"
     << std::fixed << "; nodes used " << stats.nodesUsed << "/"
@@ -383,16 +383,22 @@ void addApplyCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     ->check(CLI::IsMember({ "none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab" }));
   cmd->add_option("--method", c->method,
        "auto (fastest exact, default) | direct (the paper's algorithm, the reference) | fft (exact, tiled FFT)\n"
-       "| lowrank (K-term PSF basis, approximate, reports its error bound)")
-    ->check(CLI::IsMember({ "auto", "direct", "fft", "lowrank" }));
+       "| lowrank (K-term PSF basis, approximate, reports its error bound) | adaptive (per tile the fewest terms\n"
+       "of a basis of its own nodes whose proven error bound stays within --tolerance; auto with a tolerance)")
+    ->check(CLI::IsMember({ "auto", "direct", "fft", "lowrank", "adaptive" }));
   cmd->add_option("--rank", c->rank, "lowrank: basis terms K (default 8)")->check(CLI::Range(1, 100000));
+  CLI::Option* toleranceOpt = cmd->add_option("--tolerance", c->tolerance,
+       "adaptive: the largest error allowed, relative to the brightest colour, the PSF crop included (e.g. 1e-3;\n"
+       "with --method auto it selects adaptive; without --psf-eps the crop takes half: eps = T/6)")
+    ->check(CLI::Range(1e-9, 1.0));
   cmd->add_option("--mode", c->mode,
        "gather (the paper's: the receiving pixel's PSF, default) | scatter (each source spreads by its own PSF)\n"
        "| layered (depth bands blurred with their coverage, composited back to front)")
     ->check(CLI::IsMember({ "gather", "scatter", "layered" }));
   cmd->add_option("--psf-scale", c->psfScale, "local (exact per node, default) | uniform (the paper's)")
     ->check(CLI::IsMember({ "local", "uniform" }));
-  cmd->add_option("--psf-eps", c->eps, "fraction of PSF energy the pixel support may drop (default 1e-4)")
+  CLI::Option* epsOpt = cmd->add_option("--psf-eps", c->eps,
+       "fraction of PSF energy the pixel support may drop (default 1e-4; with --tolerance T: T/6)")
     ->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--depth-kind", c->depthKind, "distance (along the ray, default) | z (along the view axis)")
     ->check(CLI::IsMember({ "distance", "z" }));
@@ -403,7 +409,14 @@ void addApplyCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     ->check(CLI::Range(1.0, 100000.0));
   cmd->add_option("--threads", c->threads, "threads (default all cores); the output is the same bits for any")
     ->check(CLI::Range(0, 256));
-  cmd->callback([c, &exitCode, commandLine]() {
+  cmd->callback([c, &exitCode, commandLine, toleranceOpt, epsOpt]() {
+    if (c->method == "adaptive" && !toleranceOpt->count())
+      throw LensError("--method adaptive needs --tolerance T (the largest error allowed, relative to the brightest "
+                      "colour; e.g. 1e-3)");
+    if (toleranceOpt->count() && c->method != "adaptive" && c->method != "auto")
+      throw LensError("--tolerance is for --method adaptive (or auto); --method " + c->method + " ignores it");
+    if (toleranceOpt->count() && !epsOpt->count())
+      c->eps = psfEpsForTolerance(c->tolerance);
     if (c->list.empty() && (c->color.empty() || c->depth.empty() || c->out.empty()))
       throw CLI::RequiredError("--color, --depth and --out (or --list)");
     std::cout << runApply(*c, commandLine) << "\n";

@@ -13,7 +13,8 @@ struct ApplyRequest
   double fovH = 0;
   std::string method = "auto", mode = "gather", psfScale = "local", depthKind = "distance";
   int rank = 8;
-  double eps = 1e-4;
+  double tolerance = 0; // adaptive (and auto): the largest error allowed, relative to the brightest colour
+  double eps = 1e-4;    // with a tolerance and no --psf-eps: psfEpsForTolerance
   int threads = 0;
   bool distortion = true; // warp through the lens's deviation map first (format version 2)
   double displayWidthMm = 0; // shown this wide, apply says where to sit

@@ -395,6 +395,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         int fftSize = 0;   // tile transform size (0 = chosen)
         int threads = 0;   // 0 = all cores
         int planeStep = 1; // use every planeStep-th depth plane (and the last)
+        double tolerance = 0; // adaptive
       };
       std::vector<Config> configs;
       for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
@@ -412,6 +413,11 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
       configs.push_back({ BlurMethod::FFT, BlurMode::Gather, 0, 1e-4, true, 0, 0, 2 });
       for (int K : { 2, 4, 8, 16 })
         configs.push_back({ BlurMethod::LowRank, BlurMode::Gather, K, 1e-4 });
+      // Adaptive at three tolerances, with the PSF threshold a tolerance
+      // chooses (psfEpsForTolerance), gather and scatter.
+      for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter })
+        for (double T : { 1e-4, 1e-3, 1e-2 })
+          configs.push_back({ BlurMethod::Adaptive, mode, 0, psfEpsForTolerance(T), true, 0, 0, 1, T });
       std::map<std::pair<int, int>, PlanarImage> reference; // (mode, eps*1e6) -> direct output
       std::map<int, double> directTime;
       for (const Config& cf : configs)
@@ -431,6 +437,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         bo.rank = cf.rank;
         bo.prune = cf.prune;
         bo.fftSize = cf.fftSize;
+        bo.tolerance = cf.tolerance;
         DepthDependentConvolution engine(grid, disp, bo);
         BlurStats stats;
         PlanarImage out = engine.apply(color, depth, &stats, cf.threads); // warm: spectra, plans
@@ -452,6 +459,8 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         knob << "eps=" << cf.eps;
         if (cf.method == BlurMethod::LowRank)
           knob << " K=" << cf.rank;
+        if (cf.method == BlurMethod::Adaptive)
+          knob << " T=" << cf.tolerance;
         if (!cf.prune)
           knob << " unpruned";
         if (cf.fftSize)
@@ -480,6 +489,8 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         r.speedup = directTime.count(modeKey) ? directTime[modeKey] / r.medianS : 0;
         if (cf.method == BlurMethod::LowRank)
           r.bound = stats.lowRankErrorBound;
+        if (cf.method == BlurMethod::Adaptive)
+          r.bound = stats.adaptiveErrorBound;
         rows.push_back(r);
         std::cerr << "bench: " << size << " " << r.method << " " << r.mode << " " << r.knob << ": "
                   << r.medianS * 1000 << " ms\n";

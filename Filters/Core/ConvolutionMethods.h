@@ -101,6 +101,11 @@ struct ConvolutionFrame
   std::array<int, 2> windowMin{ 0, 0 }, windowMax{ 0, 0 };
   int transformMin = 0;
   size_t tilesUsed = 0;
+  // Adaptive: the largest residual bound of a tile's basis, the inverse
+  // transforms run and those exact fft would have run, the tiles that ran
+  // on their own basis.
+  double residualBound = 0;
+  size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0;
   // Layered: the depth bands (nd + 1) in compositing order, back to front.
   std::vector<int> bandOrder;
   bool layered() const { return mode == BlurMode::Layered; }
@@ -124,6 +129,23 @@ struct DepthDependentConvolution::Impl
   int K = 0;                                 // basis terms (lowrank)
   std::vector<std::vector<float>> basis;     // [cp * K + k] -> Sh * Sw picture
   std::vector<std::vector<double>> coeff;    // [cp] -> node * K + k
+  // Adaptive: each tile's own basis, by the tile's nodes and window (and the
+  // bound's form: the largest residual for gather, their sum for scatter).
+  bool adaptive = false;
+  double residualBudget = 0; // the tolerance less the crop bound and rounding
+  struct LocalBasis
+  {
+    std::once_flag once;
+    long id = 0;  // names its spectra in the cache
+    int K = 0;    // terms per channel; K == nodes: the tile runs exact
+    double bound = 0; // the residual bound at K (largest over channels)
+    // Per PSF channel: term k = sum_j mix[k n + j] node_j (cropped), and
+    // node_j ~ sum_k coeff[j K + k] term_k.
+    std::vector<std::vector<double>> mix, coeff;
+  };
+  using LocalKey = std::tuple<std::vector<int>, int, int, bool>; // nodes, rx, ry, summed bound
+  std::mutex localMutex;
+  std::map<LocalKey, std::shared_ptr<LocalBasis>> localBases;
   // Spectra of the kernels cropped to a tile's support, per transform size:
   // prepared on first use and reused across frames. Entries are shared so a
   // tile keeps what it uses while older entries are evicted.
@@ -133,7 +155,9 @@ struct DepthDependentConvolution::Impl
     std::vector<std::complex<float>> data;
     size_t lastFrame = 0; // the last frame that used it
   };
-  using SpectrumKey = std::tuple<size_t, int, int, int, int, int>; // kernel, cp, rows, cols, ry, rx
+  // basis (-1: a node or the lowrank term; else a tile basis's id), kernel,
+  // cp, rows, cols, ry, rx
+  using SpectrumKey = std::tuple<long, size_t, int, int, int, int, int>;
   std::mutex spectraMutex;
   std::map<SpectrumKey, std::shared_ptr<Spectrum>> spectra;
   double spectraBytes = 0;
@@ -160,10 +184,12 @@ struct DepthDependentConvolution::Impl
   }
 
   // The spectrum of kernel k, channel cp, cropped to half-widths (rx, ry)
-  // about its centre, on a rows x cols transform.
-  std::shared_ptr<const Spectrum> spectrum(size_t k, int cp, int rows, int cols, int ry, int rx)
+  // about its centre, on a rows x cols transform. With a tile basis, k is its
+  // term and `picture` makes the term's Sh x Sw picture.
+  std::shared_ptr<const Spectrum> spectrum(size_t k, int cp, int rows, int cols, int ry, int rx,
+    const LocalBasis* local = nullptr, const std::function<std::vector<float>()>& picture = {})
   {
-    const SpectrumKey key{ k, cp, rows, cols, ry, rx };
+    const SpectrumKey key{ local ? local->id : -1L, k, cp, rows, cols, ry, rx };
     const double bytes = 8.0 * rows * (cols / 2 + 1);
     std::shared_ptr<Spectrum> e;
     {
@@ -181,7 +207,7 @@ struct DepthDependentConvolution::Impl
           for (auto i = spectra.begin(); i != spectra.end();)
             if (i->second->lastFrame != frame)
             {
-              spectraBytes -= 8.0 * std::get<2>(i->first) * (std::get<3>(i->first) / 2 + 1);
+              spectraBytes -= 8.0 * std::get<3>(i->first) * (std::get<4>(i->first) / 2 + 1);
               i = spectra.erase(i);
             }
             else
@@ -201,7 +227,10 @@ struct DepthDependentConvolution::Impl
       FFTWBuffer<float> in(nn);
       FFTWBuffer<fftwf_complex> out(nc);
       std::fill(in.p, in.p + nn, 0.0f);
-      const float* psf = kernel(k, cp);
+      std::vector<float> made;
+      if (local)
+        made = picture();
+      const float* psf = local ? made.data() : kernel(k, cp);
       // Kernel centre at index 0, wrapped: K[(kr mod rows), (kc mod cols)] =
       // PSF(Ry + kr, Rx + kc). Scaled by 1/(rows cols) for the unnormalised
       // inverse.
@@ -223,7 +252,15 @@ struct DepthDependentConvolution::Impl
   {
     const double NC = static_cast<double>(N) * (N / 2 + 1);
     spectraLimit = 2 * 8.0 * NC * Cp * kernelCount();
+    // Adaptive keeps its tiles' bases too: a few terms per tile; beyond
+    // that, spectra are made for the tile alone (slower, same result).
+    if (adaptive)
+      spectraLimit += 8.0 * NC * Cp * 4.0 * tiles.size();
   }
+
+  // The basis of a tile's nodes over the window (rx, ry) with the fewest
+  // terms whose residual bound fits the budget (FFTConvolution.cxx).
+  std::shared_ptr<const LocalBasis> localBasis(const std::vector<int>& nodes, int rx, int ry, bool summed);
 
   // Called at the start of a frame.
   void startFrame()

@@ -14,6 +14,8 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <iomanip>
+#include <sstream>
 
 namespace lenssim
 {
@@ -39,6 +41,8 @@ const char* blurMethodName(BlurMethod m)
       return "fft";
     case BlurMethod::LowRank:
       return "lowrank";
+    case BlurMethod::Adaptive:
+      return "adaptive";
   }
   return "?";
 }
@@ -59,10 +63,10 @@ const char* blurModeName(BlurMode m)
 
 BlurMethod parseBlurMethod(const std::string& s)
 {
-  for (BlurMethod m : { BlurMethod::Auto, BlurMethod::Direct, BlurMethod::FFT, BlurMethod::LowRank })
+  for (BlurMethod m : { BlurMethod::Auto, BlurMethod::Direct, BlurMethod::FFT, BlurMethod::LowRank, BlurMethod::Adaptive })
     if (s == blurMethodName(m))
       return m;
-  throw LensError("--method '" + s + "': expected auto, direct, fft or lowrank");
+  throw LensError("--method '" + s + "': expected auto, direct, fft, lowrank or adaptive");
 }
 
 BlurMode parseBlurMode(const std::string& s)
@@ -79,6 +83,19 @@ std::string supportRangeText(const BlurStats& s)
     return r[0] == r[1] ? std::to_string(r[0]) : std::to_string(r[0]) + "-" + std::to_string(r[1]);
   };
   return range(s.supportWidthPx) + " x " + range(s.supportHeightPx);
+}
+
+std::string approximationText(const BlurStats& s)
+{
+  std::ostringstream o;
+  o << std::setprecision(3);
+  if (s.method == BlurMethod::LowRank)
+    o << "rank " << s.rank << ", error bound " << s.lowRankErrorBound << " x max colour";
+  else if (s.method == BlurMethod::Adaptive)
+    o << "tolerance " << s.tolerance << ", error bound " << s.adaptiveErrorBound << " x max colour, "
+      << std::fixed << std::setprecision(0) << 100 * s.adaptiveTransformShare << "% of fft's kernel transforms ("
+      << s.adaptiveBasisTiles << "/" << s.tiles << " tiles on their own basis)";
+  return o.str();
 }
 
 void zDepthToDistance(PlanarImage& depth, const DisplayGeometry& display)
@@ -161,6 +178,10 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
   bestCost = I.tiles.size() * 9.0 * I.N * I.N * std::log2(static_cast<double>(I.N));
 
   mMethod = options.method;
+  if (options.tolerance != 0 && !(options.tolerance > 0 && std::isfinite(options.tolerance)))
+    throw LensError("--tolerance " + std::to_string(options.tolerance) + ": expected a number > 0");
+  if (mMethod == BlurMethod::Auto && options.tolerance > 0)
+    mMethod = BlurMethod::Adaptive;
   if (mMethod == BlurMethod::Auto)
   {
     // Direct costs about (weights + channels) multiply-adds per PSF sample
@@ -172,6 +193,25 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
   }
   if (mMethod == BlurMethod::LowRank)
     mLowRankBound = buildLowRankBasis(I, options.rank);
+  if (mMethod == BlurMethod::Adaptive)
+  {
+    if (!(options.tolerance > 0))
+      throw LensError("--method adaptive needs --tolerance T > 0 (the largest error allowed, relative to the "
+                      "brightest colour)");
+    // What is left for the tiles' bases once the crop and rounding have had
+    // theirs.
+    const double crop = psfCropErrorBound(mGrid->eps);
+    I.adaptive = true;
+    I.residualBudget = options.tolerance - crop - kRoundingMargin;
+    if (I.residualBudget < 0)
+    {
+      std::ostringstream m;
+      m << "--tolerance " << options.tolerance << " is below what the pixel PSFs already allow: their crop bound "
+        << "3 eps = " << crop << " (eps " << mGrid->eps << ") plus the rounding margin " << kRoundingMargin
+        << "; give a larger tolerance or prepare the PSFs with a smaller --psf-eps";
+      throw LensError(m.str());
+    }
+  }
   I.prepareKernels();
 }
 
@@ -304,6 +344,17 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     stats->supportHeightPx = { windowMin[1], windowMax[1] };
     stats->rank = I.lowRank ? I.K : 0;
     stats->lowRankErrorBound = mLowRankBound;
+    stats->tolerance = mMethod == BlurMethod::Adaptive ? mOptions.tolerance : 0;
+    stats->adaptiveErrorBound = 0;
+    stats->adaptiveTransformShare = 0;
+    stats->adaptiveBasisTiles = 0;
+    if (mMethod == BlurMethod::Adaptive)
+    {
+      stats->adaptiveErrorBound = psfCropErrorBound(g.eps) + frame.residualBound + kRoundingMargin;
+      stats->adaptiveTransformShare =
+        frame.inverseExact > 0 ? static_cast<double>(frame.inverseUsed) / frame.inverseExact : 1.0;
+      stats->adaptiveBasisTiles = frame.basisTiles;
+    }
   }
   return out;
 }

@@ -12,6 +12,10 @@
 //    spectra prepared once and reused across frames.
 //  - lowrank: a K-term PSF basis (SVD of the grid, per channel), K FFT
 //    convolutions; an approximation with a stated error bound.
+//  - adaptive: fft's tiles, each with the fewest terms of a basis of its own
+//    nodes (SVD of the nodes that weigh in the tile) whose proven error bound
+//    keeps the frame within a tolerance T; a tile that needs every node runs
+//    exact.
 // Modes: gather (the paper's: PSF of the receiving pixel), scatter (PSF of the
 // source pixel), layered (depth bands composited back to front).
 #include "ConvolutionWeights.h"
@@ -34,7 +38,8 @@ enum class BlurMethod
   Auto,
   Direct,
   FFT,
-  LowRank
+  LowRank,
+  Adaptive
 };
 enum class BlurMode
 {
@@ -58,7 +63,16 @@ struct BlurOptions
   // grid is transformed in every tile: the same result, for measuring what
   // pruning saves and testing that it is exact.
   bool prune = true;
+  // adaptive: the largest |error| / max|colour| allowed against the exact
+  // blur of the lens's uncropped PSFs, the crop bound (3 eps) included; > 0.
+  // With auto, a tolerance selects adaptive.
+  double tolerance = 0;
 };
+
+// Float rounding in the FFT paths and the float basis, added to the bounds of
+// lowrank and adaptive: a measured margin (exact fft against direct at eps 0
+// differs by about 1e-6 of the brightest colour), not a proven one.
+constexpr double kRoundingMargin = 1e-5;
 
 // The bound on what the PSF energy threshold costs: the common crop drops at
 // most eps of each PSF's energy and renormalises (the kernels move by at
@@ -73,6 +87,13 @@ struct BlurOptions
 inline double psfCropErrorBound(double eps)
 {
   return 3.0 * eps;
+}
+
+// The PSF threshold a tolerance T chooses when none is given: the crop then
+// takes half of T (3 eps = T / 2), the tiles' bases the rest less rounding.
+inline double psfEpsForTolerance(double tolerance)
+{
+  return tolerance / 6.0;
 }
 
 // What a frame used and how long each stage took.
@@ -95,11 +116,23 @@ struct BlurStats
   int fftSizeMin = 0; // the smallest
   int rank = 0;
   double lowRankErrorBound = 0; // lowrank: max |error| / max |colour| bound
+  // adaptive: the tolerance asked for and the bound the frame met (crop,
+  // largest tile residual and rounding margin: |error| / max|colour|); the
+  // inverse transforms run as a share of what exact fft runs, and the tiles
+  // that ran on their own basis (the rest ran exact).
+  double tolerance = 0;
+  double adaptiveErrorBound = 0;
+  double adaptiveTransformShare = 0;
+  size_t adaptiveBasisTiles = 0;
 };
 
 // The PSF windows a frame used, in pixels, for people: "21 x 23" or
 // "9-21 x 9-23" (smallest-largest width x height).
 std::string supportRangeText(const BlurStats& stats);
+// What an approximate method promised and met, for people: lowrank's rank
+// and bound, adaptive's tolerance, bound and share of exact fft's kernel
+// transforms ("" for the exact methods).
+std::string approximationText(const BlurStats& stats);
 
 // Converts a z-depth map (distance along the view axis) into distance along
 // each pixel's ray, in place: d = z sqrt(1 + xt^2 + yt^2).

@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace lenssim
 {
@@ -77,6 +78,115 @@ double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank)
   return bound;
 }
 
+// Adaptive: the tile's nodes, cropped to its window, as a matrix M (node x
+// sample) per channel; its SVD through the Gram matrix M M^T gives the
+// orthonormal terms B_k = M^T u_k / s_k, and node j ~ sum_k s_k u_kj B_k.
+// The residual R_j of each node at K terms is computed sample by sample from
+// M itself, so the bound is that of the terms the tile convolves with,
+// whatever the eigensolver's accuracy. Gather: a pixel's kernel is a convex
+// mix of the tile's nodes, so its error is at most max_j |R_j|_1 times the
+// brightest colour (the L1 norm is convex). Scatter: a pixel receives every
+// node's light, at most sum_j |R_j|_1 times it.
+std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependentConvolution::Impl::localBasis(
+  const std::vector<int>& nodes, int rx, int ry, bool summed)
+{
+  std::shared_ptr<LocalBasis> e;
+  {
+    std::lock_guard<std::mutex> lock(localMutex);
+    // Bases are small (2 n K numbers per channel) but a long sequence of
+    // changing depths could make many: start afresh beyond this many.
+    if (localBases.size() > 50000)
+      localBases.clear();
+    auto& slot = localBases[LocalKey{ nodes, rx, ry, summed }];
+    if (!slot)
+    {
+      slot = std::make_shared<LocalBasis>();
+      static long next = 0;
+      slot->id = next++;
+    }
+    e = slot;
+  }
+  std::call_once(e->once, [&] {
+    const int n = static_cast<int>(nodes.size());
+    const int w = 2 * rx + 1, h = 2 * ry + 1;
+    const size_t S = static_cast<size_t>(w) * h;
+    // bounds[cp][K - 1]: the residual bound with K terms.
+    std::vector<std::vector<double>> bounds(Cp, std::vector<double>(n, 0.0));
+    std::vector<Eigen::VectorXd> sigma(Cp);
+    std::vector<Eigen::MatrixXd> U(Cp);
+    for (int cp = 0; cp < Cp; ++cp)
+    {
+      Eigen::MatrixXd M(n, S);
+      for (int j = 0; j < n; ++j)
+      {
+        const float* p = g.psf(nodes[j], cp);
+        for (int r = 0; r < h; ++r)
+          for (int c = 0; c < w; ++c)
+            M(j, static_cast<size_t>(r) * w + c) = p[static_cast<size_t>(Ry - ry + r) * Sw + (Rx - rx + c)];
+      }
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M * M.transpose());
+      sigma[cp].resize(n);
+      U[cp].resize(n, n);
+      for (int k = 0; k < n; ++k)
+      {
+        const int col = n - 1 - k; // eigenvalues ascend
+        sigma[cp](k) = std::sqrt(std::max(es.eigenvalues()(col), 0.0));
+        U[cp].col(k) = es.eigenvectors().col(col);
+      }
+      // R = M - sum_{k<K} s_k u_k B_k = M - u_k (u_k^T M) ...: term by term.
+      Eigen::MatrixXd R = M;
+      for (int k = 0; k < n; ++k)
+      {
+        if (sigma[cp](k) > 0)
+        {
+          const Eigen::VectorXd u = U[cp].col(k);
+          const Eigen::RowVectorXd B = (M.transpose() * u / sigma[cp](k)).transpose();
+          R -= (sigma[cp](k) * u) * B;
+        }
+        double b = 0;
+        for (int j = 0; j < n; ++j)
+        {
+          const double l1 = R.row(j).cwiseAbs().sum();
+          b = summed ? b + l1 : std::max(b, l1);
+        }
+        bounds[cp][k] = b;
+      }
+    }
+    // The fewest terms that fit every channel's budget; fewer than the nodes
+    // or the tile runs exact.
+    int K = n;
+    for (int k = 1; k < n; ++k)
+    {
+      bool fits = true;
+      for (int cp = 0; cp < Cp; ++cp)
+        fits = fits && bounds[cp][k - 1] <= residualBudget;
+      if (fits)
+      {
+        K = k;
+        break;
+      }
+    }
+    e->K = K;
+    e->bound = 0;
+    if (K == n)
+      return;
+    e->mix.assign(Cp, std::vector<double>(static_cast<size_t>(K) * n, 0.0));
+    e->coeff.assign(Cp, std::vector<double>(static_cast<size_t>(n) * K, 0.0));
+    for (int cp = 0; cp < Cp; ++cp)
+    {
+      e->bound = std::max(e->bound, bounds[cp][K - 1]);
+      for (int k = 0; k < K; ++k)
+        if (sigma[cp](k) > 0)
+          for (int j = 0; j < n; ++j)
+          {
+            e->mix[cp][static_cast<size_t>(k) * n + j] = U[cp](j, k) / sigma[cp](k);
+            e->coeff[cp][static_cast<size_t>(j) * K + k] = sigma[cp](k) * U[cp](j, k);
+          }
+    }
+  });
+  return e;
+}
+
 void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
 {
   const PixelPSFGrid& g = I.g;
@@ -125,18 +235,65 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     {
       const int px0 = fwdScatter ? t.x0 - Rx : t.x0, py0 = fwdScatter ? t.y0 - Ry : t.y0;
       const int pw = fwdScatter ? t.w + Sw - 1 : t.w, ph = fwdScatter ? t.h + Sh - 1 : t.h;
-      NodeWeights nw;
-      for (int r = 0; r < ph; ++r)
+      auto add = [&](int node) {
+        if (!present[node])
+        {
+          present[node] = 1;
+          nodes.push_back(node);
+        }
+      };
+      if (fw.planeUsed.size() <= 64)
+      {
+        // A pixel's nodes are H(c) x V(r) x D(c, r): the columns' angle
+        // pairs, the row's, the pixel's depth planes. Per row, the depth
+        // planes of the columns that share an angle pair are ORed as bits,
+        // then each pair's nodes listed once: the set expand() gives pixel
+        // by pixel, at a fraction of the cost.
+        std::vector<int> colCode(pw);
+        std::vector<int> codes; // i0 * 4 + (bit 0: node i0 weighs, bit 1: i0 + 1 does)
+        auto pairBits = [](const AxisWeight& a) { return (1.0f - a.t != 0.0f ? 1 : 0) | (a.t != 0.0f ? 2 : 0); };
         for (int c = 0; c < pw; ++c)
         {
-          fw.expand(px0 + c, py0 + r, nw);
-          for (int k = 0; k < nw.count; ++k)
-            if (!present[nw.node[k]])
-            {
-              present[nw.node[k]] = 1;
-              nodes.push_back(nw.node[k]);
-            }
+          const AxisWeight& h = fw.col[clampi(px0 + c, 0, W - 1)];
+          const int code = h.i0 * 4 + pairBits(h);
+          auto it = std::find(codes.begin(), codes.end(), code);
+          colCode[c] = static_cast<int>(it - codes.begin());
+          if (it == codes.end())
+            codes.push_back(code);
         }
+        std::vector<uint64_t> planes(codes.size());
+        for (int r = 0; r < ph; ++r)
+        {
+          const int cr = clampi(py0 + r, 0, H - 1);
+          const AxisWeight& v = fw.row[cr];
+          const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(cr) * W;
+          std::fill(planes.begin(), planes.end(), 0);
+          for (int c = 0; c < pw; ++c)
+          {
+            const AxisWeight& d = depthRow[clampi(px0 + c, 0, W - 1)];
+            planes[colCode[c]] |= (1.0f - d.t != 0.0f ? uint64_t(1) << d.i0 : 0) | (d.t != 0.0f ? uint64_t(2) << d.i0 : 0);
+          }
+          const int vb = pairBits(v);
+          for (size_t k = 0; k < codes.size(); ++k)
+            for (int d = 0; d < 64 && planes[k] >> d; ++d)
+              if (planes[k] >> d & 1)
+                for (int b = 0; b < 2; ++b)
+                  for (int a = 0; a < 2; ++a)
+                    if ((vb >> b & 1) && (codes[k] >> a & 1))
+                      add((d * fw.nv + v.i0 + b) * fw.nh + codes[k] / 4 + a);
+        }
+      }
+      else
+      {
+        NodeWeights nw;
+        for (int r = 0; r < ph; ++r)
+          for (int c = 0; c < pw; ++c)
+          {
+            fw.expand(px0 + c, py0 + r, nw);
+            for (int k = 0; k < nw.count; ++k)
+              add(nw.node[k]);
+          }
+      }
     }
     if (!f.prune)
     {
@@ -158,6 +315,16 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       rx = std::max(rx, g.nodeRadiusX[nodes[k]]);
       ry = std::max(ry, g.nodeRadiusY[nodes[k]]);
     }
+    // Adaptive: the tile's own basis, when it needs fewer terms than nodes.
+    std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> local;
+    if (I.adaptive)
+    {
+      local = I.localBasis(nodes, rx, ry, fwdScatter);
+      if (local->K >= static_cast<int>(nodes.size()))
+        local.reset();
+    }
+    const bool basisTile = lowRank || local;
+    const int Kt = local ? local->K : K;
     const int bw = t.w + 2 * rx, bh = t.h + 2 * ry; // block with its apron
     // A circular convolution of the block with a kernel of half-width rx
     // is exact on the tile when the transform is at least bw wide.
@@ -177,37 +344,54 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     const size_t npix = static_cast<size_t>(ew) * eh;
     // Low-rank weights mix every node, so they are summed once for all
     // basis terms: lowMaps[(ki * Cp + cp) * npix + p].
-    std::vector<float> lowMaps(lowRank ? static_cast<size_t>(K) * I.Cp * npix : 0, 0.0f);
-    if (lowRank)
+    std::vector<float> lowMaps(basisTile ? static_cast<size_t>(Kt) * I.Cp * npix : 0, 0.0f);
+    if (basisTile)
     {
+      // Per pixel, its nodes' coefficient rows (ki * Cp + cp, in float)
+      // summed with its weights, then spread to the term maps.
+      const size_t KC = static_cast<size_t>(Kt) * I.Cp;
+      std::vector<int> rowOf(g.nodeCount(), 0);
+      std::vector<float> coeffRows(nodes.size() * KC);
+      for (size_t j = 0; j < nodes.size(); ++j)
+      {
+        rowOf[nodes[j]] = static_cast<int>(j);
+        for (int ki = 0; ki < Kt; ++ki)
+          for (int cp = 0; cp < I.Cp; ++cp)
+            coeffRows[j * KC + static_cast<size_t>(ki) * I.Cp + cp] = static_cast<float>(
+              local ? local->coeff[cp][j * Kt + ki] : I.coeff[cp][static_cast<size_t>(nodes[j]) * K + ki]);
+      }
+      std::vector<float> sum(KC);
       NodeWeights nw;
       for (int r = 0; r < eh; ++r)
         for (int c = 0; c < ew; ++c)
         {
           fw.expand(ex0 + c, ey0 + r, nw);
-          const size_t p = static_cast<size_t>(r) * ew + c;
+          std::fill(sum.begin(), sum.end(), 0.0f);
           for (int k = 0; k < nw.count; ++k)
-            for (int cp = 0; cp < I.Cp; ++cp)
-            {
-              const double* a = I.coeff[cp].data() + static_cast<size_t>(nw.node[k]) * K;
-              for (int ki = 0; ki < K; ++ki)
-                lowMaps[(static_cast<size_t>(ki) * I.Cp + cp) * npix + p] += static_cast<float>(nw.weight[k] * a[ki]);
-            }
+          {
+            const float w = nw.weight[k];
+            const float* a = coeffRows.data() + static_cast<size_t>(rowOf[nw.node[k]]) * KC;
+            for (size_t i = 0; i < KC; ++i)
+              sum[i] += w * a[i];
+          }
+          const size_t p = static_cast<size_t>(r) * ew + c;
+          for (size_t i = 0; i < KC; ++i)
+            lowMaps[i * npix + p] = sum[i];
         }
     }
     // Kernel list and, per kernel and PSF channel, the weight of each
     // expanded pixel.
-    const size_t nk = lowRank ? static_cast<size_t>(K) : nodes.size();
+    const size_t nk = basisTile ? static_cast<size_t>(Kt) : nodes.size();
     // Weight maps over the expanded pixels. A node's weight is the product
     // of its column, row and depth factors, filled in one sequential pass
     // per node.
-    std::vector<float> nodeMap(lowRank ? 0 : npix), colFactor(ew);
+    std::vector<float> nodeMap(basisTile ? 0 : npix), colFactor(ew);
     auto factor = [](const AxisWeight& a, int idx) {
       return (a.i0 == idx ? 1.0f - a.t : 0.0f) + (a.i0 + 1 == idx ? a.t : 0.0f);
     };
     size_t mappedKernel = static_cast<size_t>(-1);
     auto weightMap = [&](size_t ki, int cp) -> const float* {
-      if (lowRank)
+      if (basisTile)
         return lowMaps.data() + (ki * I.Cp + cp) * npix;
       if (mappedKernel == ki)
         return nodeMap.data();
@@ -234,7 +418,28 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       return nodeMap.data();
     };
     auto kernelSpectrum = [&](size_t ki, int cp) {
-      return I.spectrum(lowRank ? ki : static_cast<size_t>(nodes[ki]), cp, NR, NW, ry, rx);
+      if (!local)
+        return I.spectrum(lowRank ? ki : static_cast<size_t>(nodes[ki]), cp, NR, NW, ry, rx);
+      // Term ki of the tile's basis, over the tile's window.
+      return I.spectrum(ki, cp, NR, NW, ry, rx, local.get(), [&] {
+        std::vector<double> term(static_cast<size_t>(2 * rx + 1) * (2 * ry + 1), 0.0);
+        const size_t n = nodes.size();
+        for (size_t j = 0; j < n; ++j)
+        {
+          const double m = local->mix[cp][ki * n + j];
+          const float* p = g.psf(nodes[j], cp);
+          for (int r = -ry; r <= ry; ++r)
+            for (int c = -rx; c <= rx; ++c)
+              term[static_cast<size_t>(r + ry) * (2 * rx + 1) + (c + rx)] +=
+                m * p[static_cast<size_t>(Ry + r) * Sw + (Rx + c)];
+        }
+        std::vector<float> picture(static_cast<size_t>(Sw) * Sh, 0.0f);
+        for (int r = -ry; r <= ry; ++r)
+          for (int c = -rx; c <= rx; ++c)
+            picture[static_cast<size_t>(Ry + r) * Sw + (Rx + c)] =
+              static_cast<float>(term[static_cast<size_t>(r + ry) * (2 * rx + 1) + (c + rx)]);
+        return picture;
+      });
     };
     // Complex products on interleaved float pairs (SimdKernels.h: the
     // processor's widest vector path; std::complex's operator* goes
@@ -400,6 +605,16 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     std::lock_guard<std::mutex> lock(usedMutex);
     for (size_t k = 0; k < nodeUsed.size(); ++k)
       nodeUsed[k] |= localUsed[k];
+    if (I.adaptive)
+    {
+      f.inverseExact += nodes.size();
+      f.inverseUsed += nk;
+      if (local)
+      {
+        ++f.basisTiles;
+        f.residualBound = std::max(f.residualBound, local->bound);
+      }
+    }
   });
   windowMin = { Sw, Sh };
   windowMax = { 0, 0 };
