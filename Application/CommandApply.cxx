@@ -410,11 +410,7 @@ void addApplyCommand(CLI::App& app, int& exitCode, const std::string& commandLin
   cmd->add_option("--threads", c->threads, "threads (default all cores); the output is the same bits for any")
     ->check(CLI::Range(0, 256));
   cmd->callback([c, &exitCode, commandLine, toleranceOpt, epsOpt]() {
-    if (c->method == "adaptive" && !toleranceOpt->count())
-      throw LensError("--method adaptive needs --tolerance T (the largest error allowed, relative to the brightest "
-                      "colour; e.g. 1e-3)");
-    if (toleranceOpt->count() && c->method != "adaptive" && c->method != "auto")
-      throw LensError("--tolerance is for --method adaptive (or auto); --method " + c->method + " ignores it");
+    checkToleranceOptions(c->method, toleranceOpt->count() > 0);
     if (toleranceOpt->count() && !epsOpt->count())
       c->eps = psfEpsForTolerance(c->tolerance);
     if (c->list.empty() && (c->color.empty() || c->depth.empty() || c->out.empty()))

@@ -80,11 +80,16 @@ void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
     "horizontal field of view in degrees (default: the scene's or file camera's, else 60)");
   cmd->add_option("--eye", r.eye, "viewpoint x,y,z in metres (the eye's centre of rotation; default the scene's)");
   cmd->add_option("--look", r.look, "point looked at, x,y,z in metres (default the scene's)");
-  cmd->add_option("--method", r.sim.method, "auto | direct | fft | lowrank (see `lenssim apply --help`)")
-    ->check(CLI::IsMember({ "auto", "direct", "fft", "lowrank" }));
+  cmd->add_option("--method", r.sim.method, "auto | direct | fft | lowrank | adaptive (see `lenssim apply --help`)")
+    ->check(CLI::IsMember({ "auto", "direct", "fft", "lowrank", "adaptive" }));
+  cmd->add_option_function<double>("--tolerance", [&r](double v) { r.sim.tolerance = v; r.toleranceGiven = true; },
+       "adaptive: the largest error allowed, relative to the brightest colour, the PSF crop included (e.g. 1e-3;\n"
+       "with --method auto it selects adaptive; without --psf-eps, eps = T/6)")
+    ->check(CLI::Range(1e-9, 1.0));
   cmd->add_option("--mode", r.sim.mode, "gather | scatter | layered")->check(CLI::IsMember({ "gather", "scatter", "layered" }));
   cmd->add_option("--rank", r.sim.rank, "lowrank: basis terms (default 8)")->check(CLI::Range(1, 100000));
-  cmd->add_option("--psf-eps", r.sim.eps, "fraction of PSF energy the pixel support may drop (default 1e-4)")
+  cmd->add_option_function<double>("--psf-eps", [&r](double v) { r.sim.eps = v; r.epsGiven = true; },
+       "fraction of PSF energy the pixel support may drop (default 1e-4; with --tolerance T: T/6)")
     ->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--psf-scale", r.sim.psfScale, "local | uniform")->check(CLI::IsMember({ "local", "uniform" }));
   cmd->add_option("--units", r.sim.scene.units,
@@ -129,6 +134,9 @@ void parseSize(const std::string& text, const std::string& option, const std::st
 void finishSimulatorOptions(RenderRequest& r)
 {
   r.sim.fovGiven = r.fovGiven;
+  checkToleranceOptions(r.sim.method, r.toleranceGiven);
+  if (r.toleranceGiven && !r.epsGiven)
+    r.sim.eps = psfEpsForTolerance(r.sim.tolerance);
   if (!r.size.empty())
     parseSize(r.size, "--size", "WxH", r.sim.width, r.sim.height);
   if (r.displayWidthMm > 0 || r.viewingDistanceMm > 0 || !r.displayPx.empty())
@@ -421,6 +429,12 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
       { "share_outside_angles", f.stats.clampedAngleShare }, { "share_outside_depths", f.stats.clampedDepthShare } };
     if (f.stats.method == BlurMethod::LowRank)
       s["blur"]["lowrank_error_bound"] = f.stats.lowRankErrorBound;
+    if (f.stats.method == BlurMethod::Adaptive)
+      s["blur"]["adaptive"] = { { "tolerance_rel_max_colour", f.stats.tolerance },
+        { "error_bound_rel_max_colour", f.stats.adaptiveErrorBound },
+        { "kernel_transform_share", f.stats.adaptiveTransformShare }, { "tiles_on_own_basis", f.stats.adaptiveBasisTiles },
+        { "bound", r.sim.mode == "gather" ? "proven" : r.sim.mode == "scatter" ? "proven (summed over the tile's nodes)"
+                                                                               : "measured (layered composites nonlinearly)" } };
     if (sim.distortionMargin() > 0)
       s["distortion"] = { { "figures", distortionLine }, { "margin_px", sim.distortionMargin() }, { "share_outside_input", f.warp.outsideShare },
         { "depth_iterations_max", f.warp.maxIterations }, { "share_unsettled", f.warp.unsettledShare }, { "largest_footprint_px", f.warp.maxFootprintPx },
@@ -452,7 +466,8 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
        << r.sim.width << "x" << r.sim.height << " at " << sim.options().fovH << " deg; depths " << f.nearestM << " to "
        << f.farthestM << " m; " << blurMethodName(f.stats.method) << "/" << r.sim.mode << ", support "
        << grid->width << " x " << grid->height << " px, windows " << supportRangeText(f.stats) << " px, nodes "
-       << f.stats.nodesUsed << "/" << grid->nodeCount() << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "
+       << f.stats.nodesUsed << "/" << grid->nodeCount()
+       << (approximationText(f.stats).empty() ? "" : " (" + approximationText(f.stats) + ")") << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "
        << median(tRender) << ", capture " << median(tCapture) << ", depth " << median(tDepth) << ", warp "
        << median(tWarp) << ", blur "
        << median(tBlur) << ")" << (headPath ? "; path: " + std::to_string(r.frames) + " frames at " + std::to_string(r.fps) + " fps into frames/ and video.mp4" : std::string()) << "; total "

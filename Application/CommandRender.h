@@ -23,6 +23,7 @@ struct RenderRequest
   bool blind = false;
   long long seed = -1; // -1: from the clock, logged
   bool fovGiven = false;
+  bool toleranceGiven = false, epsGiven = false;
   bool listCameras = false;
   // Both eyes (Binocular.h): a pair of renders from the two centres of
   // rotation, their lenses, the fixation.

@@ -58,6 +58,20 @@ struct ViewSession
   int screenshots = 0;
   bool showHelp = false;
   std::string commandLine;
+  // The a key's adaptive blur: --tolerance (else 1e-3) with its PSF
+  // threshold; the exact methods keep the threshold they started with.
+  double tolerance = 1e-3, adaptiveEps = psfEpsForTolerance(1e-3), exactEps = 1e-4;
+
+  // Method m (lenssim::BlurMethod) with the tolerance and threshold it takes.
+  void setMethod(int m)
+  {
+    vtkDepthDependentConvolution* blur = sim->blurFilter();
+    const bool adaptive = m == static_cast<int>(BlurMethod::Adaptive);
+    blur->SetMethod(m);
+    blur->SetTolerance(adaptive ? tolerance : 0.0);
+    blur->SetEnergyThreshold(adaptive ? adaptiveEps : exactEps);
+    log(std::string("method ") + blurMethodName(static_cast<BlurMethod>(m)));
+  }
 
   // What the subject is told the lens is: its name, or under --blind only
   // "lens 1" or "lens 2".
@@ -138,11 +152,17 @@ struct ViewSession
     s << std::fixed << std::setprecision(1) << "frame " << 1000 * f.totalSeconds << " ms (render "
       << 1000 * f.renderSeconds << ", blur " << 1000 * f.blurSeconds << ")  "
       << blurMethodName(f.stats.method) << "/" << blurModeName(static_cast<BlurMode>(sim->blurFilter()->GetMode()))
+      << (f.stats.method == BlurMethod::Adaptive ? [&] {
+           std::ostringstream t;
+           t << " T " << std::defaultfloat << f.stats.tolerance;
+           return t.str();
+         }()
+                                                 : std::string())
       << "\nnodes " << f.stats.nodesUsed << ", planes " << f.stats.planesUsed.size() << ", PSF windows "
       << supportRangeText(f.stats) << " px   h: " << (showHelp ? "hide the keys" : "keys");
     if (showHelp)
       s << "\ndrag: turn the head   wheel: walk   shift+click here: that pixel's PSF\n"
-           "m: next method   g / c / l: gather / scatter / layered\n"
+           "m: next method   a: exact / adaptive   g / c / l: gather / scatter / layered\n"
            "[ ]: depth plane of the PSF view   s: screenshot   q: quit\n"
            "1..9: rating   space: seen it   t: the other lens (--compare)";
     views->setStatusText(s.str());
@@ -225,7 +245,10 @@ void onEvent(vtkObject*, unsigned long event, void* data, void*)
       const std::string key = s->interactor->GetKeySym() ? s->interactor->GetKeySym() : "";
       vtkDepthDependentConvolution* blur = s->sim->blurFilter();
       if (key == "m")
-        blur->SetMethod((blur->GetMethod() + 1) % 4);
+        s->setMethod((blur->GetMethod() + 1) % 5);
+      else if (key == "a")
+        s->setMethod(static_cast<int>(
+          blur->GetLastStats().method == BlurMethod::Adaptive ? BlurMethod::FFT : BlurMethod::Adaptive));
       else if (key == "g")
         blur->SetMode(0);
       else if (key == "c")
@@ -401,6 +424,10 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
     }
     session.window = window;
     session.commandLine = commandLine;
+    if (r->toleranceGiven)
+      session.tolerance = r->sim.tolerance;
+    session.adaptiveEps = r->epsGiven ? r->sim.eps : psfEpsForTolerance(session.tolerance);
+    session.exactEps = r->epsGiven ? r->sim.eps : 1e-4;
     if (!script->empty())
     {
       window->SetOffScreenRendering(1);

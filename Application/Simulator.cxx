@@ -135,6 +135,7 @@ Simulator::Simulator(const SimulatorOptions& o, std::vector<std::string>* warnin
   P.blur->SetMethod(static_cast<int>(parseBlurMethod(o.method)));
   P.blur->SetMode(static_cast<int>(parseBlurMode(o.mode)));
   P.blur->SetRank(o.rank);
+  P.blur->SetTolerance(o.tolerance);
   P.blur->SetEnergyThreshold(o.eps);
   P.blur->SetPSFScale(o.psfScale == "uniform" ? 1 : 0);
   P.blur->OutputLinearFloatOn();

@@ -35,6 +35,7 @@ struct SimulatorOptions
   double eye[3] = { 0, 0, 0 }, look[3] = { 0, 0, -1 };
   std::string method = "auto", mode = "gather";
   int rank = 8;
+  double tolerance = 0; // adaptive (and auto with a tolerance)
   double eps = 1e-4;
   std::string psfScale = "local";
   bool offScreen = true;

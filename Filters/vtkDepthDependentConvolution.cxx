@@ -42,6 +42,7 @@ void vtkDepthDependentConvolution::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "Method: " << lenssim::blurMethodName(static_cast<lenssim::BlurMethod>(this->Method)) << "\n";
   os << indent << "Mode: " << lenssim::blurModeName(static_cast<lenssim::BlurMode>(this->Mode)) << "\n";
   os << indent << "Rank: " << this->Rank << "\n";
+  os << indent << "Tolerance: " << this->Tolerance << "\n";
   os << indent << "EnergyThreshold: " << this->EnergyThreshold << "\n";
   os << indent << "PSFScale: " << (this->PSFScale ? "uniform" : "local") << "\n";
   os << indent << "DepthKind: " << (this->DepthKind ? "z" : "distance") << "\n";
@@ -104,6 +105,7 @@ void vtkDepthDependentConvolution::PrepareEngine(int width, int height)
   bo.method = static_cast<lenssim::BlurMethod>(this->Method);
   bo.mode = static_cast<lenssim::BlurMode>(this->Mode);
   bo.rank = this->Rank;
+  bo.tolerance = this->Tolerance;
   this->Engine = std::make_unique<lenssim::DepthDependentConvolution>(this->Grid, display, bo);
   this->Engine->setParallelFor([](size_t b, size_t e, const std::function<void(size_t)>& body) {
     vtkSMPTools::For(static_cast<vtkIdType>(b), static_cast<vtkIdType>(e), [&](vtkIdType i0, vtkIdType i1) {

@@ -39,14 +39,18 @@ public:
   // Full horizontal field of view of the images, degrees.
   vtkSetClampMacro(FieldOfViewH, double, 1e-6, 179.999999);
   vtkGetMacro(FieldOfViewH, double);
-  // lenssim::BlurMethod: 0 auto, 1 direct, 2 fft, 3 lowrank.
-  vtkSetClampMacro(Method, int, 0, 3);
+  // lenssim::BlurMethod: 0 auto, 1 direct, 2 fft, 3 lowrank, 4 adaptive.
+  vtkSetClampMacro(Method, int, 0, 4);
   vtkGetMacro(Method, int);
   // lenssim::BlurMode: 0 gather, 1 scatter, 2 layered.
   vtkSetClampMacro(Mode, int, 0, 2);
   vtkGetMacro(Mode, int);
   vtkSetClampMacro(Rank, int, 1, 100000);
   vtkGetMacro(Rank, int);
+  // adaptive (and auto): the largest error allowed relative to the brightest
+  // colour, the PSF crop included; 0 = none (auto then picks an exact method).
+  vtkSetClampMacro(Tolerance, double, 0.0, 1.0);
+  vtkGetMacro(Tolerance, double);
   vtkSetClampMacro(EnergyThreshold, double, 0.0, 0.999999);
   vtkGetMacro(EnergyThreshold, double);
   // 0 local (default), 1 uniform.
@@ -83,6 +87,7 @@ protected:
   int Method = 0;
   int Mode = 0;
   int Rank = 8;
+  double Tolerance = 0;
   double EnergyThreshold = 1e-4;
   int PSFScale = 0;
   int DepthKind = 0;

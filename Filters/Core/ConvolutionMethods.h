@@ -105,6 +105,7 @@ struct ConvolutionFrame
   // transforms run and those exact fft would have run, the tiles that ran
   // on their own basis.
   double residualBound = 0;
+  bool nonNegative = true; // every colour value >= 0 (linear light): the tighter bound holds
   size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0;
   // Layered: the depth bands (nd + 1) in compositing order, back to front.
   std::vector<int> bandOrder;
@@ -138,7 +139,9 @@ struct DepthDependentConvolution::Impl
     std::once_flag once;
     long id = 0;  // names its spectra in the cache
     int K = 0;    // terms per channel; K == nodes: the tile runs exact
-    double bound = 0; // the residual bound at K (largest over channels)
+    // The residual bound at K (largest over channels) for colours >= 0 (what
+    // K is chosen by), and for colours of either sign.
+    double bound = 0, signedBound = 0;
     // Per PSF channel: term k = sum_j mix[k n + j] node_j (cropped), and
     // node_j ~ sum_k coeff[j K + k] term_k.
     std::vector<std::vector<double>> mix, coeff;

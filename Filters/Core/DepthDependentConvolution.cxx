@@ -85,6 +85,15 @@ std::string supportRangeText(const BlurStats& s)
   return range(s.supportWidthPx) + " x " + range(s.supportHeightPx);
 }
 
+void checkToleranceOptions(const std::string& method, bool toleranceGiven)
+{
+  if (method == "adaptive" && !toleranceGiven)
+    throw LensError("--method adaptive needs --tolerance T (the largest error allowed, relative to the brightest "
+                    "colour; e.g. 1e-3)");
+  if (toleranceGiven && method != "adaptive" && method != "auto")
+    throw LensError("--tolerance is for --method adaptive (or auto); --method " + method + " has no tolerance");
+}
+
 std::string approximationText(const BlurStats& s)
 {
   std::ostringstream o;
@@ -95,6 +104,8 @@ std::string approximationText(const BlurStats& s)
     o << "tolerance " << s.tolerance << ", error bound " << s.adaptiveErrorBound << " x max colour, "
       << std::fixed << std::setprecision(0) << 100 * s.adaptiveTransformShare << "% of fft's kernel transforms ("
       << s.adaptiveBasisTiles << "/" << s.tiles << " tiles on their own basis)";
+  if (s.method == BlurMethod::Adaptive && s.adaptiveErrorBound > s.tolerance)
+    o << " -- over the tolerance: the image has colours below 0, for which the bound is looser";
   return o.str();
 }
 
@@ -311,6 +322,8 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     usedMutex };
   frame.windowMin = windowMin;
   frame.windowMax = windowMax;
+  if (mMethod == BlurMethod::Adaptive)
+    frame.nonNegative = std::all_of(color.data.begin(), color.data.end(), [](float v) { return v >= 0.0f; });
   // Far bands first.
   const int nBands = static_cast<int>(g.nd()) + 1;
   for (int b = 0; b < nBands; ++b)

@@ -95,6 +95,9 @@ inline double psfEpsForTolerance(double tolerance)
 {
   return tolerance / 6.0;
 }
+// A command line's --method and --tolerance together: adaptive needs a
+// tolerance, the exact methods and lowrank take none. Throws LensError.
+void checkToleranceOptions(const std::string& method, bool toleranceGiven);
 
 // What a frame used and how long each stage took.
 struct BlurStats

@@ -83,10 +83,13 @@ double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank)
 // orthonormal terms B_k = M^T u_k / s_k, and node j ~ sum_k s_k u_kj B_k.
 // The residual R_j of each node at K terms is computed sample by sample from
 // M itself, so the bound is that of the terms the tile convolves with,
-// whatever the eigensolver's accuracy. Gather: a pixel's kernel is a convex
-// mix of the tile's nodes, so its error is at most max_j |R_j|_1 times the
-// brightest colour (the L1 norm is convex). Scatter: a pixel receives every
-// node's light, at most sum_j |R_j|_1 times it.
+// whatever the eigensolver's accuracy. Gather: a pixel's error is its
+// colours convolved with R, the convex mix of its nodes' residuals. With
+// colours in [0, M] that is at most M max(sum R+, sum R-) = M (|R|_1 +
+// |sum R|) / 2 (the worst image is M where R > 0, 0 elsewhere), a convex
+// function of R, so at most its largest value over the tile's nodes; with
+// colours of either sign, M |R|_1 at most, again largest at a node.
+// Scatter: a pixel receives every node's light, at most M sum_j |R_j|_1.
 std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependentConvolution::Impl::localBasis(
   const std::vector<int>& nodes, int rx, int ry, bool summed)
 {
@@ -110,8 +113,9 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
     const int n = static_cast<int>(nodes.size());
     const int w = 2 * rx + 1, h = 2 * ry + 1;
     const size_t S = static_cast<size_t>(w) * h;
-    // bounds[cp][K - 1]: the residual bound with K terms.
-    std::vector<std::vector<double>> bounds(Cp, std::vector<double>(n, 0.0));
+    // bounds[cp][K - 1]: the residual bound with K terms (for colours >= 0;
+    // signedBounds: of either sign).
+    std::vector<std::vector<double>> bounds(Cp, std::vector<double>(n, 0.0)), signedBounds = bounds;
     std::vector<Eigen::VectorXd> sigma(Cp);
     std::vector<Eigen::MatrixXd> U(Cp);
     for (int cp = 0; cp < Cp; ++cp)
@@ -143,13 +147,20 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
           const Eigen::RowVectorXd B = (M.transpose() * u / sigma[cp](k)).transpose();
           R -= (sigma[cp](k) * u) * B;
         }
-        double b = 0;
+        double b = 0, bs = 0;
         for (int j = 0; j < n; ++j)
         {
           const double l1 = R.row(j).cwiseAbs().sum();
-          b = summed ? b + l1 : std::max(b, l1);
+          if (summed)
+            b = bs = b + l1;
+          else
+          {
+            b = std::max(b, 0.5 * (l1 + std::abs(R.row(j).sum())));
+            bs = std::max(bs, l1);
+          }
         }
         bounds[cp][k] = b;
+        signedBounds[cp][k] = bs;
       }
     }
     // The fewest terms that fit every channel's budget; fewer than the nodes
@@ -175,6 +186,7 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
     for (int cp = 0; cp < Cp; ++cp)
     {
       e->bound = std::max(e->bound, bounds[cp][K - 1]);
+      e->signedBound = std::max(e->signedBound, signedBounds[cp][K - 1]);
       for (int k = 0; k < K; ++k)
         if (sigma[cp](k) > 0)
           for (int j = 0; j < n; ++j)
@@ -612,7 +624,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       if (local)
       {
         ++f.basisTiles;
-        f.residualBound = std::max(f.residualBound, local->bound);
+        f.residualBound = std::max(f.residualBound, f.nonNegative ? local->bound : local->signedBound);
       }
     }
   });

@@ -334,12 +334,13 @@ TEST(DepthDependentConvolution, SameBitsWhateverTheThreads)
   Case k = randomCase(rng, 120, 90, 50, 4, 3, 3, 15, 13, 3, DepthAxis::VergenceD);
   PlanarImage color = randomImage(rng, 120, 90, 3);
   PlanarImage depth = randomDepth(rng, 120, 90);
-  for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT, BlurMethod::LowRank })
+  for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT, BlurMethod::LowRank, BlurMethod::Adaptive })
     for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
     {
       BlurOptions o;
       o.method = method;
       o.mode = mode;
+      o.tolerance = method == BlurMethod::Adaptive ? 0.2 : 0.0;
       DepthDependentConvolution engine(k.grid, k.display, o);
       const PlanarImage one = engine.apply(color, depth, nullptr, 1);
       const PlanarImage two = engine.apply(color, depth, nullptr, 2);
@@ -653,4 +654,165 @@ TEST(DepthDependentConvolution, ARegionMatchesTheWholeFrameWithinTheCropBound)
     }
   }
   EXPECT_GT(largest, 1e-4) << "the region's windows should differ from the whole frame's somewhere";
+}
+
+namespace
+{
+// A smooth lens (the way real PSFs vary: widths and astigmatism changing
+// over the field and with depth, three slightly different channels) whose
+// nodes are far from identical but close to a few-term family.
+LensModel smoothRandomLens(std::mt19937& rng, size_t nh, size_t nv, size_t nd)
+{
+  std::uniform_real_distribution<double> u(0, 1);
+  LensModel lens = test::gaussianLens(nh, nv, nd, 41, 3, DepthAxis::VergenceD);
+  for (size_t node = 0; node < lens.nodeCount(); ++node)
+  {
+    const size_t h = node % nh, v = (node / nh) % nv, dd = node / (nh * nv);
+    const double s = 1.0 + 0.5 * h + 0.3 * v + 0.6 * dd + 0.2 * u(rng);
+    lens.psfs[node] = test::gaussianPSF(41, 41, s, s * (0.8 + 0.1 * v + 0.1 * u(rng)), 0.3 * u(rng), 0.3 * u(rng), 3);
+    checkAndNormalisePSF(lens.psfs[node], "test");
+  }
+  return lens;
+}
+
+// |a - b| at its largest.
+double maxDifference(const PlanarImage& a, const PlanarImage& b)
+{
+  double e = 0;
+  for (size_t i = 0; i < a.data.size(); ++i)
+    e = std::max(e, static_cast<double>(std::abs(a.data[i] - b.data[i])));
+  return e;
+}
+} // namespace
+
+// adaptive against the blur of the uncropped PSFs (direct at eps 0): the
+// measured error never exceeds the bound the frame states, and that bound
+// never exceeds the tolerance. Proven for gather (a pixel's kernel is a
+// convex mix of its tile's nodes) and scatter (a pixel receives each node's
+// light once); measured for layered.
+TEST(DepthDependentConvolution, AdaptiveStaysWithinItsStatedBoundAndTheTolerance)
+{
+  std::mt19937 rng(41);
+  bool approximated = false;
+  for (int trial = 0; trial < 3; ++trial)
+  {
+    const LensModel lens = smoothRandomLens(rng, 3, 3, 3);
+    const DisplayGeometry d{ 96, 72, 5 }; // 3 arcmin pixels: PSFs of a few to 15 px
+    const PlanarImage color = randomImage(rng, 96, 72, 3, 0, 3);
+    const PlanarImage depth = randomDepth(rng, 96, 72);
+    const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
+    for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
+    {
+      BlurOptions exact;
+      exact.method = BlurMethod::Direct;
+      exact.mode = mode;
+      const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(color, depth);
+      for (double T : { 1e-3, 1e-2, 5e-2 })
+      {
+        const auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
+        BlurOptions o;
+        o.method = BlurMethod::Adaptive;
+        o.mode = mode;
+        o.tolerance = T;
+        BlurStats s;
+        const PlanarImage out = DepthDependentConvolution(grid, d, o).apply(color, depth, &s);
+        const double err = maxDifference(out, ref) / maxAbs(color);
+        EXPECT_EQ(s.method, BlurMethod::Adaptive);
+        EXPECT_LE(s.adaptiveErrorBound, T) << blurModeName(mode) << " T " << T;
+        EXPECT_GE(s.adaptiveErrorBound, psfCropErrorBound(grid->eps));
+        EXPECT_LE(err, s.adaptiveErrorBound) << blurModeName(mode) << " T " << T << " trial " << trial;
+        EXPECT_GT(s.adaptiveTransformShare, 0.0);
+        EXPECT_LE(s.adaptiveTransformShare, 1.0);
+        if (s.adaptiveBasisTiles > 0 && s.adaptiveTransformShare < 0.75)
+          approximated = true;
+
+      }
+    }
+  }
+  // Not vacuous: some frames ran on fewer terms than nodes.
+  EXPECT_TRUE(approximated);
+}
+
+// Random PSFs (no two alike, no low-rank structure) on a grid with its own
+// crop: the bound holds against direct on the same grid, and where the
+// nodes do not compress the tiles run exact.
+TEST(DepthDependentConvolution, AdaptiveOnRandomPSFsHoldsItsBound)
+{
+  std::mt19937 rng(43);
+  for (int trial = 0; trial < 3; ++trial)
+  {
+    Case k = randomCase(rng, 80, 60, 40, 3, 3, 2, 11, 9, trial == 0 ? 1 : 3, DepthAxis::VergenceD);
+    const PlanarImage color = randomImage(rng, 80, 60, 3, 0, 2);
+    const PlanarImage depth = randomDepth(rng, 80, 60);
+    for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter })
+    {
+      BlurOptions exact;
+      exact.method = BlurMethod::Direct;
+      exact.mode = mode;
+      const PlanarImage ref = DepthDependentConvolution(k.grid, k.display, exact).apply(color, depth);
+      BlurOptions fftOptions = exact;
+      fftOptions.method = BlurMethod::FFT;
+      const PlanarImage viaFFT = DepthDependentConvolution(k.grid, k.display, fftOptions).apply(color, depth);
+      for (double T : { 1e-4, 0.05, 0.3 })
+      {
+        BlurOptions o;
+        o.method = BlurMethod::Adaptive;
+        o.mode = mode;
+        o.tolerance = T;
+        BlurStats s;
+        const PlanarImage out = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth, &s);
+        EXPECT_LE(maxDifference(out, ref) / maxAbs(color), s.adaptiveErrorBound) << blurModeName(mode) << " T " << T;
+        EXPECT_LE(s.adaptiveErrorBound, T);
+        if (s.adaptiveBasisTiles == 0)
+        {
+          // Every tile exact: fft's very result.
+          EXPECT_EQ(out.data, viaFFT.data) << blurModeName(mode) << " T " << T;
+          EXPECT_DOUBLE_EQ(s.adaptiveTransformShare, 1.0);
+        }
+      }
+    }
+  }
+}
+
+TEST(DepthDependentConvolution, AdaptiveNeedsAToleranceAboveTheCropBound)
+{
+  std::mt19937 rng(47);
+  Case k = randomCase(rng, 40, 30, 30, 2, 2, 2, 9, 9, 1, DepthAxis::VergenceD);
+  k.grid->eps = 1e-3; // crop bound 3e-3
+  BlurOptions o;
+  o.method = BlurMethod::Adaptive;
+  try
+  {
+    DepthDependentConvolution(k.grid, k.display, o);
+    ADD_FAILURE() << "no tolerance accepted";
+  }
+  catch (const LensError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("needs --tolerance"), std::string::npos) << e.what();
+  }
+  o.tolerance = 2e-3;
+  try
+  {
+    DepthDependentConvolution(k.grid, k.display, o);
+    ADD_FAILURE() << "a tolerance below the crop bound accepted";
+  }
+  catch (const LensError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("crop bound"), std::string::npos) << e.what();
+  }
+  for (double bad : { -1.0, static_cast<double>(NAN), static_cast<double>(INFINITY) })
+  {
+    o.tolerance = bad;
+    EXPECT_THROW(DepthDependentConvolution(k.grid, k.display, o), LensError) << bad;
+  }
+  // auto with a tolerance is adaptive; without one, exact.
+  BlurOptions a;
+  a.tolerance = 1e-2;
+  EXPECT_EQ(DepthDependentConvolution(k.grid, k.display, a).resolvedMethod(), BlurMethod::Adaptive);
+  a.tolerance = 0;
+  EXPECT_NE(DepthDependentConvolution(k.grid, k.display, a).resolvedMethod(), BlurMethod::Adaptive);
+  EXPECT_THROW(checkToleranceOptions("adaptive", false), LensError);
+  EXPECT_THROW(checkToleranceOptions("fft", true), LensError);
+  EXPECT_NO_THROW(checkToleranceOptions("auto", true));
+  EXPECT_EQ(parseBlurMethod("adaptive"), BlurMethod::Adaptive);
 }
