@@ -373,8 +373,79 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
               local ? local->coeff[cp][j * Kt + ki] : I.coeff[cp][static_cast<size_t>(nodes[j]) * K + ki]);
       }
       std::vector<float> sum(KC);
+      // A gather tile inside one angular cell (every column between the same
+      // two angle nodes, every row too): per row, the two rows of nodes are
+      // mixed once for each column node and depth plane, so a pixel sums 4
+      // rows instead of 8 (then weights by column and depth).
+      bool oneCell = !fwdScatter;
+      const int h0 = fw.col[clampi(ex0, 0, W - 1)].i0, v0 = fw.row[clampi(ey0, 0, H - 1)].i0;
+      for (int c = 0; oneCell && c < ew; ++c)
+        oneCell = fw.col[clampi(ex0 + c, 0, W - 1)].i0 == h0;
+      for (int r = 0; oneCell && r < eh; ++r)
+        oneCell = fw.row[clampi(ey0 + r, 0, H - 1)].i0 == v0;
+      if (oneCell)
+      {
+        const int nd = static_cast<int>(fw.planeUsed.size());
+        // Coefficient row of node (h, v, d); a node missing from the tile
+        // weighs nothing anywhere in it: zeros.
+        const std::vector<float> zeros(KC, 0.0f);
+        auto rowFor = [&](int h, int v, int d) -> const float* {
+          if (h >= fw.nh || v >= fw.nv || d >= nd)
+            return zeros.data();
+          const int node = (d * fw.nv + v) * fw.nh + h;
+          auto it = std::lower_bound(nodes.begin(), nodes.end(), node);
+          return it != nodes.end() && *it == node ? coeffRows.data() + static_cast<size_t>(it - nodes.begin()) * KC
+                                                  : zeros.data();
+        };
+        // mixed[(d * 2 + a) * KC + i]: column node h0 + a, plane d, this row.
+        std::vector<float> mixed(static_cast<size_t>(nd) * 2 * KC);
+        std::vector<char> planeInTile(nd, 0);
+        for (int n : nodes)
+          planeInTile[n / (fw.nh * fw.nv)] = 1;
+        for (int r = 0; r < eh; ++r)
+        {
+          const int cr = clampi(ey0 + r, 0, H - 1);
+          const float tv = fw.row[cr].t;
+          for (int d = 0; d < nd; ++d)
+            if (planeInTile[d])
+              for (int a = 0; a < 2; ++a)
+              {
+                const float* top = rowFor(h0 + a, v0, d);
+                const float* bottom = rowFor(h0 + a, v0 + 1, d);
+                float* m = mixed.data() + (static_cast<size_t>(d) * 2 + a) * KC;
+                for (size_t i = 0; i < KC; ++i)
+                  m[i] = (1.0f - tv) * top[i] + tv * bottom[i];
+              }
+          const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(cr) * W;
+          for (int c = 0; c < ew; ++c)
+          {
+            const int cc = clampi(ex0 + c, 0, W - 1);
+            const float th = fw.col[cc].t;
+            const AxisWeight& dw = depthRow[cc];
+            std::fill(sum.begin(), sum.end(), 0.0f);
+            for (int e = 0; e < 2; ++e)
+            {
+              const float wd = e ? dw.t : 1.0f - dw.t;
+              if (wd == 0.0f)
+                continue;
+              for (int a = 0; a < 2; ++a)
+              {
+                const float w = wd * (a ? th : 1.0f - th);
+                if (w == 0.0f)
+                  continue;
+                const float* m = mixed.data() + (static_cast<size_t>(dw.i0 + e) * 2 + a) * KC;
+                for (size_t i = 0; i < KC; ++i)
+                  sum[i] += w * m[i];
+              }
+            }
+            const size_t p = static_cast<size_t>(r) * ew + c;
+            for (size_t i = 0; i < KC; ++i)
+              lowMaps[i * npix + p] = sum[i];
+          }
+        }
+      }
       NodeWeights nw;
-      for (int r = 0; r < eh; ++r)
+      for (int r = 0; !oneCell && r < eh; ++r)
         for (int c = 0; c < ew; ++c)
         {
           fw.expand(ex0 + c, ey0 + r, nw);
