@@ -138,7 +138,8 @@ struct DepthDependentConvolution::Impl
   {
     std::once_flag once;
     long id = 0;  // names its spectra in the cache
-    int K = 0;    // terms per channel; K == nodes: the tile runs exact
+    int K = 0;    // terms (the most of any channel); K == nodes: the tile runs exact
+    std::vector<int> channelK; // each PSF channel's own terms (<= K; its later coefficients are 0)
     // The residual bound at K (largest over channels) for colours >= 0 (what
     // K is chosen by), and for colours of either sign.
     double bound = 0, signedBound = 0;

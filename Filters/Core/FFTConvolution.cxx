@@ -165,29 +165,37 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
     }
     // The fewest terms that fit every channel's budget; fewer than the nodes
     // or the tile runs exact.
-    int K = n;
-    for (int k = 1; k < n; ++k)
+    // Each channel's fewest terms within the budget (all n: its residual is
+    // rounding); the tile runs on them unless they add up to the nodes'
+    // transforms.
+    e->channelK.assign(Cp, n);
+    int K = 0, total = 0;
+    for (int cp = 0; cp < Cp; ++cp)
     {
-      bool fits = true;
-      for (int cp = 0; cp < Cp; ++cp)
-        fits = fits && bounds[cp][k - 1] <= residualBudget;
-      if (fits)
-      {
-        K = k;
-        break;
-      }
+      for (int k = 1; k < n; ++k)
+        if (bounds[cp][k - 1] <= residualBudget)
+        {
+          e->channelK[cp] = k;
+          break;
+        }
+      K = std::max(K, e->channelK[cp]);
+      total += e->channelK[cp];
+    }
+    e->bound = 0;
+    if (total >= Cp * n)
+    {
+      e->K = n;
+      return;
     }
     e->K = K;
-    e->bound = 0;
-    if (K == n)
-      return;
     e->mix.assign(Cp, std::vector<double>(static_cast<size_t>(K) * n, 0.0));
     e->coeff.assign(Cp, std::vector<double>(static_cast<size_t>(n) * K, 0.0));
     for (int cp = 0; cp < Cp; ++cp)
     {
-      e->bound = std::max(e->bound, bounds[cp][K - 1]);
-      e->signedBound = std::max(e->signedBound, signedBounds[cp][K - 1]);
-      for (int k = 0; k < K; ++k)
+      const int Kc = e->channelK[cp];
+      e->bound = std::max(e->bound, bounds[cp][Kc - 1]);
+      e->signedBound = std::max(e->signedBound, signedBounds[cp][Kc - 1]);
+      for (int k = 0; k < Kc; ++k)
         if (sigma[cp](k) > 0)
           for (int j = 0; j < n; ++j)
           {
@@ -554,6 +562,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         for (int ch = 0; ch < C; ++ch)
         {
           const int cp = std::min(ch, I.Cp - 1);
+          if (local && static_cast<int>(ki) >= local->channelK[cp])
+            continue; // this channel's basis ends sooner: its weights are 0
           const float* wmap = weightMap(ki, cp);
           multiplyInto(F[ch].data(), kernelSpectrum(ki, cp)->data, toComplex(spec.p), false);
           fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
@@ -609,6 +619,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         {
           for (int cp = 0; cp < I.Cp; ++cp)
           {
+            if (local && static_cast<int>(ki) >= local->channelK[cp])
+              continue;
             bool nonzero = false;
             const float* wk = weightMap(ki, cp);
             for (size_t p = 0; p < wmap.size(); ++p)
@@ -690,8 +702,10 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       nodeUsed[k] |= localUsed[k];
     if (I.adaptive)
     {
-      f.inverseExact += nodes.size();
-      f.inverseUsed += nk;
+      // Per-kernel transforms, counted per colour channel.
+      f.inverseExact += nodes.size() * C;
+      for (int ch = 0; ch < C; ++ch)
+        f.inverseUsed += local ? local->channelK[std::min(ch, I.Cp - 1)] : nodes.size();
       if (local)
       {
         ++f.basisTiles;
