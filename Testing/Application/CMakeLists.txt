@@ -73,6 +73,10 @@ lenssim_cli_test(render-path-odd-size 1 "--size 63x48: a video needs an even wid
 lenssim_cli_test(render-path-missing 1 "cannot open the head path" render --scene builtin:grid --size 64x48 --path /nonexistent/path.csv --out render-path-missing)
 lenssim_cli_test(render-grid-distorted 0 "wrote render-grid/ \\(original, distorted, lens-maps/, blurred.*scene grid through progressive" render --scene builtin:grid --size 96x96 --out render-grid)
 lenssim_cli_test(apply-lowrank 0 "rank 4, error bound" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --method lowrank --rank 4 --out testcard-lowrank.exr)
+lenssim_cli_test(apply-adaptive 0 "method adaptive, mode gather, tolerance 0.01, error bound 0\\.00[0-9]+ x max colour, [0-9]+% of fft's kernel transforms.*eps 0.00167: error <= 0.005" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --tolerance 1e-2 --out testcard-adaptive.exr)
+lenssim_cli_test(apply-adaptive-no-tolerance 1 "--method adaptive needs --tolerance T" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --method adaptive --out x.exr)
+lenssim_cli_test(apply-tolerance-exact-method 1 "--tolerance is for --method adaptive \\(or auto\\); --method fft has no tolerance" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --method fft --tolerance 1e-3 --out x.exr)
+lenssim_cli_test(apply-tolerance-below-crop 1 "--tolerance 0.0001 is below what the pixel PSFs already allow: their crop bound 3 eps = 0.003" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --tolerance 1e-4 --psf-eps 1e-3 --out x.exr)
 lenssim_cli_test(apply-size-mismatch 1 "depth map is 320 x 240.*must match" apply --lens builtin:paper --color ${DATA}/Lenses/paper/psf_h0_v0_d1.exr --depth ${IMG}/testcard-depth.exr --fov-h 20 --out x.exr)
 lenssim_cli_test(apply-color-as-depth 1 "depth map has one channel" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard.png --fov-h 20 --out x.exr)
 lenssim_cli_test(apply-bad-fov 2 "fov-h" apply --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 200 --out x.exr)
@@ -82,7 +86,7 @@ lenssim_cli_test(apply-overwrite-input 1 "never overwrites its inputs" apply --l
 # Tests that render (VTK regression tests against Testing/Data/Baseline/):
 # skipped (125) without an X display.
 find_package(X11 REQUIRED)
-foreach(name TestViews TestGroundTruth TestvtkAssimpImporter TestModelCorpus)
+foreach(name TestViews TestGroundTruth TestvtkAssimpImporter TestModelCorpus TestSimulator)
   add_executable(${name} ${name}.cxx ${PROJECT_SOURCE_DIR}/Testing/RenderTestMain.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensSimApp GTest::gtest X11::X11 VTK::IOImage VTK::ImagingCore VTK::FiltersSources VTK::FiltersCore VTK::IOXML)
@@ -102,6 +106,12 @@ add_test(NAME cli.render-summary-says-what-was-used
           "-DEXPECT_REGEX=windows [0-9]+-[0-9]+ x [0-9]+-?[0-9]* px, nodes [0-9]+/[0-9]+.*\"psf_windows_px\": [{][^}]*\"width\": [[][^]]+[]].*\"per\": \"tile\".*\"nodes_used\": [1-9].*\"planes_used\": [[][^]]*[0-9]"
           -DALSO_FILE=render-used/summary.json -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
 set_tests_properties(cli.render-summary-says-what-was-used PROPERTIES LABELS "cli"
+  ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
+add_test(NAME cli.render-adaptive
+  COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};render;--size;160x120;--tolerance;1e-2;--out;render-adaptive" -DEXPECT_RC=0
+          "-DEXPECT_REGEX=adaptive/gather.*\\(tolerance 0.01, error bound 0\\.00[0-9]+ x max colour.*\"psf_eps\": 0.001666.*\"adaptive\": [{][^}]*\"tolerance_rel_max_colour\": 0.01,[^}]*\"error_bound_rel_max_colour\": 0\\.00[0-9]+"
+          -DALSO_FILE=render-adaptive/summary.json -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
+set_tests_properties(cli.render-adaptive PROPERTIES LABELS "cli"
   ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
 lenssim_cli_test(render-unknown-scene 1 "no built-in scene of that name \\(built-in scenes: calibration, cubes, grid, optometry\\)" render --scene builtin:moon --out x)
 lenssim_cli_test(render-missing-file 1 "no such file" render --scene /nonexistent.obj --out x)

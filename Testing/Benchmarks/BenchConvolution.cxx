@@ -118,13 +118,15 @@ Setup& setup(const std::string& which, int size)
   return cache[key] = std::move(s);
 }
 
-void run(benchmark::State& state, const std::string& which, BlurMethod method, BlurMode mode = BlurMode::Gather)
+void run(benchmark::State& state, const std::string& which, BlurMethod method, BlurMode mode = BlurMode::Gather,
+  double tolerance = 0)
 {
   const int size = static_cast<int>(state.range(0));
   Setup& s = setup(which, size);
   BlurOptions o;
   o.method = method;
   o.mode = mode;
+  o.tolerance = tolerance;
   DepthDependentConvolution engine(s.grid, s.display, o);
   BlurStats stats;
   engine.apply(s.color, s.depth, &stats); // spectra prepared once per lens and display
@@ -140,6 +142,12 @@ void run(benchmark::State& state, const std::string& which, BlurMethod method, B
   state.counters["tiles"] = static_cast<double>(stats.tiles);
   state.counters["fft_n"] = stats.fftSize;
   state.counters["nodes"] = static_cast<double>(stats.nodesUsed);
+  if (method == BlurMethod::Adaptive)
+  {
+    // The share of fft's kernel transforms it ran, and the bound it met.
+    state.counters["transform_share"] = stats.adaptiveTransformShare;
+    state.counters["bound"] = stats.adaptiveErrorBound;
+  }
 }
 
 // The reference: one spatially invariant convolution of the same RGB image
@@ -164,11 +172,17 @@ void invariantFFT(benchmark::State& state, const std::string& which)
 BENCHMARK_CAPTURE(run, grid332_direct, std::string("grid332"), BlurMethod::Direct)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(run, grid332_fft, std::string("grid332"), BlurMethod::FFT)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(invariantFFT, grid332_invariant, std::string("grid332"))->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run, grid332_adaptive_1e-3, std::string("grid332"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run, grid332_adaptive_1e-2, std::string("grid332"), BlurMethod::Adaptive, BlurMode::Gather, 1e-2)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(run, grid998_direct, std::string("grid998"), BlurMethod::Direct)->Arg(1024)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(run, grid998_fft, std::string("grid998"), BlurMethod::FFT)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(invariantFFT, grid998_invariant, std::string("grid998"))->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run, grid998_adaptive_1e-3, std::string("grid998"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run, grid998_adaptive_1e-2, std::string("grid998"), BlurMethod::Adaptive, BlurMode::Gather, 1e-2)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(run, paper_direct, std::string("paper"), BlurMethod::Direct)->Arg(1024)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(run, paper_fft, std::string("paper"), BlurMethod::FFT)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(invariantFFT, paper_invariant, std::string("paper"))->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run, paper_adaptive_1e-3, std::string("paper"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run, paper_adaptive_1e-2, std::string("paper"), BlurMethod::Adaptive, BlurMode::Gather, 1e-2)->Arg(1024)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -1,0 +1,84 @@
+// The simulator's frames through the blur engine: on every built-in scene
+// (real depth layouts, occlusion edges, textures) the adaptive method stays
+// within the bound it states against the blur of the uncropped PSFs.
+#include "DepthDependentConvolution.h"
+#include "PixelPSF.h"
+#include "Scenes.h"
+#include "Simulator.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <sstream>
+
+using namespace lenssim;
+
+namespace
+{
+double maxAbs(const PlanarImage& img)
+{
+  double m = 0;
+  for (float v : img.data)
+    m = std::max(m, static_cast<double>(std::abs(v)));
+  return m;
+}
+
+std::vector<std::string> builtinScenes()
+{
+  std::vector<std::string> names;
+  std::istringstream list(builtinSceneList());
+  std::string name;
+  while (std::getline(list, name, ','))
+  {
+    name.erase(0, name.find_first_not_of(' '));
+    names.push_back("builtin:" + name);
+  }
+  return names;
+}
+} // namespace
+
+TEST(Simulator, AdaptiveStaysWithinItsBoundOnEveryBuiltinScene)
+{
+  const std::vector<std::string> scenes = builtinScenes();
+  ASSERT_GE(scenes.size(), 4u) << builtinSceneList();
+  bool approximated = false;
+  for (const std::string& scene : scenes)
+  {
+    SimulatorOptions so;
+    so.scene.scene = scene;
+    so.distortion = false; // colour and depth over the same directions
+    so.width = 192;
+    so.height = 144;
+    so.fovH = 24; // 7.5 arcmin pixels: the progressive's blur spans several
+    Simulator sim(so, nullptr);
+    const SimulatorFrame& f = sim.renderFrame();
+    const DisplayGeometry d = sim.display();
+    const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(*sim.lens(), d, { 0.0, PSFScale::Local }));
+    for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter })
+    {
+      BlurOptions exact;
+      exact.method = BlurMethod::Direct;
+      exact.mode = mode;
+      const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(f.original, f.depth);
+      for (double T : { 1e-3, 1e-2 })
+      {
+        const auto grid =
+          std::make_shared<PixelPSFGrid>(makePixelPSFs(*sim.lens(), d, { psfEpsForTolerance(T), PSFScale::Local }));
+        BlurOptions o;
+        o.mode = mode;
+        o.tolerance = T; // auto with a tolerance: adaptive
+        BlurStats s;
+        const PlanarImage out = DepthDependentConvolution(grid, d, o).apply(f.original, f.depth, &s);
+        ASSERT_EQ(s.method, BlurMethod::Adaptive);
+        double err = 0;
+        for (size_t i = 0; i < out.data.size(); ++i)
+          err = std::max(err, static_cast<double>(std::abs(out.data[i] - ref.data[i])));
+        err /= maxAbs(f.original);
+        EXPECT_LE(err, s.adaptiveErrorBound) << scene << " " << blurModeName(mode) << " T " << T;
+        EXPECT_LE(s.adaptiveErrorBound, T) << scene << " " << blurModeName(mode);
+        approximated = approximated || s.adaptiveTransformShare < 0.9;
+      }
+    }
+  }
+  EXPECT_TRUE(approximated) << "no scene ran on fewer terms than nodes: the bounds were never put to the test";
+}
