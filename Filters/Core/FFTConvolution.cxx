@@ -166,8 +166,10 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
     // The fewest terms that fit every channel's budget; fewer than the nodes
     // or the tile runs exact.
     // Each channel's fewest terms within the budget (all n: its residual is
-    // rounding); the tile runs on them unless they add up to the nodes'
-    // transforms.
+    // rounding); the tile runs on them unless they save under a fifth of the
+    // nodes' transforms: the term weights cost about 4 K multiply-adds per
+    // pixel and channel against the nodes' one, which measured slower than
+    // exact at 7 of 8 terms (BenchConvolution's grid332: +7%).
     e->channelK.assign(Cp, n);
     int K = 0, total = 0;
     for (int cp = 0; cp < Cp; ++cp)
@@ -182,7 +184,7 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
       total += e->channelK[cp];
     }
     e->bound = 0;
-    if (total >= Cp * n)
+    if (5 * total > 4 * Cp * n)
     {
       e->K = n;
       return;
