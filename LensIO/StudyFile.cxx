@@ -216,7 +216,7 @@ void readLensEntry(const Json& j, size_t index, const Study& study, std::vector<
   }
 }
 
-const std::set<std::string> kMethods = { "auto", "direct", "fft", "lowrank" };
+const std::set<std::string> kMethods = { "auto", "direct", "fft", "lowrank", "adaptive" };
 const std::set<std::string> kModes = { "gather", "scatter", "layered" };
 
 // "WxH", 16 to 4096 pixels a side; false for anything else.
@@ -462,7 +462,8 @@ Study readStudy(const std::string& path, const std::string& version)
     if (!parseSizeText(sizes[i], wh.back()))
       throw LensError(path + ": sizes[" + std::to_string(i) + "]: '" + sizes[i] + "': expected \"WxH\", 16 to 4096 pixels a side");
   }
-  const auto methods = strings("methods", { "auto" }, kMethods, "auto, direct, fft or lowrank");
+  const auto methods = strings("methods", { "auto" }, kMethods, "auto, direct, fft, lowrank or adaptive");
+  s.tolerance = f.number("tolerance", 0.0, 1e-9, 1.0, "relative to the brightest colour");
   const auto modes = strings("modes", { "gather" }, kModes, "gather, scatter or layered");
   std::set<std::string> outputNames;
   std::string outputList;
@@ -521,7 +522,7 @@ Study readStudy(const std::string& path, const std::string& version)
         jf.fail("size", "'" + size + "': expected \"WxH\", 16 to 4096 pixels a side");
       p.method = jf.string("method", methods[0]);
       if (!kMethods.count(p.method))
-        jf.fail("method", "expected auto, direct, fft or lowrank");
+        jf.fail("method", "expected auto, direct, fft, lowrank or adaptive");
       p.mode = jf.string("mode", modes[0]);
       if (!kModes.count(p.mode))
         jf.fail("mode", "expected gather, scatter or layered");
@@ -546,7 +547,12 @@ Study readStudy(const std::string& path, const std::string& version)
             for (const auto& mo : modes)
               picks.push_back({ all, sc, vw, size, m, mo });
   }
-  f.finish("format, version, name, lenses, scenes, views, sizes, methods, modes, outputs, distortion, depth_bands_m, jobs");
+  f.finish("format, version, name, lenses, scenes, views, sizes, methods, modes, tolerance, outputs, distortion, "
+           "depth_bands_m, jobs");
+  for (const auto& p : picks)
+    if (p.method == "adaptive" && !(s.tolerance > 0))
+      f.fail("tolerance", "method adaptive needs the study's \"tolerance\" (the largest error allowed, relative to "
+                          "the brightest colour; e.g. 1e-3)");
 
   // Lens first, then scene, view, size, method, mode: one row per lens of
   // the contact sheet, in the study's order.
@@ -602,6 +608,9 @@ Study readStudy(const std::string& path, const std::string& version)
       { "scene", s.scenes[job.scene].spec }, { "view", vj }, { "size_px", { job.width, job.height } },
       { "method", job.method }, { "mode", job.mode }, { "distortion", s.distortion },
       { "depth_bands_m", s.depthBandEdgesM }, { "outputs", s.outputs } };
+    // Only where it applies, so studies without one keep their hashes.
+    if (s.tolerance > 0 && (job.method == "adaptive" || job.method == "auto"))
+      job.params["tolerance"] = s.tolerance;
     job.hash = stableHash(job.params.dump());
     if (!hashes.insert(job.hash).second)
       throw LensError(path + ": two jobs have the same parameters (lens " + s.lenses[job.lens].key + ", scene " +

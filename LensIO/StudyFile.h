@@ -68,6 +68,9 @@ struct Study
   std::vector<StudyJob> jobs;
   std::vector<std::string> outputs; // file names each job writes
   bool distortion = true;
+  // adaptive (and auto) jobs: the largest error allowed relative to the
+  // brightest colour (render --tolerance); 0 = none.
+  double tolerance = 0;
   std::vector<double> depthBandEdgesM{ 0.6, 2.0 }; // bands of the per-band figures
   std::vector<std::string> sweptParameters;        // lens parameters with more than one value, table order
 };

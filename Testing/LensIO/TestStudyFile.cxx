@@ -121,3 +121,28 @@ TEST(StudyFile, ErrorsNameTheField)
   EXPECT_NE(errorOf(write(dir, "v.json", R"({ "format": "lenssim-study", "version": 2, "lenses": [] })")).find("version: 2 is newer"), std::string::npos);
   EXPECT_NE(errorOf(dir.str("nowhere.json")).find("cannot be opened"), std::string::npos);
 }
+
+// A tolerance belongs to the jobs it applies to (adaptive and auto): it is
+// in their parameters and hashes, not in the exact methods' (whose outputs
+// it does not change), and adaptive without one is refused.
+TEST(StudyFile, AToleranceGoesWithTheAdaptiveJobs)
+{
+  test::TempDir dir;
+  const std::string base = R"("format": "lenssim-study", "version": 1, "lenses": [ { "name": "e", "preset": "eye" } ])";
+  const Study without = readStudy(write(dir, "a.json", "{" + base + R"(, "methods": ["fft", "auto"] })"), "test");
+  const Study with =
+    readStudy(write(dir, "b.json", "{" + base + R"(, "methods": ["fft", "auto", "adaptive"], "tolerance": 0.001 })"), "test");
+  ASSERT_EQ(with.jobs.size(), 3u);
+  EXPECT_DOUBLE_EQ(with.tolerance, 1e-3);
+  EXPECT_EQ(with.jobs[0].method, "fft");
+  EXPECT_FALSE(with.jobs[0].params.contains("tolerance"));
+  EXPECT_DOUBLE_EQ(with.jobs[1].params.at("tolerance").get<double>(), 1e-3); // auto
+  EXPECT_DOUBLE_EQ(with.jobs[2].params.at("tolerance").get<double>(), 1e-3); // adaptive
+  EXPECT_EQ(with.jobs[2].key, "e__adaptive");
+  // fft's job is the same with or without the tolerance; auto's is not.
+  EXPECT_EQ(with.jobs[0].params.at("method"), without.jobs[0].params.at("method"));
+  EXPECT_EQ(with.jobs[0].hash, without.jobs[0].hash);
+  EXPECT_NE(with.jobs[1].hash, without.jobs[1].hash);
+  EXPECT_NE(errorOf(write(dir, "c.json", "{" + base + R"(, "methods": ["adaptive"] })")).find("method adaptive needs the study's \"tolerance\""),
+    std::string::npos);
+}
