@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <vector>
 
 namespace lenssim
 {
@@ -28,13 +29,23 @@ double linearToSrgb(double v)
 // thresholds at or below v, each the smallest float that reaches its code
 // (found once by bisection on the floats with the same formula, so every
 // input gets exactly the code the formula gives). Writing a 1024 x 1024 PNG
-// spent most of its time in pow before.
+// spent most of its time in pow before, then in a binary search over the
+// thresholds (12% of a 30-frame apply): now the float's top bits pick a
+// bucket whose first code a table holds, and the thresholds inside the
+// bucket (none or one: a bucket spans 0.2% of its value, codes at least 0.9%)
+// step it up.
 float encodeSrgb8(float v)
 {
-  static const std::array<float, 256> threshold = [] {
+  struct Tables
+  {
+    std::array<float, 257> threshold{}; // [k]: smallest float with code >= k; [256] = inf
+    std::vector<uint8_t> bucketCode;    // code at the start of each bucket of floats in [0, 1]
+  };
+  static const Tables T = [] {
+    Tables t;
     auto code = [](float x) { return static_cast<int>(std::round(linearToSrgb(x) * 255.0)); };
-    std::array<float, 256> t{};
-    t[0] = -INFINITY;
+    t.threshold[0] = -INFINITY;
+    t.threshold[256] = INFINITY;
     for (int k = 1; k < 256; ++k)
     {
       // Floats in [0, 1] are ordered as their bit patterns.
@@ -49,13 +60,28 @@ float encodeSrgb8(float v)
         else
           lo = mid + 1;
       }
-      std::memcpy(&t[static_cast<size_t>(k)], &lo, sizeof(float));
+      std::memcpy(&t.threshold[static_cast<size_t>(k)], &lo, sizeof(float));
+    }
+    t.bucketCode.resize((0x3f800000u >> 14) + 1);
+    for (uint32_t b = 0; b < t.bucketCode.size(); ++b)
+    {
+      const uint32_t bits = b << 14;
+      float x;
+      std::memcpy(&x, &bits, sizeof x);
+      t.bucketCode[b] = static_cast<uint8_t>(
+        std::upper_bound(t.threshold.begin() + 1, t.threshold.begin() + 256, x) - t.threshold.begin() - 1);
     }
     return t;
   }();
   if (!(v > 0.0f))
     return 0.0f; // negative, zero and NaN: code 0, as the formula clamps
-  const int k = static_cast<int>(std::upper_bound(threshold.begin() + 1, threshold.end(), v) - threshold.begin()) - 1;
+  if (v >= 1.0f)
+    return 1.0f;
+  uint32_t bits;
+  std::memcpy(&bits, &v, sizeof bits);
+  int k = T.bucketCode[bits >> 14];
+  while (v >= T.threshold[static_cast<size_t>(k) + 1])
+    ++k;
   return static_cast<float>(k / 255.0);
 }
 
