@@ -204,50 +204,20 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
   ColorImageInfo ci;
   PlanarImage out;
   Progress bar(std::string("apply") + (sequence ? " (" + std::to_string(frames.size()) + " frames)" : std::string()));
-  // Reading also overlaps: the next frame's inputs are read while this one
-  // is blurred (one read in flight; its errors surface at that frame).
-  struct Inputs
-  {
-    PlanarImage color, depth;
-    ColorImageInfo info;
-    double seconds = 0;
-  };
-  auto readInputs = [](const ApplyFrame& f) {
-    const auto t1 = std::chrono::steady_clock::now();
-    Inputs in;
-    in.color = readColorImage(f.color, &in.info);
-    in.depth = readDepthImage(f.depth);
-    in.seconds = seconds(t1);
-    return in;
-  };
-  auto toDo = [&](const ApplyFrame& f) {
-    std::error_code ec;
-    return !(req.skipExisting && std::filesystem::exists(f.out, ec));
-  };
-  std::future<Inputs> pendingRead;
-  size_t pendingIndex = frames.size();
   for (size_t i = 0; i < frames.size(); ++i)
   {
     const ApplyFrame& f = frames[i];
-    if (pendingIndex != i && !toDo(f))
+    std::error_code ec;
+    if (req.skipExisting && std::filesystem::exists(f.out, ec))
     {
       ++skipped;
       continue;
     }
     const auto tf = std::chrono::steady_clock::now();
-    Inputs in = pendingIndex == i ? pendingRead.get() : readInputs(f);
-    pendingIndex = frames.size();
-    for (size_t j = i + 1; sequence && j < frames.size(); ++j)
-      if (toDo(frames[j]))
-      {
-        pendingIndex = j;
-        pendingRead = std::async(std::launch::async, readInputs, std::cref(frames[j]));
-        break;
-      }
-    PlanarImage color = std::move(in.color);
-    PlanarImage depth = std::move(in.depth);
-    ci = in.info;
-    tRead.push_back(in.seconds);
+    const auto t1 = std::chrono::steady_clock::now();
+    PlanarImage color = readColorImage(f.color, &ci);
+    PlanarImage depth = readDepthImage(f.depth);
+    tRead.push_back(seconds(t1));
     if (!engine)
     {
       display = DisplayGeometry{ color.width, color.height, req.fovH };
@@ -343,9 +313,9 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
     }
     s << ", " << display.width << " x " << display.height << ", method " << blurMethodName(stats.method) << ", mode "
       << req.mode << ", PSF support " << grid->width << " x " << grid->height << " px; per frame (median): "
-      << median(tFrame) << " s (warp " << median(tWarp) << ", weights " << median(tWeights) << ", convolve "
-      << median(tConvolve) << "; read " << median(tRead) << " and write " << median(tWrite)
-      << " s beside the neighbouring frames); lens " << tLens << " s, prepare once " << tPrepare << " s; total "
+      << median(tFrame) << " s (read " << median(tRead) << ", warp " << median(tWarp) << ", weights "
+      << median(tWeights) << ", convolve " << median(tConvolve) << "; write " << median(tWrite)
+      << " s beside the next frame); lens " << tLens << " s, prepare once " << tPrepare << " s; total "
       << seconds(t0) << " s; last: " << frames.back().out;
     return s.str();
   }
