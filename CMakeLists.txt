@@ -16,6 +16,10 @@ find_package(PkgConfig REQUIRED)
 # OpenImageIO's exported CMake target names /usr/include/opencv4, which Debian
 # does not install with it: use its pkg-config module instead.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+# PNG and OpenEXR directly (LensIO/ImageFormats.h); OpenImageIO only in a
+# module loaded on first use for other formats (LensIO/OIIOModule.h).
+pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
+pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 # FFmpeg (Debian 12: libavcodec 59) for H.264 video; Debian's VTK has no FFMPEG writer.
 pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)

@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 
-PACKAGES=(cmake g++ make pkg-config libvtk9-dev libopenimageio-dev libglm-dev libfftw3-dev libeigen3-dev
+PACKAGES=(cmake g++ make pkg-config libvtk9-dev libopenimageio-dev libopenexr-dev libpng-dev libglm-dev libfftw3-dev libeigen3-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev libgtest-dev libbenchmark-dev libx11-dev xvfb xauth
   libavcodec-dev libavformat-dev libswscale-dev libavutil-dev libassimp-dev
   openmpi-bin libopenmpi-dev)
@@ -105,16 +105,13 @@ case "${1:-run}" in
     # that render run with it off: LeakSanitizer's own tracer crashed once
     # (signal 11) at the exit of a render in a clean-clone run, and CI must
     # not turn red at random. ASan and UBSan check them either way.
-    # The OpenImageIO suppressions must still match (Testing/sanitizer-tools.sh):
-    # lenssim refusing a truncated PNG (the fuzzers' known-leaky input without
-    # its first byte, which only picks the fuzzer's file extension) exits 1
-    # with its leak suppressed by name. With the slow unwinder: the fast one
-    # stops at libstdc++ (built without frame pointers), before any
-    # OpenImageIO frame, so under it no stack could match a function name
-    # (Documentation/Robustness.md).
+    # lenssim refusing a truncated PNG (the fuzzers' canary without its first
+    # byte, which only picks the fuzzer's file extension; OpenImageIO's reader
+    # leaked on it) exits 1 and leaks nothing: its PNG reader leaves libpng by
+    # longjmp (Documentation/Robustness.md).
     leaky=$(mktemp --suffix=.png)
     tail -c +2 Testing/Fuzz/canary/png-read-callback-leak >"$leaky"
-    ASAN_OPTIONS=fast_unwind_on_malloc=0 lenssim_check_suppressions "OpenImageIO_v2_4::PNGInput::PngReadCallback" 1 \
+    lenssim_check_no_leak 1 \
       build-asan/Application/lenssim apply --lens Data/Lenses/paper --color "$leaky" \
       --depth Data/Images/testcard-depth.exr --fov-h 20 --out "$leaky.out.png"
     rm -f "$leaky" "$leaky.out.png"

@@ -1,5 +1,7 @@
 #include "ModelImport.h"
 
+#include "OIIOModule.h"
+
 #include "LensError.h"
 #include "MemoryLimit.h"
 #include "ImageFile.h"
@@ -11,8 +13,6 @@
 #include <assimp/scene.h>
 #include <assimp/version.h>
 
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imageio.h>
 
 #include <algorithm>
 #include <atomic>
@@ -237,22 +237,31 @@ std::string formatKey(const std::string& description, const std::string& ext)
   return e;
 }
 
-TextureImage toRGBA(OIIO::ImageInput& in, const std::string& what)
+// The module's image `in` as 8-bit RGBA; closes it.
+TextureImage toRGBA(const OIIOApi& oiio, void* in, const std::string& what)
 {
-  const OIIO::ImageSpec& spec = in.spec();
+  struct Closer
+  {
+    const OIIOApi& api;
+    void* h;
+    ~Closer() { api.close(h); }
+  } closer{ oiio, in };
+  OIIOSpec spec;
+  oiio.spec(in, &spec);
   if (spec.width <= 0 || spec.height <= 0 || spec.width > kMaxImageDimension || spec.height > kMaxImageDimension ||
-    spec.nchannels <= 0 || spec.nchannels > 64)
+    spec.channels <= 0 || spec.channels > 64)
     throw LensError(what + ": " + std::to_string(spec.width) + " x " + std::to_string(spec.height) + " x " +
-      std::to_string(spec.nchannels) + " is not a texture size lenssim accepts");
-  checkMemory(double(spec.width) * spec.height * (spec.nchannels + 4), what);
-  std::vector<unsigned char> raw(size_t(spec.width) * spec.height * spec.nchannels);
-  if (!in.read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, raw.data()))
-    throw LensError(what + ": " + in.geterror());
+      std::to_string(spec.channels) + " is not a texture size lenssim accepts");
+  checkMemory(double(spec.width) * spec.height * (spec.channels + 4), what);
+  std::vector<unsigned char> raw(size_t(spec.width) * spec.height * spec.channels);
+  std::string why;
+  if (!oiio.read(in, true, raw.data(), &why))
+    throw LensError(what + ": " + why);
   TextureImage t;
   t.width = spec.width;
   t.height = spec.height;
   t.rgba.resize(size_t(t.width) * t.height * 4);
-  const int n = spec.nchannels;
+  const int n = spec.channels;
   for (size_t i = 0, npx = size_t(t.width) * t.height; i < npx; ++i)
   {
     const unsigned char* s = &raw[i * n];
@@ -505,15 +514,12 @@ ImportedModel importModel(const std::string& path, const ModelImportLimits& limi
 
 TextureImage readTextureFile(const std::string& path)
 {
-  auto in = OIIO::ImageInput::open(path);
+  const OIIOApi& oiio = oiioModule(path + ": a texture");
+  std::string why;
+  void* in = oiio.open(path.c_str(), nullptr, 0, &why);
   if (!in)
-  {
-    std::string e = OIIO::geterror();
-    throw LensError(e.empty() ? std::string("not an image OpenImageIO reads") : e);
-  }
-  TextureImage t = toRGBA(*in, path);
-  in->close();
-  return t;
+    throw LensError(why.empty() ? std::string("not an image OpenImageIO reads") : why);
+  return toRGBA(oiio, in, path);
 }
 
 TextureImage decodeTexture(const unsigned char* data, size_t size, const std::string& formatHint)
@@ -528,16 +534,11 @@ TextureImage decodeTexture(const unsigned char* data, size_t size, const std::st
     ext = "bmp";
   if (ext.empty() || ext.size() > 8 || !std::all_of(ext.begin(), ext.end(), ::isalnum))
     throw LensError("an embedded texture of unknown format ('" + formatHint + "')");
-  OIIO::Filesystem::IOMemReader proxy(data, size);
+  const OIIOApi& oiio = oiioModule("an embedded " + ext + " texture");
   const std::string name = "embedded." + ext;
-  auto in = OIIO::ImageInput::open(name, nullptr, &proxy);
-  if (in)
-  {
-    TextureImage t = toRGBA(*in, "embedded " + ext + " texture");
-    in->close();
-    return t;
-  }
-  OIIO::geterror();
+  std::string why;
+  if (void* in = oiio.open(name.c_str(), data, size, &why))
+    return toRGBA(oiio, in, "embedded " + ext + " texture");
   // Readers without memory input: through a private temporary file.
   char tmpl[] = "/tmp/lenssim-texture-XXXXXX";
   const int fd = mkstemp(tmpl);

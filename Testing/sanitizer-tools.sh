@@ -1,15 +1,14 @@
 # Sourced by Testing/Fuzz/run.sh and `./bootstrap.sh sanitize`: what the
-# sanitizer runs rely on, checked up front, and the check that the leak
-# suppressions still match what they are meant to match.
+# sanitizer runs rely on, checked up front, and the checks that a leak-prone
+# input leaks nothing (lenssim_check_no_leak).
 #
-# Why a symbolizer at all: LeakSanitizer matches a suppression such as
-# `leak:OpenImageIO_v2_4::PNGInput::PngReadCallback` against function names,
-# which it only knows through llvm-symbolizer (without one every frame reads
-# `libOpenImageIO.so.2.4+0x50dabf` and the suppression silently matches
-# nothing). Module-level entries (`leak:libOpenImageIO.so`) would not need it,
-# but they would also hide a real leak of lenssim's own that passes through the
-# library (an ImageInput never closed is allocated inside OpenImageIO too), so
-# the function-level entries stay and the symbolizer is required.
+# Why a symbolizer at all: LeakSanitizer matches a function-level suppression
+# (`leak:Some::function`) against function names, and names the frames of
+# any report, only through llvm-symbolizer (without one every frame reads
+# `libfoo.so+0x50dabf`). Module-level entries (`leak:libOpenImageIO.so`) would
+# not need it, but they would also hide a real leak of lenssim's own that
+# passes through the library, so suppressions name functions where they can
+# and the symbolizer is required.
 
 # The package that brings a missing tool, for the message.
 lenssim_require_tool() { # tool package why
@@ -40,44 +39,27 @@ lenssim_require_fuzzer_runtime() {
   fi
 }
 
-# Runs COMMAND... (a sanitizer build reading a known-leaky input) with
-# print_suppressions=1 and fails unless LeakSanitizer's "Suppressions used"
-# table names every PATTERN with a count above zero, and no leak was reported.
-# A lost symbolizer, a renamed function in a library update or a changed
-# suppression file then fails here, at once, with the reason, instead of
-# turning CI red at random (or hiding a leak).
-#   lenssim_check_suppressions "pattern1|pattern2" expected_exit command...
-lenssim_check_suppressions() {
-  local patterns=$1 expected=$2
-  shift 2
+# Runs COMMAND... (a sanitizer build reading an input that once leaked) with
+# leak detection on (the suppressions of LSAN_OPTIONS name other libraries
+# only): fails unless it exits
+# EXPECTED and LeakSanitizer reports nothing.
+#   lenssim_check_no_leak expected_exit command...
+lenssim_check_no_leak() {
+  local expected=$1
+  shift
   local log rc
   log=$(mktemp)
   set +e
-  LSAN_OPTIONS="${LSAN_OPTIONS:+$LSAN_OPTIONS:}print_suppressions=1" ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=1" "$@" >"$log" 2>&1
+  ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=1" "$@" >"$log" 2>&1
   rc=$?
   set -e
-  local ok=1 p
-  if grep -q "ERROR: LeakSanitizer" "$log"; then
-    echo "suppression check: '$*' leaked past the suppressions:" >&2
-    ok=0
-  fi
-  if [ "$rc" != "$expected" ]; then
-    echo "suppression check: '$*' exited $rc, expected $expected:" >&2
-    ok=0
-  fi
-  IFS='|' read -r -a plist <<<"$patterns"
-  for p in "${plist[@]}"; do
-    # A table row: "   <count>   <bytes> <pattern>".
-    if ! sed -n '/Suppressions used:/,$p' "$log" | grep -q -E "^ *[1-9][0-9]* +[0-9]+ +$p\$"; then
-      echo "suppression check: the suppression '$p' matched nothing on a known-leaky input ('$*')" >&2
-      ok=0
-    fi
-  done
-  if [ "$ok" = 0 ]; then
+  if grep -q "ERROR: LeakSanitizer" "$log" || [ "$rc" != "$expected" ]; then
+    echo "leak check: '$*' exited $rc (expected $expected) or leaked:" >&2
     tail -40 "$log" >&2
     rm -f "$log"
     return 1
   fi
-  echo "suppression check: ${plist[*]} matched (symbolizer $ASAN_SYMBOLIZER_PATH)"
+  echo "leak check: '$*' exited $rc, no leak"
   rm -f "$log"
 }
+

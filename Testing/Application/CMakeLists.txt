@@ -73,6 +73,13 @@ lenssim_cli_test(render-path-odd-size 1 "--size 63x48: a video needs an even wid
 lenssim_cli_test(render-path-missing 1 "cannot open the head path" render --scene builtin:grid --size 64x48 --path /nonexistent/path.csv --out render-path-missing)
 lenssim_cli_test(render-grid-distorted 0 "wrote render-grid/ \\(original, distorted, lens-maps/, blurred.*scene grid through progressive" render --scene builtin:grid --size 96x96 --out render-grid)
 lenssim_cli_test(apply-lowrank 0 "rank 4, error bound" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --method lowrank --rank 4 --out testcard-lowrank.exr)
+# TIFF goes through OpenImageIO's module, found beside the executable; the
+# executable itself does not link OpenImageIO (its 261 libraries cost 0.2 s
+# of every start: Benchmarks.md).
+lenssim_cli_test(apply-tiff-through-the-module 0 "apply: testcard-blurred.tif \\(320 x 240, 3 ch\\)" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out testcard-blurred.tif)
+add_test(NAME cli.start-without-openimageio
+  COMMAND sh -c "readelf -d \"$1\" | grep NEEDED | grep -q OpenImageIO && echo 'lenssim links OpenImageIO' && exit 1; exit 0" sh $<TARGET_FILE:lenssim>)
+set_tests_properties(cli.start-without-openimageio PROPERTIES LABELS "cli")
 lenssim_cli_test(apply-adaptive 0 "method adaptive, mode gather, tolerance 0.01, error bound 0\\.00[0-9]+ x max colour, [0-9]+% of fft's kernel transforms.*eps 0.00167: error <= 0.005" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --tolerance 1e-2 --out testcard-adaptive.exr)
 lenssim_cli_test(apply-adaptive-no-tolerance 1 "--method adaptive needs --tolerance T" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --method adaptive --out x.exr)
 lenssim_cli_test(apply-tolerance-exact-method 1 "--tolerance is for --method adaptive \\(or auto\\); --method fft has no tolerance" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --method fft --tolerance 1e-3 --out x.exr)

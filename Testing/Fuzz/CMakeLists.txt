@@ -19,13 +19,24 @@ configure_file(${ROOT}/LensIO/LensSimVersion.h.in ${CMAKE_CURRENT_BINARY_DIR}/ge
 set(CMAKE_SOURCE_DIR ${CMAKE_SOURCE_DIR_SAVED})
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
+pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 find_package(nlohmann_json 3.10 REQUIRED)
 set(SAN -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g -O1)
 add_library(LensIOFuzz STATIC
   ${ROOT}/LensIO/AtomicFile.cxx ${ROOT}/LensIO/ColorImage.cxx ${ROOT}/LensIO/ImageFile.cxx
+  ${ROOT}/LensIO/ImageFormats.cxx ${ROOT}/LensIO/OIIOModule.cxx
   ${ROOT}/LensIO/LensManifest.cxx ${ROOT}/LensIO/LensModel.cxx ${ROOT}/LensIO/MemoryLimit.cxx ${ROOT}/LensIO/ZemaxPSF.cxx)
 target_include_directories(LensIOFuzz PUBLIC ${ROOT}/LensIO ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_link_libraries(LensIOFuzz PUBLIC nlohmann_json::nlohmann_json PkgConfig::OIIO)
+target_link_libraries(LensIOFuzz PUBLIC nlohmann_json::nlohmann_json PkgConfig::OPENEXR PkgConfig::PNG ${CMAKE_DL_LIBS})
+# The formats lenssim does not read itself, through OpenImageIO's module as
+# in lenssim (not instrumented: OpenImageIO is not lenssim's code).
+add_library(lenssim_oiio MODULE ${ROOT}/LensIO/OIIOPlugin.cxx)
+target_include_directories(lenssim_oiio PRIVATE ${ROOT}/LensIO)
+target_link_libraries(lenssim_oiio PRIVATE PkgConfig::OIIO)
+set_target_properties(lenssim_oiio PROPERTIES CXX_VISIBILITY_PRESET hidden)
+target_compile_definitions(LensIOFuzz PRIVATE LENSSIM_OIIO_MODULE_PATH="$<TARGET_FILE:lenssim_oiio>")
+add_dependencies(LensIOFuzz lenssim_oiio)
 target_compile_options(LensIOFuzz PRIVATE ${SAN} -fsanitize=fuzzer-no-link)
 foreach(name FuzzManifest FuzzZemax FuzzImage)
   add_executable(${name} ${name}.cxx)

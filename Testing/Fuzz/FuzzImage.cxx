@@ -1,7 +1,8 @@
-// libFuzzer: the image loaders (OpenImageIO through lenssim's wrappers, then
-// the PSF checks) on any file contents. The bytes go to a temporary file,
-// since OpenImageIO reads files; the extension comes from the first byte so
-// that every reader gets tried.
+// libFuzzer: the image loaders (lenssim's PNG and OpenEXR readers, chosen by
+// the file's first bytes, and OpenImageIO's module for the rest; then the PSF
+// checks) on any file contents. The bytes go to a temporary file, since the
+// readers read files; the extension comes from the first byte so that every
+// OpenImageIO reader gets tried.
 #include "ColorImage.h"
 #include "LensError.h"
 #include "LensModel.h"

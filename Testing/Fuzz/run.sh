@@ -15,11 +15,11 @@ cmake -S Testing/Fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPI
 cmake --build build-fuzz -j "$(nproc)" >/dev/null
 export LSAN_OPTIONS=suppressions=$PWD/Testing/Fuzz/lsan.supp
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-# The suppressions must still match what they are meant to: a known-leaky
-# input (a truncated PNG whose read error OpenImageIO reports from libpng's
-# read callback) must leave its leak suppressed by name, and nothing else.
-ASAN_OPTIONS=fast_unwind_on_malloc=0 lenssim_check_suppressions "OpenImageIO_v2_4::PNGInput::PngReadCallback" 0 \
-  build-fuzz/FuzzImage Testing/Fuzz/canary/png-read-callback-leak
+# A PNG cut short inside its pixels, on which OpenImageIO's reader leaked
+# when libpng's read callback left by longjmp: lenssim's own reader (libpng
+# directly, LensIO/ImageFormats.cxx) also leaves libpng by longjmp and must
+# free everything, with no suppression to hide behind.
+lenssim_check_no_leak 0 build-fuzz/FuzzImage Testing/Fuzz/canary/png-read-callback-leak
 status=0
 for pair in FuzzManifest:manifest FuzzZemax:zemax FuzzImage:image; do
   name=${pair%%:*}
