@@ -63,12 +63,7 @@ PlanarImage readImageFile(const std::string& path, ImageFileInfo* info)
   {
     throw LensError(path + ": not a readable image (" + (why.empty() ? "unknown format" : why) + ")");
   }
-  struct Closer
-  {
-    const OIIOApi& api;
-    void* h;
-    ~Closer() { api.close(h); }
-  } closer{ oiio, in };
+  const OIIOInput closer{ oiio, in };
   OIIOSpec spec;
   oiio.spec(in, &spec);
   checkImageHeader(path, spec.width, spec.height, spec.depth, spec.channels);

@@ -33,7 +33,8 @@ std::string extensionOf(const std::string& path)
 // --- PNG -------------------------------------------------------------------
 // libpng reports errors by longjmp: the calls that can fail run in small
 // functions holding no C++ objects, each with its own setjmp.
-struct PngRead
+// One PNG being read or written, and libpng's last error message.
+struct PngFile
 {
   png_structp png = nullptr;
   png_infop info = nullptr;
@@ -43,7 +44,7 @@ struct PngRead
 
 void pngError(png_structp png, png_const_charp msg)
 {
-  auto* r = static_cast<PngRead*>(png_get_error_ptr(png));
+  auto* r = static_cast<PngFile*>(png_get_error_ptr(png));
   std::snprintf(r->message, sizeof r->message, "%s", msg);
   png_longjmp(png, 1);
 }
@@ -51,7 +52,7 @@ void pngWarning(png_structp, png_const_charp) {}
 
 // Header and transforms: 8 or 16 bits per sample as stored, palettes and
 // transparency expanded, grey below 8 bits widened.
-bool pngReadHeader(PngRead& r, png_uint_32& w, png_uint_32& h, int& channels, int& bits)
+bool pngReadHeader(PngFile& r, png_uint_32& w, png_uint_32& h, int& channels, int& bits)
 {
   if (setjmp(png_jmpbuf(r.png)))
     return false;
@@ -77,7 +78,7 @@ bool pngReadHeader(PngRead& r, png_uint_32& w, png_uint_32& h, int& channels, in
   return true;
 }
 
-bool pngReadRows(PngRead& r, png_bytepp rows)
+bool pngReadRows(PngFile& r, png_bytepp rows)
 {
   if (setjmp(png_jmpbuf(r.png)))
     return false;
@@ -86,22 +87,8 @@ bool pngReadRows(PngRead& r, png_bytepp rows)
   return true;
 }
 
-struct PngWrite
-{
-  png_structp png = nullptr;
-  png_infop info = nullptr;
-  FILE* fp = nullptr;
-  char message[256] = "";
-};
 
-void pngWriteError(png_structp png, png_const_charp msg)
-{
-  auto* r = static_cast<PngWrite*>(png_get_error_ptr(png));
-  std::snprintf(r->message, sizeof r->message, "%s", msg);
-  png_longjmp(png, 1);
-}
-
-bool pngWriteAll(PngWrite& w, png_uint_32 width, png_uint_32 height, int colorType, png_textp text, int texts,
+bool pngWriteAll(PngFile& w, png_uint_32 width, png_uint_32 height, int colorType, png_textp text, int texts,
   bool srgb, png_bytepp rows)
 {
   if (setjmp(png_jmpbuf(w.png)))
@@ -182,7 +169,7 @@ ImageFormat imageFormatOfName(const std::string& path)
 
 PlanarImage readPng(const std::string& path, ImageFileInfo* info)
 {
-  PngRead r;
+  PngFile r;
   r.fp = std::fopen(path.c_str(), "rb");
   if (!r.fp)
     throw LensError(path + ": cannot open (" + std::strerror(errno) + ")");
@@ -229,7 +216,6 @@ PlanarImage readPng(const std::string& path, ImageFileInfo* info)
   done();
   PlanarImage img(static_cast<int>(w), static_cast<int>(h), channels);
   // The stored codes over their range, as OpenImageIO converts them.
-  const size_t n = img.planeSize();
   if (bits == 16)
   {
     const auto* s = reinterpret_cast<const uint16_t*>(pixels.data());
@@ -251,7 +237,6 @@ PlanarImage readPng(const std::string& path, ImageFileInfo* info)
           d[y * w + x] = static_cast<float>(pixels[y * rowBytes + x * channels + c]) * (1.0f / 255.0f);
     }
   }
-  (void)n;
   if (info)
   {
     info->format = "png";
@@ -317,11 +302,11 @@ void writePng(const std::string& path, const std::string& temporaryPath, const P
     text[i].text = const_cast<char*>(values[i].c_str());
     text[i].text_length = values[i].size();
   }
-  PngWrite w;
+  PngFile w;
   w.fp = std::fopen(temporaryPath.c_str(), "wb");
   if (!w.fp)
     throw LensError(path + ": cannot open for writing (" + std::strerror(errno) + ")");
-  w.png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &w, pngWriteError, pngWarning);
+  w.png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &w, pngError, pngWarning);
   w.info = w.png ? png_create_info_struct(w.png) : nullptr;
   const bool ok = w.info &&
     pngWriteAll(w, static_cast<png_uint_32>(W), static_cast<png_uint_32>(H), colorType, text.data(),

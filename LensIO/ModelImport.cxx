@@ -240,12 +240,7 @@ std::string formatKey(const std::string& description, const std::string& ext)
 // The module's image `in` as 8-bit RGBA; closes it.
 TextureImage toRGBA(const OIIOApi& oiio, void* in, const std::string& what)
 {
-  struct Closer
-  {
-    const OIIOApi& api;
-    void* h;
-    ~Closer() { api.close(h); }
-  } closer{ oiio, in };
+  const OIIOInput closer{ oiio, in };
   OIIOSpec spec;
   oiio.spec(in, &spec);
   if (spec.width <= 0 || spec.height <= 0 || spec.width > kMaxImageDimension || spec.height > kMaxImageDimension ||

@@ -43,6 +43,14 @@ struct OIIOApi
 };
 constexpr int kOIIOApiLayout = 1;
 
+// An image the module opened, closed when this goes.
+struct OIIOInput
+{
+  const OIIOApi& api;
+  void* handle;
+  ~OIIOInput() { api.close(handle); }
+};
+
 // The module, loaded on first use (LENSSIM_OIIO_MODULE, else beside the
 // executable, else where the build put it). Throws LensError saying where it
 // looked and what `purpose` needed it.
