@@ -589,7 +589,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     };
     std::ostringstream csv, table;
     csv << "scene,size_px,method,mode,knobs,median_time_s,speedup_vs_direct,max_error_rel_peak,rms_error_rel_peak,"
-           "lowrank_bound_rel_max_colour,nodes_used,psf_windows_px,peak_memory_MB,row_memory_MB\n";
+           "error_bound_rel_max_colour,nodes_used,psf_windows_px,peak_memory_MB,row_memory_MB\n";
     table << std::left << std::setw(6) << "size" << std::setw(11) << "method" << std::setw(9) << "mode"
           << std::setw(16) << "knobs" << std::right << std::setw(12) << "median ms" << std::setw(10) << "speed-up"
           << std::setw(12) << "max err" << std::setw(12) << "rms err" << std::setw(16) << "windows px" << std::setw(9)
