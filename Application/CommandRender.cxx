@@ -444,18 +444,20 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     s["time_s"] = { { "render", median(tRender) }, { "capture", median(tCapture) }, { "depth", median(tDepth) },
       { "warp", median(tWarp) }, { "blur", median(tBlur) }, { "frame", median(tFrame) }, { "frames_timed", tFrame.size() },
       { "statistic", r.frames > 1 ? "median over the frames after the first" : "the only frame" } };
-    s["display"] = { { "private_xvfb", display.started() } };
+    // The calibrated display and the head path belong in the file too (they
+    // were once added after it was written).
+    if (!shown.line.empty())
+      s["display"] = shown.json;
+    s["display"]["private_xvfb"] = display.started();
+    if (headPath)
+      s["path"] = { { "file", r.path }, { "frames", r.frames }, { "fps", r.fps }, { "duration_s", headPath->duration() },
+        { "frames_show", r.pathImage }, { "video", "video.mp4 (H.264, yuv420p)" } };
     {
       std::ofstream out(path("summary.json"));
       out << s.dump(2) << "\n";
       if (!out)
         throw LensError(r.out + "/summary.json: writing failed");
     }
-    if (!shown.line.empty())
-      s["display"] = shown.json;
-    if (headPath)
-      s["path"] = { { "file", r.path }, { "frames", r.frames }, { "fps", r.fps }, { "duration_s", headPath->duration() },
-        { "frames_show", r.pathImage }, { "video", "video.mp4 (H.264, yuv420p)" } };
     stage.commit();
   }
   const auto grid = sim.blurFilter()->GetPixelPSFGrid();

@@ -191,6 +191,13 @@ lenssim_cli_test(render-stereo-fixation-behind 1 "--fixation: the point is not i
 # A calibrated display: where to sit, the pixel angle, and the warning when
 # some of the lens's blur is under half a display pixel.
 lenssim_cli_test(render-calibrated-display 0 "display 300.0 mm wide, 128 x 96 px: sit with your eye 500.0 mm from the screen \\(field of view 33.40 deg, a pixel 16.1[0-9] arcmin\\)" render --lens builtin:paper --display-width-mm 300 --display-px 128x96 --viewing-distance-mm 500 --out render-display)
+# summary.json records the calibrated display and the head path.
+add_test(NAME cli.render-summary-records-display-and-path
+  COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};render;--scene;builtin:grid;--lens;builtin:paper;--display-width-mm;300;--display-px;128x96;--viewing-distance-mm;500;--path;${CMAKE_CURRENT_BINARY_DIR}/yaw-path.csv;--out;render-display-path" -DEXPECT_RC=0
+          "-DEXPECT_REGEX=\"display\": [{][^}]*\"width_mm\": 300[.0]*,.*\"private_xvfb\".*\"path\": [{][^}]*\"frames\": 6"
+          -DALSO_FILE=render-display-path/summary.json -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
+set_tests_properties(cli.render-summary-records-display-and-path PROPERTIES LABELS "cli"
+  ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
 lenssim_cli_test(render-display-warns 0 "warning: 50% of the lens's nodes have a PSF RMS radius under half a display pixel" render --lens builtin:paper --display-width-mm 300 --display-px 128x96 --viewing-distance-mm 500 --out render-display-warn)
 lenssim_cli_test(render-display-incomplete 1 "a calibrated display needs all of --display-width-mm, --display-px and --viewing-distance-mm" render --display-width-mm 300 --out render-display-bad)
 lenssim_cli_test(render-display-and-fov 1 "--fov-h and a calibrated display contradict each other" render --display-width-mm 300 --display-px 128 --viewing-distance-mm 500 --fov-h 40 --out render-display-bad2)
