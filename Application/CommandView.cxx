@@ -304,7 +304,7 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
   CLI::App* cmd = app.add_subcommand("view",
     "Open the simulator window (needs an X display): original, blurred, depth bands and PSF slices.\n"
     "Drag to turn the head, wheel to walk, shift+click the blurred view to see that pixel's PSF;\n"
-    "keys: h help, m method, g gather, c scatter, l layered, [ ] depth plane of the PSF view, s screenshot, q quit.");
+    "keys: h help, m method, a exact / adaptive (--tolerance, else 1e-3), g gather, c scatter, l layered, [ ] depth plane of the PSF view, s screenshot, q quit.");
   addSimulatorOptions(cmd, *r);
   cmd->add_option("--screenshot", *script,
     "render --frames frames turning the head, save the window to this PNG and quit (for tests and figures)");
