@@ -105,7 +105,7 @@ struct ConvolutionFrame
   // transforms run and those exact fft would have run, the tiles that ran
   // on their own basis.
   double residualBound = 0;
-  bool nonNegative = true; // every colour value >= 0 (linear light): the tighter bound holds
+  double maxColour = 0; // max |colour| of the frame: the bounds are relative to it
   size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0;
   // Layered: the depth bands (nd + 1) in compositing order, back to front.
   std::vector<int> bandOrder;
@@ -134,20 +134,22 @@ struct DepthDependentConvolution::Impl
   // bound's form: the largest residual for gather, their sum for scatter).
   bool adaptive = false;
   double residualBudget = 0; // the tolerance less the crop bound and rounding
+  // The SVD basis of a tile's n nodes over its window, made once per node
+  // set and window; how many terms a tile takes is chosen per frame from its
+  // colours (tileTerms in FFTConvolution.cxx).
   struct LocalBasis
   {
     std::once_flag once;
-    long id = 0;  // names its spectra in the cache
-    int K = 0;    // terms (the most of any channel); K == nodes: the tile runs exact
-    std::vector<int> channelK; // each PSF channel's own terms (<= K; its later coefficients are 0)
-    // The residual bound at K (largest over channels) for colours >= 0 (what
-    // K is chosen by), and for colours of either sign.
-    double bound = 0, signedBound = 0;
+    long id = 0; // names its spectra in the cache
+    int n = 0;
     // Per PSF channel: term k = sum_j mix[k n + j] node_j (cropped), and
-    // node_j ~ sum_k coeff[j K + k] term_k.
+    // node_j ~ sum_k coeff[j n + k] term_k (the first K terms for any K).
     std::vector<std::vector<double>> mix, coeff;
+    // Per PSF channel, with k + 1 terms: the largest |R_j|_1 and |sum R_j|
+    // over the nodes, and the sum of the |R_j|_1.
+    std::vector<std::vector<double>> l1Max, sumMax, l1Sum;
   };
-  using LocalKey = std::tuple<std::vector<int>, int, int, bool>; // nodes, rx, ry, summed bound
+  using LocalKey = std::tuple<std::vector<int>, int, int>; // nodes, rx, ry
   std::mutex localMutex;
   std::map<LocalKey, std::shared_ptr<LocalBasis>> localBases;
   // Spectra of the kernels cropped to a tile's support, per transform size:
@@ -264,7 +266,7 @@ struct DepthDependentConvolution::Impl
 
   // The basis of a tile's nodes over the window (rx, ry) with the fewest
   // terms whose residual bound fits the budget (FFTConvolution.cxx).
-  std::shared_ptr<const LocalBasis> localBasis(const std::vector<int>& nodes, int rx, int ry, bool summed);
+  std::shared_ptr<const LocalBasis> localBasis(const std::vector<int>& nodes, int rx, int ry);
 
   // Called at the start of a frame.
   void startFrame()

@@ -104,8 +104,6 @@ std::string approximationText(const BlurStats& s)
     o << "tolerance " << s.tolerance << ", error bound " << s.adaptiveErrorBound << " x max colour, "
       << std::fixed << std::setprecision(0) << 100 * s.adaptiveTransformShare << "% of fft's kernel transforms ("
       << s.adaptiveBasisTiles << "/" << s.tiles << " tiles on their own basis)";
-  if (s.method == BlurMethod::Adaptive && s.adaptiveErrorBound > s.tolerance)
-    o << " -- over the tolerance: the image has colours below 0, for which the bound is looser";
   return o.str();
 }
 
@@ -323,7 +321,8 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
   frame.windowMin = windowMin;
   frame.windowMax = windowMax;
   if (mMethod == BlurMethod::Adaptive)
-    frame.nonNegative = std::all_of(color.data.begin(), color.data.end(), [](float v) { return v >= 0.0f; });
+    for (float v : color.data)
+      frame.maxColour = std::max(frame.maxColour, static_cast<double>(std::abs(v)));
   // Far bands first.
   const int nBands = static_cast<int>(g.nd()) + 1;
   for (int b = 0; b < nBands; ++b)

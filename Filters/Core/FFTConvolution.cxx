@@ -82,25 +82,19 @@ double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank)
 // sample) per channel; its SVD through the Gram matrix M M^T gives the
 // orthonormal terms B_k = M^T u_k / s_k, and node j ~ sum_k s_k u_kj B_k.
 // The residual R_j of each node at K terms is computed sample by sample from
-// M itself, so the bound is that of the terms the tile convolves with,
-// whatever the eigensolver's accuracy. Gather: a pixel's error is its
-// colours convolved with R, the convex mix of its nodes' residuals. With
-// colours in [0, M] that is at most M max(sum R+, sum R-) = M (|R|_1 +
-// |sum R|) / 2 (the worst image is M where R > 0, 0 elsewhere), a convex
-// function of R, so at most its largest value over the tile's nodes; with
-// colours of either sign, M |R|_1 at most, again largest at a node.
-// Scatter: a pixel receives every node's light, at most M sum_j |R_j|_1.
+// M itself, so the bounds are those of the terms the tile convolves with,
+// whatever the eigensolver's accuracy (tileTerms says how they are used).
 std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependentConvolution::Impl::localBasis(
-  const std::vector<int>& nodes, int rx, int ry, bool summed)
+  const std::vector<int>& nodes, int rx, int ry)
 {
   std::shared_ptr<LocalBasis> e;
   {
     std::lock_guard<std::mutex> lock(localMutex);
-    // Bases are small (2 n K numbers per channel) but a long sequence of
+    // Bases are small (2 n n numbers per channel) but a long sequence of
     // changing depths could make many: start afresh beyond this many.
     if (localBases.size() > 50000)
       localBases.clear();
-    auto& slot = localBases[LocalKey{ nodes, rx, ry, summed }];
+    auto& slot = localBases[LocalKey{ nodes, rx, ry }];
     if (!slot)
     {
       slot = std::make_shared<LocalBasis>();
@@ -113,11 +107,12 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
     const int n = static_cast<int>(nodes.size());
     const int w = 2 * rx + 1, h = 2 * ry + 1;
     const size_t S = static_cast<size_t>(w) * h;
-    // bounds[cp][K - 1]: the residual bound with K terms (for colours >= 0;
-    // signedBounds: of either sign).
-    std::vector<std::vector<double>> bounds(Cp, std::vector<double>(n, 0.0)), signedBounds = bounds;
-    std::vector<Eigen::VectorXd> sigma(Cp);
-    std::vector<Eigen::MatrixXd> U(Cp);
+    e->n = n;
+    e->mix.assign(Cp, std::vector<double>(static_cast<size_t>(n) * n, 0.0));
+    e->coeff = e->mix;
+    e->l1Max.assign(Cp, std::vector<double>(n, 0.0));
+    e->sumMax = e->l1Max;
+    e->l1Sum = e->l1Max;
     for (int cp = 0; cp < Cp; ++cp)
     {
       Eigen::MatrixXd M(n, S);
@@ -129,85 +124,93 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
             M(j, static_cast<size_t>(r) * w + c) = p[static_cast<size_t>(Ry - ry + r) * Sw + (Rx - rx + c)];
       }
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M * M.transpose());
-      sigma[cp].resize(n);
-      U[cp].resize(n, n);
-      for (int k = 0; k < n; ++k)
-      {
-        const int col = n - 1 - k; // eigenvalues ascend
-        sigma[cp](k) = std::sqrt(std::max(es.eigenvalues()(col), 0.0));
-        U[cp].col(k) = es.eigenvectors().col(col);
-      }
-      // R = M - sum_{k<K} s_k u_k B_k = M - u_k (u_k^T M) ...: term by term.
+      // R = M - sum_{k<K} s_k u_k B_k, term by term.
       Eigen::MatrixXd R = M;
       for (int k = 0; k < n; ++k)
       {
-        if (sigma[cp](k) > 0)
+        const int col = n - 1 - k; // eigenvalues ascend
+        const double sigma = std::sqrt(std::max(es.eigenvalues()(col), 0.0));
+        const Eigen::VectorXd u = es.eigenvectors().col(col);
+        if (sigma > 0)
         {
-          const Eigen::VectorXd u = U[cp].col(k);
-          const Eigen::RowVectorXd B = (M.transpose() * u / sigma[cp](k)).transpose();
-          R -= (sigma[cp](k) * u) * B;
+          R -= (sigma * u) * (M.transpose() * u / sigma).transpose();
+          for (int j = 0; j < n; ++j)
+          {
+            e->mix[cp][static_cast<size_t>(k) * n + j] = u(j) / sigma;
+            e->coeff[cp][static_cast<size_t>(j) * n + k] = sigma * u(j);
+          }
         }
-        double b = 0, bs = 0;
         for (int j = 0; j < n; ++j)
         {
           const double l1 = R.row(j).cwiseAbs().sum();
-          if (summed)
-            b = bs = b + l1;
-          else
-          {
-            b = std::max(b, 0.5 * (l1 + std::abs(R.row(j).sum())));
-            bs = std::max(bs, l1);
-          }
+          e->l1Max[cp][k] = std::max(e->l1Max[cp][k], l1);
+          e->sumMax[cp][k] = std::max(e->sumMax[cp][k], std::abs(R.row(j).sum()));
+          e->l1Sum[cp][k] += l1;
         }
-        bounds[cp][k] = b;
-        signedBounds[cp][k] = bs;
       }
-    }
-    // The fewest terms that fit every channel's budget; fewer than the nodes
-    // or the tile runs exact.
-    // Each channel's fewest terms within the budget (all n: its residual is
-    // rounding); the tile runs on them unless they save under a fifth of the
-    // nodes' transforms: the term weights cost about 4 K multiply-adds per
-    // pixel and channel against the nodes' one, which measured slower than
-    // exact at 7 of 8 terms (BenchConvolution's grid332: +7%).
-    e->channelK.assign(Cp, n);
-    int K = 0, total = 0;
-    for (int cp = 0; cp < Cp; ++cp)
-    {
-      for (int k = 1; k < n; ++k)
-        if (bounds[cp][k - 1] <= residualBudget)
-        {
-          e->channelK[cp] = k;
-          break;
-        }
-      K = std::max(K, e->channelK[cp]);
-      total += e->channelK[cp];
-    }
-    e->bound = 0;
-    if (5 * total > 4 * Cp * n)
-    {
-      e->K = n;
-      return;
-    }
-    e->K = K;
-    e->mix.assign(Cp, std::vector<double>(static_cast<size_t>(K) * n, 0.0));
-    e->coeff.assign(Cp, std::vector<double>(static_cast<size_t>(n) * K, 0.0));
-    for (int cp = 0; cp < Cp; ++cp)
-    {
-      const int Kc = e->channelK[cp];
-      e->bound = std::max(e->bound, bounds[cp][Kc - 1]);
-      e->signedBound = std::max(e->signedBound, signedBounds[cp][Kc - 1]);
-      for (int k = 0; k < Kc; ++k)
-        if (sigma[cp](k) > 0)
-          for (int j = 0; j < n; ++j)
-          {
-            e->mix[cp][static_cast<size_t>(k) * n + j] = U[cp](j, k) / sigma[cp](k);
-            e->coeff[cp][static_cast<size_t>(j) * K + k] = sigma[cp](k) * U[cp](j, k);
-          }
     }
   });
   return e;
 }
+
+namespace
+{
+// How many terms of its basis a tile takes, per PSF channel, and the bound
+// they give (relative to the frame's max |colour| M).
+//
+// Gather: a pixel's error is its colours over the tile's window convolved
+// with R, the convex mix of its nodes' residuals. With the colours in
+// [lo, hi] there (the tile and its apron), write them mid + d with |d| <=
+// (hi - lo) / 2: the error is at most (hi - lo) / 2 |R|_1 + |mid| |sum R|, a
+// convex function of R, so at most its largest value at a node, and at most
+// (hi - lo) / 2 max_j |R_j|_1 + |mid| max_j |sum R_j|. A flat tile (hi = lo)
+// needs few terms; a tile spanning black to white, (|R|_1 + |sum R|) / 2.
+// Scatter: a pixel receives every node's light once, at most M sum_j |R_j|_1.
+struct TileTerms
+{
+  std::vector<int> channelK; // per PSF channel; n: that channel is exact
+  int K = 0;                 // the most of any channel
+  double bound = 0;
+  bool exact = true; // the bases save too little: run the nodes
+};
+
+TileTerms tileTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const std::vector<double>& halfRange,
+  const std::vector<double>& midAbs, bool scatter, double maxColour, double budget)
+{
+  TileTerms t;
+  const int n = b.n, Cp = static_cast<int>(b.l1Max.size());
+  t.channelK.assign(Cp, n);
+  int total = 0;
+  for (int cp = 0; cp < Cp; ++cp)
+  {
+    double bound = 0; // with all n terms: rounding only
+    for (int k = 1; k < n; ++k)
+    {
+      const double e = scatter ? b.l1Sum[cp][k - 1]
+                               : (halfRange[cp] * b.l1Max[cp][k - 1] + midAbs[cp] * b.sumMax[cp][k - 1]) /
+          std::max(maxColour, 1e-30);
+      if (e <= budget)
+      {
+        t.channelK[cp] = k;
+        bound = e;
+        break;
+      }
+    }
+    t.K = std::max(t.K, t.channelK[cp]);
+    t.bound = std::max(t.bound, bound);
+    total += t.channelK[cp];
+  }
+  // The tile runs on them only if they save a third of the nodes'
+  // transforms: the term weights cost about 4 K multiply-adds per pixel and
+  // channel against the nodes' one, and a basis tile looks up its own spectra.
+  // Measured (apply, 10 frames): at 7 of 8 terms BenchConvolution's grid332
+  // ran 7% slower than exact; the progressive lens at 1024 (about 8 nodes
+  // per tile) ran 10% slower allowing 4/5 of the transforms, as fast as
+  // exact at 2/3, 6% faster at 1/2; the paper lens gains 1.2 x at 5/8.
+  t.exact = 3 * total > 2 * Cp * n;
+  return t;
+}
+} // namespace
 
 void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
 {
@@ -339,14 +342,35 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     }
     // Adaptive: the tile's own basis, when it needs fewer terms than nodes.
     std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> local;
+    TileTerms terms;
     if (I.adaptive)
     {
-      local = I.localBasis(nodes, rx, ry, fwdScatter);
-      if (local->K >= static_cast<int>(nodes.size()))
+      // The colours the tile's pixels gather from (the tile and its apron):
+      // their range per PSF channel decides how many terms the bound allows.
+      std::vector<double> halfRange(I.Cp, 0.0), midAbs(I.Cp, 0.0);
+      if (!fwdScatter)
+        for (int ch = 0; ch < C; ++ch)
+        {
+          const int cp = std::min(ch, I.Cp - 1);
+          Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
+          float lo = INFINITY, hi = -INFINITY;
+          for (int r = -ry; r < t.h + ry; ++r)
+            for (int c = -rx; c < t.w + rx; ++c)
+            {
+              const float v = src.at(t.y0 + r, t.x0 + c);
+              lo = std::min(lo, v);
+              hi = std::max(hi, v);
+            }
+          halfRange[cp] = std::max(halfRange[cp], 0.5 * (static_cast<double>(hi) - lo));
+          midAbs[cp] = std::max(midAbs[cp], 0.5 * std::abs(static_cast<double>(hi) + lo));
+        }
+      local = I.localBasis(nodes, rx, ry);
+      terms = tileTerms(*local, halfRange, midAbs, fwdScatter, f.maxColour, I.residualBudget);
+      if (terms.exact)
         local.reset();
     }
     const bool basisTile = lowRank || local;
-    const int Kt = local ? local->K : K;
+    const int Kt = local ? terms.K : K;
     const int bw = t.w + 2 * rx, bh = t.h + 2 * ry; // block with its apron
     // A circular convolution of the block with a kernel of half-width rx
     // is exact on the tile when the transform is at least bw wide.
@@ -380,7 +404,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         for (int ki = 0; ki < Kt; ++ki)
           for (int cp = 0; cp < I.Cp; ++cp)
             coeffRows[j * KC + static_cast<size_t>(ki) * I.Cp + cp] = static_cast<float>(
-              local ? local->coeff[cp][j * Kt + ki] : I.coeff[cp][static_cast<size_t>(nodes[j]) * K + ki]);
+              local ? local->coeff[cp][j * nodes.size() + ki] : I.coeff[cp][static_cast<size_t>(nodes[j]) * K + ki]);
       }
       std::vector<float> sum(KC);
       // A gather tile inside one angular cell (every column between the same
@@ -564,8 +588,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         for (int ch = 0; ch < C; ++ch)
         {
           const int cp = std::min(ch, I.Cp - 1);
-          if (local && static_cast<int>(ki) >= local->channelK[cp])
-            continue; // this channel's basis ends sooner: its weights are 0
+          if (local && static_cast<int>(ki) >= terms.channelK[cp])
+            continue; // this channel's basis ends sooner
           const float* wmap = weightMap(ki, cp);
           multiplyInto(F[ch].data(), kernelSpectrum(ki, cp)->data, toComplex(spec.p), false);
           fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
@@ -621,7 +645,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         {
           for (int cp = 0; cp < I.Cp; ++cp)
           {
-            if (local && static_cast<int>(ki) >= local->channelK[cp])
+            if (local && static_cast<int>(ki) >= terms.channelK[cp])
               continue;
             bool nonzero = false;
             const float* wk = weightMap(ki, cp);
@@ -707,11 +731,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       // Per-kernel transforms, counted per colour channel.
       f.inverseExact += nodes.size() * C;
       for (int ch = 0; ch < C; ++ch)
-        f.inverseUsed += local ? local->channelK[std::min(ch, I.Cp - 1)] : nodes.size();
+        f.inverseUsed += local ? terms.channelK[std::min(ch, I.Cp - 1)] : nodes.size();
       if (local)
       {
         ++f.basisTiles;
-        f.residualBound = std::max(f.residualBound, f.nonNegative ? local->bound : local->signedBound);
+        f.residualBound = std::max(f.residualBound, terms.bound);
       }
     }
   });

@@ -816,3 +816,40 @@ TEST(DepthDependentConvolution, AdaptiveNeedsAToleranceAboveTheCropBound)
   EXPECT_NO_THROW(checkToleranceOptions("auto", true));
   EXPECT_EQ(parseBlurMethod("adaptive"), BlurMethod::Adaptive);
 }
+
+// The gather bound follows the colours a tile gathers: a flat or gently
+// varying image takes fewer terms than a high-contrast one at the same
+// tolerance, and still stays within the bound it states.
+TEST(DepthDependentConvolution, AdaptiveTakesFewerTermsWhereTheImageIsFlat)
+{
+  std::mt19937 rng(53);
+  const LensModel lens = smoothRandomLens(rng, 3, 3, 3);
+  const DisplayGeometry d{ 96, 72, 5 };
+  const PlanarImage depth = randomDepth(rng, 96, 72);
+  const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
+  const double T = 1e-2;
+  const auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
+  PlanarImage contrast = randomImage(rng, 96, 72, 3, 0, 1), gentle(96, 72, 3);
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 72; ++r)
+      for (int x = 0; x < 96; ++x)
+        gentle.at(c, r, x) = static_cast<float>(0.8 + 0.02 * std::sin(0.05 * x + c) + 0.01 * r / 72.0);
+  double shares[2] = { 0, 0 };
+  int i = 0;
+  for (const PlanarImage* img : { &contrast, &gentle })
+  {
+    BlurOptions exact;
+    exact.method = BlurMethod::Direct;
+    const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(*img, depth);
+    BlurOptions o;
+    o.method = BlurMethod::Adaptive;
+    o.tolerance = T;
+    BlurStats s;
+    const PlanarImage out = DepthDependentConvolution(grid, d, o).apply(*img, depth, &s);
+    EXPECT_LE(maxDifference(out, ref) / maxAbs(*img), s.adaptiveErrorBound) << i;
+    EXPECT_LE(s.adaptiveErrorBound, T);
+    shares[i++] = s.adaptiveTransformShare;
+  }
+  EXPECT_LT(shares[1], shares[0]) << shares[0] << " " << shares[1];
+  EXPECT_LT(shares[1], 0.8) << shares[0]; // measured: 0.72, and 1 (every tile exact) for the random image
+}
