@@ -106,6 +106,11 @@ struct ConvolutionFrame
   // on their own basis.
   double residualBound = 0;
   double maxColour = 0; // max |colour| of the frame: the bounds are relative to it
+  // Adaptive gather: each colour channel's least and greatest value in each
+  // kRangeCell x kRangeCell cell of the region, [(ch * cellsY + cy) * cellsX + cx].
+  static constexpr int kRangeCell = 16;
+  int cellsX = 0, cellsY = 0;
+  std::vector<float> cellLo, cellHi;
   size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0;
   // Layered: the depth bands (nd + 1) in compositing order, back to front.
   std::vector<int> bandOrder;

@@ -321,8 +321,36 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
   frame.windowMin = windowMin;
   frame.windowMax = windowMax;
   if (mMethod == BlurMethod::Adaptive)
-    for (float v : color.data)
-      frame.maxColour = std::max(frame.maxColour, static_cast<double>(std::abs(v)));
+  {
+    // The colours' range per cell, for each tile's bound (one pass).
+    const int cs = ConvolutionFrame::kRangeCell;
+    frame.cellsX = (W + cs - 1) / cs;
+    frame.cellsY = (H + cs - 1) / cs;
+    const size_t cells = static_cast<size_t>(frame.cellsX) * frame.cellsY;
+    frame.cellLo.assign(cells * color.channels, INFINITY);
+    frame.cellHi.assign(cells * color.channels, -INFINITY);
+    float m = 0.0f;
+    for (int ch = 0; ch < color.channels; ++ch)
+      for (int r = 0; r < H; ++r)
+      {
+        const float* row = color.channel(ch) + static_cast<size_t>(r) * W;
+        float* lo = frame.cellLo.data() + (static_cast<size_t>(ch) * frame.cellsY + r / cs) * frame.cellsX;
+        float* hi = frame.cellHi.data() + (static_cast<size_t>(ch) * frame.cellsY + r / cs) * frame.cellsX;
+        for (int c0 = 0; c0 < W; c0 += cs)
+        {
+          float l = lo[c0 / cs], h = hi[c0 / cs];
+          for (int c = c0; c < std::min(W, c0 + cs); ++c)
+          {
+            l = row[c] < l ? row[c] : l;
+            h = row[c] > h ? row[c] : h;
+          }
+          lo[c0 / cs] = l;
+          hi[c0 / cs] = h;
+          m = std::max({ m, std::fabs(l), std::fabs(h) });
+        }
+      }
+    frame.maxColour = m;
+  }
   // Far bands first.
   const int nBands = static_cast<int>(g.nd()) + 1;
   for (int b = 0; b < nBands; ++b)

@@ -352,14 +352,21 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         for (int ch = 0; ch < C; ++ch)
         {
           const int cp = std::min(ch, I.Cp - 1);
-          Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
+          // Reads beyond the region clamp to its border, so the range over
+          // the block is the range over the block's part inside the region;
+          // the frame's cells that cover it give a range that holds it (a
+          // wider range only loosens the bound). Scanning the pixels here
+          // cost a fifth of a paper-lens tile.
+          const int cs = ConvolutionFrame::kRangeCell, ci = std::min(ch, color.channels - 1);
+          const int r0 = std::max(0, t.y0 - ry) / cs, r1 = (std::min(H, t.y0 + t.h + ry) - 1) / cs;
+          const int c0 = std::max(0, t.x0 - rx) / cs, c1 = (std::min(W, t.x0 + t.w + rx) - 1) / cs;
           float lo = INFINITY, hi = -INFINITY;
-          for (int r = -ry; r < t.h + ry; ++r)
-            for (int c = -rx; c < t.w + rx; ++c)
+          for (int r = r0; r <= r1; ++r)
+            for (int c = c0; c <= c1; ++c)
             {
-              const float v = src.at(t.y0 + r, t.x0 + c);
-              lo = std::min(lo, v);
-              hi = std::max(hi, v);
+              const size_t at = (static_cast<size_t>(ci) * f.cellsY + r) * f.cellsX + c;
+              lo = std::min(lo, f.cellLo[at]);
+              hi = std::max(hi, f.cellHi[at]);
             }
           halfRange[cp] = std::max(halfRange[cp], 0.5 * (static_cast<double>(hi) - lo));
           midAbs[cp] = std::max(midAbs[cp], 0.5 * std::abs(static_cast<double>(hi) + lo));
