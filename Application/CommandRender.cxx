@@ -61,6 +61,14 @@ Json inf2null(double v)
 }
 } // namespace
 
+nlohmann::ordered_json adaptiveSummary(const BlurStats& stats, const std::string& mode)
+{
+  return { { "tolerance_rel_max_colour", stats.tolerance }, { "error_bound_rel_max_colour", stats.adaptiveErrorBound },
+    { "kernel_transform_share", stats.adaptiveTransformShare }, { "tiles_on_own_basis", stats.adaptiveBasisTiles },
+    { "bound", mode == "gather" ? "proven" : mode == "scatter" ? "proven (summed over the tile's nodes)"
+                                                               : "measured (layered composites nonlinearly)" } };
+}
+
 void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
 {
   cmd->add_option("--scene", r.sim.scene.scene,
@@ -430,11 +438,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     if (f.stats.method == BlurMethod::LowRank)
       s["blur"]["lowrank_error_bound"] = f.stats.lowRankErrorBound;
     if (f.stats.method == BlurMethod::Adaptive)
-      s["blur"]["adaptive"] = { { "tolerance_rel_max_colour", f.stats.tolerance },
-        { "error_bound_rel_max_colour", f.stats.adaptiveErrorBound },
-        { "kernel_transform_share", f.stats.adaptiveTransformShare }, { "tiles_on_own_basis", f.stats.adaptiveBasisTiles },
-        { "bound", r.sim.mode == "gather" ? "proven" : r.sim.mode == "scatter" ? "proven (summed over the tile's nodes)"
-                                                                               : "measured (layered composites nonlinearly)" } };
+      s["blur"]["adaptive"] = adaptiveSummary(f.stats, r.sim.mode);
     if (sim.distortionMargin() > 0)
       s["distortion"] = { { "figures", distortionLine }, { "margin_px", sim.distortionMargin() }, { "share_outside_input", f.warp.outsideShare },
         { "depth_iterations_max", f.warp.maxIterations }, { "share_unsettled", f.warp.unsettledShare }, { "largest_footprint_px", f.warp.maxFootprintPx },

@@ -56,6 +56,10 @@ std::string listSceneCameras(const RenderRequest& r);
 // The scene as summary.json records it: name, source, each import's reader,
 // time, units, textures found and missing, and the file camera used.
 nlohmann::ordered_json sceneSummary(const SceneInfo& scene);
+// An adaptive frame as summary.json records it (render and study jobs): the
+// tolerance, the bound met, the kernel transform share, the tiles on their
+// own basis, and whether the bound is proven for `mode`.
+nlohmann::ordered_json adaptiveSummary(const BlurStats& stats, const std::string& mode);
 // --ipd-mm, --lens-right, --lens-left (render and view --stereo).
 void addPairOptions(CLI::App* cmd, RenderRequest& r);
 

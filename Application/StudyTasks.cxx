@@ -190,10 +190,10 @@ void runJobTask(const StudyPlan& plan, const StudyTask& t, const std::string& ou
   o.lens = l.key;
   o.method = job.method;
   o.mode = job.mode;
-  if (s.tolerance > 0 && (job.method == "adaptive" || job.method == "auto"))
+  if (job.tolerance > 0)
   {
-    o.tolerance = s.tolerance;
-    o.eps = psfEpsForTolerance(s.tolerance);
+    o.tolerance = job.tolerance;
+    o.eps = psfEpsForTolerance(job.tolerance);
   }
   HeadlessDisplay display;
   Simulator sim(o, &warnings);
@@ -299,9 +299,7 @@ void runJobTask(const StudyPlan& plan, const StudyTask& t, const std::string& ou
       { "nodes_used", f.stats.nodesUsed }, { "tiles", f.stats.tiles },
       { "share_outside_angles", f.stats.clampedAngleShare }, { "share_outside_depths", f.stats.clampedDepthShare } };
     if (f.stats.method == BlurMethod::Adaptive)
-      summary["blur"]["adaptive"] = { { "tolerance_rel_max_colour", f.stats.tolerance },
-        { "error_bound_rel_max_colour", f.stats.adaptiveErrorBound },
-        { "kernel_transform_share", f.stats.adaptiveTransformShare } };
+      summary["blur"]["adaptive"] = adaptiveSummary(f.stats, job.mode);
     summary["scene"] = { { "name", sim.sceneInfo().name }, { "depth_range_m", { f.nearestM, f.farthestM } } };
     summary["reference"] = refTask.folder;
     summary["lens_folder"] = l.path.empty() ? lensTask.folder + "/lens" : l.path;

@@ -568,6 +568,8 @@ Study readStudy(const std::string& path, const std::string& version)
       job.width = p.size.first;
       job.height = p.size.second;
       job.method = p.method;
+      if (p.method == "adaptive" || p.method == "auto")
+        job.tolerance = s.tolerance;
       job.mode = p.mode;
       s.jobs.push_back(job);
       if (s.jobs.size() > kMaxJobs)
@@ -609,8 +611,8 @@ Study readStudy(const std::string& path, const std::string& version)
       { "method", job.method }, { "mode", job.mode }, { "distortion", s.distortion },
       { "depth_bands_m", s.depthBandEdgesM }, { "outputs", s.outputs } };
     // Only where it applies, so studies without one keep their hashes.
-    if (s.tolerance > 0 && (job.method == "adaptive" || job.method == "auto"))
-      job.params["tolerance"] = s.tolerance;
+    if (job.tolerance > 0)
+      job.params["tolerance"] = job.tolerance;
     job.hash = stableHash(job.params.dump());
     if (!hashes.insert(job.hash).second)
       throw LensError(path + ": two jobs have the same parameters (lens " + s.lenses[job.lens].key + ", scene " +

@@ -52,6 +52,7 @@ struct StudyJob
   size_t lens = 0, scene = 0, view = 0;
   int width = 512, height = 512;
   std::string method = "auto", mode = "gather";
+  double tolerance = 0; // the study's, where it applies (adaptive and auto jobs); else 0
   std::string key;  // readable: the parts that vary across the study, joined by "__"
   std::string hash; // 16 hex digits of FNV-1a over params
   nlohmann::ordered_json params; // everything that decides the job's outputs

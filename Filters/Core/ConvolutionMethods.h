@@ -105,7 +105,7 @@ struct ConvolutionFrame
   // transforms run and those exact fft would have run, the tiles that ran
   // on their own basis.
   double residualBound = 0;
-  double maxColour = 0; // max |colour| of the frame: the bounds are relative to it
+  double maxColour = 0; // adaptive gather: max |colour| of the frame, what the bounds are relative to
   // Adaptive gather: each colour channel's least and greatest value in each
   // kRangeCell x kRangeCell cell of the region, [(ch * cellsY + cy) * cellsX + cx].
   static constexpr int kRangeCell = 16;
@@ -135,8 +135,7 @@ struct DepthDependentConvolution::Impl
   int K = 0;                                 // basis terms (lowrank)
   std::vector<std::vector<float>> basis;     // [cp * K + k] -> Sh * Sw picture
   std::vector<std::vector<double>> coeff;    // [cp] -> node * K + k
-  // Adaptive: each tile's own basis, by the tile's nodes and window (and the
-  // bound's form: the largest residual for gather, their sum for scatter).
+  // Adaptive: each tile's own basis, by the tile's nodes and window.
   bool adaptive = false;
   double residualBudget = 0; // the tolerance less the crop bound and rounding
   // The SVD basis of a tile's n nodes over its window, made once per node
@@ -269,8 +268,8 @@ struct DepthDependentConvolution::Impl
       spectraLimit += 8.0 * NC * Cp * 4.0 * tiles.size();
   }
 
-  // The basis of a tile's nodes over the window (rx, ry) with the fewest
-  // terms whose residual bound fits the budget (FFTConvolution.cxx).
+  // The basis of a tile's nodes over the window (rx, ry) and its residuals'
+  // bounds for every number of terms (FFTConvolution.cxx).
   std::shared_ptr<const LocalBasis> localBasis(const std::vector<int>& nodes, int rx, int ry);
 
   // Called at the start of a frame.

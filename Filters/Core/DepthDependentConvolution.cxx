@@ -320,9 +320,10 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     usedMutex };
   frame.windowMin = windowMin;
   frame.windowMax = windowMax;
-  if (mMethod == BlurMethod::Adaptive)
+  if (mMethod == BlurMethod::Adaptive && mOptions.mode == BlurMode::Gather)
   {
-    // The colours' range per cell, for each tile's bound (one pass).
+    // The colours' range per cell, for each gather tile's bound (one pass;
+    // scatter's bound does not depend on the colours).
     const int cs = ConvolutionFrame::kRangeCell;
     frame.cellsX = (W + cs - 1) / cs;
     frame.cellsY = (H + cs - 1) / cs;

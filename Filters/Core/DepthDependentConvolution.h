@@ -14,8 +14,8 @@
 //    convolutions; an approximation with a stated error bound.
 //  - adaptive: fft's tiles, each with the fewest terms of a basis of its own
 //    nodes (SVD of the nodes that weigh in the tile) whose proven error bound
-//    keeps the frame within a tolerance T; a tile that needs every node runs
-//    exact.
+//    keeps the frame within a tolerance T; a tile whose terms would not
+//    save a third of its transforms runs exact.
 // Modes: gather (the paper's: PSF of the receiving pixel), scatter (PSF of the
 // source pixel), layered (depth bands composited back to front).
 #include "ConvolutionWeights.h"

@@ -403,7 +403,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       // Per pixel, its nodes' coefficient rows (ki * Cp + cp, in float)
       // summed with its weights, then spread to the term maps.
       const size_t KC = static_cast<size_t>(Kt) * I.Cp;
-      std::vector<int> rowOf(g.nodeCount(), 0);
+      std::vector<int> rowOf(g.nodeCount(), -1); // -1: the node weighs nothing in the tile
       std::vector<float> coeffRows(nodes.size() * KC);
       for (size_t j = 0; j < nodes.size(); ++j)
       {
@@ -433,10 +433,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         auto rowFor = [&](int h, int v, int d) -> const float* {
           if (h >= fw.nh || v >= fw.nv || d >= nd)
             return zeros.data();
-          const int node = (d * fw.nv + v) * fw.nh + h;
-          auto it = std::lower_bound(nodes.begin(), nodes.end(), node);
-          return it != nodes.end() && *it == node ? coeffRows.data() + static_cast<size_t>(it - nodes.begin()) * KC
-                                                  : zeros.data();
+          const int row = rowOf[static_cast<size_t>((d * fw.nv + v) * fw.nh + h)];
+          return row < 0 ? zeros.data() : coeffRows.data() + static_cast<size_t>(row) * KC;
         };
         // mixed[(d * 2 + a) * KC + i]: column node h0 + a, plane d, this row.
         std::vector<float> mixed(static_cast<size_t>(nd) * 2 * KC);
