@@ -201,8 +201,7 @@ const SimulatorFrame& Simulator::renderFrame()
 
   mFrame.originalSRGB = cropMargin(vtkImageToPicture(P.color->GetOutput(), 1.0 / 255.0), mMargin);
   mFrame.original = mFrame.originalSRGB;
-  for (float& v : mFrame.original.data)
-    v = static_cast<float>(srgbToLinear(v));
+  decodeSrgbInPlace(mFrame.original.data.data(), mFrame.original.data.size()); // a pow per 8-bit code, not per sample
   if (mMargin > 0)
   {
     mFrame.distorted = vtkImageToPicture(P.warp->GetOutput(0), 1.0);

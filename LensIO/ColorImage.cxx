@@ -24,6 +24,37 @@ double linearToSrgb(double v)
   return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055;
 }
 
+void decodeSrgbInPlace(float* p, size_t n)
+{
+  // 8-bit data hold 256 values: each is decoded once, the first time it
+  // appears (keyed by its code); a sample that is not that code's value
+  // (16-bit files, computed images) takes the formula. Exact either way.
+  // Keys compare as bits: -0 is not 0 (the formula keeps the sign).
+  constexpr uint32_t kNone = 0xFFFFFFFFu; // a NaN's bits: never a key
+  std::array<uint32_t, 256> code;
+  std::array<float, 256> linear{};
+  code.fill(kNone);
+  for (size_t j = 0; j < n; ++j)
+  {
+    float& v = p[j];
+    const float scaled = v * 255.0f;
+    if (!(scaled >= -0.5f && scaled < 255.5f)) // NaN too
+    {
+      v = static_cast<float>(srgbToLinear(v));
+      continue;
+    }
+    const size_t i = static_cast<size_t>(std::lround(scaled));
+    uint32_t bits;
+    std::memcpy(&bits, &v, sizeof bits);
+    if (code[i] == kNone)
+    {
+      code[i] = bits;
+      linear[i] = static_cast<float>(srgbToLinear(v));
+    }
+    v = code[i] == bits ? linear[i] : static_cast<float>(srgbToLinear(v));
+  }
+}
+
 // The 8-bit sRGB code of a linear value, round(255 srgb(v)), without a pow
 // per sample: that code is monotonic in v, so it is the number of the 255
 // thresholds at or below v, each the smallest float that reaches its code
@@ -113,38 +144,16 @@ PlanarImage readColorImage(const std::string& path, ColorImageInfo* info)
   PlanarImage out(img.width, img.height, keep);
   std::copy(img.data.begin(), img.data.begin() + out.data.size(), out.data.begin());
   ci.srgb = !fi.isFloat;
-  // 8-bit files hold 256 values: each is decoded once, the first time it
-  // appears (keyed by its code); a sample that is not that code's value
-  // (16-bit files) takes the formula. Exact either way.
-  std::array<float, 256> code, linear{};
-  code.fill(NAN);
-  const bool eightBit = ci.srgb && fi.bitsPerSample == 8;
-  for (float& v : out.data)
-  {
+  for (const float& v : out.data)
     if (!std::isfinite(v) || v < 0.0f)
     {
-      const size_t i = static_cast<size_t>(&v - out.data.data());
-      const size_t px = i % out.planeSize();
+      const size_t px = static_cast<size_t>(&v - out.data.data()) % out.planeSize();
       throw LensError(path + ": colour sample at (row " + std::to_string(px / out.width) + ", col " +
         std::to_string(px % out.width) + ") is " + std::to_string(v) +
         "; colour must be finite and non-negative (linear light)");
     }
-    if (!ci.srgb)
-      continue;
-    const long k = eightBit ? std::lround(v * 255.0f) : -1;
-    if (k < 0 || k > 255)
-    {
-      v = static_cast<float>(srgbToLinear(v));
-      continue;
-    }
-    const size_t i = static_cast<size_t>(k);
-    if (std::isnan(code[i]))
-    {
-      code[i] = v;
-      linear[i] = static_cast<float>(srgbToLinear(v));
-    }
-    v = code[i] == v ? linear[i] : static_cast<float>(srgbToLinear(v));
-  }
+  if (ci.srgb)
+    decodeSrgbInPlace(out.data.data(), out.data.size());
   if (info)
     *info = ci;
   return out;

@@ -23,6 +23,10 @@ double linearToSrgb(double v);
 // What an 8-bit sRGB output stores for a linear value, as a float (code /
 // 255): exactly round(255 linearToSrgb(v)) / 255, by table (no pow per sample).
 float encodeSrgb8(float v);
+// Decodes sRGB samples in place: v = srgbToLinear(v), exactly, with the pow
+// taken once per 8-bit code where a sample is code / 255 as a float (what an
+// 8-bit file or frame buffer gives), the formula otherwise.
+void decodeSrgbInPlace(float* v, size_t n);
 
 // Reads a colour image into linear light: 1 (grey) or 3 (RGB) channels; an
 // alpha channel is dropped (and said so in `info`); 2 channels are grey +

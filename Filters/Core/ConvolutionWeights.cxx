@@ -2,40 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <mutex>
 
 namespace lenssim
 {
-AxisWeight axisWeight(const std::vector<double>& nodes, double x)
-{
-  AxisWeight a;
-  const int n = static_cast<int>(nodes.size());
-  if (n == 1)
-  {
-    a.clamped = x != nodes[0];
-    return a;
-  }
-  if (!(x > nodes.front())) // below, at the first node, or NaN
-  {
-    a.clamped = x < nodes.front();
-    return a;
-  }
-  if (x >= nodes.back())
-  {
-    a.i0 = n - 1;
-    a.clamped = x > nodes.back();
-    return a;
-  }
-  const int i = static_cast<int>(std::upper_bound(nodes.begin(), nodes.end(), x) - nodes.begin()) - 1;
-  a.i0 = i;
-  a.t = static_cast<float>((x - nodes[i]) / (nodes[i + 1] - nodes[i]));
-  if (a.t >= 1.0f) // rounding right below the next node
-  {
-    a.i0 = i + 1;
-    a.t = 0.0f;
-  }
-  return a;
-}
-
 double depthCoordinate(DepthAxis axis, float d)
 {
   if (axis == DepthAxis::DistanceM)
@@ -44,7 +14,7 @@ double depthCoordinate(DepthAxis axis, float d)
 }
 
 FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, const PlanarImage& depth, int ox, int oy,
-  bool bands)
+  bool bands, const RowBlocksFor& parallel)
 {
   const int W = depth.width, H = depth.height;
   FrameWeights fw;
@@ -66,27 +36,49 @@ FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, con
     fw.row[r] = axisWeight(g.vAnglesDeg, std::atan(display.yTangent(oy + r)) * 180 / M_PI);
     rowClamped[r] = fw.row[r].clamped;
   }
-  fw.planeUsed.assign(g.depths.size(), 0);
-  std::vector<char>& planeUsed = fw.planeUsed;
-  size_t& angleClamped = fw.angleClamped;
-  size_t& depthClamped = fw.depthClamped;
+  // Per pixel: its depth's weights (a search and a division each), in
+  // blocks of rows that may run in parallel; the counts and the planes used
+  // are summed per block (integers and flags: the same whatever the
+  // schedule).
+  const size_t nd = g.depths.size();
+  fw.planeUsed.assign(nd, 0);
   if (bands)
     fw.band.resize(static_cast<size_t>(W) * H);
-  for (int r = 0; r < H; ++r)
-    for (int c = 0; c < W; ++c)
+  std::mutex merge;
+  constexpr int kRows = 16;
+  const size_t blocks = static_cast<size_t>((H + kRows - 1) / kRows);
+  const std::function<void(size_t)> block = [&](size_t b) {
+    std::vector<char> planeUsed(nd, 0);
+    size_t angleClamped = 0, depthClamped = 0;
+    for (int r = static_cast<int>(b) * kRows; r < std::min(H, static_cast<int>(b + 1) * kRows); ++r)
     {
-      const double z = depthCoordinate(g.depthAxis, depth.at(0, r, c));
-      AxisWeight& a = fw.depth[static_cast<size_t>(r) * W + c];
-      a = axisWeight(g.depths, z);
-      depthClamped += a.clamped;
-      angleClamped += colClamped[c] || rowClamped[r];
-      planeUsed[a.i0] = 1;
-      if (a.t > 0)
-        planeUsed[a.i0 + 1] = 1;
-      if (bands)
-        fw.band[static_cast<size_t>(r) * W + c] =
-          static_cast<uint8_t>(std::upper_bound(g.depths.begin(), g.depths.end(), z) - g.depths.begin());
+      const float* depthRow = depth.channel(0) + static_cast<size_t>(r) * W;
+      for (int c = 0; c < W; ++c)
+      {
+        const double z = depthCoordinate(g.depthAxis, depthRow[c]);
+        AxisWeight& a = fw.depth[static_cast<size_t>(r) * W + c];
+        a = axisWeight(g.depths, z);
+        depthClamped += a.clamped;
+        angleClamped += colClamped[c] || rowClamped[r];
+        planeUsed[a.i0] = 1;
+        if (a.t > 0)
+          planeUsed[a.i0 + 1] = 1;
+        if (bands)
+          fw.band[static_cast<size_t>(r) * W + c] =
+            static_cast<uint8_t>(std::upper_bound(g.depths.begin(), g.depths.end(), z) - g.depths.begin());
+      }
     }
+    std::lock_guard<std::mutex> lock(merge);
+    fw.angleClamped += angleClamped;
+    fw.depthClamped += depthClamped;
+    for (size_t k = 0; k < nd; ++k)
+      fw.planeUsed[k] |= planeUsed[k];
+  };
+  if (parallel)
+    parallel(blocks, block);
+  else
+    for (size_t b = 0; b < blocks; ++b)
+      block(b);
   return fw;
 }
 } // namespace lenssim

@@ -7,8 +7,10 @@
 #include "ImageFile.h"
 #include "PixelPSF.h"
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace lenssim
@@ -20,7 +22,37 @@ struct AxisWeight
   float t = 0.0f; // weight of node i0 + 1; 1 - t for node i0
   bool clamped = false;
 };
-AxisWeight axisWeight(const std::vector<double>& nodes, double x);
+// Inline: the weights call it for every pixel's depth.
+inline AxisWeight axisWeight(const std::vector<double>& nodes, double x)
+{
+  AxisWeight a;
+  const int n = static_cast<int>(nodes.size());
+  if (n == 1)
+  {
+    a.clamped = x != nodes[0];
+    return a;
+  }
+  if (!(x > nodes.front())) // below, at the first node, or NaN
+  {
+    a.clamped = x < nodes.front();
+    return a;
+  }
+  if (x >= nodes.back())
+  {
+    a.i0 = n - 1;
+    a.clamped = x > nodes.back();
+    return a;
+  }
+  const int i = static_cast<int>(std::upper_bound(nodes.begin(), nodes.end(), x) - nodes.begin()) - 1;
+  a.i0 = i;
+  a.t = static_cast<float>((x - nodes[i]) / (nodes[i + 1] - nodes[i]));
+  if (a.t >= 1.0f) // rounding right below the next node
+  {
+    a.i0 = i + 1;
+    a.t = 0.0f;
+  }
+  return a;
+}
 // A pixel's depth coordinate on the grid's depth axis: metres, or diopters
 // (1 / distance, 0 at infinity).
 double depthCoordinate(DepthAxis axis, float distanceM);
@@ -92,12 +124,17 @@ struct GridAxes
   DepthAxis depthAxis;
 };
 
-// The weights of a region (W x H pixels from (ox, oy)) of the display.
+// Runs body(i) for every i < n, in parallel or not (the caller's threads).
+using RowBlocksFor = std::function<void(size_t n, const std::function<void(size_t)>& body)>;
+
+// The weights of a region (W x H pixels from (ox, oy)) of the display; the
+// per-pixel depth weights in blocks of rows through `parallel` if given.
 FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, const PlanarImage& depth, int ox, int oy,
-  bool bands);
+  bool bands, const RowBlocksFor& parallel = {});
 inline FrameWeights frameWeights(const PixelPSFGrid& g, const DisplayGeometry& display, const PlanarImage& depth,
-  int ox, int oy, bool bands)
+  int ox, int oy, bool bands, const RowBlocksFor& parallel = {})
 {
-  return frameWeights(GridAxes{ g.hAnglesDeg, g.vAnglesDeg, g.depths, g.depthAxis }, display, depth, ox, oy, bands);
+  return frameWeights(
+    GridAxes{ g.hAnglesDeg, g.vAnglesDeg, g.depths, g.depthAxis }, display, depth, ox, oy, bands, parallel);
 }
 } // namespace lenssim

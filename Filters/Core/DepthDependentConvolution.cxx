@@ -279,7 +279,17 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
   checkMemory(estimateBytes(color.channels, threads),
     "blurring a " + std::to_string(W) + " x " + std::to_string(H) + " frame (" + blurMethodName(mMethod) + ")");
 
-  const FrameWeights fw = frameWeights(g, mDisplay, depth, ox, oy, mOptions.mode == BlurMode::Layered);
+  // The engine's threads for the per-pixel passes outside the tiles (the
+  // weights, adaptive's colour ranges): the filter's parallel-for, or an
+  // arena of --threads.
+  const RowBlocksFor parallelAll = [&](size_t n, const std::function<void(size_t)>& body) {
+    if (mParallelFor)
+      return mParallelFor(0, n, body);
+    const int cores = tbb::info::default_concurrency();
+    tbb::task_arena arena(threads > 0 ? std::min(threads, cores) : tbb::task_arena::automatic);
+    arena.execute([&] { tbb::parallel_for(size_t(0), n, [&](size_t i) { body(i); }); });
+  };
+  const FrameWeights fw = frameWeights(g, mDisplay, depth, ox, oy, mOptions.mode == BlurMode::Layered, parallelAll);
   const size_t angleClamped = fw.angleClamped, depthClamped = fw.depthClamped;
   const std::vector<char>& planeUsed = fw.planeUsed;
   const double weightsSeconds = since(t0);
@@ -330,13 +340,16 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     const size_t cells = static_cast<size_t>(frame.cellsX) * frame.cellsY;
     frame.cellLo.assign(cells * color.channels, INFINITY);
     frame.cellHi.assign(cells * color.channels, -INFINITY);
-    float m = 0.0f;
-    for (int ch = 0; ch < color.channels; ++ch)
-      for (int r = 0; r < H; ++r)
+    // Each band of kRangeCell rows of a channel fills its own cells: in
+    // parallel, the same values whatever the schedule (minima and maxima).
+    const int bandsY = frame.cellsY;
+    parallelAll(static_cast<size_t>(color.channels) * bandsY, [&](size_t job) {
+      const int ch = static_cast<int>(job) / bandsY, cy = static_cast<int>(job) % bandsY;
+      float* lo = frame.cellLo.data() + (static_cast<size_t>(ch) * frame.cellsY + cy) * frame.cellsX;
+      float* hi = frame.cellHi.data() + (static_cast<size_t>(ch) * frame.cellsY + cy) * frame.cellsX;
+      for (int r = cy * cs; r < std::min(H, (cy + 1) * cs); ++r)
       {
         const float* row = color.channel(ch) + static_cast<size_t>(r) * W;
-        float* lo = frame.cellLo.data() + (static_cast<size_t>(ch) * frame.cellsY + r / cs) * frame.cellsX;
-        float* hi = frame.cellHi.data() + (static_cast<size_t>(ch) * frame.cellsY + r / cs) * frame.cellsX;
         for (int c0 = 0; c0 < W; c0 += cs)
         {
           float l = lo[c0 / cs], h = hi[c0 / cs];
@@ -347,9 +360,12 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
           }
           lo[c0 / cs] = l;
           hi[c0 / cs] = h;
-          m = std::max({ m, std::fabs(l), std::fabs(h) });
         }
       }
+    });
+    float m = 0.0f;
+    for (size_t i = 0; i < frame.cellLo.size(); ++i)
+      m = std::max({ m, std::fabs(frame.cellLo[i]), std::fabs(frame.cellHi[i]) });
     frame.maxColour = m;
   }
   // Far bands first.

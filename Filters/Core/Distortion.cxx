@@ -91,20 +91,7 @@ glm::dvec2 DeviationModel::objectTangents(glm::dvec2 t, double d) const
 
 glm::dvec2 objectTangentsOfRay(glm::dvec2 t, glm::dvec2 te, double d, double leverMm)
 {
-  if (std::isinf(d))
-    return te;
-  // The centre of rotation at the origin, looking along -z; the lens point
-  // at s t on the plane z = -s. The ray X(l) = L + l D meets the sphere of
-  // radius d about the centre of rotation at l >= 0.
-  const double s = leverMm * 1e-3;
-  const glm::dvec3 L(s * t.x, s * t.y, -s), D(te.x, te.y, -1.0);
-  const double a = glm::dot(D, D), b = glm::dot(L, D), c = glm::dot(L, L) - d * d;
-  const double disc = b * b - a * c;
-  // An object nearer than the lens point cannot be seen through it; take
-  // the lens point itself then (the caller's depth is then meaningless).
-  const double l = disc > 0 ? std::max(0.0, (-b + std::sqrt(disc)) / a) : 0.0;
-  const glm::dvec3 X = L + l * D;
-  return { X.x / -X.z, X.y / -X.z };
+  return RayToObject(t, te, leverMm).at(d);
 }
 
 bool DeviationModel::eyeTangents(glm::dvec2 tObject, glm::dvec2& t) const

@@ -13,6 +13,9 @@
 
 #include <glm/glm.hpp>
 
+#include <algorithm>
+#include <cmath>
+
 namespace lenssim
 {
 // A prism in prism diopters with its base direction in the wearer's frame
@@ -81,6 +84,35 @@ public:
 // tangents te (what DeviationModel::objectTangents computes, for callers that
 // keep te).
 glm::dvec2 objectTangentsOfRay(glm::dvec2 t, glm::dvec2 te, double distanceM, double leverMm);
+// The same ray, kept for several distances (the warp's depth fixed point
+// asks for two or three per pixel): what does not depend on the distance is
+// computed once; at() gives objectTangentsOfRay's bits.
+struct RayToObject
+{
+  // The centre of rotation at the origin, looking along -z; the lens point
+  // at s t on the plane z = -s. The ray X(l) = L + l D meets the sphere of
+  // radius d about the centre of rotation at l >= 0.
+  glm::dvec3 L, D;
+  double a, b, LL;
+  glm::dvec2 te;
+  RayToObject(glm::dvec2 t, glm::dvec2 exit, double leverMm)
+    : L(leverMm * 1e-3 * t.x, leverMm * 1e-3 * t.y, -leverMm * 1e-3), D(exit.x, exit.y, -1.0), a(glm::dot(D, D)),
+      b(glm::dot(L, D)), LL(glm::dot(L, L)), te(exit)
+  {
+  }
+  glm::dvec2 at(double d) const
+  {
+    if (std::isinf(d))
+      return te;
+    const double c = LL - d * d;
+    const double disc = b * b - a * c;
+    // An object nearer than the lens point cannot be seen through it; take
+    // the lens point itself then (the caller's depth is then meaningless).
+    const double l = disc > 0 ? std::max(0.0, (-b + std::sqrt(disc)) / a) : 0.0;
+    const glm::dvec3 X = L + l * D;
+    return { X.x / -X.z, X.y / -X.z };
+  }
+};
 
 class LensDeviation : public DeviationModel
 {

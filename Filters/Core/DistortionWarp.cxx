@@ -13,18 +13,38 @@ namespace lenssim
 {
 namespace
 {
-// Bilinear colour at input pixel coordinates (u, v) = (col, row), edges
-// clamped.
-float bilinear(const float* plane, int w, int h, double u, double v)
+// Bilinear sampling at input pixel coordinates (u, v) = (col, row), edges
+// clamped: where and how much, found once for every colour channel.
+struct Bilinear
 {
-  u = std::clamp(u, 0.0, w - 1.0);
-  v = std::clamp(v, 0.0, h - 1.0);
-  const int c0 = std::min(static_cast<int>(u), std::max(0, w - 2)), r0 = std::min(static_cast<int>(v), std::max(0, h - 2));
-  const int c1 = std::min(c0 + 1, w - 1), r1 = std::min(r0 + 1, h - 1);
-  const double fu = u - c0, fv = v - r0;
-  const double top = (1 - fu) * plane[static_cast<size_t>(r0) * w + c0] + fu * plane[static_cast<size_t>(r0) * w + c1];
-  const double bottom = (1 - fu) * plane[static_cast<size_t>(r1) * w + c0] + fu * plane[static_cast<size_t>(r1) * w + c1];
-  return static_cast<float>((1 - fv) * top + fv * bottom);
+  size_t i00, i01, i10, i11;
+  double fu, fv;
+  Bilinear(int w, int h, double u, double v)
+  {
+    u = std::clamp(u, 0.0, w - 1.0);
+    v = std::clamp(v, 0.0, h - 1.0);
+    const int c0 = std::min(static_cast<int>(u), std::max(0, w - 2)), r0 = std::min(static_cast<int>(v), std::max(0, h - 2));
+    const int c1 = std::min(c0 + 1, w - 1), r1 = std::min(r0 + 1, h - 1);
+    fu = u - c0;
+    fv = v - r0;
+    i00 = static_cast<size_t>(r0) * w + c0;
+    i01 = static_cast<size_t>(r0) * w + c1;
+    i10 = static_cast<size_t>(r1) * w + c0;
+    i11 = static_cast<size_t>(r1) * w + c1;
+  }
+  float operator()(const float* plane) const
+  {
+    const double top = (1 - fu) * plane[i00] + fu * plane[i01];
+    const double bottom = (1 - fu) * plane[i10] + fu * plane[i11];
+    return static_cast<float>((1 - fv) * top + fv * bottom);
+  }
+};
+// std::lround for the pixel lookups, where a negative value clamps to 0
+// anyway: the same integer for every u >= 0, without the library call.
+inline int roundIndex(double u)
+{
+  const double f = std::floor(u);
+  return static_cast<int>(f) + (u - f >= 0.5 ? 1 : 0);
 }
 template <typename T>
 void atomicMax(std::atomic<T>& a, T v)
@@ -91,8 +111,10 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
     v = in.height / 2.0 - 0.5 - t.y / pIn;
   };
   auto depthAt = [&](double u, double v) {
-    const int c = std::clamp(static_cast<int>(std::lround(u)), 0, in.width - 1);
-    const int r = std::clamp(static_cast<int>(std::lround(v)), 0, in.height - 1);
+    // Far outside (a ray that misses the input by more than int's range)
+    // clamps before rounding.
+    const int c = std::clamp(roundIndex(std::clamp(u, -1.0, static_cast<double>(in.width))), 0, in.width - 1);
+    const int r = std::clamp(roundIndex(std::clamp(v, -1.0, static_cast<double>(in.height))), 0, in.height - 1);
     return static_cast<double>(depth.at(0, r, c));
   };
   std::atomic<long> outside{ 0 }, unsettled{ 0 };
@@ -111,16 +133,17 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         // The depth fixed point, from the object direction at infinity.
         double u, v, d = INFINITY;
         toInput(te, u, v);
+        const RayToObject ray(t, te, plan.leverMm);
         int it = 0;
         for (; it < 8; ++it)
         {
           d = depthAt(u, v);
           double un, vn;
-          toInput(objectTangentsOfRay(t, te, d, plan.leverMm), un, vn);
-          const double moved = std::hypot(un - u, vn - v);
+          toInput(ray.at(d), un, vn);
+          const double du = un - u, dv = vn - v;
           u = un;
           v = vn;
-          if (moved < 1e-3)
+          if (du * du + dv * dv < 1e-6) // moved less than 1e-3 pixel
             break;
         }
         d = depthAt(u, v);
@@ -138,19 +161,37 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         localFoot = std::max(localFoot, std::max(fu, fv));
         const int nu = std::clamp(static_cast<int>(std::ceil(fu)), 1, 16);
         const int nv = std::clamp(static_cast<int>(std::ceil(fv)), 1, 16);
+        // One deviation for all channels: each sample's place is found once
+        // for them all; per-channel deviations sample each channel apart.
+        const bool shared = plan.channels == 1;
+        double acc[4] = { 0, 0, 0, 0 };
+        const int together = shared ? std::min(colour.channels, 4) : 0;
+        for (int b = 0; b < nv && together; ++b)
+          for (int a = 0; a < nu; ++a)
+          {
+            const glm::dvec2 off = A * glm::dvec2((a + 0.5) / nu - 0.5, (b + 0.5) / nv - 0.5);
+            const Bilinear at(in.width, in.height, u + off.x, v + off.y);
+            for (int ch = 0; ch < together; ++ch)
+              acc[ch] += at(colour.channel(ch));
+          }
         for (int ch = 0; ch < colour.channels; ++ch)
         {
+          if (ch < together)
+          {
+            colourOut.at(ch, r, c) = static_cast<float>(acc[ch] / (nu * nv));
+            continue;
+          }
           double uc = u, vc = v;
-          if (plan.channels > 1 && ch != refChannel)
-            toInput(objectTangentsOfRay(t, plan.exit[ch * n + i], d, plan.leverMm), uc, vc);
-          double acc = 0;
+          if (!shared && ch != refChannel)
+            toInput(RayToObject(t, plan.exit[ch * n + i], plan.leverMm).at(d), uc, vc);
+          double sum = 0;
           for (int b = 0; b < nv; ++b)
             for (int a = 0; a < nu; ++a)
             {
               const glm::dvec2 off = A * glm::dvec2((a + 0.5) / nu - 0.5, (b + 0.5) / nv - 0.5);
-              acc += bilinear(colour.channel(ch), in.width, in.height, uc + off.x, vc + off.y);
+              sum += Bilinear(in.width, in.height, uc + off.x, vc + off.y)(colour.channel(ch));
             }
-          colourOut.at(ch, r, c) = static_cast<float>(acc / (nu * nv));
+          colourOut.at(ch, r, c) = static_cast<float>(sum / (nu * nv));
         }
       }
     outside += localOutside;

@@ -166,6 +166,35 @@ namespace
 // (hi - lo) / 2 max_j |R_j|_1 + |mid| max_j |sum R_j|. A flat tile (hi = lo)
 // needs few terms; a tile spanning black to white, (|R|_1 + |sum R|) / 2.
 // Scatter: a pixel receives every node's light once, at most M sum_j |R_j|_1.
+// What exact gather costs a tile per colour channel, in whole 2D inverse
+// transforms: a node alone in its (h, d) group takes one; a group of m nodes
+// that differ in v takes m column passes and one row pass on the tile's rows
+// (convolveTiled). Measured on 96 to 640 point transforms (FFTW, this
+// machine): a column pass with its product and row-weighted sum about 0.6 of
+// a whole inverse, a row pass about 0.4.
+double exactInverseCost(const std::vector<int>& nodes, int nh, int nv, bool scatter)
+{
+  if (scatter)
+    return static_cast<double>(nodes.size());
+  std::vector<std::pair<int, int>> key;
+  std::vector<int> size;
+  for (int node : nodes)
+  {
+    const std::pair<int, int> k{ node % nh, node / (nh * nv) };
+    const size_t i = static_cast<size_t>(std::find(key.begin(), key.end(), k) - key.begin());
+    if (i == key.size())
+    {
+      key.push_back(k);
+      size.push_back(0);
+    }
+    ++size[i];
+  }
+  double cost = 0;
+  for (int m : size)
+    cost += m == 1 ? 1.0 : 0.6 * m + 0.4;
+  return cost;
+}
+
 struct TileTerms
 {
   std::vector<int> channelK; // per PSF channel; n: that channel is exact
@@ -175,7 +204,7 @@ struct TileTerms
 };
 
 TileTerms tileTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const std::vector<double>& halfRange,
-  const std::vector<double>& midAbs, bool scatter, double maxColour, double budget)
+  const std::vector<double>& midAbs, bool scatter, double maxColour, double budget, double exactCost)
 {
   TileTerms t;
   const int n = b.n, Cp = static_cast<int>(b.l1Max.size());
@@ -200,14 +229,16 @@ TileTerms tileTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
     t.bound = std::max(t.bound, bound);
     total += t.channelK[cp];
   }
-  // The tile runs on them only if they save a third of the nodes'
-  // transforms: the term weights cost about 4 K multiply-adds per pixel and
-  // channel against the nodes' one, and a basis tile looks up its own spectra.
-  // Measured (apply, 10 frames): at 7 of 8 terms BenchConvolution's grid332
-  // ran 7% slower than exact; the progressive lens at 1024 (about 8 nodes
-  // per tile) ran 10% slower allowing 4/5 of the transforms, as fast as
-  // exact at 2/3, 6% faster at 1/2; the paper lens gains 1.2 x at 5/8.
-  t.exact = 3 * total > 2 * Cp * n;
+  // The tile runs on them only if they save a third of what exact costs
+  // (`exactCost`, in whole inverse transforms per PSF channel: n, or less
+  // where gather splits the passes, exactInverseCost): the term weights cost
+  // about 4 K multiply-adds per pixel and channel against the nodes' one,
+  // and a basis tile looks up its own spectra. Measured before the split
+  // (apply, 10 frames): at 7 of 8 terms BenchConvolution's grid332 ran 7%
+  // slower than exact; the progressive lens at 1024 (about 8 nodes per tile)
+  // ran 10% slower allowing 4/5 of the transforms, as fast as exact at 2/3,
+  // 6% faster at 1/2.
+  t.exact = 3 * total > 2 * Cp * exactCost;
   return t;
 }
 } // namespace
@@ -372,7 +403,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           midAbs[cp] = std::max(midAbs[cp], 0.5 * std::abs(static_cast<double>(hi) + lo));
         }
       local = I.localBasis(nodes, rx, ry);
-      terms = tileTerms(*local, halfRange, midAbs, fwdScatter, f.maxColour, I.residualBudget);
+      terms = tileTerms(*local, halfRange, midAbs, fwdScatter, f.maxColour, I.residualBudget,
+        exactInverseCost(nodes, fw.nh, fw.nv, fwdScatter));
       if (terms.exact)
         local.reset();
     }
@@ -389,7 +421,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     const FFTPlans plans = plansFor(NR, NW);
     FFTWBuffer<float> real(NN);
     FFTWBuffer<fftwf_complex> spec(NC);
-    std::vector<std::vector<std::complex<float>>> F;
+    std::vector<std::unique_ptr<FFTWBuffer<fftwf_complex>>> F; // gather: the block's spectrum per colour channel
     // Expanded weights of the block's pixels (clamped sources for scatter,
     // the tile itself for gather).
     const int ex0 = fwdScatter ? t.x0 - rx : t.x0, ey0 = fwdScatter ? t.y0 - ry : t.y0;
@@ -577,33 +609,129 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     {
       // Gather: one forward transform per colour channel, then per kernel
       // one inverse per channel, weighted by the receiving pixels.
-      F.assign(C, std::vector<std::complex<float>>(NC));
+      // Transformed straight into FFTW-aligned buffers (the plan's
+      // alignment); only the padding beyond the block is zeroed.
       for (int ch = 0; ch < C; ++ch)
       {
         Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
-        std::fill(real.p, real.p + NN, 0.0f);
         for (int r = 0; r < bh; ++r)
-          src.copyRow(t.y0 - ry + r, t.x0 - rx, bw, real.p + static_cast<size_t>(r) * NW);
-        fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
-        std::copy(toComplex(spec.p), toComplex(spec.p) + NC, F[ch].begin());
+        {
+          float* row = real.p + static_cast<size_t>(r) * NW;
+          src.copyRow(t.y0 - ry + r, t.x0 - rx, bw, row);
+          std::fill(row + bw, row + NW, 0.0f);
+        }
+        std::fill(real.p + static_cast<size_t>(bh) * NW, real.p + NN, 0.0f);
+        F.push_back(std::make_unique<FFTWBuffer<fftwf_complex>>(NC));
+        fftwf_execute_dft_r2c(plans.forward, real.p, F.back()->p);
       }
       std::vector<float> acc(static_cast<size_t>(C) * t.w * t.h, 0.0f);
-      for (size_t ki = 0; ki < nk; ++ki)
-      {
-        for (int ch = 0; ch < C; ++ch)
+      // One kernel on a whole 2D inverse, weighted by the receiving pixels.
+      auto inverseWhole = [&](size_t ki, int ch) {
+        const int cp = std::min(ch, I.Cp - 1);
+        const float* wmap = weightMap(ki, cp);
+        multiplyInto(toComplex(F[ch]->p), kernelSpectrum(ki, cp)->data, toComplex(spec.p), false);
+        fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
+        float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
+        for (int r = 0; r < t.h; ++r)
         {
-          const int cp = std::min(ch, I.Cp - 1);
-          if (local && static_cast<int>(ki) >= terms.channelK[cp])
-            continue; // this channel's basis ends sooner
-          const float* wmap = weightMap(ki, cp);
-          multiplyInto(F[ch].data(), kernelSpectrum(ki, cp)->data, toComplex(spec.p), false);
-          fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
-          float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
-          for (int r = 0; r < t.h; ++r)
+          const float* src = real.p + static_cast<size_t>(r + ry) * NW + rx;
+          const float* w = wmap + static_cast<size_t>(r) * t.w;
+          multiplyAdd(a + static_cast<size_t>(r) * t.w, w, src, static_cast<size_t>(t.w));
+        }
+      };
+      if (basisTile)
+      {
+        for (size_t ki = 0; ki < nk; ++ki)
+          for (int ch = 0; ch < C; ++ch)
+            if (!local || static_cast<int>(ki) < terms.channelK[std::min(ch, I.Cp - 1)]) // a channel's basis may end sooner
+              inverseWhole(ki, ch);
+      }
+      else
+      {
+        // Exact: a pixel's weight of node (h, v, d) is col_h(x) row_v(y)
+        // depth_d(x, y), and a 2D inverse is a pass over the columns (along
+        // y) then one over the rows (along x). row_v(y) is constant along a
+        // row, so it commutes with the row pass: the nodes that differ only
+        // in v are summed, weighted by row_v, between the passes, and share
+        // one row pass (on the tile's rows only). The column pass runs on
+        // blocks of kBlock columns, product and accumulation included, so
+        // its data stays in cache. A node alone in its (h, d) group takes
+        // the whole 2D inverse.
+        const int NWc = NW / 2 + 1;
+        const int S = (NWc + 7) / 8 * 8; // row stride of the sums: aligned rows for the row plan
+        std::vector<std::vector<std::pair<size_t, int>>> groups; // (kernel, v) of each (h, d) group
+        std::vector<std::pair<int, int>> groupKey;
+        for (size_t ki = 0; ki < nodes.size(); ++ki)
+        {
+          const int node = nodes[ki];
+          const std::pair<int, int> key{ node % fw.nh, node / (fw.nh * fw.nv) };
+          const size_t gi = static_cast<size_t>(std::find(groupKey.begin(), groupKey.end(), key) - groupKey.begin());
+          if (gi == groupKey.size())
           {
-            const float* src = real.p + static_cast<size_t>(r + ry) * NW + rx;
-            const float* w = wmap + static_cast<size_t>(r) * t.w;
-            multiplyAdd(a + static_cast<size_t>(r) * t.w, w, src, static_cast<size_t>(t.w));
+            groupKey.push_back(key);
+            groups.emplace_back();
+          }
+          groups[gi].emplace_back(ki, (node / fw.nh) % fw.nv);
+        }
+        bool split = false;
+        for (const auto& gr : groups)
+          split |= gr.size() > 1;
+        const fftwf_plan columnPlan = split ? fftwPlan(FFTKind::ComplexColumnsBackward, NR, NWc, true) : nullptr;
+        const fftwf_plan rowPlan = split ? fftwPlan(FFTKind::ComplexToRealRow, 1, NW, true) : nullptr;
+        FFTWBuffer<fftwf_complex> sums(split ? static_cast<size_t>(t.h) * S : 0);
+        FFTWBuffer<float> rowOut(split ? static_cast<size_t>(NW) : 0);
+        std::vector<float> groupMap(split ? npix : 0), rowFactor(t.h);
+        for (const auto& gr : groups)
+        {
+          if (gr.size() == 1)
+          {
+            for (int ch = 0; ch < C; ++ch)
+              inverseWhole(gr[0].first, ch);
+            continue;
+          }
+          // The group's weight without the row factor: col_h(x) depth_d(x, y).
+          {
+            const int hc = groupKey[&gr - groups.data()].first, dc = groupKey[&gr - groups.data()].second;
+            // A gather tile lies inside the region: no clamping.
+            for (int c = 0; c < t.w; ++c)
+              colFactor[c] = factor(fw.col[t.x0 + c], hc);
+            for (int r = 0; r < t.h; ++r)
+            {
+              const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
+              float* dst = groupMap.data() + static_cast<size_t>(r) * t.w;
+              for (int c = 0; c < t.w; ++c)
+                dst[c] = colFactor[c] * factor(depthRow[c], dc);
+            }
+          }
+          for (int ch = 0; ch < C; ++ch)
+          {
+            const int cp = std::min(ch, I.Cp - 1);
+            float* sum = reinterpret_cast<float*>(sums.p);
+            std::fill(sum, sum + 2 * static_cast<size_t>(t.h) * S, 0.0f);
+            for (const auto& [ki, vc] : gr)
+            {
+              for (int r = 0; r < t.h; ++r)
+                rowFactor[r] = factor(fw.row[t.y0 + r], vc);
+              const auto kernelSpec = kernelSpectrum(ki, cp);
+              multiplyInto(toComplex(F[ch]->p), kernelSpec->data, toComplex(spec.p), false);
+              fftwf_execute_dft(columnPlan, spec.p, spec.p);
+              const float* b = reinterpret_cast<const float*>(spec.p);
+              for (int r = 0; r < t.h; ++r)
+              {
+                const float v = rowFactor[r];
+                if (v == 0.0f)
+                  continue;
+                scaleAdd(sum + 2 * static_cast<size_t>(r) * S, v, b + 2 * static_cast<size_t>(r + ry) * NWc,
+                  2 * static_cast<size_t>(NWc));
+              }
+            }
+            float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
+            for (int r = 0; r < t.h; ++r)
+            {
+              fftwf_execute_dft_c2r(rowPlan, sums.p + static_cast<size_t>(r) * S, rowOut.p);
+              multiplyAdd(a + static_cast<size_t>(r) * t.w, groupMap.data() + static_cast<size_t>(r) * t.w, rowOut.p + rx,
+                static_cast<size_t>(t.w));
+            }
           }
         }
       }

@@ -84,6 +84,21 @@ fftwf_plan fftwPlan(FFTKind kind, int rows, int cols, bool measure)
     p = fftwf_plan_dft_2d(rows, cols, c, c, FFTW_FORWARD, flags);
     fftwf_free(c);
   }
+  else if (kind == FFTKind::ComplexColumnsBackward)
+  {
+    fftwf_complex* c = fftwf_alloc_complex(nn);
+    const int n[1] = { rows };
+    p = fftwf_plan_many_dft(1, n, cols, c, nullptr, cols, 1, c, nullptr, cols, 1, FFTW_BACKWARD, flags);
+    fftwf_free(c);
+  }
+  else if (kind == FFTKind::ComplexToRealRow)
+  {
+    float* re = fftwf_alloc_real(cols);
+    fftwf_complex* c = fftwf_alloc_complex(cols / 2 + 1);
+    p = fftwf_plan_dft_c2r_1d(cols, c, re, flags);
+    fftwf_free(re);
+    fftwf_free(c);
+  }
   else
   {
     float* re = fftwf_alloc_real(nn);

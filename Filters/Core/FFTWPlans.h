@@ -14,7 +14,13 @@ enum class FFTKind
 {
   Complex2DForward, // c2c, in place
   RealToComplex2D,  // r2c
-  ComplexToReal2D   // c2r
+  ComplexToReal2D,  // c2r
+  // The two passes of a 2D c2r, apart (the engine weights rows between
+  // them): `cols` interleaved columns of `rows` complex numbers (stride
+  // cols), inverse c2c in place; and one row's c2r of `cols` reals
+  // (rows = 1).
+  ComplexColumnsBackward,
+  ComplexToRealRow
 };
 
 // The plan for an n x n transform of that kind. `measure` asks FFTW to time

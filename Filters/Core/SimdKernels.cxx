@@ -33,6 +33,12 @@ void multiplyAddScalar(float* d, const float* w, const float* s, size_t n)
     d[i] += w[i] * s[i];
 }
 
+void scaleAddScalar(float* d, float v, const float* s, size_t n)
+{
+  for (size_t i = 0; i < n; ++i)
+    d[i] += v * s[i];
+}
+
 #ifdef LENSSIM_X86
 // Interleaved complex products, four (AVX2) or eight (AVX-512) at a time:
 // with b's real parts duplicated (moveldup) and imaginary parts duplicated
@@ -60,6 +66,15 @@ __attribute__((target("avx2,fma"))) void multiplyAddAVX2(float* d, const float* 
   multiplyAddScalar(d + i, w + i, s + i, n - i);
 }
 
+__attribute__((target("avx2,fma"))) void scaleAddAVX2(float* d, float v, const float* s, size_t n)
+{
+  const __m256 vv = _mm256_set1_ps(v);
+  size_t i = 0;
+  for (; i + 8 <= n; i += 8)
+    _mm256_storeu_ps(d + i, _mm256_fmadd_ps(vv, _mm256_loadu_ps(s + i), _mm256_loadu_ps(d + i)));
+  scaleAddScalar(d + i, v, s + i, n - i);
+}
+
 __attribute__((target("avx512f"))) void complexMultiplyAVX512(
   const float* a, const float* b, float* d, size_t n, bool accumulate)
 {
@@ -81,6 +96,15 @@ __attribute__((target("avx512f"))) void multiplyAddAVX512(float* d, const float*
   for (; i + 16 <= n; i += 16)
     _mm512_storeu_ps(d + i, _mm512_fmadd_ps(_mm512_loadu_ps(w + i), _mm512_loadu_ps(s + i), _mm512_loadu_ps(d + i)));
   multiplyAddScalar(d + i, w + i, s + i, n - i);
+}
+
+__attribute__((target("avx512f"))) void scaleAddAVX512(float* d, float v, const float* s, size_t n)
+{
+  const __m512 vv = _mm512_set1_ps(v);
+  size_t i = 0;
+  for (; i + 16 <= n; i += 16)
+    _mm512_storeu_ps(d + i, _mm512_fmadd_ps(vv, _mm512_loadu_ps(s + i), _mm512_loadu_ps(d + i)));
+  scaleAddScalar(d + i, v, s + i, n - i);
 }
 #endif
 
@@ -198,5 +222,21 @@ void multiplyAdd(float* d, const float* w, const float* s, size_t n)
   }
 #endif
   multiplyAddScalar(d, w, s, n);
+}
+
+void scaleAdd(float* d, float v, const float* s, size_t n)
+{
+#ifdef LENSSIM_X86
+  switch (simdPath())
+  {
+    case SimdPath::AVX512:
+      return scaleAddAVX512(d, v, s, n);
+    case SimdPath::AVX2:
+      return scaleAddAVX2(d, v, s, n);
+    case SimdPath::Scalar:
+      break;
+  }
+#endif
+  scaleAddScalar(d, v, s, n);
 }
 } // namespace lenssim

@@ -34,4 +34,6 @@ void setSimdPath(SimdPath p);
 void complexMultiply(const float* a, const float* b, float* d, size_t n, bool accumulate);
 // d[i] += w[i] * s[i] for i < n.
 void multiplyAdd(float* d, const float* w, const float* s, size_t n);
+// d[i] += v * s[i] for i < n (one weight for the whole run).
+void scaleAdd(float* d, float v, const float* s, size_t n);
 } // namespace lenssim

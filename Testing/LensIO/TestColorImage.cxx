@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -64,4 +65,54 @@ TEST(ColorImage, EightBitDecodingEqualsTheFormula)
   // Round trip: encoding the decoded codes gives the codes back.
   for (int k = 0; k < 256; ++k)
     ASSERT_EQ(encodeSrgb8(lin.at(0, 0, k)), static_cast<float>(k / 255.0)) << k;
+}
+
+// The in-place decoder (8-bit frame buffers, files) takes a pow per code, not
+// per sample: whatever the samples, it gives the formula's value bit for bit.
+namespace
+{
+void expectTheFormula(const std::vector<float>& v)
+{
+  std::vector<float> decoded = v;
+  decodeSrgbInPlace(decoded.data(), decoded.size());
+  for (size_t i = 0; i < v.size(); ++i)
+  {
+    const float expected = static_cast<float>(srgbToLinear(v[i]));
+    if (std::isnan(expected))
+    {
+      ASSERT_TRUE(std::isnan(decoded[i])) << v[i];
+    }
+    else
+    {
+      ASSERT_EQ(std::memcmp(&decoded[i], &expected, sizeof(float)), 0)
+        << v[i] << " (sign " << std::signbit(v[i]) << ") -> " << decoded[i] << ", formula " << expected;
+    }
+  }
+}
+} // namespace
+
+TEST(ColorImage, InPlaceDecodingEqualsTheFormulaOnAnySamples)
+{
+  std::mt19937 rng(5);
+  std::vector<float> v;
+  for (int k = 0; k < 256; ++k) // 8-bit codes, as a float k / 255 and as k * (1 / 255)
+  {
+    v.push_back(static_cast<float>(k) / 255.0f);
+    v.push_back(static_cast<float>(k * (1.0 / 255.0)));
+  }
+  for (int k = 0; k < 65536; k += 7) // 16-bit values share codes' keys without being their values
+    v.push_back(static_cast<float>(k) / 65535.0f);
+  std::uniform_real_distribution<float> u(-0.1f, 1.2f);
+  for (int i = 0; i < 20000; ++i)
+    v.push_back(u(rng));
+  for (float s : { 0.0f, -0.0f, 1.0f, 1.0f + 1e-7f, 1e-30f, -2e-3f, 300.0f, INFINITY, -INFINITY, NAN })
+    v.push_back(s);
+  std::shuffle(v.begin(), v.end(), rng);
+  expectTheFormula(v);
+  // Which sample of a code comes first decides what is kept: both orders of
+  // the zeros, and a code's value before and after a neighbour of it.
+  const float c = 128 / 255.0f, n = std::nextafter(c, 1.0f);
+  for (const std::vector<float>& order :
+    { std::vector<float>{ 0.0f, -0.0f }, { -0.0f, 0.0f }, { c, n, c }, { n, c, n } })
+    expectTheFormula(order);
 }

@@ -827,7 +827,7 @@ TEST(DepthDependentConvolution, AdaptiveTakesFewerTermsWhereTheImageIsFlat)
   const DisplayGeometry d{ 96, 72, 5 };
   const PlanarImage depth = randomDepth(rng, 96, 72);
   const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
-  const double T = 1e-2;
+  const double T = 5e-2;
   const auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
   PlanarImage contrast = randomImage(rng, 96, 72, 3, 0, 1), gentle(96, 72, 3);
   for (int c = 0; c < 3; ++c)
@@ -851,5 +851,8 @@ TEST(DepthDependentConvolution, AdaptiveTakesFewerTermsWhereTheImageIsFlat)
     shares[i++] = s.adaptiveTransformShare;
   }
   EXPECT_LT(shares[1], shares[0]) << shares[0] << " " << shares[1];
-  EXPECT_LT(shares[1], 0.8) << shares[0]; // measured: 0.72, and 1 (every tile exact) for the random image
+  // Measured at T = 5e-2: 0.38 for the gentle image, 0.87 for the random one
+  // (at 1e-2 both run exact since exact gather splits its passes: a basis
+  // must then save a third of a cheaper exact tile).
+  EXPECT_LT(shares[1], 0.6) << shares[0] << " " << shares[1]; // measured: 0.72, and 1 (every tile exact) for the random image
 }

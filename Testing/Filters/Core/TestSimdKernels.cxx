@@ -93,6 +93,28 @@ TEST(SimdKernels, MultiplyAddAgreesWithScalar)
   }
 }
 
+TEST(SimdKernels, ScaleAddAgreesWithScalar)
+{
+  RestorePath restore;
+  for (size_t n = 0; n <= 70; ++n)
+  {
+    const auto s = randoms(n, 17 + static_cast<unsigned>(n));
+    const auto start = randoms(n, 170 + static_cast<unsigned>(n));
+    const float v = 0.37f - 0.01f * static_cast<float>(n);
+    std::vector<float> want = start;
+    for (size_t i = 0; i < n; ++i)
+      want[i] += v * s[i];
+    for (SimdPath p : supportedPaths())
+    {
+      setSimdPath(p);
+      std::vector<float> got = start;
+      scaleAdd(got.data(), v, s.data(), n);
+      for (size_t i = 0; i < n; ++i)
+        ASSERT_NEAR(got[i], want[i], 4e-6f * (1 + std::abs(want[i]))) << simdPathName(p) << " n=" << n;
+    }
+  }
+}
+
 TEST(SimdKernels, TheScalarPathIsPlainArithmetic)
 {
   RestorePath restore;
