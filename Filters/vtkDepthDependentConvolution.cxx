@@ -166,6 +166,15 @@ int vtkDepthDependentConvolution::RequestData(
     // VTK rows run bottom-up; pictures top-down: row r of the picture is
     // VTK j = top - r.
     lenssim::PlanarImage c(w, h, colorComps), d(w, h, 1);
+    // 8-bit colour decodes through a table of the same formula (a pow per
+    // sample was a third of the blur stage of a 512 x 512 frame), read
+    // typed where the render window gives unsigned char and float: a
+    // virtual call per sample costs more than the decoding.
+    float lut[256];
+    for (int v = 0; v < 256; ++v)
+      lut[v] = static_cast<float>(lenssim::srgbToLinear(v / 255.0));
+    const auto* c8 = srgb ? static_cast<const unsigned char*>(cs->GetVoidPointer(0)) : nullptr;
+    const auto* df = ds->GetDataType() == VTK_FLOAT ? static_cast<const float*>(ds->GetVoidPointer(0)) : nullptr;
     for (int r = 0; r < h; ++r)
     {
       const int j = inExt[3] - r;
@@ -174,11 +183,8 @@ int vtkDepthDependentConvolution::RequestData(
         const vtkIdType id = static_cast<vtkIdType>(j - cExt[2]) * (cExt[1] - cExt[0] + 1) + (inExt[0] + i - cExt[0]);
         const vtkIdType did = static_cast<vtkIdType>(j - dExt[2]) * (dExt[1] - dExt[0] + 1) + (inExt[0] + i - dExt[0]);
         for (int k = 0; k < colorComps; ++k)
-        {
-          const double v = cs->GetComponent(id, k);
-          c.at(k, r, i) = static_cast<float>(srgb ? lenssim::srgbToLinear(v / 255.0) : v);
-        }
-        double z = ds->GetComponent(did, 0);
+          c.at(k, r, i) = c8 ? lut[c8[id * comps + k]] : static_cast<float>(cs->GetComponent(id, k));
+        double z = df ? df[did] : ds->GetComponent(did, 0);
         if (z >= VTK_FLOAT_MAX)
           z = INFINITY;
         d.at(0, r, i) = static_cast<float>(z);
@@ -220,8 +226,8 @@ int vtkDepthDependentConvolution::RequestData(
           if (k < colorComps)
           {
             v = blurred.at(std::min(k, blurred.channels - 1), r, i - inExt[0]);
-            if (encode)
-              v = std::round(lenssim::linearToSrgb(v) * 255.0);
+            if (encode) // round(255 linearToSrgb(v)), by table (ColorImage.h)
+              v = std::round(lenssim::encodeSrgb8(static_cast<float>(v)) * 255.0);
           }
           else
           {

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -74,4 +76,44 @@ TEST(FFTWPlans, WisdomFileKeepsMeasuredPlans)
   useFFTWWisdomFile("/proc/lenssim-cannot-write-here/fftw-wisdom.txt");
   EXPECT_NE(fftwPlan(FFTKind::RealToComplex2D, 14, 22, true), nullptr);
   useFFTWWisdomFile("");
+}
+
+// The engine's split inverse (FFTConvolution.cxx): the column pass (in place,
+// interleaved columns) then one row's c2r per row gives what FFTW's own 2D
+// c2r gives, to float rounding, on even and odd-half widths.
+TEST(FFTWPlans, ColumnThenRowPassesEqualTheTwoDimensionalInverse)
+{
+  for (const auto& [rows, cols] : { std::pair<int, int>{ 12, 20 }, { 40, 24 }, { 30, 18 } })
+  {
+    const int half = cols / 2 + 1;
+    const size_t nc = static_cast<size_t>(rows) * half;
+    float* real = fftwf_alloc_real(static_cast<size_t>(rows) * cols);
+    float* want = fftwf_alloc_real(static_cast<size_t>(rows) * cols);
+    fftwf_complex* spec = fftwf_alloc_complex(nc);
+    fftwf_complex* copy = fftwf_alloc_complex(nc);
+    // A real signal's spectrum (so the c2r has a real answer to agree on).
+    for (int i = 0; i < rows * cols; ++i)
+      real[i] = static_cast<float>(std::sin(0.7 * i) + 0.3 * std::cos(1.9 * i * i));
+    fftwf_execute_dft_r2c(fftwPlan(FFTKind::RealToComplex2D, rows, cols, false), real, spec);
+    std::copy(&spec[0][0], &spec[0][0] + 2 * nc, &copy[0][0]);
+    fftwf_execute_dft_c2r(fftwPlan(FFTKind::ComplexToReal2D, rows, cols, false), copy, want);
+    fftwf_execute_dft(fftwPlan(FFTKind::ComplexColumnsBackward, rows, half, true), spec, spec);
+    float* row = fftwf_alloc_real(cols);
+    for (int r = 0; r < rows; ++r)
+    {
+      fftwf_execute_dft_c2r(fftwPlan(FFTKind::ComplexToRealRow, 1, cols, true), spec + static_cast<size_t>(r) * half, row);
+      for (int c = 0; c < cols; ++c)
+      {
+        const float w = want[static_cast<size_t>(r) * cols + c];
+        ASSERT_NEAR(row[c], w, 1e-5f * rows * cols) << rows << " x " << cols << " at " << r << ", " << c;
+        // Unnormalised: rows x cols times the original signal.
+        ASSERT_NEAR(row[c] / (rows * cols), real[static_cast<size_t>(r) * cols + c], 1e-4f);
+      }
+    }
+    fftwf_free(row);
+    fftwf_free(copy);
+    fftwf_free(spec);
+    fftwf_free(want);
+    fftwf_free(real);
+  }
 }
