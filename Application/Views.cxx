@@ -60,10 +60,11 @@ vtkSmartPointer<vtkImageData> pictureToVTK(const PlanarImage& p, bool encoded)
     for (int i = 0; i < p.width; ++i)
       for (int k = 0; k < 3; ++k)
       {
-        double v = p.at(std::min(k, p.channels - 1), p.height - 1 - j, i);
-        if (!encoded)
-          v = linearToSrgb(v);
-        *d++ = static_cast<unsigned char>(std::lround(std::clamp(v, 0.0, 1.0) * 255));
+        const float v = p.at(std::min(k, p.channels - 1), p.height - 1 - j, i);
+        // Linear pictures take round(255 linearToSrgb(v)) by table
+        // (encodeSrgb8), not a pow per sample of every picture of every frame.
+        *d++ = static_cast<unsigned char>(
+          std::lround((encoded ? std::clamp(static_cast<double>(v), 0.0, 1.0) : static_cast<double>(encodeSrgb8(v))) * 255));
       }
   return img;
 }

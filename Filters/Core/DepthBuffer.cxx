@@ -37,15 +37,30 @@ PlanarImage zBufferToDistance(
   return out;
 }
 
+namespace
+{
+// The planes in distance order (near to far), sorted once for a whole
+// picture rather than for every pixel.
+struct BandPlanes
+{
+  std::vector<double> planes;
+  BandPlanes(const std::vector<double>& depths, bool vergenceAxis)
+  {
+    for (double d : depths)
+      planes.push_back(vergenceAxis ? (d > 0 ? 1.0 / d : std::numeric_limits<double>::infinity()) : d);
+    std::sort(planes.begin(), planes.end());
+  }
+  int band(double distanceM) const
+  {
+    return static_cast<int>(std::upper_bound(planes.begin(), planes.end(), distanceM) - planes.begin()) -
+      (distanceM >= planes.back() && std::isinf(planes.back()) ? 1 : 0);
+  }
+};
+} // namespace
+
 int depthBand(double distanceM, const std::vector<double>& depths, bool vergenceAxis)
 {
-  // In distance order: planes sorted by distance, near to far.
-  std::vector<double> planes;
-  for (double d : depths)
-    planes.push_back(vergenceAxis ? (d > 0 ? 1.0 / d : std::numeric_limits<double>::infinity()) : d);
-  std::sort(planes.begin(), planes.end());
-  return static_cast<int>(std::upper_bound(planes.begin(), planes.end(), distanceM) - planes.begin()) -
-    (distanceM >= planes.back() && std::isinf(planes.back()) ? 1 : 0);
+  return BandPlanes(depths, vergenceAxis).band(distanceM);
 }
 
 void depthBandColor(int band, int bands, double rgb[3])
@@ -77,10 +92,11 @@ std::vector<double> depthBandShares(const PlanarImage& depth, const std::vector<
 {
   std::vector<double> shares(depths.size() + 1, 0.0);
   const size_t n = depth.planeSize();
+  const BandPlanes planes(depths, vergenceAxis);
   for (size_t i = 0; i < n; ++i)
   {
     const double d = depth.data[i];
-    shares[static_cast<size_t>(depthBand(std::isnan(d) ? INFINITY : d, depths, vergenceAxis))] += 1;
+    shares[static_cast<size_t>(planes.band(std::isnan(d) ? INFINITY : d))] += 1;
   }
   for (double& s : shares)
     s = n ? s / n : 0;
@@ -92,10 +108,11 @@ PlanarImage depthBandOverlay(const PlanarImage& depth, const PlanarImage& scene,
 {
   const int bands = static_cast<int>(depths.size()) + 1;
   std::vector<int> band(depth.planeSize());
+  const BandPlanes planes(depths, vergenceAxis);
   for (size_t i = 0; i < band.size(); ++i)
   {
     const double d = depth.data[i];
-    band[i] = depthBand(std::isnan(d) ? INFINITY : d, depths, vergenceAxis);
+    band[i] = planes.band(std::isnan(d) ? INFINITY : d);
   }
   PlanarImage out(depth.width, depth.height, 3);
   const bool sameSize = scene.width == depth.width && scene.height == depth.height && scene.channels >= 1;
