@@ -166,32 +166,42 @@ namespace
 // (hi - lo) / 2 max_j |R_j|_1 + |mid| max_j |sum R_j|. A flat tile (hi = lo)
 // needs few terms; a tile spanning black to white, (|R|_1 + |sum R|) / 2.
 // Scatter: a pixel receives every node's light once, at most M sum_j |R_j|_1.
-// What exact gather costs a tile per colour channel, in whole 2D inverse
-// transforms: a node alone in its (h, d) group takes one; a group of m nodes
-// that differ in v takes m column passes and one row pass on the tile's rows
+// A tile's nodes (indices into `nodes`) grouped by (h, d): a group's nodes
+// differ only in v, so their weights differ only by the row factor row_v(y),
+// which the split transforms apply between the column and row passes.
+struct NodeGroup
+{
+  int h, d;
+  std::vector<std::pair<size_t, int>> members; // (index in nodes, v)
+};
+std::vector<NodeGroup> nodeGroups(const std::vector<int>& nodes, int nh, int nv)
+{
+  std::vector<NodeGroup> groups;
+  for (size_t k = 0; k < nodes.size(); ++k)
+  {
+    const int node = nodes[k], h = node % nh, d = node / (nh * nv);
+    auto it = std::find_if(groups.begin(), groups.end(), [&](const NodeGroup& g) { return g.h == h && g.d == d; });
+    if (it == groups.end())
+      it = groups.insert(groups.end(), NodeGroup{ h, d, {} });
+    it->members.emplace_back(k, (node / nh) % nv);
+  }
+  return groups;
+}
+
+// What exact costs a tile per colour channel, in whole 2D transforms (the
+// inverses of gather, the forwards of scatter): a node alone in its (h, d)
+// group takes one; a group of m nodes takes m column passes and one row pass
 // (convolveTiled). Measured on 96 to 640 point transforms (FFTW, this
 // machine): a column pass with its product and row-weighted sum about 0.6 of
-// a whole inverse, a row pass about 0.4.
-double exactInverseCost(const std::vector<int>& nodes, int nh, int nv, bool scatter)
+// a whole transform, a row pass about 0.4.
+double exactTransformCost(const std::vector<int>& nodes, int nh, int nv)
 {
-  if (scatter)
-    return static_cast<double>(nodes.size());
-  std::vector<std::pair<int, int>> key;
-  std::vector<int> size;
-  for (int node : nodes)
-  {
-    const std::pair<int, int> k{ node % nh, node / (nh * nv) };
-    const size_t i = static_cast<size_t>(std::find(key.begin(), key.end(), k) - key.begin());
-    if (i == key.size())
-    {
-      key.push_back(k);
-      size.push_back(0);
-    }
-    ++size[i];
-  }
   double cost = 0;
-  for (int m : size)
+  for (const NodeGroup& g : nodeGroups(nodes, nh, nv))
+  {
+    const double m = static_cast<double>(g.members.size());
     cost += m == 1 ? 1.0 : 0.6 * m + 0.4;
+  }
   return cost;
 }
 
@@ -230,8 +240,8 @@ TileTerms tileTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
     total += t.channelK[cp];
   }
   // The tile runs on them only if they save a third of what exact costs
-  // (`exactCost`, in whole inverse transforms per PSF channel: n, or less
-  // where gather splits the passes, exactInverseCost): the term weights cost
+  // (`exactCost`, in whole transforms per PSF channel: less than n where
+  // the passes split, exactTransformCost): the term weights cost
   // about 4 K multiply-adds per pixel and channel against the nodes' one,
   // and a basis tile looks up its own spectra. Measured before the split
   // (apply, 10 frames): at 7 of 8 terms BenchConvolution's grid332 ran 7%
@@ -404,7 +414,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         }
       local = I.localBasis(nodes, rx, ry);
       terms = tileTerms(*local, halfRange, midAbs, fwdScatter, f.maxColour, I.residualBudget,
-        exactInverseCost(nodes, fw.nh, fw.nv, fwdScatter));
+        exactTransformCost(nodes, fw.nh, fw.nv));
       if (terms.exact)
         local.reset();
     }
@@ -659,39 +669,26 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         // the whole 2D inverse.
         const int NWc = NW / 2 + 1;
         const int S = (NWc + 7) / 8 * 8; // row stride of the sums: aligned rows for the row plan
-        std::vector<std::vector<std::pair<size_t, int>>> groups; // (kernel, v) of each (h, d) group
-        std::vector<std::pair<int, int>> groupKey;
-        for (size_t ki = 0; ki < nodes.size(); ++ki)
-        {
-          const int node = nodes[ki];
-          const std::pair<int, int> key{ node % fw.nh, node / (fw.nh * fw.nv) };
-          const size_t gi = static_cast<size_t>(std::find(groupKey.begin(), groupKey.end(), key) - groupKey.begin());
-          if (gi == groupKey.size())
-          {
-            groupKey.push_back(key);
-            groups.emplace_back();
-          }
-          groups[gi].emplace_back(ki, (node / fw.nh) % fw.nv);
-        }
+        const std::vector<NodeGroup> groups = nodeGroups(nodes, fw.nh, fw.nv);
         bool split = false;
-        for (const auto& gr : groups)
-          split |= gr.size() > 1;
+        for (const NodeGroup& gr : groups)
+          split |= gr.members.size() > 1;
         const fftwf_plan columnPlan = split ? fftwPlan(FFTKind::ComplexColumnsBackward, NR, NWc, true) : nullptr;
         const fftwf_plan rowPlan = split ? fftwPlan(FFTKind::ComplexToRealRow, 1, NW, true) : nullptr;
         FFTWBuffer<fftwf_complex> sums(split ? static_cast<size_t>(t.h) * S : 0);
         FFTWBuffer<float> rowOut(split ? static_cast<size_t>(NW) : 0);
         std::vector<float> groupMap(split ? npix : 0), rowFactor(t.h);
-        for (const auto& gr : groups)
+        for (const NodeGroup& gr : groups)
         {
-          if (gr.size() == 1)
+          if (gr.members.size() == 1)
           {
             for (int ch = 0; ch < C; ++ch)
-              inverseWhole(gr[0].first, ch);
+              inverseWhole(gr.members[0].first, ch);
             continue;
           }
           // The group's weight without the row factor: col_h(x) depth_d(x, y).
           {
-            const int hc = groupKey[&gr - groups.data()].first, dc = groupKey[&gr - groups.data()].second;
+            const int hc = gr.h, dc = gr.d;
             // A gather tile lies inside the region: no clamping.
             for (int c = 0; c < t.w; ++c)
               colFactor[c] = factor(fw.col[t.x0 + c], hc);
@@ -708,7 +705,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             const int cp = std::min(ch, I.Cp - 1);
             float* sum = reinterpret_cast<float*>(sums.p);
             std::fill(sum, sum + 2 * static_cast<size_t>(t.h) * S, 0.0f);
-            for (const auto& [ki, vc] : gr)
+            for (const auto& [ki, vc] : gr.members)
             {
               for (int r = 0; r < t.h; ++r)
                 rowFactor[r] = factor(fw.row[t.y0 + r], vc);
@@ -774,42 +771,140 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         for (auto& a : accA)
           std::fill(a.begin(), a.end(), std::complex<float>(0));
         std::vector<float> wmap(static_cast<size_t>(bw) * bh);
-        for (size_t ki = 0; ki < nk; ++ki)
-        {
-          for (int cp = 0; cp < I.Cp; ++cp)
+        // One kernel's weighted sources on a whole 2D forward transform.
+        auto forwardWhole = [&](size_t ki, int cp) {
+          bool nonzero = false;
+          const float* wk = weightMap(ki, cp);
+          for (size_t p = 0; p < wmap.size(); ++p)
           {
-            if (local && static_cast<int>(ki) >= terms.channelK[cp])
+            wmap[p] = wk[p] * bandMask[p];
+            nonzero |= wmap[p] != 0.0f;
+          }
+          if (!nonzero)
+            return;
+          const auto kernelSpec = kernelSpectrum(ki, cp);
+          const auto& ks = kernelSpec->data;
+          for (int ch = cp; ch < C; ch += (I.Cp == 1 ? 1 : C))
+          {
+            Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
+            std::fill(real.p, real.p + NN, 0.0f);
+            for (int r = 0; r < bh; ++r)
+              for (int c = 0; c < bw; ++c)
+                real.p[static_cast<size_t>(r) * NW + c] =
+                  wmap[static_cast<size_t>(r) * bw + c] * src.at(ey0 + r, ex0 + c);
+            fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
+            multiplyInto(toComplex(spec.p), ks, accL[ch].data(), true);
+          }
+          if (layered)
+          {
+            std::fill(real.p, real.p + NN, 0.0f);
+            for (int r = 0; r < bh; ++r)
+              for (int c = 0; c < bw; ++c)
+                real.p[static_cast<size_t>(r) * NW + c] = wmap[static_cast<size_t>(r) * bw + c];
+            fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
+            multiplyInto(toComplex(spec.p), ks, accA[cp].data(), true);
+          }
+        };
+        if (basisTile)
+        {
+          for (size_t ki = 0; ki < nk; ++ki)
+            for (int cp = 0; cp < I.Cp; ++cp)
+              if (!local || static_cast<int>(ki) < terms.channelK[cp])
+                forwardWhole(ki, cp);
+        }
+        else
+        {
+          // Exact: the split of gather's inverse, mirrored. A source's weight
+          // of node (h, v, d) is col_h(x) row_v(y) depth_d(x, y) (and the
+          // band's mask); a 2D forward is a pass over the rows (along x)
+          // then one over the columns, and row_v(y) commutes with the row
+          // pass. So the sources weighted by col_h depth_d take one row pass
+          // per (h, d) group, and each node of the group scales its rows by
+          // row_v before its own column pass and product.
+          const std::vector<NodeGroup> groups = nodeGroups(nodes, fw.nh, fw.nv);
+          const int NWc = NW / 2 + 1;
+          bool split = false;
+          for (const NodeGroup& gr : groups)
+            split |= gr.members.size() > 1;
+          const fftwf_plan rowPlan = split ? fftwPlan(FFTKind::RealToComplexRow, 1, NW, true) : nullptr;
+          const fftwf_plan columnPlan = split ? fftwPlan(FFTKind::ComplexColumnsForward, NR, NWc, true) : nullptr;
+          FFTWBuffer<float> rowIn(split ? static_cast<size_t>(NW) : 0);
+          FFTWBuffer<fftwf_complex> rowOut(split ? static_cast<size_t>(NWc) : 0);
+          std::vector<std::complex<float>> rows(split ? static_cast<size_t>(bh) * NWc : 0); // the row pass of the block
+          std::vector<float> groupMap(split ? wmap.size() : 0), rowFactor(bh);
+          auto* specC = toComplex(spec.p);
+          for (const NodeGroup& gr : groups)
+          {
+            if (gr.members.size() == 1)
+            {
+              for (int cp = 0; cp < I.Cp; ++cp)
+                forwardWhole(gr.members[0].first, cp);
               continue;
-            bool nonzero = false;
-            const float* wk = weightMap(ki, cp);
-            for (size_t p = 0; p < wmap.size(); ++p)
-            {
-              wmap[p] = wk[p] * bandMask[p];
-              nonzero |= wmap[p] != 0.0f;
             }
-            if (!nonzero)
+            bool any = false;
+            for (int c = 0; c < bw; ++c)
+              colFactor[c] = factor(fw.col[clampi(ex0 + c, 0, W - 1)], gr.h);
+            for (int r = 0; r < bh; ++r)
+            {
+              const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(clampi(ey0 + r, 0, H - 1)) * W;
+              for (int c = 0; c < bw; ++c)
+              {
+                const size_t p = static_cast<size_t>(r) * bw + c;
+                groupMap[p] = colFactor[c] * factor(depthRow[clampi(ex0 + c, 0, W - 1)], gr.d) * bandMask[p];
+                any |= groupMap[p] != 0.0f;
+              }
+            }
+            if (!any)
               continue;
-            const auto kernelSpec = kernelSpectrum(ki, cp);
-            const auto& ks = kernelSpec->data;
-            for (int ch = cp; ch < C; ch += (I.Cp == 1 ? 1 : C))
-            {
-              Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
-              std::fill(real.p, real.p + NN, 0.0f);
+            // The group's row pass of one picture (a colour channel's
+            // weighted sources, or the weights alone for the coverage);
+            // then per node: rows scaled by row_v, column pass, product.
+            auto transformGroup = [&](const float* colour, int cp, std::vector<std::complex<float>>& acc) {
               for (int r = 0; r < bh; ++r)
-                for (int c = 0; c < bw; ++c)
-                  real.p[static_cast<size_t>(r) * NW + c] =
-                    wmap[static_cast<size_t>(r) * bw + c] * src.at(ey0 + r, ex0 + c);
-              fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
-              multiplyInto(toComplex(spec.p), ks, accL[ch].data(), true);
-            }
-            if (layered)
+              {
+                const float* m = groupMap.data() + static_cast<size_t>(r) * bw;
+                if (colour)
+                {
+                  Channel src{ colour, W, H };
+                  src.copyRow(ey0 + r, ex0, bw, rowIn.p);
+                  for (int c = 0; c < bw; ++c)
+                    rowIn.p[c] *= m[c];
+                }
+                else
+                  std::copy(m, m + bw, rowIn.p);
+                std::fill(rowIn.p + bw, rowIn.p + NW, 0.0f);
+                fftwf_execute_dft_r2c(rowPlan, rowIn.p, rowOut.p);
+                std::copy(toComplex(rowOut.p), toComplex(rowOut.p) + NWc, rows.begin() + static_cast<size_t>(r) * NWc);
+              }
+              for (const auto& [ki, vc] : gr.members)
+              {
+                bool weighs = false;
+                for (int r = 0; r < bh; ++r)
+                {
+                  rowFactor[r] = factor(fw.row[clampi(ey0 + r, 0, H - 1)], vc);
+                  weighs |= rowFactor[r] != 0.0f;
+                }
+                if (!weighs)
+                  continue;
+                for (int r = 0; r < bh; ++r)
+                {
+                  const float v = rowFactor[r];
+                  const std::complex<float>* srow = rows.data() + static_cast<size_t>(r) * NWc;
+                  std::complex<float>* drow = specC + static_cast<size_t>(r) * NWc;
+                  for (int i = 0; i < NWc; ++i)
+                    drow[i] = v * srow[i];
+                }
+                std::fill(specC + static_cast<size_t>(bh) * NWc, specC + NC, std::complex<float>(0));
+                fftwf_execute_dft(columnPlan, spec.p, spec.p);
+                multiplyInto(specC, kernelSpectrum(ki, cp)->data, acc.data(), true);
+              }
+            };
+            for (int cp = 0; cp < I.Cp; ++cp)
             {
-              std::fill(real.p, real.p + NN, 0.0f);
-              for (int r = 0; r < bh; ++r)
-                for (int c = 0; c < bw; ++c)
-                  real.p[static_cast<size_t>(r) * NW + c] = wmap[static_cast<size_t>(r) * bw + c];
-              fftwf_execute_dft_r2c(plans.forward, real.p, spec.p);
-              multiplyInto(toComplex(spec.p), ks, accA[cp].data(), true);
+              for (int ch = cp; ch < C; ch += (I.Cp == 1 ? 1 : C))
+                transformGroup(color.channel(std::min(ch, color.channels - 1)), cp, accL[ch]);
+              if (layered)
+                transformGroup(nullptr, cp, accA[cp]);
             }
           }
         }

@@ -84,18 +84,20 @@ fftwf_plan fftwPlan(FFTKind kind, int rows, int cols, bool measure)
     p = fftwf_plan_dft_2d(rows, cols, c, c, FFTW_FORWARD, flags);
     fftwf_free(c);
   }
-  else if (kind == FFTKind::ComplexColumnsBackward)
+  else if (kind == FFTKind::ComplexColumnsBackward || kind == FFTKind::ComplexColumnsForward)
   {
     fftwf_complex* c = fftwf_alloc_complex(nn);
     const int n[1] = { rows };
-    p = fftwf_plan_many_dft(1, n, cols, c, nullptr, cols, 1, c, nullptr, cols, 1, FFTW_BACKWARD, flags);
+    p = fftwf_plan_many_dft(1, n, cols, c, nullptr, cols, 1, c, nullptr, cols, 1,
+      kind == FFTKind::ComplexColumnsForward ? FFTW_FORWARD : FFTW_BACKWARD, flags);
     fftwf_free(c);
   }
-  else if (kind == FFTKind::ComplexToRealRow)
+  else if (kind == FFTKind::ComplexToRealRow || kind == FFTKind::RealToComplexRow)
   {
     float* re = fftwf_alloc_real(cols);
     fftwf_complex* c = fftwf_alloc_complex(cols / 2 + 1);
-    p = fftwf_plan_dft_c2r_1d(cols, c, re, flags);
+    p = kind == FFTKind::ComplexToRealRow ? fftwf_plan_dft_c2r_1d(cols, c, re, flags)
+                                          : fftwf_plan_dft_r2c_1d(cols, re, c, flags);
     fftwf_free(re);
     fftwf_free(c);
   }

@@ -18,9 +18,12 @@ enum class FFTKind
   // The two passes of a 2D c2r, apart (the engine weights rows between
   // them): `cols` interleaved columns of `rows` complex numbers (stride
   // cols), inverse c2c in place; and one row's c2r of `cols` reals
-  // (rows = 1).
+  // (rows = 1). And those of a 2D r2c: one row's r2c, then the columns'
+  // forward c2c in place.
   ComplexColumnsBackward,
-  ComplexToRealRow
+  ComplexToRealRow,
+  ComplexColumnsForward,
+  RealToComplexRow
 };
 
 // The plan for an n x n transform of that kind. `measure` asks FFTW to time

@@ -856,3 +856,37 @@ TEST(DepthDependentConvolution, AdaptiveTakesFewerTermsWhereTheImageIsFlat)
   // must then save a third of a cheaper exact tile).
   EXPECT_LT(shares[1], 0.6) << shares[0] << " " << shares[1]; // measured: 0.72, and 1 (every tile exact) for the random image
 }
+
+// Exact fft splits its transforms where a tile's nodes differ only in their
+// vertical angle (FFTConvolution.cxx: the row weights between the column and
+// row passes, in gather's inverses and in scatter's and layered's forwards).
+// Against direct in every mode, on grids with 2 and 3 vertical nodes, so
+// that tiles hold such groups, with random PSFs, depths and colours.
+TEST(DepthDependentConvolution, SplitTransformsAgreeWithDirectInEveryMode)
+{
+  std::mt19937 rng(808);
+  int cases = 0;
+  for (int trial = 0; trial < 4; ++trial)
+  {
+    const int W = 41 + 6 * trial, H = 33 + 4 * trial;
+    const int nv = 2 + trial % 2, nh = 2 + (trial / 2) % 2, nd = 2 + trial % 2;
+    Case k = randomCase(rng, W, H, 40, nh, nv, nd, 7 + 2 * (trial % 2), 5 + 2 * (trial / 2), trial == 3 ? 3 : 1,
+      trial % 2 ? DepthAxis::VergenceD : DepthAxis::DistanceM);
+    const PlanarImage color = randomImage(rng, W, H, 3);
+    const PlanarImage depth = randomDepth(rng, W, H);
+    for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
+    {
+      BlurOptions o;
+      o.mode = mode;
+      o.method = BlurMethod::Direct;
+      const PlanarImage ref = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth);
+      o.method = BlurMethod::FFT;
+      BlurStats stats;
+      const PlanarImage out = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth, &stats);
+      EXPECT_LT(maxDifference(out, ref), 1e-5 * maxAbs(color)) << "trial " << trial << " " << blurModeName(mode);
+      EXPECT_GT(stats.tiles, 1u); // several angular cells: tiles inside one, with both vertical nodes
+      ++cases;
+    }
+  }
+  EXPECT_EQ(cases, 12);
+}
