@@ -5,7 +5,9 @@
 // across frames (ConvolutionMethods.h). Gather: one forward transform per
 // colour channel, one inverse per node and channel, weighted by the
 // receiving pixels. Scatter and layered: the weighted sources transformed
-// per node, products summed in the frequency domain.
+// per node, products summed in the frequency domain. Exact tiles split each
+// 2D transform into its row and column passes so that the nodes that differ
+// only in their vertical angle share the row pass (nodeGroups).
 #include "ConvolutionMethods.h"
 
 #include "LensError.h"
@@ -155,17 +157,6 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
 
 namespace
 {
-// How many terms of its basis a tile takes, per PSF channel, and the bound
-// they give (relative to the frame's max |colour| M).
-//
-// Gather: a pixel's error is its colours over the tile's window convolved
-// with R, the convex mix of its nodes' residuals. With the colours in
-// [lo, hi] there (the tile and its apron), write them mid + d with |d| <=
-// (hi - lo) / 2: the error is at most (hi - lo) / 2 |R|_1 + |mid| |sum R|, a
-// convex function of R, so at most its largest value at a node, and at most
-// (hi - lo) / 2 max_j |R_j|_1 + |mid| max_j |sum R_j|. A flat tile (hi = lo)
-// needs few terms; a tile spanning black to white, (|R|_1 + |sum R|) / 2.
-// Scatter: a pixel receives every node's light once, at most M sum_j |R_j|_1.
 // A tile's nodes (indices into `nodes`) grouped by (h, d): a group's nodes
 // differ only in v, so their weights differ only by the row factor row_v(y),
 // which the split transforms apply between the column and row passes.
@@ -194,10 +185,10 @@ std::vector<NodeGroup> nodeGroups(const std::vector<int>& nodes, int nh, int nv)
 // (convolveTiled). Measured on 96 to 640 point transforms (FFTW, this
 // machine): a column pass with its product and row-weighted sum about 0.6 of
 // a whole transform, a row pass about 0.4.
-double exactTransformCost(const std::vector<int>& nodes, int nh, int nv)
+double exactTransformCost(const std::vector<NodeGroup>& groups)
 {
   double cost = 0;
-  for (const NodeGroup& g : nodeGroups(nodes, nh, nv))
+  for (const NodeGroup& g : groups)
   {
     const double m = static_cast<double>(g.members.size());
     cost += m == 1 ? 1.0 : 0.6 * m + 0.4;
@@ -205,6 +196,17 @@ double exactTransformCost(const std::vector<int>& nodes, int nh, int nv)
   return cost;
 }
 
+// How many terms of its basis a tile takes, per PSF channel, and the bound
+// they give (relative to the frame's max |colour| M).
+//
+// Gather: a pixel's error is its colours over the tile's window convolved
+// with R, the convex mix of its nodes' residuals. With the colours in
+// [lo, hi] there (the tile and its apron), write them mid + d with |d| <=
+// (hi - lo) / 2: the error is at most (hi - lo) / 2 |R|_1 + |mid| |sum R|, a
+// convex function of R, so at most its largest value at a node, and at most
+// (hi - lo) / 2 max_j |R_j|_1 + |mid| max_j |sum R_j|. A flat tile (hi = lo)
+// needs few terms; a tile spanning black to white, (|R|_1 + |sum R|) / 2.
+// Scatter: a pixel receives every node's light once, at most M sum_j |R_j|_1.
 struct TileTerms
 {
   std::vector<int> channelK; // per PSF channel; n: that channel is exact
@@ -369,6 +371,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         nodes[k] = static_cast<int>(k);
     }
     std::sort(nodes.begin(), nodes.end()); // a fixed order: same bits whatever the schedule
+    const std::vector<NodeGroup> groups = nodeGroups(nodes, fw.nh, fw.nv);
     for (int n : nodes)
       localUsed[n] = 1;
     // The tile's support. A scatter source farther than rx from the tile
@@ -414,7 +417,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         }
       local = I.localBasis(nodes, rx, ry);
       terms = tileTerms(*local, halfRange, midAbs, fwdScatter, f.maxColour, I.residualBudget,
-        exactTransformCost(nodes, fw.nh, fw.nv));
+        exactTransformCost(groups));
       if (terms.exact)
         local.reset();
     }
@@ -663,13 +666,10 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         // y) then one over the rows (along x). row_v(y) is constant along a
         // row, so it commutes with the row pass: the nodes that differ only
         // in v are summed, weighted by row_v, between the passes, and share
-        // one row pass (on the tile's rows only). The column pass runs on
-        // blocks of kBlock columns, product and accumulation included, so
-        // its data stays in cache. A node alone in its (h, d) group takes
-        // the whole 2D inverse.
+        // one row pass (on the tile's rows only). A node alone in its
+        // (h, d) group takes the whole 2D inverse.
         const int NWc = NW / 2 + 1;
         const int S = (NWc + 7) / 8 * 8; // row stride of the sums: aligned rows for the row plan
-        const std::vector<NodeGroup> groups = nodeGroups(nodes, fw.nh, fw.nv);
         bool split = false;
         for (const NodeGroup& gr : groups)
           split |= gr.members.size() > 1;
@@ -821,7 +821,6 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           // pass. So the sources weighted by col_h depth_d take one row pass
           // per (h, d) group, and each node of the group scales its rows by
           // row_v before its own column pass and product.
-          const std::vector<NodeGroup> groups = nodeGroups(nodes, fw.nh, fw.nv);
           const int NWc = NW / 2 + 1;
           bool split = false;
           for (const NodeGroup& gr : groups)
