@@ -167,12 +167,10 @@ int vtkDepthDependentConvolution::RequestData(
     // VTK j = top - r.
     lenssim::PlanarImage c(w, h, colorComps), d(w, h, 1);
     // 8-bit colour decodes through a table of the same formula (a pow per
-    // sample was a third of the blur stage of a 512 x 512 frame), read
-    // typed where the render window gives unsigned char and float: a
-    // virtual call per sample costs more than the decoding.
-    float lut[256];
-    for (int v = 0; v < 256; ++v)
-      lut[v] = static_cast<float>(lenssim::srgbToLinear(v / 255.0));
+    // sample was half the blur stage of a 512 x 512 frame through the paper
+    // lens), read typed where the render window gives unsigned char and
+    // float: a virtual call per sample costs more than the decoding.
+    const std::array<float, 256>& lut = lenssim::srgb8ToLinear();
     const auto* c8 = srgb ? static_cast<const unsigned char*>(cs->GetVoidPointer(0)) : nullptr;
     const auto* df = ds->GetDataType() == VTK_FLOAT ? static_cast<const float*>(ds->GetVoidPointer(0)) : nullptr;
     for (int r = 0; r < h; ++r)

@@ -109,9 +109,7 @@ int vtkDistortionWarp::RequestData(vtkInformation*, vtkInformationVector** input
   lenssim::PlanarImage colour(W, H, comps), depth(W, H, 1);
   // Typed access where the render window gives it (unsigned char colour,
   // float depth): a virtual call per sample costs more than the warp here.
-  float lut[256];
-  for (int v = 0; v < 256; ++v)
-    lut[v] = static_cast<float>(lenssim::srgbToLinear(v / 255.0));
+  const std::array<float, 256>& lut = lenssim::srgb8ToLinear();
   const int nc = cs->GetNumberOfComponents();
   const auto* c8 = srgb ? static_cast<const unsigned char*>(cs->GetVoidPointer(0)) : nullptr;
   const auto* df = ds->GetDataType() == VTK_FLOAT ? static_cast<const float*>(ds->GetVoidPointer(0)) : nullptr;

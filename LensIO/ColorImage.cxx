@@ -24,6 +24,17 @@ double linearToSrgb(double v)
   return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055;
 }
 
+const std::array<float, 256>& srgb8ToLinear()
+{
+  static const std::array<float, 256> table = [] {
+    std::array<float, 256> t{};
+    for (int k = 0; k < 256; ++k)
+      t[static_cast<size_t>(k)] = static_cast<float>(srgbToLinear(k / 255.0));
+    return t;
+  }();
+  return table;
+}
+
 void decodeSrgbInPlace(float* p, size_t n)
 {
   // 8-bit data hold 256 values: each is decoded once, the first time it

@@ -5,6 +5,7 @@
 // depth is always linear.
 #include "ImageFile.h"
 
+#include <array>
 #include <map>
 #include <string>
 
@@ -27,6 +28,9 @@ float encodeSrgb8(float v);
 // taken once per 8-bit code where a sample is code / 255 as a float (what an
 // 8-bit file or frame buffer gives), the formula otherwise.
 void decodeSrgbInPlace(float* v, size_t n);
+// srgbToLinear(k / 255.0) for every 8-bit code k (VTK's unsigned char
+// frames): made once.
+const std::array<float, 256>& srgb8ToLinear();
 
 // Reads a colour image into linear light: 1 (grey) or 3 (RGB) channels; an
 // alpha channel is dropped (and said so in `info`); 2 channels are grey +

@@ -111,10 +111,10 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
     v = in.height / 2.0 - 0.5 - t.y / pIn;
   };
   auto depthAt = [&](double u, double v) {
-    // Far outside (a ray that misses the input by more than int's range)
-    // clamps before rounding.
-    const int c = std::clamp(roundIndex(std::clamp(u, -1.0, static_cast<double>(in.width))), 0, in.width - 1);
-    const int r = std::clamp(roundIndex(std::clamp(v, -1.0, static_cast<double>(in.height))), 0, in.height - 1);
+    // Far outside (a ray that misses the input by more than int's range,
+    // or NaN) clamps before rounding.
+    auto near = [](double x, int n) { return std::clamp(roundIndex(x > -1.0 ? std::min(x, double(n)) : -1.0), 0, n - 1); };
+    const int c = near(u, in.width), r = near(v, in.height);
     return static_cast<double>(depth.at(0, r, c));
   };
   std::atomic<long> outside{ 0 }, unsettled{ 0 };
