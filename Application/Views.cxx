@@ -245,9 +245,11 @@ void Views::update()
   PlanarImage scene = f.originalSRGB;
   if (f.distorted.width == f.depth.width && f.distorted.height == f.depth.height && f.distorted.channels >= 3)
   {
+    // As 8-bit sRGB, like the original frame it stands for where there is
+    // no lens map (by table: a pow per sample was most of this picture).
     scene = f.distorted;
     for (float& v : scene.data)
-      v = static_cast<float>(linearToSrgb(v));
+      v = encodeSrgb8(v);
   }
   const auto overlay = pictureToVTK(depthBandOverlay(f.depth, scene, lens.depths, vergence), true);
   P.bands.actor->SetInputData(overlay);
