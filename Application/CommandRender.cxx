@@ -348,9 +348,11 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     if (headPath)
     {
       const PlanarImage& shown = r.pathImage == "distorted" && !fr.distorted.data.empty() ? fr.distorted : fr.blurred;
+      // The 8-bit codes the frame and the video store, by table (as
+      // writeColorImage encodes), not a pow per sample.
       PlanarImage srgb = shown;
       for (float& v : srgb.data)
-        v = static_cast<float>(linearToSrgb(std::clamp(v, 0.0f, 1.0f)));
+        v = encodeSrgb8(v);
       char name[32];
       std::snprintf(name, sizeof(name), "frames/%05d.png", i);
       writeImageFile((fs::path(staged) / name).string(), srgb, { "R", "G", "B" });
