@@ -48,13 +48,15 @@ void decodeSrgbInPlace(float* p, size_t n)
   for (size_t j = 0; j < n; ++j)
   {
     float& v = p[j];
-    const float scaled = v * 255.0f;
-    if (!(scaled >= -0.5f && scaled < 255.5f)) // NaN too
+    // The key: the nearest code (any mapping would do, the bits decide),
+    // inside (-0.5, 255.5) so that it is 0 to 255.
+    const float scaled = v * 255.0f + 0.5f;
+    if (!(scaled > 0.0f && scaled < 256.0f)) // NaN too
     {
       v = static_cast<float>(srgbToLinear(v));
       continue;
     }
-    const size_t i = static_cast<size_t>(std::lround(scaled));
+    const size_t i = static_cast<size_t>(scaled);
     uint32_t bits;
     std::memcpy(&bits, &v, sizeof bits);
     if (code[i] == kNone)

@@ -107,6 +107,16 @@ TEST(ColorImage, InPlaceDecodingEqualsTheFormulaOnAnySamples)
     v.push_back(u(rng));
   for (float s : { 0.0f, -0.0f, 1.0f, 1.0f + 1e-7f, 1e-30f, -2e-3f, 300.0f, INFINITY, -INFINITY, NAN })
     v.push_back(s);
+  // Both ends of the codes' range: around -0.5 / 255 and 255.5 / 255 (a key
+  // out of 0 to 255 would index out of the table).
+  for (float edge : { -0.5f / 255.0f, 255.5f / 255.0f })
+  {
+    float x = edge;
+    for (int k = 0; k < 8; ++k)
+      x = std::nextafter(x, -INFINITY);
+    for (int k = 0; k < 16; ++k, x = std::nextafter(x, INFINITY))
+      v.push_back(x);
+  }
   std::shuffle(v.begin(), v.end(), rng);
   expectTheFormula(v);
   // Which sample of a code comes first decides what is kept: both orders of
