@@ -677,7 +677,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         const fftwf_plan rowPlan = split ? fftwPlan(FFTKind::ComplexToRealRow, 1, NW, true) : nullptr;
         FFTWBuffer<fftwf_complex> sums(split ? static_cast<size_t>(t.h) * S : 0);
         FFTWBuffer<float> rowOut(split ? static_cast<size_t>(NW) : 0);
-        std::vector<float> groupMap(split ? npix : 0), rowFactor(t.h);
+        std::vector<float> groupMap(split ? npix : 0), rowFactors;
         for (const NodeGroup& gr : groups)
         {
           if (gr.members.size() == 1)
@@ -700,15 +700,20 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
                 dst[c] = colFactor[c] * factor(depthRow[c], dc);
             }
           }
+          // Each node's row factors, once for all colour channels.
+          rowFactors.resize(gr.members.size() * t.h);
+          for (size_t m = 0; m < gr.members.size(); ++m)
+            for (int r = 0; r < t.h; ++r)
+              rowFactors[m * t.h + r] = factor(fw.row[t.y0 + r], gr.members[m].second);
           for (int ch = 0; ch < C; ++ch)
           {
             const int cp = std::min(ch, I.Cp - 1);
             float* sum = reinterpret_cast<float*>(sums.p);
             std::fill(sum, sum + 2 * static_cast<size_t>(t.h) * S, 0.0f);
-            for (const auto& [ki, vc] : gr.members)
+            for (size_t m = 0; m < gr.members.size(); ++m)
             {
-              for (int r = 0; r < t.h; ++r)
-                rowFactor[r] = factor(fw.row[t.y0 + r], vc);
+              const size_t ki = gr.members[m].first;
+              const float* rowFactor = rowFactors.data() + m * t.h;
               const auto kernelSpec = kernelSpectrum(ki, cp);
               multiplyInto(toComplex(F[ch]->p), kernelSpec->data, toComplex(spec.p), false);
               fftwf_execute_dft(columnPlan, spec.p, spec.p);
@@ -830,7 +835,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           FFTWBuffer<float> rowIn(split ? static_cast<size_t>(NW) : 0);
           FFTWBuffer<fftwf_complex> rowOut(split ? static_cast<size_t>(NWc) : 0);
           std::vector<std::complex<float>> rows(split ? static_cast<size_t>(bh) * NWc : 0); // the row pass of the block
-          std::vector<float> groupMap(split ? wmap.size() : 0), rowFactor(bh);
+          std::vector<float> groupMap(split ? wmap.size() : 0), rowFactors;
+          std::vector<char> weighs;
           auto* specC = toComplex(spec.p);
           for (const NodeGroup& gr : groups)
           {
@@ -855,6 +861,16 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             }
             if (!any)
               continue;
+            // Each node's row factors over the block, and whether it weighs
+            // there at all, once for every picture.
+            rowFactors.resize(gr.members.size() * bh);
+            weighs.assign(gr.members.size(), 0);
+            for (size_t m = 0; m < gr.members.size(); ++m)
+              for (int r = 0; r < bh; ++r)
+              {
+                rowFactors[m * bh + r] = factor(fw.row[clampi(ey0 + r, 0, H - 1)], gr.members[m].second);
+                weighs[m] |= rowFactors[m * bh + r] != 0.0f;
+              }
             // The group's row pass of one picture (a colour channel's
             // weighted sources, or the weights alone for the coverage);
             // then per node: rows scaled by row_v, column pass, product.
@@ -875,19 +891,14 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
                 fftwf_execute_dft_r2c(rowPlan, rowIn.p, rowOut.p);
                 std::copy(toComplex(rowOut.p), toComplex(rowOut.p) + NWc, rows.begin() + static_cast<size_t>(r) * NWc);
               }
-              for (const auto& [ki, vc] : gr.members)
+              for (size_t m = 0; m < gr.members.size(); ++m)
               {
-                bool weighs = false;
-                for (int r = 0; r < bh; ++r)
-                {
-                  rowFactor[r] = factor(fw.row[clampi(ey0 + r, 0, H - 1)], vc);
-                  weighs |= rowFactor[r] != 0.0f;
-                }
-                if (!weighs)
+                if (!weighs[m])
                   continue;
+                const size_t ki = gr.members[m].first;
                 for (int r = 0; r < bh; ++r)
                 {
-                  const float v = rowFactor[r];
+                  const float v = rowFactors[m * bh + r];
                   const std::complex<float>* srow = rows.data() + static_cast<size_t>(r) * NWc;
                   std::complex<float>* drow = specC + static_cast<size_t>(r) * NWc;
                   for (int i = 0; i < NWc; ++i)
