@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <malloc.h>
 #include <unistd.h>
 
 namespace lenssim
@@ -42,5 +43,12 @@ void checkMemory(double bytes, const std::string& what)
       " MB, more than the limit of " + std::to_string(static_cast<long long>(l / 1048576.0)) +
       " MB (--max-memory MB sets it)");
   }
+}
+void keepFreedMemoryInProcess()
+{
+#ifdef M_MMAP_THRESHOLD
+  mallopt(M_MMAP_THRESHOLD, 32 << 20); // glibc's largest
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
 }
 } // namespace lenssim

@@ -111,7 +111,7 @@ struct ConvolutionFrame
   static constexpr int kRangeCell = 16;
   int cellsX = 0, cellsY = 0;
   std::vector<float> cellLo, cellHi;
-  size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0;
+  size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0, spatialTiles = 0;
   // Layered: the depth bands (nd + 1) in compositing order, back to front.
   std::vector<int> bandOrder;
   bool layered() const { return mode == BlurMode::Layered; }
@@ -138,6 +138,7 @@ struct DepthDependentConvolution::Impl
   // Adaptive: each tile's own basis, by the tile's nodes and window.
   bool adaptive = false;
   double residualBudget = 0; // the tolerance less the crop bound and rounding
+  bool spatialTiles = true;  // gather tiles may be convolved in space
   // The SVD basis of a tile's n nodes over its window, made once per node
   // set and window; how many terms a tile takes is chosen per frame from its
   // colours (tileTerms in FFTConvolution.cxx).
@@ -179,6 +180,9 @@ struct DepthDependentConvolution::Impl
   // new spectrum does not fit, those the frame has not used go (once per
   // frame); if it still does not fit, it is made for the tile alone.
   double spectraLimit = 0;
+  // The last frame's weights, for the next frame to fill in place.
+  std::mutex weightsMutex;
+  std::unique_ptr<FrameWeights> spareWeights;
 
   Impl(const PixelPSFGrid& grid, const DisplayGeometry& d)
     : g(grid), display(d), Sw(grid.width), Sh(grid.height), Rx(grid.radiusX()), Ry(grid.radiusY()),

@@ -16,8 +16,16 @@ double depthCoordinate(DepthAxis axis, float d)
 FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, const PlanarImage& depth, int ox, int oy,
   bool bands, const RowBlocksFor& parallel)
 {
-  const int W = depth.width, H = depth.height;
   FrameWeights fw;
+  frameWeightsInto(fw, g, display, depth, ox, oy, bands, parallel);
+  return fw;
+}
+
+void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry& display, const PlanarImage& depth,
+  int ox, int oy, bool bands, const RowBlocksFor& parallel)
+{
+  const int W = depth.width, H = depth.height;
+  fw.angleClamped = fw.depthClamped = 0;
   fw.W = W;
   fw.H = H;
   fw.nh = static_cast<int>(g.hAnglesDeg.size());
@@ -44,6 +52,8 @@ FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, con
   fw.planeUsed.assign(nd, 0);
   if (bands)
     fw.band.resize(static_cast<size_t>(W) * H);
+  else
+    fw.band.clear();
   std::mutex merge;
   constexpr int kRows = 16;
   const size_t blocks = static_cast<size_t>((H + kRows - 1) / kRows);
@@ -53,11 +63,12 @@ FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, con
     for (int r = static_cast<int>(b) * kRows; r < std::min(H, static_cast<int>(b + 1) * kRows); ++r)
     {
       const float* depthRow = depth.channel(0) + static_cast<size_t>(r) * W;
+      int hint = -1; // neighbours mostly share a depth interval
       for (int c = 0; c < W; ++c)
       {
         const double z = depthCoordinate(g.depthAxis, depthRow[c]);
         AxisWeight& a = fw.depth[static_cast<size_t>(r) * W + c];
-        a = axisWeight(g.depths, z);
+        a = axisWeightNear(g.depths, z, hint);
         depthClamped += a.clamped;
         angleClamped += colClamped[c] || rowClamped[r];
         planeUsed[a.i0] = 1;
@@ -79,6 +90,5 @@ FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, con
   else
     for (size_t b = 0; b < blocks; ++b)
       block(b);
-  return fw;
 }
 } // namespace lenssim

@@ -53,6 +53,29 @@ inline AxisWeight axisWeight(const std::vector<double>& nodes, double x)
   }
   return a;
 }
+// axisWeight for a run of coherent values (the depths along a row): the
+// interval [nodes[hint], nodes[hint + 1]) of the last value is tried before
+// the search, and hint is left at this value's interval. The same result as
+// axisWeight, bit for bit.
+inline AxisWeight axisWeightNear(const std::vector<double>& nodes, double x, int& hint)
+{
+  const int n = static_cast<int>(nodes.size());
+  if (hint >= 0 && hint + 1 < n && nodes[hint] <= x && x < nodes[hint + 1] && x > nodes.front())
+  {
+    AxisWeight a;
+    a.i0 = hint;
+    a.t = static_cast<float>((x - nodes[hint]) / (nodes[hint + 1] - nodes[hint]));
+    if (a.t >= 1.0f)
+    {
+      a.i0 = hint + 1;
+      a.t = 0.0f;
+    }
+    return a;
+  }
+  const AxisWeight a = axisWeight(nodes, x);
+  hint = a.i0;
+  return a;
+}
 // A pixel's depth coordinate on the grid's depth axis: metres, or diopters
 // (1 / distance, 0 at infinity).
 double depthCoordinate(DepthAxis axis, float distanceM);
@@ -131,6 +154,11 @@ using RowBlocksFor = std::function<void(size_t n, const std::function<void(size_
 // per-pixel depth weights in blocks of rows through `parallel` if given.
 FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, const PlanarImage& depth, int ox, int oy,
   bool bands, const RowBlocksFor& parallel = {});
+// The same into `fw`, reusing its arrays: a frame of the size of the last
+// one writes them in place instead of allocating and zeroing them first (the
+// per-pixel depth weights are 12 MB at 1024 x 1024).
+void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry& display, const PlanarImage& depth,
+  int ox, int oy, bool bands, const RowBlocksFor& parallel = {});
 inline FrameWeights frameWeights(const PixelPSFGrid& g, const DisplayGeometry& display, const PlanarImage& depth,
   int ox, int oy, bool bands, const RowBlocksFor& parallel = {})
 {

@@ -103,7 +103,8 @@ std::string approximationText(const BlurStats& s)
   else if (s.method == BlurMethod::Adaptive)
     o << "tolerance " << s.tolerance << ", error bound " << s.adaptiveErrorBound << " x max colour, "
       << std::fixed << std::setprecision(0) << 100 * s.adaptiveTransformShare << "% of fft's kernel transforms ("
-      << s.adaptiveBasisTiles << "/" << s.tiles << " tiles on their own basis)";
+      << s.adaptiveBasisTiles << "/" << s.tiles << " tiles on their own basis, " << s.adaptiveSpatialTiles << "/"
+      << s.tiles << " in space)";
   return o.str();
 }
 
@@ -212,6 +213,7 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
     const double crop = psfCropErrorBound(mGrid->eps);
     I.adaptive = true;
     I.residualBudget = options.tolerance - crop - kRoundingMargin;
+    I.spatialTiles = options.spatialTiles;
     if (I.residualBudget < 0)
     {
       std::ostringstream m;
@@ -289,7 +291,28 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     tbb::task_arena arena(threads > 0 ? std::min(threads, cores) : tbb::task_arena::automatic);
     arena.execute([&] { tbb::parallel_for(size_t(0), n, [&](size_t i) { body(i); }); });
   };
-  const FrameWeights fw = frameWeights(g, mDisplay, depth, ox, oy, mOptions.mode == BlurMode::Layered, parallelAll);
+  // The weights' arrays of the last frame, reused (one frame at a time takes
+  // them; another at the same time makes its own).
+  struct HeldWeights
+  {
+    Impl& I;
+    std::unique_ptr<FrameWeights> fw;
+    explicit HeldWeights(Impl& impl) : I(impl)
+    {
+      std::lock_guard<std::mutex> lock(I.weightsMutex);
+      fw = std::move(I.spareWeights);
+    }
+    ~HeldWeights()
+    {
+      std::lock_guard<std::mutex> lock(I.weightsMutex);
+      I.spareWeights = std::move(fw);
+    }
+  } held(I);
+  if (!held.fw)
+    held.fw = std::make_unique<FrameWeights>();
+  frameWeightsInto(*held.fw, GridAxes{ g.hAnglesDeg, g.vAnglesDeg, g.depths, g.depthAxis }, mDisplay, depth, ox, oy,
+    mOptions.mode == BlurMode::Layered, parallelAll);
+  const FrameWeights& fw = *held.fw;
   const size_t angleClamped = fw.angleClamped, depthClamped = fw.depthClamped;
   const std::vector<char>& planeUsed = fw.planeUsed;
   const double weightsSeconds = since(t0);
@@ -405,12 +428,14 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     stats->adaptiveErrorBound = 0;
     stats->adaptiveTransformShare = 0;
     stats->adaptiveBasisTiles = 0;
+    stats->adaptiveSpatialTiles = 0;
     if (mMethod == BlurMethod::Adaptive)
     {
       stats->adaptiveErrorBound = psfCropErrorBound(g.eps) + frame.residualBound + kRoundingMargin;
       stats->adaptiveTransformShare =
         frame.inverseExact > 0 ? static_cast<double>(frame.inverseUsed) / frame.inverseExact : 1.0;
       stats->adaptiveBasisTiles = frame.basisTiles;
+      stats->adaptiveSpatialTiles = frame.spatialTiles;
     }
   }
   return out;

@@ -67,6 +67,11 @@ struct BlurOptions
   // blur of the lens's uncropped PSFs, the crop bound (3 eps) included; > 0.
   // With auto, a tolerance selects adaptive.
   double tolerance = 0;
+  // adaptive gather: a tile may be convolved in space (exact over its
+  // window) where that costs less than its transforms (default). Off, every
+  // tile runs on transforms: for measuring what it saves and testing the
+  // bases alone.
+  bool spatialTiles = true;
 };
 
 // Float rounding in the FFT paths and the float basis, added to the bounds of
@@ -127,6 +132,7 @@ struct BlurStats
   double adaptiveErrorBound = 0;
   double adaptiveTransformShare = 0;
   size_t adaptiveBasisTiles = 0;
+  size_t adaptiveSpatialTiles = 0; // gather tiles convolved in space (exact over their window)
 };
 
 // The PSF windows a frame used, in pixels, for people: "21 x 23" or

@@ -253,6 +253,25 @@ TileTerms tileTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
   t.exact = 3 * total > 2 * Cp * exactCost;
   return t;
 }
+// A node's factor along one axis: 1 - t for node i0, t for i0 + 1, else 0.
+inline float spatialFactor(const AxisWeight& a, int idx)
+{
+  return (a.i0 == idx ? 1.0f - a.t : 0.0f) + (a.i0 + 1 == idx ? a.t : 0.0f);
+}
+
+// What one point of a tile's transform costs (a whole r2c or c2r with its
+// product and weighting, per log2 of its size) in the spatial correlation's
+// multiply-adds. Measured on the optometry frame (BenchConvolution, 7
+// interleaved repetitions per value, 80-point tiles): at 512 x 512 (windows
+// 7-9 x 7-11) values of 4 and more ran fastest, at 1024 (13-17 x 13-19,
+// narrower tiles, so shorter runs) 2 and less, and 3 already lost 10%; 2
+// takes most of the gain at 512 and little loss at 1024 (Benchmarks.md).
+constexpr double kSpatialPerTransformPoint = 2.0;
+// A multiply-add of a basis tile's term weights (short, scalar loops) in
+// the spatial correlation's vectorised multiply-adds.
+constexpr double kTermWeightWork = 4.0;
+// Zero-weight gaps up to this many pixels stay inside a spatial run.
+constexpr int kSpatialGap = 8;
 } // namespace
 
 void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
@@ -387,6 +406,12 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     // Adaptive: the tile's own basis, when it needs fewer terms than nodes.
     std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> local;
     TileTerms terms;
+    bool spatial = false;                // adaptive gather: the tile convolved in space
+    // Spatial: the column runs [c0, c1) each (group, row) weighs on, those of
+    // (group gi, row r) at runs[runStart[gi * t.h + r] ...  runStart[gi * t.h + r + 1]).
+    std::vector<std::array<int, 2>> runs;
+    std::vector<size_t> runStart;
+    std::vector<std::array<int, 2>> groupWindow; // spatial: each group's half-widths (x, y)
     if (I.adaptive)
     {
       // The colours the tile's pixels gather from (the tile and its apron):
@@ -415,11 +440,111 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           halfRange[cp] = std::max(halfRange[cp], 0.5 * (static_cast<double>(hi) - lo));
           midAbs[cp] = std::max(midAbs[cp], 0.5 * std::abs(static_cast<double>(hi) + lo));
         }
-      local = I.localBasis(nodes, rx, ry);
-      terms = tileTerms(*local, halfRange, midAbs, fwdScatter, f.maxColour, I.residualBudget,
-        exactTransformCost(groups));
-      if (terms.exact)
-        local.reset();
+      // Gather: the tile convolved in space (exact over its window) where
+      // that costs less than its transforms. Its work is the pixels each
+      // (h, d) group weighs on, row by row, times the window's taps.
+      double spatialWork = 0;
+      if (!fwdScatter && f.prune && I.spatialTiles)
+      {
+        // Each group's own window: the largest own support of its nodes
+        // (within the tile's), so a sharp group convolves fewer taps.
+        groupWindow.assign(groups.size(), { rx, ry });
+        for (size_t gi = 0; tileSupport && gi < groups.size(); ++gi)
+        {
+          groupWindow[gi] = { 0, 0 };
+          for (const auto& m : groups[gi].members)
+            groupWindow[gi] = { std::max(groupWindow[gi][0], g.nodeRadiusX[nodes[m.first]]),
+              std::max(groupWindow[gi][1], g.nodeRadiusY[nodes[m.first]]) };
+        }
+        runs.clear();
+        runStart.assign(groups.size() * t.h + 1, 0);
+        // Which depth planes weigh at each pixel, as bits (bit d: plane d),
+        // once for all the groups; beyond 64 planes, from the weights.
+        const bool planeBits = fw.planeUsed.size() <= 64;
+        std::vector<uint64_t> bits(planeBits ? static_cast<size_t>(t.w) * t.h : 0);
+        for (int r = 0; planeBits && r < t.h; ++r)
+        {
+          const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
+          for (int c = 0; c < t.w; ++c)
+          {
+            const AxisWeight& a = depthRow[c];
+            bits[static_cast<size_t>(r) * t.w + c] =
+              (1.0f - a.t != 0.0f ? uint64_t(1) << a.i0 : 0) | (a.t != 0.0f ? uint64_t(2) << a.i0 : 0);
+          }
+        }
+        std::vector<char> colWeighs(t.w);
+        for (size_t gi = 0; gi < groups.size(); ++gi)
+        {
+          const NodeGroup& gr = groups[gi];
+          for (int c = 0; c < t.w; ++c)
+            colWeighs[c] = spatialFactor(fw.col[t.x0 + c], gr.h) != 0.0f;
+          const double taps = static_cast<double>(2 * groupWindow[gi][0] + 1) * (2 * groupWindow[gi][1] + 1);
+          for (int r = 0; r < t.h; ++r)
+          {
+            runStart[gi * t.h + r] = runs.size();
+            bool rowWeighs = false;
+            for (const auto& m : gr.members)
+              rowWeighs |= spatialFactor(fw.row[t.y0 + r], m.second) != 0.0f;
+            if (!rowWeighs)
+              continue;
+            // A pixel weighs on two depth planes, so in a row that crosses
+            // objects a group weighs on some stretches only. Gaps shorter
+            // than kSpatialGap are run through (zero weights): a run's own
+            // cost is about that many pixels.
+            const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
+            const uint64_t* rowBits = planeBits ? bits.data() + static_cast<size_t>(r) * t.w : nullptr;
+            auto weighs = [&](int c) {
+              return colWeighs[c] &&
+                (rowBits ? (rowBits[c] >> gr.d & 1) != 0 : spatialFactor(depthRow[c], gr.d) != 0.0f);
+            };
+            int c = 0;
+            while (c < t.w)
+            {
+              while (c < t.w && !weighs(c))
+                ++c;
+              if (c == t.w)
+                break;
+              int end = c + 1, last = c; // last: the last weighing column so far
+              for (; end < t.w && end - last <= kSpatialGap; ++end)
+                if (weighs(end))
+                  last = end;
+              runs.push_back({ c, last + 1 });
+              spatialWork += taps * (last + 1 - c);
+              c = last + 1;
+            }
+          }
+        }
+        runStart.back() = runs.size();
+        spatialWork *= C;
+      }
+      const int NRt = I.transformSide(t.h + 2 * ry), NWt = I.transformSide(t.w + 2 * rx);
+      // One whole transform of the tile's size, in the units of spatialWork
+      // (multiply-adds): measured, see kSpatialPerTransformPoint.
+      const double transformWork = kSpatialPerTransformPoint * NRt * NWt * std::log2(static_cast<double>(NRt) * NWt);
+      const double exactWork = C * (1.0 + exactTransformCost(groups)) * transformWork;
+      // A basis costs at least a forward and one term per channel.
+      spatial = !fwdScatter && f.prune && I.spatialTiles && spatialWork < exactWork;
+      if (!(spatial && spatialWork < 2.0 * C * transformWork))
+      {
+        local = I.localBasis(nodes, rx, ry);
+        terms = tileTerms(*local, halfRange, midAbs, fwdScatter, f.maxColour, I.residualBudget,
+          exactTransformCost(groups));
+        if (terms.exact)
+          local.reset();
+        else if (spatial)
+        {
+          double basisTransforms = 0;
+          for (int ch = 0; ch < C; ++ch)
+            basisTransforms += 1.0 + terms.channelK[std::min(ch, I.Cp - 1)];
+          // Its term weights: per pixel 4 K Cp multiply-adds, in short loops
+          // (the profile at 512: a fifth of the frame for a tenth of its tiles).
+          const double termWeights = kTermWeightWork * 4.0 * terms.K * I.Cp * t.w * t.h;
+          if (basisTransforms * transformWork + termWeights <= spatialWork)
+            spatial = false;
+          else
+            local.reset();
+        }
+      }
     }
     const bool basisTile = lowRank || local;
     const int Kt = local ? terms.K : K;
@@ -618,7 +743,79 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     };
     auto toComplex = [](fftwf_complex* p) { return reinterpret_cast<std::complex<float>*>(p); };
 
-    if (!fwdScatter)
+    if (!fwdScatter && spatial)
+    {
+      // Adaptive's spatial tile: out = sum over the (h, d) groups of
+      // col_h(x) depth_d(x, y) (A_hd(y) * colour)(x, y), where the group's
+      // kernel on row y, A_hd(y) = sum_v row_v(y) node_hvd, is mixed once per
+      // row; the correlation runs along the row's columns the group weighs
+      // on (weightedCorrelateAdd). The same sum as exact fft's gather over
+      // the same window, without the transforms.
+      std::vector<float> block(static_cast<size_t>(C) * bw * bh);
+      for (int ch = 0; ch < C; ++ch)
+      {
+        Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
+        for (int r = 0; r < bh; ++r)
+          src.copyRow(t.y0 - ry + r, t.x0 - rx, bw, block.data() + (static_cast<size_t>(ch) * bh + r) * bw);
+      }
+      std::vector<float> acc(static_cast<size_t>(C) * t.w * t.h, 0.0f), flipped, mixed, wrow(t.w);
+      std::vector<const float*> rowPtr;
+      for (size_t gi = 0; gi < groups.size(); ++gi)
+      {
+        const NodeGroup& gr = groups[gi];
+        const int gx = groupWindow[gi][0], gy = groupWindow[gi][1];
+        const int kw = 2 * gx + 1, kh = 2 * gy + 1;
+        const size_t taps = static_cast<size_t>(kw) * kh;
+        // The group's nodes over its window, flipped: the correlation's taps.
+        flipped.resize(gr.members.size() * I.Cp * taps);
+        for (size_t m = 0; m < gr.members.size(); ++m)
+          for (int cp = 0; cp < I.Cp; ++cp)
+          {
+            const float* p = g.psf(nodes[gr.members[m].first], cp);
+            float* q = flipped.data() + (m * I.Cp + cp) * taps;
+            for (int i = 0; i < kh; ++i)
+              for (int jj = 0; jj < kw; ++jj)
+                q[static_cast<size_t>(i) * kw + jj] = p[static_cast<size_t>(Ry + gy - i) * Sw + (Rx + gx - jj)];
+          }
+        mixed.resize(I.Cp * taps);
+        rowPtr.resize(kh);
+        for (int c = 0; c < t.w; ++c)
+          colFactor[c] = spatialFactor(fw.col[t.x0 + c], gr.h);
+        for (int r = 0; r < t.h; ++r)
+        {
+          const size_t first = runStart[gi * t.h + r], end = runStart[gi * t.h + r + 1];
+          if (first == end)
+            continue;
+          const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
+          for (size_t k = first; k < end; ++k)
+            for (int c = runs[k][0]; c < runs[k][1]; ++c)
+              wrow[c] = colFactor[c] * spatialFactor(depthRow[c], gr.d);
+          std::fill(mixed.begin(), mixed.end(), 0.0f);
+          for (size_t m = 0; m < gr.members.size(); ++m)
+          {
+            const float rowFactor = spatialFactor(fw.row[t.y0 + r], gr.members[m].second);
+            if (rowFactor != 0.0f)
+              for (int cp = 0; cp < I.Cp; ++cp)
+                scaleAdd(mixed.data() + cp * taps, rowFactor, flipped.data() + (m * I.Cp + cp) * taps, taps);
+          }
+          // Output (r, c) reads block rows r + ry - gy + i, columns c + rx - gx + j.
+          for (int ch = 0; ch < C; ++ch)
+            for (size_t k = first; k < end; ++k)
+            {
+              const int c0 = runs[k][0], c1 = runs[k][1];
+              for (int i = 0; i < kh; ++i)
+                rowPtr[i] = block.data() + (static_cast<size_t>(ch) * bh + r + ry - gy + i) * bw + c0 + rx - gx;
+              weightedCorrelateAdd(acc.data() + (static_cast<size_t>(ch) * t.h + r) * t.w + c0, wrow.data() + c0,
+                mixed.data() + std::min(ch, I.Cp - 1) * taps, kw, kh, rowPtr.data(), static_cast<size_t>(c1 - c0));
+            }
+        }
+      }
+      for (int ch = 0; ch < C; ++ch)
+        for (int r = 0; r < t.h; ++r)
+          for (int c = 0; c < t.w; ++c)
+            out.at(ch, t.y0 + r, t.x0 + c) = std::max(0.0f, acc[(static_cast<size_t>(ch) * t.h + r) * t.w + c]);
+    }
+    else if (!fwdScatter)
     {
       // Gather: one forward transform per colour channel, then per kernel
       // one inverse per channel, weighted by the receiving pixels.
@@ -969,7 +1166,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       // Per-kernel transforms, counted per colour channel.
       f.inverseExact += nodes.size() * C;
       for (int ch = 0; ch < C; ++ch)
-        f.inverseUsed += local ? terms.channelK[std::min(ch, I.Cp - 1)] : nodes.size();
+        f.inverseUsed += spatial ? 0 : local ? terms.channelK[std::min(ch, I.Cp - 1)] : nodes.size();
+      f.spatialTiles += spatial;
       if (local)
       {
         ++f.basisTiles;

@@ -39,6 +39,24 @@ void scaleAddScalar(float* d, float v, const float* s, size_t n)
     d[i] += v * s[i];
 }
 
+// Per output pixel the taps in row-major order, summed in float.
+void weightedCorrelateAddScalar(
+  float* d, const float* w, const float* k, int kw, int kh, const float* const* rows, size_t n)
+{
+  for (size_t x = 0; x < n; ++x)
+  {
+    float acc = 0.0f;
+    for (int i = 0; i < kh; ++i)
+    {
+      const float* s = rows[i] + x;
+      const float* kr = k + static_cast<size_t>(i) * kw;
+      for (int j = 0; j < kw; ++j)
+        acc += kr[j] * s[j];
+    }
+    d[x] += w[x] * acc;
+  }
+}
+
 #ifdef LENSSIM_X86
 // Interleaved complex products, four (AVX2) or eight (AVX-512) at a time:
 // with b's real parts duplicated (moveldup) and imaginary parts duplicated
@@ -73,6 +91,169 @@ __attribute__((target("avx2,fma"))) void scaleAddAVX2(float* d, float v, const f
   for (; i + 8 <= n; i += 8)
     _mm256_storeu_ps(d + i, _mm256_fmadd_ps(vv, _mm256_loadu_ps(s + i), _mm256_loadu_ps(d + i)));
   scaleAddScalar(d + i, v, s + i, n - i);
+}
+
+// The correlation vectorised across output pixels: each tap is broadcast
+// and multiplies a run of consecutive source pixels. A block of NV vectors
+// of outputs is held in registers over all the taps, in S copies that take
+// the taps in turn (t mod S) and are summed at the end: at least eight
+// independent multiply-add chains, so the adds' latency does not bound a
+// narrow run. Taps are visited through a table of source pointers (tap t =
+// i kw + j reads rows[i] + j). The last vector of a run is masked: a
+// masked load reads nothing beyond the lanes it keeps (the source rows hold
+// only n + kw - 1 values).
+template <int NV, bool Masked>
+__attribute__((target("avx2,fma"))) inline void correlateBlockAVX2(
+  float* d, const float* w, const float* k, const float* const* tap, int taps, size_t x, int lastLanes)
+{
+  constexpr int S = NV >= 4 ? 2 : NV == 2 ? 4 : 8;
+  const __m256i keep = _mm256_cmpgt_epi32(_mm256_set1_epi32(lastLanes), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  __m256 acc[S][NV];
+  for (int s = 0; s < S; ++s)
+    for (int v = 0; v < NV; ++v)
+      acc[s][v] = _mm256_setzero_ps();
+  int t = 0;
+  for (; t + S <= taps; t += S)
+    for (int s = 0; s < S; ++s)
+    {
+      const __m256 kv = _mm256_broadcast_ss(k + t + s);
+      const float* p = tap[t + s] + x;
+      for (int v = 0; v < NV; ++v)
+        acc[s][v] = _mm256_fmadd_ps(kv, (Masked && v == NV - 1 ? _mm256_maskload_ps(p + 8 * v, keep) : _mm256_loadu_ps(p + 8 * v)), acc[s][v]);
+    }
+  for (; t < taps; ++t)
+  {
+    const __m256 kv = _mm256_broadcast_ss(k + t);
+    const float* p = tap[t] + x;
+    for (int v = 0; v < NV; ++v)
+      acc[0][v] = _mm256_fmadd_ps(kv, (Masked && v == NV - 1 ? _mm256_maskload_ps(p + 8 * v, keep) : _mm256_loadu_ps(p + 8 * v)), acc[0][v]);
+  }
+  for (int v = 0; v < NV; ++v)
+  {
+    __m256 sum = acc[0][v];
+    for (int s = 1; s < S; ++s)
+      sum = _mm256_add_ps(sum, acc[s][v]);
+    float* dv = d + x + 8 * v;
+    const float* wv = w + x + 8 * v;
+    if (Masked && v == NV - 1)
+      _mm256_maskstore_ps(dv, keep, _mm256_fmadd_ps(_mm256_maskload_ps(wv, keep), sum, _mm256_maskload_ps(dv, keep)));
+    else
+      _mm256_storeu_ps(dv, _mm256_fmadd_ps(_mm256_loadu_ps(wv), sum, _mm256_loadu_ps(dv)));
+  }
+}
+
+// The table of source pointers, one per tap.
+inline void tapPointers(const float* const* rows, int kw, int kh, const float** tap)
+{
+  for (int i = 0; i < kh; ++i)
+    for (int j = 0; j < kw; ++j)
+      tap[i * kw + j] = rows[i] + j;
+}
+
+constexpr int kMaxStackTaps = 1024;
+
+__attribute__((target("avx2,fma"))) void weightedCorrelateAddAVX2(
+  float* d, const float* w, const float* k, int kw, int kh, const float* const* rows, size_t n)
+{
+  const int taps = kw * kh;
+  if (taps > kMaxStackTaps)
+    return weightedCorrelateAddScalar(d, w, k, kw, kh, rows, n);
+  const float* tap[kMaxStackTaps];
+  tapPointers(rows, kw, kh, tap);
+  size_t x = 0;
+  for (; x + 32 <= n; x += 32)
+    correlateBlockAVX2<4, false>(d, w, k, tap, taps, x, 8);
+  const size_t left = n - x; // 0 to 31: one block of 1 to 4 vectors, the last masked
+  const int lanes = static_cast<int>(left % 8 == 0 ? 8 : left % 8);
+  switch ((left + 7) / 8)
+  {
+    case 1:
+      return lanes == 8 ? correlateBlockAVX2<1, false>(d, w, k, tap, taps, x, lanes)
+                         : correlateBlockAVX2<1, true>(d, w, k, tap, taps, x, lanes);
+    case 2:
+      return lanes == 8 ? correlateBlockAVX2<2, false>(d, w, k, tap, taps, x, lanes)
+                         : correlateBlockAVX2<2, true>(d, w, k, tap, taps, x, lanes);
+    case 3:
+      return lanes == 8 ? correlateBlockAVX2<3, false>(d, w, k, tap, taps, x, lanes)
+                         : correlateBlockAVX2<3, true>(d, w, k, tap, taps, x, lanes);
+    case 4:
+      return lanes == 8 ? correlateBlockAVX2<4, false>(d, w, k, tap, taps, x, lanes)
+                         : correlateBlockAVX2<4, true>(d, w, k, tap, taps, x, lanes);
+    default:
+      return;
+  }
+}
+
+template <int NV, bool Masked>
+__attribute__((target("avx512f"))) inline void correlateBlockAVX512(
+  float* d, const float* w, const float* k, const float* const* tap, int taps, size_t x, int lastLanes)
+{
+  constexpr int S = NV >= 4 ? 2 : NV == 2 ? 4 : 8;
+  const __mmask16 keep = static_cast<__mmask16>((1u << lastLanes) - 1u);
+  __m512 acc[S][NV];
+  for (int s = 0; s < S; ++s)
+    for (int v = 0; v < NV; ++v)
+      acc[s][v] = _mm512_setzero_ps();
+  int t = 0;
+  for (; t + S <= taps; t += S)
+    for (int s = 0; s < S; ++s)
+    {
+      const __m512 kv = _mm512_set1_ps(k[t + s]);
+      const float* p = tap[t + s] + x;
+      for (int v = 0; v < NV; ++v)
+        acc[s][v] = _mm512_fmadd_ps(kv, (Masked && v == NV - 1 ? _mm512_maskz_loadu_ps(keep, p + 16 * v) : _mm512_loadu_ps(p + 16 * v)), acc[s][v]);
+    }
+  for (; t < taps; ++t)
+  {
+    const __m512 kv = _mm512_set1_ps(k[t]);
+    const float* p = tap[t] + x;
+    for (int v = 0; v < NV; ++v)
+      acc[0][v] = _mm512_fmadd_ps(kv, (Masked && v == NV - 1 ? _mm512_maskz_loadu_ps(keep, p + 16 * v) : _mm512_loadu_ps(p + 16 * v)), acc[0][v]);
+  }
+  for (int v = 0; v < NV; ++v)
+  {
+    __m512 sum = acc[0][v];
+    for (int s = 1; s < S; ++s)
+      sum = _mm512_add_ps(sum, acc[s][v]);
+    float* dv = d + x + 16 * v;
+    const float* wv = w + x + 16 * v;
+    if (Masked && v == NV - 1)
+      _mm512_mask_storeu_ps(dv, keep, _mm512_fmadd_ps(_mm512_maskz_loadu_ps(keep, wv), sum, _mm512_maskz_loadu_ps(keep, dv)));
+    else
+      _mm512_storeu_ps(dv, _mm512_fmadd_ps(_mm512_loadu_ps(wv), sum, _mm512_loadu_ps(dv)));
+  }
+}
+
+__attribute__((target("avx512f"))) void weightedCorrelateAddAVX512(
+  float* d, const float* w, const float* k, int kw, int kh, const float* const* rows, size_t n)
+{
+  const int taps = kw * kh;
+  if (taps > kMaxStackTaps)
+    return weightedCorrelateAddScalar(d, w, k, kw, kh, rows, n);
+  const float* tap[kMaxStackTaps];
+  tapPointers(rows, kw, kh, tap);
+  size_t x = 0;
+  for (; x + 64 <= n; x += 64)
+    correlateBlockAVX512<4, false>(d, w, k, tap, taps, x, 16);
+  const size_t left = n - x; // 0 to 63
+  const int lanes = static_cast<int>(left % 16 == 0 ? 16 : left % 16);
+  switch ((left + 15) / 16)
+  {
+    case 1:
+      return lanes == 16 ? correlateBlockAVX512<1, false>(d, w, k, tap, taps, x, lanes)
+                          : correlateBlockAVX512<1, true>(d, w, k, tap, taps, x, lanes);
+    case 2:
+      return lanes == 16 ? correlateBlockAVX512<2, false>(d, w, k, tap, taps, x, lanes)
+                          : correlateBlockAVX512<2, true>(d, w, k, tap, taps, x, lanes);
+    case 3:
+      return lanes == 16 ? correlateBlockAVX512<3, false>(d, w, k, tap, taps, x, lanes)
+                          : correlateBlockAVX512<3, true>(d, w, k, tap, taps, x, lanes);
+    case 4:
+      return lanes == 16 ? correlateBlockAVX512<4, false>(d, w, k, tap, taps, x, lanes)
+                          : correlateBlockAVX512<4, true>(d, w, k, tap, taps, x, lanes);
+    default:
+      return;
+  }
 }
 
 __attribute__((target("avx512f"))) void complexMultiplyAVX512(
@@ -222,6 +403,22 @@ void multiplyAdd(float* d, const float* w, const float* s, size_t n)
   }
 #endif
   multiplyAddScalar(d, w, s, n);
+}
+
+void weightedCorrelateAdd(float* d, const float* w, const float* k, int kw, int kh, const float* const* rows, size_t n)
+{
+#ifdef LENSSIM_X86
+  switch (simdPath())
+  {
+    case SimdPath::AVX512:
+      return weightedCorrelateAddAVX512(d, w, k, kw, kh, rows, n);
+    case SimdPath::AVX2:
+      return weightedCorrelateAddAVX2(d, w, k, kw, kh, rows, n);
+    case SimdPath::Scalar:
+      break;
+  }
+#endif
+  weightedCorrelateAddScalar(d, w, k, kw, kh, rows, n);
 }
 
 void scaleAdd(float* d, float v, const float* s, size_t n)

@@ -36,4 +36,8 @@ void complexMultiply(const float* a, const float* b, float* d, size_t n, bool ac
 void multiplyAdd(float* d, const float* w, const float* s, size_t n);
 // d[i] += v * s[i] for i < n (one weight for the whole run).
 void scaleAdd(float* d, float v, const float* s, size_t n);
+// d[x] += w[x] * sum_{i < kh, j < kw} k[i kw + j] rows[i][x + j] for x < n:
+// a 2D correlation of one kernel with kh source rows, weighted per output
+// pixel (adaptive's spatial tiles). Each rows[i] must hold n + kw - 1 values.
+void weightedCorrelateAdd(float* d, const float* w, const float* k, int kw, int kh, const float* const* rows, size_t n);
 } // namespace lenssim

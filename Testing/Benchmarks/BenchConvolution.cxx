@@ -5,12 +5,16 @@
 #include "DepthDependentConvolution.h"
 #include "InvariantConvolution.h"
 #include "LensGenerator.h"
+#include "ColorImage.h"
 #include "LensSource.h"
+#include "MemoryLimit.h"
 
 #include <benchmark/benchmark.h>
 #include <fftw3.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <stdexcept>
 #include <map>
 #include <memory>
 #include <random>
@@ -114,12 +118,32 @@ Setup& setup(const std::string& which, int size)
     s.grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, s.display, {}));
     s.depth = rampDepth(size, size, 0.5, 6.0);
   }
+  else if (which == "optometry" || which == "optometry_eps")
+  {
+    // A frame of the optometry scene rendered by `lenssim render --size
+    // NxN --fov-h 60 --no-distortion --out $LENSSIM_BENCH_RENDERS/N`,
+    // through the built-in progressive lens; "optometry_eps" prepares the
+    // PSFs with adaptive's eps at T = 1e-3 (T / 6), as apply and render do.
+    const char* dir = std::getenv("LENSSIM_BENCH_RENDERS");
+    if (!dir)
+      throw std::runtime_error("optometry: set LENSSIM_BENCH_RENDERS (see BenchConvolution.cxx)");
+    const std::string folder = std::string(dir) + "/" + std::to_string(size);
+    s.display = { size, size, 60 };
+    const LensModel lens = loadLens("builtin:progressive", nullptr);
+    PixelPSFOptions po;
+    if (which == "optometry_eps")
+      po.eps = psfEpsForTolerance(1e-3);
+    s.grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, s.display, po));
+    s.color = readColorImage(folder + "/original.png");
+    s.depth = readDepthImage(folder + "/depth.exr");
+    return cache[key] = std::move(s);
+  }
   s.color = randomColor(size, size);
   return cache[key] = std::move(s);
 }
 
 void run(benchmark::State& state, const std::string& which, BlurMethod method, BlurMode mode = BlurMode::Gather,
-  double tolerance = 0)
+  double tolerance = 0, bool spatialTiles = true)
 {
   const int size = static_cast<int>(state.range(0));
   Setup& s = setup(which, size);
@@ -127,6 +151,7 @@ void run(benchmark::State& state, const std::string& which, BlurMethod method, B
   o.method = method;
   o.mode = mode;
   o.tolerance = tolerance;
+  o.spatialTiles = spatialTiles;
   DepthDependentConvolution engine(s.grid, s.display, o);
   BlurStats stats;
   engine.apply(s.color, s.depth, &stats); // spectra prepared once per lens and display
@@ -147,6 +172,7 @@ void run(benchmark::State& state, const std::string& which, BlurMethod method, B
     // The share of fft's kernel transforms it ran, and the bound it met.
     state.counters["transform_share"] = stats.adaptiveTransformShare;
     state.counters["bound"] = stats.adaptiveErrorBound;
+    state.counters["tiles_in_space"] = static_cast<double>(stats.adaptiveSpatialTiles);
   }
 }
 
@@ -185,4 +211,22 @@ BENCHMARK_CAPTURE(invariantFFT, paper_invariant, std::string("paper"))->Arg(1024
 BENCHMARK_CAPTURE(run, paper_adaptive_1e-3, std::string("paper"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(run, paper_adaptive_1e-2, std::string("paper"), BlurMethod::Adaptive, BlurMode::Gather, 1e-2)->Arg(1024)->Unit(benchmark::kMillisecond);
 
-BENCHMARK_MAIN();
+// The optometry scene (needs LENSSIM_BENCH_RENDERS; run with
+// --benchmark_filter=optometry): exact fft against adaptive at T = 1e-3 on
+// the PSFs that T prepares.
+BENCHMARK_CAPTURE(run, optometry_fft, std::string("optometry"), BlurMethod::FFT)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3, std::string("optometry_eps"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3_bases_only, std::string("optometry_eps"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(invariantFFT, optometry_invariant, std::string("optometry"))->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+
+// As lenssim's main: freed frame buffers stay in the process.
+int main(int argc, char** argv)
+{
+  keepFreedMemoryInProcess();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv))
+    return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -7,7 +7,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <random>
 
 using namespace lenssim;
 
@@ -32,6 +35,34 @@ TEST(ConvolutionWeights, AxisWeightsInterpolateAndClamp)
   EXPECT_TRUE(axisWeight({ 3.0 }, 4.0).clamped);
   EXPECT_DOUBLE_EQ(depthCoordinate(DepthAxis::VergenceD, 0.5f), 2.0);
   EXPECT_DOUBLE_EQ(depthCoordinate(DepthAxis::VergenceD, INFINITY), 0.0);
+}
+
+// The row-coherent search (frameWeights) gives axisWeight's very result for
+// any value after any other: runs inside one interval, jumps, the nodes
+// themselves, values a rounding below a node, beyond both ends, infinities
+// and NaN, on axes of one to seven nodes.
+TEST(ConvolutionWeights, AxisWeightNearEqualsAxisWeight)
+{
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 8.0);
+  for (const std::vector<double>& nodes : std::vector<std::vector<double>>{
+         { 2.0 }, { 0.0, 1.0 }, { 0.36, 0.5, 0.7, 1.0, 2.0, 4.0, 6.0 }, { -3.0, 0.25, 0.2500001, 5.0 } })
+  {
+    std::vector<double> values{ NAN, INFINITY, -INFINITY, 0.0, -0.0 };
+    for (double n : nodes)
+      values.insert(values.end(), { n, std::nextafter(n, -1e9), std::nextafter(n, 1e9) });
+    for (int i = 0; i < 2000; ++i)
+      values.push_back(i % 3 ? values.back() + 0.01 * u(rng) : u(rng)); // coherent runs and jumps
+    std::shuffle(values.begin(), values.begin() + 20, rng);
+    int hint = -1;
+    for (double x : values)
+    {
+      const AxisWeight want = axisWeight(nodes, x), got = axisWeightNear(nodes, x, hint);
+      ASSERT_EQ(got.i0, want.i0) << x;
+      ASSERT_EQ(std::memcmp(&got.t, &want.t, sizeof(float)), 0) << x;
+      ASSERT_EQ(got.clamped, want.clamped) << x;
+    }
+  }
 }
 
 TEST(ConvolutionWeights, EachPixelsWeightsSumToOneOverItsNodes)

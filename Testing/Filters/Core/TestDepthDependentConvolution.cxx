@@ -721,7 +721,7 @@ TEST(DepthDependentConvolution, AdaptiveStaysWithinItsStatedBoundAndTheTolerance
         EXPECT_LE(s.adaptiveErrorBound, T) << blurModeName(mode) << " T " << T;
         EXPECT_GE(s.adaptiveErrorBound, psfCropErrorBound(grid->eps));
         EXPECT_LE(err, s.adaptiveErrorBound) << blurModeName(mode) << " T " << T << " trial " << trial;
-        EXPECT_GT(s.adaptiveTransformShare, 0.0);
+        EXPECT_GE(s.adaptiveTransformShare, 0.0); // 0: every tile in space
         EXPECT_LE(s.adaptiveTransformShare, 1.0);
         if (s.adaptiveBasisTiles > 0 && s.adaptiveTransformShare < 0.75)
           approximated = true;
@@ -763,11 +763,17 @@ TEST(DepthDependentConvolution, AdaptiveOnRandomPSFsHoldsItsBound)
         const PlanarImage out = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth, &s);
         EXPECT_LE(maxDifference(out, ref) / maxAbs(color), s.adaptiveErrorBound) << blurModeName(mode) << " T " << T;
         EXPECT_LE(s.adaptiveErrorBound, T);
-        if (s.adaptiveBasisTiles == 0)
+        if (s.adaptiveBasisTiles == 0 && s.adaptiveSpatialTiles == 0)
         {
           // Every tile exact: fft's very result.
           EXPECT_EQ(out.data, viaFFT.data) << blurModeName(mode) << " T " << T;
           EXPECT_DOUBLE_EQ(s.adaptiveTransformShare, 1.0);
+        }
+        else if (s.adaptiveBasisTiles == 0)
+        {
+          // Exact tiles, some convolved in space: fft's result to float rounding.
+          EXPECT_LE(maxDifference(out, viaFFT) / maxAbs(color), 1e-5) << blurModeName(mode) << " T " << T;
+          EXPECT_LT(s.adaptiveTransformShare, 1.0);
         }
       }
     }
@@ -844,6 +850,7 @@ TEST(DepthDependentConvolution, AdaptiveTakesFewerTermsWhereTheImageIsFlat)
     BlurOptions o;
     o.method = BlurMethod::Adaptive;
     o.tolerance = T;
+    o.spatialTiles = false; // the bases alone: the share of transforms is theirs
     BlurStats s;
     const PlanarImage out = DepthDependentConvolution(grid, d, o).apply(*img, depth, &s);
     EXPECT_LE(maxDifference(out, ref) / maxAbs(*img), s.adaptiveErrorBound) << i;
@@ -889,4 +896,70 @@ TEST(DepthDependentConvolution, SplitTransformsAgreeWithDirectInEveryMode)
     }
   }
   EXPECT_EQ(cases, 12);
+}
+
+// Adaptive gather convolves a tile in space where that costs less than its
+// transforms (small PSFs): the same sum as exact over the same window, so
+// it agrees with direct to float rounding. Random, asymmetric PSFs (a
+// flipped or shifted kernel, a row factor on the wrong node, a run that
+// stops short all show as errors of the colours' order), depths on every
+// plane and beyond, one and three PSF channels, tiles wider than 64 pixels
+// and narrower than 16 (every remainder loop of the correlation).
+TEST(DepthDependentConvolution, AdaptiveSpatialTilesAgreeWithDirect)
+{
+  std::mt19937 rng(909);
+  size_t spatialTiles = 0;
+  for (int trial = 0; trial < 4; ++trial)
+  {
+    const int W = trial < 2 ? 150 : 61, H = 50 + 7 * trial;
+    Case k = randomCase(rng, W, H, 40, 2 + trial % 2, 2 + trial / 2, 3, 5 + 2 * (trial % 2), 3 + 2 * (trial / 2),
+      trial == 3 ? 3 : 1, trial % 2 ? DepthAxis::VergenceD : DepthAxis::DistanceM);
+    const PlanarImage color = randomImage(rng, W, H, 3);
+    const PlanarImage depth = randomDepth(rng, W, H);
+    BlurOptions o;
+    o.method = BlurMethod::Direct;
+    const PlanarImage ref = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth);
+    o.method = BlurMethod::Adaptive;
+    o.tolerance = 1e-4; // random PSFs do not compress: no tile on a basis
+    BlurStats s;
+    const PlanarImage out = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth, &s);
+    EXPECT_EQ(s.adaptiveBasisTiles, 0u) << "trial " << trial;
+    EXPECT_LT(maxDifference(out, ref), 1e-5 * maxAbs(color)) << "trial " << trial;
+    spatialTiles += s.adaptiveSpatialTiles;
+    EXPECT_GT(s.adaptiveSpatialTiles, 0u) << "trial " << trial;
+    EXPECT_LT(s.adaptiveTransformShare, 1.0) << "trial " << trial;
+  }
+  EXPECT_GT(spatialTiles, 4u);
+}
+
+// Spatial tiles on a lens's pixel PSFs, each group on its own window (the
+// largest own support of its nodes, smaller than the tile's where the
+// group is sharper): within the stated bound of the blur of the uncropped
+// PSFs, on random scenes.
+TEST(DepthDependentConvolution, AdaptiveSpatialTilesOnOwnWindowsHoldTheBound)
+{
+  std::mt19937 rng(911);
+  size_t spatialTiles = 0;
+  for (int trial = 0; trial < 2; ++trial)
+  {
+    const LensModel lens = smoothRandomLens(rng, 3, 3, 3);
+    const DisplayGeometry d{ 200, 150, 30 }; // 9 arcmin pixels: PSFs of a few pixels; tiles of about 70 x 50
+    const PlanarImage color = randomImage(rng, 200, 150, 3, 0, 2);
+    const PlanarImage depth = randomDepth(rng, 200, 150);
+    const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
+    BlurOptions exact;
+    exact.method = BlurMethod::Direct;
+    const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(color, depth);
+    const double T = 1e-3;
+    const auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
+    BlurOptions o;
+    o.method = BlurMethod::Adaptive;
+    o.tolerance = T;
+    BlurStats s;
+    const PlanarImage out = DepthDependentConvolution(grid, d, o).apply(color, depth, &s);
+    EXPECT_LE(maxDifference(out, ref) / maxAbs(color), s.adaptiveErrorBound) << "trial " << trial;
+    EXPECT_LE(s.adaptiveErrorBound, T);
+    spatialTiles += s.adaptiveSpatialTiles;
+  }
+  EXPECT_GT(spatialTiles, 0u);
 }

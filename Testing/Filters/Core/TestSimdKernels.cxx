@@ -115,6 +115,53 @@ TEST(SimdKernels, ScaleAddAgreesWithScalar)
   }
 }
 
+// The spatial correlation against a double-precision sum written out here,
+// on every path: output runs that end in each remainder loop (64/16 and the
+// masked tail for AVX-512, 32/8 and the masked tail for AVX2), kernels from
+// one tap to 9 x 11, and source rows each held in a vector of exactly the
+// n + kw - 1 values the kernel may read (AddressSanitizer sees a read beyond).
+TEST(SimdKernels, WeightedCorrelateAddAgreesWithADoubleSum)
+{
+  RestorePath restore;
+  const std::vector<std::pair<int, int>> shapes = { { 1, 1 }, { 3, 5 }, { 9, 11 }, { 4, 2 } };
+  for (const auto& [kw, kh] : shapes)
+    for (size_t n : { 0, 1, 7, 8, 9, 15, 16, 17, 31, 32, 33, 47, 63, 64, 65, 79, 95, 96, 100, 129, 140 })
+    {
+      const unsigned seed = static_cast<unsigned>(n * 31 + kw * 7 + kh);
+      const auto k = randoms(static_cast<size_t>(kw) * kh, seed);
+      const auto w = randoms(n, seed + 1);
+      const auto start = randoms(n, seed + 2);
+      std::vector<std::vector<float>> rows;
+      std::vector<const float*> ptrs;
+      for (int i = 0; i < kh; ++i)
+        rows.push_back(randoms(n + kw - 1, seed + 3 + static_cast<unsigned>(i)));
+      for (const auto& r : rows)
+        ptrs.push_back(r.data());
+      std::vector<double> want(n), scale(n);
+      for (size_t x = 0; x < n; ++x)
+      {
+        double sum = 0, mag = 0;
+        for (int i = 0; i < kh; ++i)
+          for (int j = 0; j < kw; ++j)
+          {
+            sum += static_cast<double>(k[static_cast<size_t>(i) * kw + j]) * rows[i][x + j];
+            mag += std::abs(static_cast<double>(k[static_cast<size_t>(i) * kw + j]) * rows[i][x + j]);
+          }
+        want[x] = start[x] + static_cast<double>(w[x]) * sum;
+        scale[x] = std::abs(start[x]) + std::abs(w[x]) * mag;
+      }
+      for (SimdPath p : supportedPaths())
+      {
+        setSimdPath(p);
+        std::vector<float> got = start;
+        weightedCorrelateAdd(got.data(), w.data(), k.data(), kw, kh, ptrs.data(), n);
+        for (size_t x = 0; x < n; ++x)
+          ASSERT_NEAR(got[x], want[x], 1e-6 * (1 + scale[x]) * kw * kh)
+            << simdPathName(p) << " n=" << n << " kernel " << kw << " x " << kh << " x=" << x;
+      }
+    }
+}
+
 TEST(SimdKernels, TheScalarPathIsPlainArithmetic)
 {
   RestorePath restore;
