@@ -274,7 +274,8 @@ struct DepthDependentConvolution::Impl
 
   // The basis of a tile's nodes over the window (rx, ry) and its residuals'
   // bounds for every number of terms (FFTConvolution.cxx).
-  std::shared_ptr<const LocalBasis> localBasis(const std::vector<int>& nodes, int rx, int ry);
+  // `made`: set when this call made it (it was not kept from an earlier tile or frame).
+  std::shared_ptr<const LocalBasis> localBasis(const std::vector<int>& nodes, int rx, int ry, bool* made = nullptr);
 
   // Called at the start of a frame.
   void startFrame()

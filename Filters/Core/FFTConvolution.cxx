@@ -87,7 +87,7 @@ double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank)
 // M itself, so the bounds are those of the terms the tile convolves with,
 // whatever the eigensolver's accuracy (tileTerms says how they are used).
 std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependentConvolution::Impl::localBasis(
-  const std::vector<int>& nodes, int rx, int ry)
+  const std::vector<int>& nodes, int rx, int ry, bool* made)
 {
   std::shared_ptr<LocalBasis> e;
   {
@@ -97,6 +97,8 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
     if (localBases.size() > 50000)
       localBases.clear();
     auto& slot = localBases[LocalKey{ nodes, rx, ry }];
+    if (made)
+      *made = !slot;
     if (!slot)
     {
       slot = std::make_shared<LocalBasis>();
@@ -526,9 +528,26 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       spatial = !fwdScatter && f.prune && I.spatialTiles && spatialWork < exactWork;
       if (!(spatial && spatialWork < 2.0 * C * transformWork))
       {
-        local = I.localBasis(nodes, rx, ry);
+        bool made = false;
+        local = I.localBasis(nodes, rx, ry, &made);
         terms = tileTerms(*local, halfRange, midAbs, fwdScatter, f.maxColour, I.residualBudget,
           exactTransformCost(groups));
+        if (!terms.exact && made && I.frame > 1)
+        {
+          // After the first frame, a basis made now is a node set the
+          // frames before did not have (a moving camera changes a tile's
+          // depth planes): it pays for its terms' spectra in this frame too
+          // (a forward transform per term and PSF channel), and a pan would
+          // pay them every frame. Charged, it must still save a third.
+          double basis = 0;
+          for (int ch = 0; ch < C; ++ch)
+            basis += 1.0 + terms.channelK[std::min(ch, I.Cp - 1)];
+          for (int cp = 0; cp < I.Cp; ++cp)
+            basis += terms.channelK[cp];
+          const double exact = C * (1.0 + exactTransformCost(groups));
+          if (3 * basis > 2 * exact)
+            terms.exact = true;
+        }
         if (terms.exact)
           local.reset();
         else if (spatial)

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <cstdlib>
+#include <vector>
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
@@ -156,9 +157,9 @@ __attribute__((target("avx2,fma"))) void weightedCorrelateAddAVX2(
   float* d, const float* w, const float* k, int kw, int kh, const float* const* rows, size_t n)
 {
   const int taps = kw * kh;
-  if (taps > kMaxStackTaps)
-    return weightedCorrelateAddScalar(d, w, k, kw, kh, rows, n);
-  const float* tap[kMaxStackTaps];
+  const float* stackTaps[kMaxStackTaps];
+  std::vector<const float*> heapTaps(taps > kMaxStackTaps ? taps : 0); // a kernel wider than 32 x 32
+  const float** tap = taps > kMaxStackTaps ? heapTaps.data() : stackTaps;
   tapPointers(rows, kw, kh, tap);
   size_t x = 0;
   for (; x + 32 <= n; x += 32)
@@ -228,9 +229,9 @@ __attribute__((target("avx512f"))) void weightedCorrelateAddAVX512(
   float* d, const float* w, const float* k, int kw, int kh, const float* const* rows, size_t n)
 {
   const int taps = kw * kh;
-  if (taps > kMaxStackTaps)
-    return weightedCorrelateAddScalar(d, w, k, kw, kh, rows, n);
-  const float* tap[kMaxStackTaps];
+  const float* stackTaps[kMaxStackTaps];
+  std::vector<const float*> heapTaps(taps > kMaxStackTaps ? taps : 0); // a kernel wider than 32 x 32
+  const float** tap = taps > kMaxStackTaps ? heapTaps.data() : stackTaps;
   tapPointers(rows, kw, kh, tap);
   size_t x = 0;
   for (; x + 64 <= n; x += 64)

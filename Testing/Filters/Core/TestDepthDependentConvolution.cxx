@@ -963,3 +963,54 @@ TEST(DepthDependentConvolution, AdaptiveSpatialTilesOnOwnWindowsHoldTheBound)
   }
   EXPECT_GT(spatialTiles, 0u);
 }
+
+// After the first frame, a tile's basis made in this frame (a node set the
+// frames before did not have: a moving camera) must save a third of the
+// exact cost counting its terms' spectra; a node set met before keeps its
+// basis. Frames at two depths whose tiles have different depth planes:
+// the second frame, on new node sets, takes fewer bases than a first frame
+// there would; a third at the second depth again takes them all, with the
+// first frame's very result; every frame within its bound.
+TEST(DepthDependentConvolution, AdaptiveChargesABasisMadeAfterTheFirstFrame)
+{
+  std::mt19937 rng(57);
+  const LensModel lens = smoothRandomLens(rng, 3, 3, 3);
+  const DisplayGeometry d{ 96, 72, 5 };
+  const double T = 5e-2;
+  const auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
+  const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
+  PlanarImage gentle(96, 72, 3), nearDepth(96, 72, 1), farDepth(96, 72, 1);
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 72; ++r)
+      for (int x = 0; x < 96; ++x)
+        gentle.at(c, r, x) = static_cast<float>(0.8 + 0.02 * std::sin(0.05 * x + c) + 0.01 * r / 72.0);
+  for (int r = 0; r < 72; ++r)
+    for (int x = 0; x < 96; ++x)
+    {
+      // Between the first two planes, and between the last two.
+      nearDepth.at(0, r, x) = static_cast<float>(grid->depthAxis == DepthAxis::DistanceM
+          ? 0.5 * (grid->depths[0] + grid->depths[1]) : 1.0 / (0.5 * (grid->depths[0] + grid->depths[1])));
+      farDepth.at(0, r, x) = static_cast<float>(grid->depthAxis == DepthAxis::DistanceM
+          ? 0.5 * (grid->depths[1] + grid->depths[2]) : 1.0 / (0.5 * (grid->depths[1] + grid->depths[2])));
+    }
+  BlurOptions o;
+  o.method = BlurMethod::Adaptive;
+  o.tolerance = T;
+  o.spatialTiles = false;
+  BlurStats fresh, first, second, third;
+  const PlanarImage freshFar = DepthDependentConvolution(grid, d, o).apply(gentle, farDepth, &fresh);
+  DepthDependentConvolution engine(grid, d, o);
+  engine.apply(gentle, nearDepth, &first);
+  const PlanarImage secondFar = engine.apply(gentle, farDepth, &second);
+  const PlanarImage thirdFar = engine.apply(gentle, farDepth, &third);
+  ASSERT_GT(fresh.adaptiveBasisTiles, 0u);
+  ASSERT_GT(first.adaptiveBasisTiles, 0u);
+  EXPECT_LT(second.adaptiveBasisTiles, fresh.adaptiveBasisTiles);
+  EXPECT_EQ(third.adaptiveBasisTiles, fresh.adaptiveBasisTiles);
+  EXPECT_EQ(thirdFar.data, freshFar.data);
+  BlurOptions exact;
+  exact.method = BlurMethod::Direct;
+  const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(gentle, farDepth);
+  for (const auto* p : { &secondFar, &thirdFar })
+    EXPECT_LE(maxDifference(*p, ref) / maxAbs(gentle), third.adaptiveErrorBound);
+}

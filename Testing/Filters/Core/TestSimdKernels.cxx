@@ -118,12 +118,12 @@ TEST(SimdKernels, ScaleAddAgreesWithScalar)
 // The spatial correlation against a double-precision sum written out here,
 // on every path: output runs that end in each remainder loop (64/16 and the
 // masked tail for AVX-512, 32/8 and the masked tail for AVX2), kernels from
-// one tap to 9 x 11, and source rows each held in a vector of exactly the
+// one tap to 35 x 33 (more taps than the pointer table on the stack), and source rows each held in a vector of exactly the
 // n + kw - 1 values the kernel may read (AddressSanitizer sees a read beyond).
 TEST(SimdKernels, WeightedCorrelateAddAgreesWithADoubleSum)
 {
   RestorePath restore;
-  const std::vector<std::pair<int, int>> shapes = { { 1, 1 }, { 3, 5 }, { 9, 11 }, { 4, 2 } };
+  const std::vector<std::pair<int, int>> shapes = { { 1, 1 }, { 3, 5 }, { 9, 11 }, { 4, 2 }, { 35, 33 } };
   for (const auto& [kw, kh] : shapes)
     for (size_t n : { 0, 1, 7, 8, 9, 15, 16, 17, 31, 32, 33, 47, 63, 64, 65, 79, 95, 96, 100, 129, 140 })
     {
