@@ -255,8 +255,9 @@ TileTerms tileTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
   t.exact = 3 * total > 2 * Cp * exactCost;
   return t;
 }
+
 // A node's factor along one axis: 1 - t for node i0, t for i0 + 1, else 0.
-inline float spatialFactor(const AxisWeight& a, int idx)
+inline float nodeFactor(const AxisWeight& a, int idx)
 {
   return (a.i0 == idx ? 1.0f - a.t : 0.0f) + (a.i0 + 1 == idx ? a.t : 0.0f);
 }
@@ -479,14 +480,14 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         {
           const NodeGroup& gr = groups[gi];
           for (int c = 0; c < t.w; ++c)
-            colWeighs[c] = spatialFactor(fw.col[t.x0 + c], gr.h) != 0.0f;
+            colWeighs[c] = nodeFactor(fw.col[t.x0 + c], gr.h) != 0.0f;
           const double taps = static_cast<double>(2 * groupWindow[gi][0] + 1) * (2 * groupWindow[gi][1] + 1);
           for (int r = 0; r < t.h; ++r)
           {
             runStart[gi * t.h + r] = runs.size();
             bool rowWeighs = false;
             for (const auto& m : gr.members)
-              rowWeighs |= spatialFactor(fw.row[t.y0 + r], m.second) != 0.0f;
+              rowWeighs |= nodeFactor(fw.row[t.y0 + r], m.second) != 0.0f;
             if (!rowWeighs)
               continue;
             // A pixel weighs on two depth planes, so in a row that crosses
@@ -497,7 +498,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             const uint64_t* rowBits = planeBits ? bits.data() + static_cast<size_t>(r) * t.w : nullptr;
             auto weighs = [&](int c) {
               return colWeighs[c] &&
-                (rowBits ? (rowBits[c] >> gr.d & 1) != 0 : spatialFactor(depthRow[c], gr.d) != 0.0f);
+                (rowBits ? (rowBits[c] >> gr.d & 1) != 0 : nodeFactor(depthRow[c], gr.d) != 0.0f);
             };
             int c = 0;
             while (c < t.w)
@@ -523,7 +524,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       // One whole transform of the tile's size, in the units of spatialWork
       // (multiply-adds): measured, see kSpatialPerTransformPoint.
       const double transformWork = kSpatialPerTransformPoint * NRt * NWt * std::log2(static_cast<double>(NRt) * NWt);
-      const double exactWork = C * (1.0 + exactTransformCost(groups)) * transformWork;
+      const double exactTransforms = C * (1.0 + exactTransformCost(groups)); // a forward and the split inverses
+      const double exactWork = exactTransforms * transformWork;
       // A basis costs at least a forward and one term per channel.
       spatial = !fwdScatter && f.prune && I.spatialTiles && spatialWork < exactWork;
       if (!(spatial && spatialWork < 2.0 * C * transformWork))
@@ -532,6 +534,10 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         local = I.localBasis(nodes, rx, ry, &made);
         terms = tileTerms(*local, halfRange, midAbs, fwdScatter, f.maxColour, I.residualBudget,
           exactTransformCost(groups));
+        // The basis's transforms: per colour channel a forward and its terms.
+        double basisTransforms = 0;
+        for (int ch = 0; ch < C; ++ch)
+          basisTransforms += 1.0 + terms.channelK[std::min(ch, I.Cp - 1)];
         if (!terms.exact && made && I.frame > 1)
         {
           // After the first frame, a basis made now is a node set the
@@ -539,22 +545,16 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           // depth planes): it pays for its terms' spectra in this frame too
           // (a forward transform per term and PSF channel), and a pan would
           // pay them every frame. Charged, it must still save a third.
-          double basis = 0;
-          for (int ch = 0; ch < C; ++ch)
-            basis += 1.0 + terms.channelK[std::min(ch, I.Cp - 1)];
+          double spectra = 0;
           for (int cp = 0; cp < I.Cp; ++cp)
-            basis += terms.channelK[cp];
-          const double exact = C * (1.0 + exactTransformCost(groups));
-          if (3 * basis > 2 * exact)
+            spectra += terms.channelK[cp];
+          if (3 * (basisTransforms + spectra) > 2 * exactTransforms)
             terms.exact = true;
         }
         if (terms.exact)
           local.reset();
         else if (spatial)
         {
-          double basisTransforms = 0;
-          for (int ch = 0; ch < C; ++ch)
-            basisTransforms += 1.0 + terms.channelK[std::min(ch, I.Cp - 1)];
           // Its term weights: per pixel 4 K Cp multiply-adds, in short loops
           // (the profile at 512: a fifth of the frame for a tenth of its tiles).
           const double termWeights = kTermWeightWork * 4.0 * terms.K * I.Cp * t.w * t.h;
@@ -697,9 +697,6 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     // of its column, row and depth factors, filled in one sequential pass
     // per node.
     std::vector<float> nodeMap(basisTile ? 0 : npix), colFactor(ew);
-    auto factor = [](const AxisWeight& a, int idx) {
-      return (a.i0 == idx ? 1.0f - a.t : 0.0f) + (a.i0 + 1 == idx ? a.t : 0.0f);
-    };
     size_t mappedKernel = static_cast<size_t>(-1);
     auto weightMap = [&](size_t ki, int cp) -> const float* {
       if (basisTile)
@@ -709,11 +706,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       const int node = nodes[ki];
       const int hc = node % fw.nh, vc = (node / fw.nh) % fw.nv, dc = node / (fw.nh * fw.nv);
       for (int c = 0; c < ew; ++c)
-        colFactor[c] = factor(fw.col[clampi(ex0 + c, 0, W - 1)], hc);
+        colFactor[c] = nodeFactor(fw.col[clampi(ex0 + c, 0, W - 1)], hc);
       for (int r = 0; r < eh; ++r)
       {
         const int cr = clampi(ey0 + r, 0, H - 1);
-        const float rowFactor = factor(fw.row[cr], vc);
+        const float rowFactor = nodeFactor(fw.row[cr], vc);
         float* dst = nodeMap.data() + static_cast<size_t>(r) * ew;
         if (rowFactor == 0.0f)
         {
@@ -723,7 +720,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(cr) * W;
         for (int c = 0; c < ew; ++c)
           dst[c] = colFactor[c] == 0.0f ? 0.0f
-                                        : rowFactor * colFactor[c] * factor(depthRow[clampi(ex0 + c, 0, W - 1)], dc);
+                                        : rowFactor * colFactor[c] * nodeFactor(depthRow[clampi(ex0 + c, 0, W - 1)], dc);
       }
       mappedKernel = ki;
       return nodeMap.data();
@@ -799,7 +796,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         mixed.resize(I.Cp * taps);
         rowPtr.resize(kh);
         for (int c = 0; c < t.w; ++c)
-          colFactor[c] = spatialFactor(fw.col[t.x0 + c], gr.h);
+          colFactor[c] = nodeFactor(fw.col[t.x0 + c], gr.h);
         for (int r = 0; r < t.h; ++r)
         {
           const size_t first = runStart[gi * t.h + r], end = runStart[gi * t.h + r + 1];
@@ -808,11 +805,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
           for (size_t k = first; k < end; ++k)
             for (int c = runs[k][0]; c < runs[k][1]; ++c)
-              wrow[c] = colFactor[c] * spatialFactor(depthRow[c], gr.d);
+              wrow[c] = colFactor[c] * nodeFactor(depthRow[c], gr.d);
           std::fill(mixed.begin(), mixed.end(), 0.0f);
           for (size_t m = 0; m < gr.members.size(); ++m)
           {
-            const float rowFactor = spatialFactor(fw.row[t.y0 + r], gr.members[m].second);
+            const float rowFactor = nodeFactor(fw.row[t.y0 + r], gr.members[m].second);
             if (rowFactor != 0.0f)
               for (int cp = 0; cp < I.Cp; ++cp)
                 scaleAdd(mixed.data() + cp * taps, rowFactor, flipped.data() + (m * I.Cp + cp) * taps, taps);
@@ -907,20 +904,20 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             const int hc = gr.h, dc = gr.d;
             // A gather tile lies inside the region: no clamping.
             for (int c = 0; c < t.w; ++c)
-              colFactor[c] = factor(fw.col[t.x0 + c], hc);
+              colFactor[c] = nodeFactor(fw.col[t.x0 + c], hc);
             for (int r = 0; r < t.h; ++r)
             {
               const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
               float* dst = groupMap.data() + static_cast<size_t>(r) * t.w;
               for (int c = 0; c < t.w; ++c)
-                dst[c] = colFactor[c] * factor(depthRow[c], dc);
+                dst[c] = colFactor[c] * nodeFactor(depthRow[c], dc);
             }
           }
           // Each node's row factors, once for all colour channels.
           rowFactors.resize(gr.members.size() * t.h);
           for (size_t m = 0; m < gr.members.size(); ++m)
             for (int r = 0; r < t.h; ++r)
-              rowFactors[m * t.h + r] = factor(fw.row[t.y0 + r], gr.members[m].second);
+              rowFactors[m * t.h + r] = nodeFactor(fw.row[t.y0 + r], gr.members[m].second);
           for (int ch = 0; ch < C; ++ch)
           {
             const int cp = std::min(ch, I.Cp - 1);
@@ -1064,14 +1061,14 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             }
             bool any = false;
             for (int c = 0; c < bw; ++c)
-              colFactor[c] = factor(fw.col[clampi(ex0 + c, 0, W - 1)], gr.h);
+              colFactor[c] = nodeFactor(fw.col[clampi(ex0 + c, 0, W - 1)], gr.h);
             for (int r = 0; r < bh; ++r)
             {
               const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(clampi(ey0 + r, 0, H - 1)) * W;
               for (int c = 0; c < bw; ++c)
               {
                 const size_t p = static_cast<size_t>(r) * bw + c;
-                groupMap[p] = colFactor[c] * factor(depthRow[clampi(ex0 + c, 0, W - 1)], gr.d) * bandMask[p];
+                groupMap[p] = colFactor[c] * nodeFactor(depthRow[clampi(ex0 + c, 0, W - 1)], gr.d) * bandMask[p];
                 any |= groupMap[p] != 0.0f;
               }
             }
@@ -1084,7 +1081,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             for (size_t m = 0; m < gr.members.size(); ++m)
               for (int r = 0; r < bh; ++r)
               {
-                rowFactors[m * bh + r] = factor(fw.row[clampi(ey0 + r, 0, H - 1)], gr.members[m].second);
+                rowFactors[m * bh + r] = nodeFactor(fw.row[clampi(ey0 + r, 0, H - 1)], gr.members[m].second);
                 weighs[m] |= rowFactors[m * bh + r] != 0.0f;
               }
             // The group's row pass of one picture (a colour channel's
