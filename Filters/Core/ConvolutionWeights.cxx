@@ -63,12 +63,11 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
     for (int r = static_cast<int>(b) * kRows; r < std::min(H, static_cast<int>(b + 1) * kRows); ++r)
     {
       const float* depthRow = depth.channel(0) + static_cast<size_t>(r) * W;
-      int hint = -1; // neighbours mostly share a depth interval
       for (int c = 0; c < W; ++c)
       {
         const double z = depthCoordinate(g.depthAxis, depthRow[c]);
         AxisWeight& a = fw.depth[static_cast<size_t>(r) * W + c];
-        a = axisWeightNear(g.depths, z, hint);
+        a = axisWeight(g.depths, z);
         depthClamped += a.clamped;
         angleClamped += colClamped[c] || rowClamped[r];
         planeUsed[a.i0] = 1;

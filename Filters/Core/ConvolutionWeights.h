@@ -53,29 +53,6 @@ inline AxisWeight axisWeight(const std::vector<double>& nodes, double x)
   }
   return a;
 }
-// axisWeight for a run of coherent values (the depths along a row): the
-// interval [nodes[hint], nodes[hint + 1]) of the last value is tried before
-// the search, and hint is left at this value's interval. The same result as
-// axisWeight, bit for bit.
-inline AxisWeight axisWeightNear(const std::vector<double>& nodes, double x, int& hint)
-{
-  const int n = static_cast<int>(nodes.size());
-  if (hint >= 0 && hint + 1 < n && nodes[hint] <= x && x < nodes[hint + 1] && x > nodes.front())
-  {
-    AxisWeight a;
-    a.i0 = hint;
-    a.t = static_cast<float>((x - nodes[hint]) / (nodes[hint + 1] - nodes[hint]));
-    if (a.t >= 1.0f)
-    {
-      a.i0 = hint + 1;
-      a.t = 0.0f;
-    }
-    return a;
-  }
-  const AxisWeight a = axisWeight(nodes, x);
-  hint = a.i0;
-  return a;
-}
 // A pixel's depth coordinate on the grid's depth axis: metres, or diopters
 // (1 / distance, 0 at infinity).
 double depthCoordinate(DepthAxis axis, float distanceM);

@@ -7,10 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <cmath>
-#include <cstring>
-#include <random>
+#include <tuple>
 
 using namespace lenssim;
 
@@ -35,34 +33,6 @@ TEST(ConvolutionWeights, AxisWeightsInterpolateAndClamp)
   EXPECT_TRUE(axisWeight({ 3.0 }, 4.0).clamped);
   EXPECT_DOUBLE_EQ(depthCoordinate(DepthAxis::VergenceD, 0.5f), 2.0);
   EXPECT_DOUBLE_EQ(depthCoordinate(DepthAxis::VergenceD, INFINITY), 0.0);
-}
-
-// The row-coherent search (frameWeights) gives axisWeight's very result for
-// any value after any other: runs inside one interval, jumps, the nodes
-// themselves, values a rounding below a node, beyond both ends, infinities
-// and NaN, on axes of one to seven nodes.
-TEST(ConvolutionWeights, AxisWeightNearEqualsAxisWeight)
-{
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<double> u(-1.0, 8.0);
-  for (const std::vector<double>& nodes : std::vector<std::vector<double>>{
-         { 2.0 }, { 0.0, 1.0 }, { 0.36, 0.5, 0.7, 1.0, 2.0, 4.0, 6.0 }, { -3.0, 0.25, 0.2500001, 5.0 } })
-  {
-    std::vector<double> values{ NAN, INFINITY, -INFINITY, 0.0, -0.0 };
-    for (double n : nodes)
-      values.insert(values.end(), { n, std::nextafter(n, -1e9), std::nextafter(n, 1e9) });
-    for (int i = 0; i < 2000; ++i)
-      values.push_back(i % 3 ? values.back() + 0.01 * u(rng) : u(rng)); // coherent runs and jumps
-    std::shuffle(values.begin(), values.begin() + 20, rng);
-    int hint = -1;
-    for (double x : values)
-    {
-      const AxisWeight want = axisWeight(nodes, x), got = axisWeightNear(nodes, x, hint);
-      ASSERT_EQ(got.i0, want.i0) << x;
-      ASSERT_EQ(std::memcmp(&got.t, &want.t, sizeof(float)), 0) << x;
-      ASSERT_EQ(got.clamped, want.clamped) << x;
-    }
-  }
 }
 
 TEST(ConvolutionWeights, EachPixelsWeightsSumToOneOverItsNodes)
@@ -124,4 +94,50 @@ TEST(ConvolutionWeights, EachPixelsWeightsSumToOneOverItsNodes)
     EXPECT_FLOAT_EQ(a.weight[k], b.weight[k]);
   }
   EXPECT_TRUE(part.band.empty()); // bands only when asked (layered)
+}
+
+// Weights filled into the last frame's arrays (the engine keeps them) equal
+// a fresh frame's: after a frame of another size, with and without bands,
+// the counts and planes of the earlier frame gone.
+TEST(ConvolutionWeights, WeightsIntoReusedArraysEqualFreshOnes)
+{
+  LensModel lens = test::gaussianLens(3, 2, 2, 5);
+  const GridAxes axes{ lens.hAnglesDeg, lens.vAnglesDeg, lens.depths, lens.depthAxis };
+  auto depthMap = [](int W, int H, float near, float far) {
+    PlanarImage d(W, H, 1);
+    for (int r = 0; r < H; ++r)
+      for (int c = 0; c < W; ++c)
+        d.at(0, r, c) = (r + c) % 3 ? near : far;
+    return d;
+  };
+  auto same = [](const FrameWeights& a, const FrameWeights& b) {
+    EXPECT_EQ(a.W, b.W);
+    EXPECT_EQ(a.H, b.H);
+    ASSERT_EQ(a.depth.size(), b.depth.size());
+    for (size_t i = 0; i < a.depth.size(); ++i)
+    {
+      ASSERT_EQ(a.depth[i].i0, b.depth[i].i0) << i;
+      ASSERT_EQ(a.depth[i].t, b.depth[i].t) << i;
+      ASSERT_EQ(a.depth[i].clamped, b.depth[i].clamped) << i;
+    }
+    EXPECT_EQ(a.band, b.band);
+    EXPECT_EQ(a.planeUsed, b.planeUsed);
+    EXPECT_EQ(a.angleClamped, b.angleClamped);
+    EXPECT_EQ(a.depthClamped, b.depthClamped);
+    EXPECT_EQ(a.col.size(), b.col.size());
+    EXPECT_EQ(a.row.size(), b.row.size());
+  };
+  FrameWeights reused;
+  // Clamped everywhere first (nearer than the first plane, 60 degrees wide), then
+  // inside the grid; a larger frame with bands, then a smaller one without.
+  const std::vector<std::tuple<int, int, float, float, bool, double>> frames = {
+    { 40, 30, 0.2f, 0.3f, true, 60 }, { 40, 30, 0.7f, 1.2f, true, 20 }, { 25, 17, 0.9f, 1.4f, false, 20 },
+    { 40, 30, 0.6f, INFINITY, true, 60 } };
+  for (const auto& [W, H, near, far, bands, fov] : frames)
+  {
+    const DisplayGeometry display{ W, H, fov };
+    const PlanarImage depth = depthMap(W, H, near, far);
+    frameWeightsInto(reused, axes, display, depth, 0, 0, bands);
+    same(reused, frameWeights(axes, display, depth, 0, 0, bands));
+  }
 }
