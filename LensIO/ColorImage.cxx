@@ -78,13 +78,17 @@ void decodeSrgbInPlace(float* p, size_t n)
 // bucket whose first code a table holds, and the thresholds inside the
 // bucket (none or one: a bucket spans 0.2% of its value, codes at least 0.9%)
 // step it up.
-float encodeSrgb8(float v)
+namespace
 {
-  struct Tables
-  {
-    std::array<float, 257> threshold{}; // [k]: smallest float with code >= k; [256] = inf
-    std::vector<uint8_t> bucketCode;    // code at the start of each bucket of floats in [0, 1]
-  };
+struct EncodeTables
+{
+  std::array<float, 257> threshold{}; // [k]: smallest float with code >= k; [256] = inf
+  std::vector<uint8_t> bucketCode;    // code at the start of each bucket of floats in [0, 1]
+};
+
+const EncodeTables& encodeTables()
+{
+  using Tables = EncodeTables;
   static const Tables T = [] {
     Tables t;
     auto code = [](float x) { return static_cast<int>(std::round(linearToSrgb(x) * 255.0)); };
@@ -117,16 +121,39 @@ float encodeSrgb8(float v)
     }
     return t;
   }();
+  return T;
+}
+
+inline int encodeCode(const EncodeTables& T, float v)
+{
   if (!(v > 0.0f))
-    return 0.0f; // negative, zero and NaN: code 0, as the formula clamps
+    return 0; // negative, zero and NaN: code 0, as the formula clamps
   if (v >= 1.0f)
-    return 1.0f;
+    return 255;
   uint32_t bits;
   std::memcpy(&bits, &v, sizeof bits);
   int k = T.bucketCode[bits >> 14];
   while (v >= T.threshold[static_cast<size_t>(k) + 1])
     ++k;
-  return static_cast<float>(k / 255.0);
+  return k;
+}
+} // namespace
+
+float encodeSrgb8(float v)
+{
+  return static_cast<float>(encodeCode(encodeTables(), v) / 255.0);
+}
+
+void encodeSrgb8InPlace(float* p, size_t n)
+{
+  // The tables looked up once, the code inline: a call per sample was 6% of
+  // a 30-frame apply (a PNG per frame).
+  const EncodeTables& T = encodeTables();
+  std::array<float, 256> value;
+  for (int k = 0; k < 256; ++k)
+    value[static_cast<size_t>(k)] = static_cast<float>(k / 255.0);
+  for (size_t i = 0; i < n; ++i)
+    p[i] = value[static_cast<size_t>(encodeCode(T, p[i]))];
 }
 
 bool isLinearFloatFormat(const std::string& path)
@@ -154,11 +181,18 @@ PlanarImage readColorImage(const std::string& path, ColorImageInfo* info)
     throw LensError(path + ": " + std::to_string(img.channels) +
       " channels; a colour image has 1 (grey), 3 (RGB) or 4 (RGBA)");
   }
-  PlanarImage out(img.width, img.height, keep);
-  std::copy(img.data.begin(), img.data.begin() + out.data.size(), out.data.begin());
+  PlanarImage out;
+  if (keep == img.channels)
+    out = std::move(img);
+  else
+  {
+    out = PlanarImage(img.width, img.height, keep);
+    std::copy(img.data.begin(), img.data.begin() + out.data.size(), out.data.begin());
+  }
   ci.srgb = !fi.isFloat;
+  // Integer samples (codes over their range) are finite and non-negative.
   for (const float& v : out.data)
-    if (!std::isfinite(v) || v < 0.0f)
+    if (fi.isFloat && (!std::isfinite(v) || v < 0.0f))
     {
       const size_t px = static_cast<size_t>(&v - out.data.data()) % out.planeSize();
       throw LensError(path + ": colour sample at (row " + std::to_string(px / out.width) + ", col " +
@@ -197,8 +231,7 @@ void writeColorImage(const std::string& path, const PlanarImage& linear,
     return;
   }
   PlanarImage enc = linear;
-  for (float& v : enc.data)
-    v = encodeSrgb8(v);
+  encodeSrgb8InPlace(enc.data.data(), enc.data.size());
   std::map<std::string, std::string> md = metadata;
   md["oiio:ColorSpace"] = "sRGB";
   writeImageFile(path, enc, names, md);

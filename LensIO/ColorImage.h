@@ -24,6 +24,8 @@ double linearToSrgb(double v);
 // What an 8-bit sRGB output stores for a linear value, as a float (code /
 // 255): exactly round(255 linearToSrgb(v)) / 255, by table (no pow per sample).
 float encodeSrgb8(float v);
+// encodeSrgb8 of every sample, in place.
+void encodeSrgb8InPlace(float* v, size_t n);
 // Decodes sRGB samples in place: v = srgbToLinear(v), exactly, with the pow
 // taken once per 8-bit code where a sample is code / 255 as a float (what an
 // 8-bit file or frame buffer gives), the formula otherwise.

@@ -94,9 +94,14 @@ bool pngWriteAll(PngFile& w, png_uint_32 width, png_uint_32 height, int colorTyp
   if (setjmp(png_jmpbuf(w.png)))
     return false;
   png_init_io(w.png, w.fp);
-  // zlib level 3, not libpng's 6: a 1024 x 1024 blurred frame encodes in
-  // 0.043 s instead of 0.095 s for 22% more bytes (Benchmarks.md).
-  png_set_compression_level(w.png, 3);
+  // The "up" filter on every row and zlib level 2, not libpng's adaptive
+  // choice among five filters per row at level 6: a 1024 x 1024 blurred
+  // frame encodes in 0.019 s instead of 0.095 s (level 3 with adaptive
+  // filters: 0.044 s) and decodes in 0.007 s instead of 0.012, for 4% more
+  // bytes than level 3 with adaptive filters; rendered frames are 8% larger
+  // (Benchmarks.md, "Sequences and image files").
+  png_set_compression_level(w.png, 2);
+  png_set_filter(w.png, PNG_FILTER_TYPE_BASE, PNG_FILTER_UP);
   png_set_IHDR(w.png, w.info, width, height, 8, colorType, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
     PNG_FILTER_TYPE_DEFAULT);
   if (srgb)

@@ -111,7 +111,7 @@ struct ConvolutionFrame
   static constexpr int kRangeCell = 16;
   int cellsX = 0, cellsY = 0;
   std::vector<float> cellLo, cellHi;
-  size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0, spatialTiles = 0;
+  size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0, spatialTiles = 0, flatTiles = 0;
   // Layered: the depth bands (nd + 1) in compositing order, back to front.
   std::vector<int> bandOrder;
   bool layered() const { return mode == BlurMode::Layered; }
@@ -139,6 +139,7 @@ struct DepthDependentConvolution::Impl
   bool adaptive = false;
   double residualBudget = 0; // the tolerance less the crop bound and rounding
   bool spatialTiles = true;  // gather tiles may be convolved in space
+  bool flatTiles = true;     // gather tiles whose colours are flat enough take no convolution
   // The SVD basis of a tile's n nodes over its window, made once per node
   // set and window; how many terms a tile takes is chosen per frame from its
   // colours (tileTerms in FFTConvolution.cxx).

@@ -44,40 +44,88 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
     fw.row[r] = axisWeight(g.vAnglesDeg, std::atan(display.yTangent(oy + r)) * 180 / M_PI);
     rowClamped[r] = fw.row[r].clamped;
   }
-  // Per pixel: its depth's weights (a search and a division each), in
-  // blocks of rows that may run in parallel; the counts and the planes used
-  // are summed per block (integers and flags: the same whatever the
-  // schedule).
+  // Per pixel: its depth's weights, in blocks of rows that may run in
+  // parallel; the counts and the planes used are summed per block (integers
+  // and flags: the same whatever the schedule).
   const size_t nd = g.depths.size();
   fw.planeUsed.assign(nd, 0);
   if (bands)
     fw.band.resize(static_cast<size_t>(W) * H);
   else
     fw.band.clear();
+  size_t clampedCols = 0;
+  for (int c = 0; c < W; ++c)
+    clampedCols += colClamped[c] != 0;
   std::mutex merge;
   constexpr int kRows = 16;
   const size_t blocks = static_cast<size_t>((H + kRows - 1) / kRows);
+  const bool vergence = g.depthAxis == DepthAxis::VergenceD;
+  const double* nodes = g.depths.data();
+  const int n = static_cast<int>(nd);
   const std::function<void(size_t)> block = [&](size_t b) {
-    std::vector<char> planeUsed(nd, 0);
+    // axisWeight and depthCoordinate written out for a row, to the same
+    // bits (TestConvolutionWeights): the node found by counting the inner
+    // nodes at or below the coordinate instead of a binary search, the
+    // planes used as bits. A call and a search per pixel took four times as
+    // long (12 against 3 ns a pixel at 1024 x 1024 here): a sixth of an
+    // adaptive frame at 512.
+    uint64_t planeBits = 0;
     size_t angleClamped = 0, depthClamped = 0;
     for (int r = static_cast<int>(b) * kRows; r < std::min(H, static_cast<int>(b + 1) * kRows); ++r)
     {
       const float* depthRow = depth.channel(0) + static_cast<size_t>(r) * W;
+      AxisWeight* out = fw.depth.data() + static_cast<size_t>(r) * W;
+      angleClamped += rowClamped[r] ? static_cast<size_t>(W) : clampedCols;
       for (int c = 0; c < W; ++c)
       {
-        const double z = depthCoordinate(g.depthAxis, depthRow[c]);
-        AxisWeight& a = fw.depth[static_cast<size_t>(r) * W + c];
-        a = axisWeight(g.depths, z);
+        const float d = depthRow[c];
+        const double z = vergence ? (std::isinf(d) ? 0.0 : 1.0 / static_cast<double>(d)) : d;
+        AxisWeight a;
+        if (n == 1)
+          a.clamped = z != nodes[0];
+        else if (!(z > nodes[0])) // below, at the first node, or NaN
+          a.clamped = z < nodes[0];
+        else if (z >= nodes[n - 1])
+        {
+          a.i0 = n - 1;
+          a.clamped = z > nodes[n - 1];
+        }
+        else
+        {
+          int i = 0;
+          for (int k = 1; k < n - 1; ++k)
+            i += nodes[k] <= z;
+          a.i0 = i;
+          a.t = static_cast<float>((z - nodes[i]) / (nodes[i + 1] - nodes[i]));
+          if (a.t >= 1.0f) // rounding right below the next node
+          {
+            a.i0 = i + 1;
+            a.t = 0.0f;
+          }
+        }
         depthClamped += a.clamped;
-        angleClamped += colClamped[c] || rowClamped[r];
-        planeUsed[a.i0] = 1;
-        if (a.t > 0)
-          planeUsed[a.i0 + 1] = 1;
-        if (bands)
-          fw.band[static_cast<size_t>(r) * W + c] =
-            static_cast<uint8_t>(std::upper_bound(g.depths.begin(), g.depths.end(), z) - g.depths.begin());
+        planeBits |= (uint64_t(1) << (a.i0 & 63)) | (a.t > 0 ? uint64_t(2) << (a.i0 & 63) : 0);
+        out[c] = a;
       }
+      if (bands)
+        for (int c = 0; c < W; ++c)
+          fw.band[static_cast<size_t>(r) * W + c] = static_cast<uint8_t>(
+            std::upper_bound(g.depths.begin(), g.depths.end(), depthCoordinate(g.depthAxis, depthRow[c])) -
+            g.depths.begin());
     }
+    std::vector<char> planeUsed(nd, 0);
+    if (nd > 64)
+      for (int r = static_cast<int>(b) * kRows; r < std::min(H, static_cast<int>(b + 1) * kRows); ++r)
+        for (int c = 0; c < W; ++c)
+        {
+          const AxisWeight& a = fw.depth[static_cast<size_t>(r) * W + c];
+          planeUsed[a.i0] = 1;
+          if (a.t > 0)
+            planeUsed[a.i0 + 1] = 1;
+        }
+    else
+      for (size_t k = 0; k < nd; ++k)
+        planeUsed[k] = (planeBits >> k & 1) != 0;
     std::lock_guard<std::mutex> lock(merge);
     fw.angleClamped += angleClamped;
     fw.depthClamped += depthClamped;

@@ -104,7 +104,7 @@ std::string approximationText(const BlurStats& s)
     o << "tolerance " << s.tolerance << ", error bound " << s.adaptiveErrorBound << " x max colour, "
       << std::fixed << std::setprecision(0) << 100 * s.adaptiveTransformShare << "% of fft's kernel transforms ("
       << s.adaptiveBasisTiles << "/" << s.tiles << " tiles on their own basis, " << s.adaptiveSpatialTiles << "/"
-      << s.tiles << " in space)";
+      << s.tiles << " in space, " << s.adaptiveFlatTiles << "/" << s.tiles << " flat)";
   return o.str();
 }
 
@@ -214,6 +214,7 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
     I.adaptive = true;
     I.residualBudget = options.tolerance - crop - kRoundingMargin;
     I.spatialTiles = options.spatialTiles;
+    I.flatTiles = options.flatTiles;
     if (I.residualBudget < 0)
     {
       std::ostringstream m;
@@ -429,6 +430,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     stats->adaptiveTransformShare = 0;
     stats->adaptiveBasisTiles = 0;
     stats->adaptiveSpatialTiles = 0;
+    stats->adaptiveFlatTiles = 0;
     if (mMethod == BlurMethod::Adaptive)
     {
       stats->adaptiveErrorBound = psfCropErrorBound(g.eps) + frame.residualBound + kRoundingMargin;
@@ -436,6 +438,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
         frame.inverseExact > 0 ? static_cast<double>(frame.inverseUsed) / frame.inverseExact : 1.0;
       stats->adaptiveBasisTiles = frame.basisTiles;
       stats->adaptiveSpatialTiles = frame.spatialTiles;
+      stats->adaptiveFlatTiles = frame.flatTiles;
     }
   }
   return out;

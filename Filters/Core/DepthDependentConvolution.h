@@ -72,6 +72,10 @@ struct BlurOptions
   // tile runs on transforms: for measuring what it saves and testing the
   // bases alone.
   bool spatialTiles = true;
+  // adaptive gather: a tile whose colours (over its window) are flat enough
+  // for the tolerance takes no convolution: each pixel gets the window's mid
+  // colour times its PSF's sum (default). Off: for testing the others.
+  bool flatTiles = true;
 };
 
 // Float rounding in the FFT paths and the float basis, added to the bounds of
@@ -133,6 +137,7 @@ struct BlurStats
   double adaptiveTransformShare = 0;
   size_t adaptiveBasisTiles = 0;
   size_t adaptiveSpatialTiles = 0; // gather tiles convolved in space (exact over their window)
+  size_t adaptiveFlatTiles = 0;    // gather tiles flat enough to take no convolution
 };
 
 // The PSF windows a frame used, in pixels, for people: "21 x 23" or

@@ -410,6 +410,13 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> local;
     TileTerms terms;
     bool spatial = false;                // adaptive gather: the tile convolved in space
+    // Adaptive gather: the tile's colours are flat enough that every pixel
+    // gets the window's mid colour (per colour channel) times the middle of
+    // its nodes' PSF sums over the tile's window (flatSum, per PSF
+    // channel): no convolution at all.
+    bool flat = false;
+    double flatBound = 0;
+    std::vector<double> flatMid(C, 0.0), flatSum(I.Cp, 0.0);
     // Spatial: the column runs [c0, c1) each (group, row) weighs on, those of
     // (group gi, row r) at runs[runStart[gi * t.h + r] ...  runStart[gi * t.h + r + 1]).
     std::vector<std::array<int, 2>> runs;
@@ -442,12 +449,48 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             }
           halfRange[cp] = std::max(halfRange[cp], 0.5 * (static_cast<double>(hi) - lo));
           midAbs[cp] = std::max(midAbs[cp], 0.5 * std::abs(static_cast<double>(hi) + lo));
+          flatMid[ch] = 0.5 * (static_cast<double>(hi) + lo);
         }
+      if (!fwdScatter && f.prune && I.flatTiles)
+      {
+        // A pixel's exact value is sum_y colour(y) P(x - y), P the convex
+        // mix of its nodes' PSFs over the tile's window; with the colours
+        // mid + e there, |e| <= halfRange, it is mid sum P + sum_y e(y) P(x -
+        // y), and sum P lies between the smallest and the largest of the
+        // nodes' sums. So mid times the middle of those sums is within
+        // halfRange max_j |PSF_j|_1 + |mid| (largest - smallest sum) / 2 of
+        // it: one value for the whole tile.
+        double worst = 0;
+        for (int cp = 0; cp < I.Cp; ++cp)
+        {
+          double l1 = 0, sumLo = INFINITY, sumHi = -INFINITY;
+          for (size_t k = 0; k < nodes.size(); ++k)
+          {
+            const float* p = g.psf(nodes[k], cp);
+            double sum = 0, abs = 0;
+            for (int r = -ry; r <= ry; ++r)
+              for (int c = -rx; c <= rx; ++c)
+              {
+                const double v = p[static_cast<size_t>(Ry + r) * Sw + (Rx + c)];
+                sum += v;
+                abs += std::abs(v);
+              }
+            sumLo = std::min(sumLo, sum);
+            sumHi = std::max(sumHi, sum);
+            l1 = std::max(l1, abs);
+          }
+          flatSum[cp] = 0.5 * (sumLo + sumHi);
+          worst = std::max(worst,
+            (halfRange[cp] * l1 + midAbs[cp] * 0.5 * (sumHi - sumLo)) / std::max(f.maxColour, 1e-30));
+        }
+        flat = !nodes.empty() && worst <= I.residualBudget;
+        flatBound = worst;
+      }
       // Gather: the tile convolved in space (exact over its window) where
       // that costs less than its transforms. Its work is the pixels each
       // (h, d) group weighs on, row by row, times the window's taps.
       double spatialWork = 0;
-      if (!fwdScatter && f.prune && I.spatialTiles)
+      if (!flat && !fwdScatter && f.prune && I.spatialTiles)
       {
         // Each group's own window: the largest own support of its nodes
         // (within the tile's), so a sharp group convolves fewer taps.
@@ -527,8 +570,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       const double exactTransforms = C * (1.0 + exactTransformCost(groups)); // a forward and the split inverses
       const double exactWork = exactTransforms * transformWork;
       // A basis costs at least a forward and one term per channel.
-      spatial = !fwdScatter && f.prune && I.spatialTiles && spatialWork < exactWork;
-      if (!(spatial && spatialWork < 2.0 * C * transformWork))
+      spatial = !flat && !fwdScatter && f.prune && I.spatialTiles && spatialWork < exactWork;
+      if (!flat && !(spatial && spatialWork < 2.0 * C * transformWork))
       {
         bool made = false;
         local = I.localBasis(nodes, rx, ry, &made);
@@ -759,7 +802,17 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     };
     auto toComplex = [](fftwf_complex* p) { return reinterpret_cast<std::complex<float>*>(p); };
 
-    if (!fwdScatter && spatial)
+    if (flat)
+    {
+      // Adaptive's flat tile: one value per colour channel.
+      for (int ch = 0; ch < C; ++ch)
+      {
+        const float v = std::max(0.0f, static_cast<float>(flatMid[ch] * flatSum[std::min(ch, I.Cp - 1)]));
+        for (int r = 0; r < t.h; ++r)
+          std::fill_n(&out.at(ch, t.y0 + r, t.x0), t.w, v);
+      }
+    }
+    else if (!fwdScatter && spatial)
     {
       // Adaptive's spatial tile: out = sum over the (h, d) groups of
       // col_h(x) depth_d(x, y) (A_hd(y) * colour)(x, y), where the group's
@@ -1184,6 +1237,9 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       for (int ch = 0; ch < C; ++ch)
         f.inverseUsed += spatial ? 0 : local ? terms.channelK[std::min(ch, I.Cp - 1)] : nodes.size();
       f.spatialTiles += spatial;
+      f.flatTiles += flat;
+      if (flat)
+        f.residualBound = std::max(f.residualBound, flatBound);
       if (local)
       {
         ++f.basisTiles;

@@ -143,7 +143,7 @@ Setup& setup(const std::string& which, int size)
 }
 
 void run(benchmark::State& state, const std::string& which, BlurMethod method, BlurMode mode = BlurMode::Gather,
-  double tolerance = 0, bool spatialTiles = true)
+  double tolerance = 0, bool spatialTiles = true, bool flatTiles = true)
 {
   const int size = static_cast<int>(state.range(0));
   Setup& s = setup(which, size);
@@ -152,6 +152,7 @@ void run(benchmark::State& state, const std::string& which, BlurMethod method, B
   o.mode = mode;
   o.tolerance = tolerance;
   o.spatialTiles = spatialTiles;
+  o.flatTiles = flatTiles;
   DepthDependentConvolution engine(s.grid, s.display, o);
   BlurStats stats;
   engine.apply(s.color, s.depth, &stats); // spectra prepared once per lens and display
@@ -173,6 +174,7 @@ void run(benchmark::State& state, const std::string& which, BlurMethod method, B
     state.counters["transform_share"] = stats.adaptiveTransformShare;
     state.counters["bound"] = stats.adaptiveErrorBound;
     state.counters["tiles_in_space"] = static_cast<double>(stats.adaptiveSpatialTiles);
+    state.counters["tiles_flat"] = static_cast<double>(stats.adaptiveFlatTiles);
   }
 }
 
@@ -213,10 +215,12 @@ BENCHMARK_CAPTURE(run, paper_adaptive_1e-2, std::string("paper"), BlurMethod::Ad
 
 // The optometry scene (needs LENSSIM_BENCH_RENDERS; run with
 // --benchmark_filter=optometry): exact fft against adaptive at T = 1e-3 on
-// the PSFs that T prepares.
+// the PSFs that T prepares; adaptive without its flat tiles, and on its
+// bases alone (neither flat nor spatial tiles).
 BENCHMARK_CAPTURE(run, optometry_fft, std::string("optometry"), BlurMethod::FFT)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3, std::string("optometry_eps"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3_bases_only, std::string("optometry_eps"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3_no_flat, std::string("optometry_eps"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3, true, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3_bases_only, std::string("optometry_eps"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3, false, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(invariantFFT, optometry_invariant, std::string("optometry"))->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 
 // As lenssim's main: freed frame buffers stay in the process.

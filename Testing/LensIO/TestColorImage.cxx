@@ -46,6 +46,20 @@ TEST(ColorImage, EightBitEncodingEqualsTheFormula)
   EXPECT_EQ(encodeSrgb8(-1.0f), 0.0f);
   EXPECT_EQ(encodeSrgb8(7.0f), 1.0f);
   EXPECT_EQ(encodeSrgb8(1.0f), 1.0f);
+  // The bulk encoder (what writing a PNG uses) gives the same codes as the
+  // one above, at the boundaries, the ends and NaN too.
+  std::vector<float> many{ NAN, -1.0f, 0.0f, -0.0f, 1.0f, 7.0f, INFINITY, -INFINITY, 1e-30f };
+  for (int k = 1; k < 256; ++k)
+  {
+    const float f = static_cast<float>(srgbToLinear((k - 0.5) / 255.0));
+    many.insert(many.end(), { std::nextafter(f, -1.0f), f, std::nextafter(f, 2.0f) });
+  }
+  for (int i = 0; i < 100000; ++i)
+    many.push_back(u(rng));
+  std::vector<float> bulk = many;
+  encodeSrgb8InPlace(bulk.data(), bulk.size());
+  for (size_t i = 0; i < many.size(); ++i)
+    ASSERT_EQ(bulk[i], encodeSrgb8(many[i])) << many[i];
 }
 
 TEST(ColorImage, EightBitDecodingEqualsTheFormula)

@@ -964,6 +964,65 @@ TEST(DepthDependentConvolution, AdaptiveSpatialTilesOnOwnWindowsHoldTheBound)
   EXPECT_GT(spatialTiles, 0u);
 }
 
+// Adaptive gather gives a tile whose colours are flat enough no convolution:
+// every pixel the window's mid colour times the middle of its nodes' PSF
+// sums. Its error is within halfRange max |PSF|_1 + |mid| (spread of the
+// sums) / 2, the bound it reports. The left part is stripes of two colours
+// a little apart, wider than the PSFs: there the blur is either colour, the
+// flat value their middle, so the error is half their difference, at the
+// bound (the low or high colour instead of the middle would be twice it);
+// the right part is random (exact tiles). Against exact fft on the same
+// cropped PSFs (each tile's window, what a flat tile's bound is of) the
+// frame stays within its bound less the crop's (tiles in space, on their
+// groups' own windows, differ from fft by a part of the crop, here 2e-5,
+// far below the flat tiles' bound), against direct on the uncropped PSFs
+// within its whole bound.
+TEST(DepthDependentConvolution, AdaptiveFlatTilesHoldTheirBound)
+{
+  std::mt19937 rng(913);
+  const LensModel lens = smoothRandomLens(rng, 3, 3, 3);
+  const int W = 280, H = 150;
+  const DisplayGeometry d{ W, H, 42 }; // 9 arcmin pixels, as above
+  PlanarImage color = randomImage(rng, W, H, 3, 0, 1);
+  const double step = 6e-4; // the stripes' difference: half of it is 3e-4 of the max
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < H; ++r)
+      for (int x = 0; x < 170; ++x)
+        color.at(c, r, x) = static_cast<float>(0.3 + 0.2 * c + ((x / 12) % 2 ? step : 0.0));
+  color.at(0, 0, W - 1) = 1.0f; // the max colour, whatever the random part drew
+  const PlanarImage depth = randomDepth(rng, W, H);
+  const double T = 1e-3;
+  const auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
+  const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
+  BlurOptions exact;
+  exact.method = BlurMethod::FFT;
+  const PlanarImage ref = DepthDependentConvolution(grid, d, exact).apply(color, depth);
+  exact.method = BlurMethod::Direct;
+  const PlanarImage refUncropped = DepthDependentConvolution(uncropped, d, exact).apply(color, depth);
+  BlurOptions o;
+  o.method = BlurMethod::Adaptive;
+  o.tolerance = T;
+  BlurStats s;
+  const PlanarImage out = DepthDependentConvolution(grid, d, o).apply(color, depth, &s);
+  ASSERT_GT(s.adaptiveFlatTiles, 0u);
+  EXPECT_LT(s.adaptiveFlatTiles, s.tiles);
+  const double crop = psfCropErrorBound(grid->eps);
+  // The flat tiles' bound, at least half the stripes' step: they set it.
+  EXPECT_GE(s.adaptiveErrorBound - crop - kRoundingMargin, 0.5 * step);
+  EXPECT_LE(maxDifference(out, ref), s.adaptiveErrorBound - crop);
+  // The flat tiles' error reaches most of their bound: the test sees a
+  // wrong mid colour (twice the bound), and the bound is not loose.
+  EXPECT_GE(maxDifference(out, ref), 0.8 * 0.5 * step);
+  EXPECT_LE(maxDifference(out, refUncropped), s.adaptiveErrorBound);
+  EXPECT_LE(s.adaptiveErrorBound, T);
+  // Off: no tile flat, and the result within a tighter bound.
+  o.flatTiles = false;
+  BlurStats off;
+  const PlanarImage noFlat = DepthDependentConvolution(grid, d, o).apply(color, depth, &off);
+  EXPECT_EQ(off.adaptiveFlatTiles, 0u);
+  EXPECT_LE(maxDifference(noFlat, refUncropped), off.adaptiveErrorBound);
+}
+
 // After the first frame, a tile's basis made in this frame (a node set the
 // frames before did not have: a moving camera) must save a third of the
 // exact cost counting its terms' spectra; a node set met before keeps its
