@@ -135,9 +135,20 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         toInput(te, u, v);
         const RayToObject ray(t, te, plan.leverMm);
         int it = 0;
+        bool settled = false; // d is the depth at (u, v) already
         for (; it < 8; ++it)
         {
+          const double last = d;
           d = depthAt(u, v);
+          // The depth of the step before: this step would land where that
+          // one did, on (u, v) itself (a move of 0): stop as it would, with
+          // the same result, without the ray (most pixels settle so on
+          // their second step).
+          if (it > 0 && d == last)
+          {
+            settled = true;
+            break;
+          }
           double un, vn;
           toInput(ray.at(d), un, vn);
           const double du = un - u, dv = vn - v;
@@ -146,7 +157,8 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
           if (du * du + dv * dv < 1e-6) // moved less than 1e-3 pixel
             break;
         }
-        d = depthAt(u, v);
+        if (!settled)
+          d = depthAt(u, v);
         localIt = std::max(localIt, std::min(it + 1, 8));
         if (it == 8)
           ++localUnsettled;
