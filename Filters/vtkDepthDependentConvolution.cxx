@@ -192,10 +192,11 @@ int vtkDepthDependentConvolution::RequestData(
     const int ox = inExt[0] - whole[0], oy = whole[3] - inExt[3];
     if (this->DepthKind == 1)
     {
+      const double pixel = display.pixelTangent();
       for (int r = 0; r < h; ++r)
         for (int i = 0; i < w; ++i)
         {
-          const double xt = display.xTangent(ox + i), yt = display.yTangent(oy + r);
+          const double xt = display.xTangent(ox + i, pixel), yt = display.yTangent(oy + r, pixel);
           d.at(0, r, i) = static_cast<float>(d.at(0, r, i) * std::sqrt(1 + xt * xt + yt * yt));
         }
     }

@@ -24,12 +24,13 @@ PlanarImage zBufferToDistance(
     throw LensError("clipping range (" + std::to_string(clip.nearM) + ", " + std::to_string(clip.farM) +
       ") m: expected 0 < near < far");
   PlanarImage out(zb.width, zb.height, 1);
+  const double pixel = display.pixelTangent();
   for (int r = 0; r < zb.height; ++r)
   {
-    const double yt = display.yTangent(r);
+    const double yt = display.yTangent(r, pixel);
     for (int c = 0; c < zb.width; ++c)
     {
-      const double xt = display.xTangent(c);
+      const double xt = display.xTangent(c, pixel);
       const double z = zBufferToViewZ(zb.at(0, r, c), clip, parallel);
       out.at(0, r, c) = static_cast<float>(parallel ? z : z * std::sqrt(1 + xt * xt + yt * yt));
     }

@@ -110,12 +110,13 @@ std::string approximationText(const BlurStats& s)
 
 void zDepthToDistance(PlanarImage& depth, const DisplayGeometry& display)
 {
+  const double pixel = display.pixelTangent();
   for (int r = 0; r < depth.height; ++r)
   {
-    const double yt = display.yTangent(r);
+    const double yt = display.yTangent(r, pixel);
     for (int c = 0; c < depth.width; ++c)
     {
-      const double xt = display.xTangent(c);
+      const double xt = display.xTangent(c, pixel);
       float& z = depth.at(0, r, c);
       z = static_cast<float>(z * std::sqrt(1 + xt * xt + yt * yt));
     }

@@ -14,8 +14,12 @@ struct DisplayGeometry
 
   double pixelTangent() const { return 2.0 * std::tan(fovHDeg * M_PI / 360.0) / width; }
   // Tangent coordinates of pixel centre (col, row), row 0 at the top.
-  double xTangent(double col) const { return (col + 0.5 - width / 2.0) * pixelTangent(); }
-  double yTangent(double row) const { return (height / 2.0 - (row + 0.5)) * pixelTangent(); }
+  double xTangent(double col) const { return xTangent(col, pixelTangent()); }
+  double yTangent(double row) const { return yTangent(row, pixelTangent()); }
+  // The same for pixelTangent() computed once: loops over pixels pass it
+  // (the same values, without two tan per pixel: a tenth of the warp).
+  double xTangent(double col, double pixel) const { return (col + 0.5 - width / 2.0) * pixel; }
+  double yTangent(double row, double pixel) const { return (height / 2.0 - (row + 0.5)) * pixel; }
 };
 
 // Throws LensError when width, height or field of view are out of range.

@@ -73,12 +73,13 @@ WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, cons
   plan.exit.resize(n * perChannel.size());
   plan.footprint.resize(n);
   const double scale = out.pixelTangent() / in.pixelTangent();
+  const double pOut = out.pixelTangent();
   tbb::parallel_for(tbb::blocked_range<int>(0, out.height), [&](const tbb::blocked_range<int>& rows) {
     for (int r = rows.begin(); r < rows.end(); ++r)
       for (int c = 0; c < out.width; ++c)
       {
         const size_t i = static_cast<size_t>(r) * out.width + c;
-        const glm::dvec2 t(out.xTangent(c), out.yTangent(r));
+        const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut));
         for (size_t ch = 0; ch < perChannel.size(); ++ch)
           plan.exit[ch * n + i] = perChannel[ch]->exitTangents(t);
         // Object tangents per eye tangent, as input pixels per output pixel:
@@ -101,7 +102,7 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
     throw LensError("warp: colour and depth must match the input geometry, depth with one channel");
   if (plan.channels != 1 && plan.channels != colour.channels)
     throw LensError("warp: expected one lens deviation, or one per colour channel");
-  const double pIn = in.pixelTangent();
+  const double pIn = in.pixelTangent(), pOut = out.pixelTangent();
   colourOut = PlanarImage(out.width, out.height, colour.channels);
   depthOut = PlanarImage(out.width, out.height, 1);
   const size_t n = static_cast<size_t>(out.width) * out.height;
@@ -128,7 +129,7 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
       for (int c = 0; c < out.width; ++c)
       {
         const size_t i = static_cast<size_t>(r) * out.width + c;
-        const glm::dvec2 t(out.xTangent(c), out.yTangent(r));
+        const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut));
         const glm::dvec2 te = plan.exit[refChannel * n + i];
         // The depth fixed point, from the object direction at infinity.
         double u, v, d = INFINITY;
