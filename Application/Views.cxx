@@ -56,16 +56,32 @@ vtkSmartPointer<vtkImageData> pictureToVTK(const PlanarImage& p, bool encoded)
   img->SetDimensions(p.width, p.height, 1);
   img->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
   auto* d = static_cast<unsigned char*>(img->GetScalarPointer());
+  // Row by row, each channel's codes first: linear pictures take round(255
+  // linearToSrgb(v)) by table (encodeSrgb8Codes), not a pow per sample of
+  // every picture of every frame; encoded ones round(255 v), clamped, as
+  // std::lround rounds a value >= 0 (half away from zero) without its call.
+  // A call per sample (lround, the encoder) was a tenth of `view`.
+  std::vector<unsigned char> codes(static_cast<size_t>(3) * p.width);
   for (int j = 0; j < p.height; ++j)
+  {
+    for (int k = 0; k < 3; ++k)
+    {
+      const float* row = p.channel(std::min(k, p.channels - 1)) + static_cast<size_t>(p.height - 1 - j) * p.width;
+      unsigned char* out = codes.data() + static_cast<size_t>(k) * p.width;
+      if (!encoded)
+        encodeSrgb8Codes(row, static_cast<size_t>(p.width), out);
+      else
+        for (int i = 0; i < p.width; ++i)
+        {
+          const double x = std::clamp(static_cast<double>(row[i]), 0.0, 1.0) * 255; // NaN: clamp gives NaN
+          const int f = x >= 0 ? static_cast<int>(x) : 0;                            // NaN: 0, as lround's cast here
+          out[i] = static_cast<unsigned char>(f + (x - f >= 0.5 ? 1 : 0));
+        }
+    }
     for (int i = 0; i < p.width; ++i)
       for (int k = 0; k < 3; ++k)
-      {
-        const float v = p.at(std::min(k, p.channels - 1), p.height - 1 - j, i);
-        // Linear pictures take round(255 linearToSrgb(v)) by table
-        // (encodeSrgb8), not a pow per sample of every picture of every frame.
-        *d++ = static_cast<unsigned char>(
-          std::lround((encoded ? std::clamp(static_cast<double>(v), 0.0, 1.0) : static_cast<double>(encodeSrgb8(v))) * 255));
-      }
+        *d++ = codes[static_cast<size_t>(k) * p.width + i];
+  }
   return img;
 }
 

@@ -156,6 +156,13 @@ void encodeSrgb8InPlace(float* p, size_t n)
     p[i] = value[static_cast<size_t>(encodeCode(T, p[i]))];
 }
 
+void encodeSrgb8Codes(const float* v, size_t n, uint8_t* codes)
+{
+  const EncodeTables& T = encodeTables();
+  for (size_t i = 0; i < n; ++i)
+    codes[i] = static_cast<uint8_t>(encodeCode(T, v[i]));
+}
+
 bool isLinearFloatFormat(const std::string& path)
 {
   std::string ext = std::filesystem::path(path).extension().string();

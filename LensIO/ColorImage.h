@@ -26,6 +26,8 @@ double linearToSrgb(double v);
 float encodeSrgb8(float v);
 // encodeSrgb8 of every sample, in place.
 void encodeSrgb8InPlace(float* v, size_t n);
+// The 8-bit codes themselves, round(255 linearToSrgb(v)), of n samples.
+void encodeSrgb8Codes(const float* v, size_t n, uint8_t* codes);
 // Decodes sRGB samples in place: v = srgbToLinear(v), exactly, with the pow
 // taken once per 8-bit code where a sample is code / 255 as a float (what an
 // 8-bit file or frame buffer gives), the formula otherwise.

@@ -13,8 +13,11 @@
 #include "DepthBuffer.h"
 #include "PSFMosaic.h"
 #include "vtkDepthDependentConvolution.h"
+#include "WindowCapture.h"
 
 #include <vtkAppendPolyData.h>
+#include <vtkDataArray.h>
+#include <vtkPointData.h>
 #include <vtkImageData.h>
 #include <vtkRegularPolygonSource.h>
 #include <vtkXMLPolyDataWriter.h>
@@ -23,6 +26,9 @@
 
 #include <vtkCamera.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -705,4 +711,62 @@ TEST(Stereo, OnAHeadPathTheEyesTurnAboutTheCyclopeanPoint)
     EXPECT_TRUE(std::filesystem::exists(r.out + "/" + eye + "/video.mp4"));
   }
   std::filesystem::remove_all(dir);
+}
+
+// The pictures the views show go to VTK as 8-bit codes: linear ones
+// round(255 linearToSrgb(v)) by table, encoded ones round(255 v) clamped,
+// rows flipped (VTK's origin is at the bottom); frames come back from VTK
+// through their arrays' pointers. Against the formulas per sample (lround,
+// GetComponent), on values at the codes' boundaries, halves, NaN and out of
+// range.
+TEST(Views, PicturesConvertToAndFromVTKAsTheFormulasSay)
+{
+  std::vector<float> values{ NAN, -1.0f, -0.0f, 0.0f, 1.0f, 2.0f, INFINITY, 0.5f / 255, 1.5f / 255, 254.5f / 255 };
+  for (int k = 1; k < 256; ++k)
+  {
+    const float f = static_cast<float>(srgbToLinear((k - 0.5) / 255.0));
+    values.insert(values.end(), { std::nextafter(f, -1.0f), f, std::nextafter(f, 2.0f), (k - 0.5f) / 255 });
+  }
+  const int W = 37, H = static_cast<int>((values.size() + W - 1) / W);
+  PlanarImage p(W, H, 3);
+  for (size_t i = 0; i < p.data.size(); ++i)
+    p.data[i] = values[(i * 7) % values.size()];
+  for (const bool encoded : { false, true })
+  {
+    vtkSmartPointer<vtkImageData> img = pictureToVTK(p, encoded);
+    const auto* d = static_cast<const unsigned char*>(img->GetScalarPointer());
+    for (int r = 0; r < H; ++r)
+      for (int c = 0; c < W; ++c)
+        for (int k = 0; k < 3; ++k)
+        {
+          const float v = p.at(k, H - 1 - r, c);
+          const long want = std::lround(
+            (encoded ? std::clamp(static_cast<double>(v), 0.0, 1.0) : static_cast<double>(encodeSrgb8(v))) * 255);
+          ASSERT_EQ(d[(static_cast<size_t>(r) * W + c) * 3 + k], static_cast<unsigned char>(want))
+            << (encoded ? "encoded " : "linear ") << v;
+        }
+  }
+  // Back: 8-bit, float and (through GetComponent) double arrays.
+  for (const int type : { VTK_UNSIGNED_CHAR, VTK_FLOAT, VTK_DOUBLE })
+  {
+    vtkNew<vtkImageData> img;
+    img->SetDimensions(W, H, 1);
+    img->AllocateScalars(type, 2);
+    vtkDataArray* a = img->GetPointData()->GetScalars();
+    for (vtkIdType i = 0; i < a->GetNumberOfTuples(); ++i)
+      for (int k = 0; k < 2; ++k)
+        a->SetComponent(i, k, type == VTK_UNSIGNED_CHAR ? (i * 3 + k) % 256 : values[(i * 2 + k) % values.size()]);
+    const double scale = type == VTK_UNSIGNED_CHAR ? 1.0 / 255.0 : 1.0;
+    const PlanarImage back = vtkImageToPicture(img, scale);
+    ASSERT_EQ(back.channels, 2);
+    for (int j = 0; j < H; ++j)
+      for (int i = 0; i < W; ++i)
+        for (int k = 0; k < 2; ++k)
+        {
+          const float want = static_cast<float>(a->GetComponent(static_cast<vtkIdType>(j) * W + i, k) * scale);
+          const float got = back.at(k, H - 1 - j, i);
+          ASSERT_TRUE(std::memcmp(&want, &got, sizeof want) == 0 || (std::isnan(want) && std::isnan(got)))
+            << "type " << type << " at " << i << ", " << j << ": " << got << " for " << want;
+        }
+  }
 }

@@ -58,8 +58,13 @@ TEST(ColorImage, EightBitEncodingEqualsTheFormula)
     many.push_back(u(rng));
   std::vector<float> bulk = many;
   encodeSrgb8InPlace(bulk.data(), bulk.size());
+  std::vector<uint8_t> codes(many.size());
+  encodeSrgb8Codes(many.data(), many.size(), codes.data());
   for (size_t i = 0; i < many.size(); ++i)
+  {
     ASSERT_EQ(bulk[i], encodeSrgb8(many[i])) << many[i];
+    ASSERT_EQ(codes[i], std::lround(encodeSrgb8(many[i]) * 255.0)) << many[i];
+  }
 }
 
 TEST(ColorImage, EightBitDecodingEqualsTheFormula)
