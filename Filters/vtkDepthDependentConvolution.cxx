@@ -212,7 +212,35 @@ int vtkDepthDependentConvolution::RequestData(
     vtkDataArray* os = out->GetPointData()->GetScalars();
     os->SetName(cs->GetName() ? cs->GetName() : "Blurred");
     const int ow = outExt[1] - outExt[0] + 1;
-    for (int j = outExt[2]; j <= outExt[3]; ++j)
+    // Without alpha, into 8-bit codes or floats, row by row through the
+    // array's pointer (the same values as below: a virtual call and an
+    // encoder call per sample were a tenth of the view's blur stage).
+    const bool typed = comps == colorComps && blurred.channels == colorComps &&
+      (encode ? os->GetDataType() == VTK_UNSIGNED_CHAR : os->GetDataType() == VTK_FLOAT);
+    std::vector<uint8_t> codes(typed && encode ? static_cast<size_t>(ow) : 0);
+    for (int j = outExt[2]; typed && j <= outExt[3]; ++j)
+    {
+      const int r = inExt[3] - j;
+      const size_t first = static_cast<size_t>(j - outExt[2]) * ow;
+      for (int k = 0; k < comps; ++k)
+      {
+        const float* row = blurred.channel(k) + static_cast<size_t>(r) * blurred.width + (outExt[0] - inExt[0]);
+        if (encode)
+        {
+          auto* o8 = static_cast<unsigned char*>(os->GetVoidPointer(0)) + first * comps;
+          lenssim::encodeSrgb8Codes(row, static_cast<size_t>(ow), codes.data());
+          for (int i = 0; i < ow; ++i)
+            o8[static_cast<size_t>(i) * comps + k] = codes[static_cast<size_t>(i)];
+        }
+        else
+        {
+          auto* of = static_cast<float*>(os->GetVoidPointer(0)) + first * comps;
+          for (int i = 0; i < ow; ++i)
+            of[static_cast<size_t>(i) * comps + k] = row[i];
+        }
+      }
+    }
+    for (int j = outExt[2]; !typed && j <= outExt[3]; ++j)
     {
       const int r = inExt[3] - j;
       for (int i = outExt[0]; i <= outExt[1]; ++i)
