@@ -36,7 +36,7 @@ PlanarImage readExr(const std::string& path, ImageFileInfo* info);
 void checkImageHeader(const std::string& path, int width, int height, int depth, int channels);
 
 // Writes `temporaryPath`: PNG 8-bit (samples clamped to [0, 1], rounded),
-// zlib level 3, attributes as text chunks; OpenEXR float32, zip unless the
+// the "up" filter on every row at zlib level 2, attributes as text chunks; OpenEXR float32, zip unless the
 // attribute "compression" names another (none, rle, zips, zip, piz, pxr24,
 // b44, b44a, dwaa, dwab), attributes as string attributes. Channels without
 // names are Y (one) or R, G, B, A, channel4, ... Throws LensError naming
