@@ -11,11 +11,13 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <iomanip>
 #include <sstream>
+#include <thread>
 
 namespace lenssim
 {
@@ -329,28 +331,40 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
   std::array<int, 2> windowMin{ I.Sw, I.Sh }, windowMax{ I.Sw, I.Sh };
 
   auto runParallel = [&](size_t n, const std::function<void(size_t)>& body) {
-    // Batches keep progress and abort responsive: about ten of them, each
-    // large enough to keep every core busy.
-    const size_t cores = static_cast<size_t>(tbb::info::default_concurrency());
-    const size_t batch = std::max<size_t>((n + 9) / 10, 4 * cores);
-    for (size_t b0 = 0; b0 < n; b0 += batch)
-    {
-      const size_t b1 = std::min(n, b0 + batch);
-      if (mParallelFor)
-        mParallelFor(b0, b1, body);
-      else
+    // One parallel loop over all the items: the calling thread (which takes
+    // part in it) reports progress at each tenth it sees done and notes an
+    // abort, after which the items left are skipped. Batches with a barrier
+    // between them, as before, left a core idle at the end of each (a new
+    // arena each time, too): about 5% of a frame at 512 x 512 spun in TBB.
+    const std::thread::id caller = std::this_thread::get_id();
+    std::atomic<size_t> done{ 0 };
+    std::atomic<bool> aborted{ false };
+    size_t reported = 0; // tenths reported, by the calling thread only
+    const std::function<void(size_t)> item = [&](size_t i) {
+      if (aborted.load(std::memory_order_relaxed))
+        return;
+      body(i);
+      const size_t d = done.fetch_add(1, std::memory_order_relaxed) + 1;
+      if (mProgress && std::this_thread::get_id() == caller && d * 10 / n > reported)
       {
-        // More threads than cores only adds TBB warnings; the bits do not
-        // depend on it either way.
-        const int cores = tbb::info::default_concurrency();
-        tbb::task_arena arena(threads > 0 ? std::min(threads, cores) : tbb::task_arena::automatic);
-        arena.execute([&] { tbb::parallel_for(b0, b1, [&](size_t i) { body(i); }); });
+        reported = d * 10 / n;
+        if (!mProgress(static_cast<double>(d) / n))
+          aborted = true;
       }
-      if (mProgress && !mProgress(static_cast<double>(b1) / n))
-        throw BlurAborted();
+    };
+    if (mParallelFor)
+      mParallelFor(0, n, item);
+    else
+    {
+      // More threads than cores only adds TBB warnings; the bits do not
+      // depend on it either way.
+      const int cores = tbb::info::default_concurrency();
+      tbb::task_arena arena(threads > 0 ? std::min(threads, cores) : tbb::task_arena::automatic);
+      arena.execute([&] { tbb::parallel_for(size_t(0), n, [&](size_t i) { item(i); }); });
     }
+    if (aborted || (mProgress && !mProgress(1.0)))
+      throw BlurAborted();
   };
-
   ConvolutionFrame frame{ color, fw, W, H, C, ox, oy, whole, mOptions.mode, mOptions.prune, runParallel, out, nodeUsed,
     usedMutex };
   frame.windowMin = windowMin;

@@ -201,12 +201,13 @@ public:
   // residual of any node's PSF, per channel maximum).
   double lowRankErrorBound() const { return mLowRankBound; }
 
-  // Progress and abort: called between batches of tiles or rows with the
-  // fraction done; returning false abandons the frame (apply then throws
-  // BlurAborted).
+  // Progress and abort: called on the calling thread at each tenth of the
+  // tiles or rows it sees done, and at the end, with the fraction done;
+  // returning false abandons the frame (the items not started are skipped,
+  // apply then throws BlurAborted).
   void setProgressCallback(std::function<bool(double)> cb) { mProgress = std::move(cb); }
 
-  // How the work items of one batch run in parallel: the default uses TBB
+  // How the work items of a frame's pass run in parallel: the default uses TBB
   // (limited to `threads`); the VTK filter plugs in vtkSMPTools. Items write
   // disjoint outputs, so any scheduler gives the same bits.
   using ParallelFor = std::function<void(size_t begin, size_t end, const std::function<void(size_t)>& body)>;

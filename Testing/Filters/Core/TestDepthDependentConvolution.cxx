@@ -7,8 +7,13 @@
 
 #include <gtest/gtest.h>
 
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <random>
+#include <thread>
 
 using namespace lenssim;
 
@@ -1072,4 +1077,57 @@ TEST(DepthDependentConvolution, AdaptiveChargesABasisMadeAfterTheFirstFrame)
   const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(gentle, farDepth);
   for (const auto* p : { &secondFar, &thirdFar })
     EXPECT_LE(maxDifference(*p, ref) / maxAbs(gentle), third.adaptiveErrorBound);
+}
+
+// Progress and abort: the callback runs on the calling thread only, with
+// fractions that grow to 1 at the end, about one per tenth; the frame is the
+// same with and without it, through TBB and through a plugged-in parallel
+// for (as the VTK filter plugs in vtkSMPTools); returning false abandons
+// the frame with BlurAborted and skips the items not yet started.
+TEST(DepthDependentConvolution, ProgressRunsOnTheCallingThreadAndAbortStops)
+{
+  std::mt19937 rng(31);
+  const int W = 300, H = 200;
+  Case k = randomCase(rng, W, H, 40, 3, 3, 2, 9, 9, 1, DepthAxis::DistanceM);
+  const PlanarImage color = randomImage(rng, W, H, 3);
+  const PlanarImage depth = randomDepth(rng, W, H);
+  for (const BlurMethod method : { BlurMethod::FFT, BlurMethod::Direct })
+    for (const bool plugged : { false, true })
+    {
+      BlurOptions o;
+      o.method = method;
+      o.fftSize = 64; // many tiles
+      const PlanarImage plain = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth);
+      DepthDependentConvolution engine(k.grid, k.display, o);
+      std::atomic<size_t> items{ 0 };
+      if (plugged)
+        engine.setParallelFor([&](size_t b, size_t e, const std::function<void(size_t)>& body) {
+          tbb::parallel_for(b, e, [&](size_t i) {
+            ++items;
+            body(i);
+          });
+        });
+      const std::thread::id me = std::this_thread::get_id();
+      std::vector<double> seen;
+      bool otherThread = false;
+      engine.setProgressCallback([&](double f) {
+        otherThread |= std::this_thread::get_id() != me;
+        seen.push_back(f);
+        return true;
+      });
+      const PlanarImage out = engine.apply(color, depth);
+      EXPECT_EQ(out.data, plain.data) << blurMethodName(method) << (plugged ? " plugged" : "");
+      EXPECT_FALSE(otherThread);
+      ASSERT_GE(seen.size(), 2u);
+      EXPECT_LE(seen.size(), 30u); // about a tenth at a time, not per item
+      EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+      EXPECT_EQ(seen.back(), 1.0);
+      // Abort at the first report: the frame is abandoned, and with the
+      // plugged-in loop fewer items start than a whole frame runs.
+      const size_t whole = items.exchange(0);
+      engine.setProgressCallback([](double) { return false; });
+      EXPECT_THROW(engine.apply(color, depth), BlurAborted) << blurMethodName(method);
+      if (plugged)
+        EXPECT_LE(items.load(), whole);
+    }
 }
