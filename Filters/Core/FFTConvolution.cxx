@@ -1235,7 +1235,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       // Per-kernel transforms, counted per colour channel.
       f.inverseExact += nodes.size() * C;
       for (int ch = 0; ch < C; ++ch)
-        f.inverseUsed += spatial ? 0 : local ? terms.channelK[std::min(ch, I.Cp - 1)] : nodes.size();
+        f.inverseUsed += spatial || flat ? 0 : local ? terms.channelK[std::min(ch, I.Cp - 1)] : nodes.size();
       f.spatialTiles += spatial;
       f.flatTiles += flat;
       if (flat)

@@ -1026,6 +1026,15 @@ TEST(DepthDependentConvolution, AdaptiveFlatTilesHoldTheirBound)
   const PlanarImage noFlat = DepthDependentConvolution(grid, d, o).apply(color, depth, &off);
   EXPECT_EQ(off.adaptiveFlatTiles, 0u);
   EXPECT_LE(maxDifference(noFlat, refUncropped), off.adaptiveErrorBound);
+  // Flat tiles run no transforms: with no tile in space, the share of fft's
+  // kernel transforms falls where they are allowed.
+  o.spatialTiles = false;
+  BlurStats transformsOnly, withFlat;
+  DepthDependentConvolution(grid, d, o).apply(color, depth, &transformsOnly);
+  o.flatTiles = true;
+  DepthDependentConvolution(grid, d, o).apply(color, depth, &withFlat);
+  ASSERT_GT(withFlat.adaptiveFlatTiles, 0u);
+  EXPECT_LT(withFlat.adaptiveTransformShare, transformsOnly.adaptiveTransformShare);
 }
 
 // After the first frame, a tile's basis made in this frame (a node set the
