@@ -106,12 +106,10 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
         depthClamped += a.clamped;
         planeBits |= (uint64_t(1) << (a.i0 & 63)) | (a.t > 0 ? uint64_t(2) << (a.i0 & 63) : 0);
         out[c] = a;
+        if (bands)
+          fw.band[static_cast<size_t>(r) * W + c] =
+            static_cast<uint8_t>(std::upper_bound(g.depths.begin(), g.depths.end(), z) - g.depths.begin());
       }
-      if (bands)
-        for (int c = 0; c < W; ++c)
-          fw.band[static_cast<size_t>(r) * W + c] = static_cast<uint8_t>(
-            std::upper_bound(g.depths.begin(), g.depths.end(), depthCoordinate(g.depthAxis, depthRow[c])) -
-            g.depths.begin());
     }
     std::vector<char> planeUsed(nd, 0);
     if (nd > 64)
