@@ -23,6 +23,17 @@ struct PlanarImage
     : width(w), height(h), channels(c), data(static_cast<size_t>(w) * h * c, 0.0f)
   {
   }
+  // Gives the image this shape keeping its storage where it can (a frame
+  // loop refills the same buffers: fresh ones cost a page fault per 4 KB).
+  // The samples are left unspecified: for images every sample of which the
+  // caller then writes.
+  void reshape(int w, int h, int c)
+  {
+    width = w;
+    height = h;
+    channels = c;
+    data.resize(static_cast<size_t>(w) * h * c);
+  }
   size_t planeSize() const { return static_cast<size_t>(width) * height; }
   float* channel(int c) { return data.data() + c * planeSize(); }
   const float* channel(int c) const { return data.data() + c * planeSize(); }

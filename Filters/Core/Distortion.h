@@ -110,7 +110,8 @@ struct RayToObject
     // the lens point itself then (the caller's depth is then meaningless).
     const double l = disc > 0 ? std::max(0.0, (-b + std::sqrt(disc)) / a) : 0.0;
     const glm::dvec3 X = L + l * D;
-    return { X.x / -X.z, X.y / -X.z };
+    const double perZ = 1 / -X.z; // one division, not two
+    return { X.x * perZ, X.y * perZ };
   }
 };
 

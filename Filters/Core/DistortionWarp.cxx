@@ -46,6 +46,24 @@ inline int roundIndex(double u)
   const double f = std::floor(u);
   return static_cast<int>(f) + (u - f >= 0.5 ? 1 : 0);
 }
+// Where sample a of n across a footprint sits, in footprints from its
+// centre: (a + 0.5) / n - 0.5, for n = 1 to 16 (at compile time, in the
+// same double arithmetic).
+struct SampleTable
+{
+  double at[17][16] = {};
+};
+constexpr SampleTable makeSampleTable()
+{
+  SampleTable t{};
+  for (int n = 1; n <= 16; ++n)
+    for (int a = 0; a < n; ++a)
+      t.at[n][a] = (a + 0.5) / n - 0.5;
+  return t;
+}
+constexpr SampleTable kSampleTable = makeSampleTable();
+constexpr const auto& kSampleAt = kSampleTable.at;
+
 template <typename T>
 void atomicMax(std::atomic<T>& a, T v)
 {
@@ -103,13 +121,18 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
   if (plan.channels != 1 && plan.channels != colour.channels)
     throw LensError("warp: expected one lens deviation, or one per colour channel");
   const double pIn = in.pixelTangent(), pOut = out.pixelTangent();
-  colourOut = PlanarImage(out.width, out.height, colour.channels);
-  depthOut = PlanarImage(out.width, out.height, 1);
+  // Every output sample is written below: a caller's buffers of the last
+  // frame are refilled in place.
+  colourOut.reshape(out.width, out.height, colour.channels);
+  depthOut.reshape(out.width, out.height, 1);
   const size_t n = static_cast<size_t>(out.width) * out.height;
   const int refChannel = plan.channels / 2;
+  // By the pitch's reciprocal: a pixel takes five or more of these, and
+  // divisions were the warp's bottleneck (the two ways differ by a rounding).
+  const double perTangent = 1 / pIn;
   auto toInput = [&](glm::dvec2 t, double& u, double& v) {
-    u = t.x / pIn + in.width / 2.0 - 0.5;
-    v = in.height / 2.0 - 0.5 - t.y / pIn;
+    u = t.x * perTangent + in.width / 2.0 - 0.5;
+    v = in.height / 2.0 - 0.5 - t.y * perTangent;
   };
   auto depthAt = [&](double u, double v) {
     // Far outside (a ray that misses the input by more than int's range,
@@ -125,40 +148,81 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
     int localIt = 0;
     long localOutside = 0, localUnsettled = 0;
     double localFoot = 0;
+    // The depth fixed point runs a row at a time, one step for every pixel
+    // still moving before the next step: a pixel's steps are a chain of a
+    // lookup, a square root and three divisions, each waiting on the last,
+    // while the pixels of a row are independent, so the processor overlaps
+    // their chains. (Pixel after pixel it waited on each chain: the fixed
+    // point was most of the warp.) Same arithmetic, same results.
+    const int W = out.width;
+    std::vector<RayToObject> rays;
+    rays.reserve(static_cast<size_t>(W));
+    std::vector<double> us(W), vs(W), ds(W);
+    std::vector<int> its(W), moving(W);
+    std::vector<char> settledAt(W);
+    std::vector<glm::dvec2> offsets(16 * 16);
+    std::vector<const float*> planes(static_cast<size_t>(colour.channels));
+    for (int ch = 0; ch < colour.channels; ++ch)
+      planes[ch] = colour.channel(ch);
+    const bool shared = plan.channels == 1;
+    const int together = shared ? std::min(colour.channels, 4) : 0;
     for (int r = rows.begin(); r < rows.end(); ++r)
-      for (int c = 0; c < out.width; ++c)
+    {
+      rays.clear();
+      const double ty = out.yTangent(r, pOut);
+      for (int c = 0; c < W; ++c)
       {
-        const size_t i = static_cast<size_t>(r) * out.width + c;
-        const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut));
+        const size_t i = static_cast<size_t>(r) * W + c;
         const glm::dvec2 te = plan.exit[refChannel * n + i];
         // The depth fixed point, from the object direction at infinity.
-        double u, v, d = INFINITY;
-        toInput(te, u, v);
-        const RayToObject ray(t, te, plan.leverMm);
-        int it = 0;
-        bool settled = false; // d is the depth at (u, v) already
-        for (; it < 8; ++it)
+        toInput(te, us[c], vs[c]);
+        ds[c] = INFINITY;
+        rays.emplace_back(glm::dvec2(out.xTangent(c, pOut), ty), te, plan.leverMm);
+        its[c] = 8;
+        settledAt[c] = 0;
+        moving[c] = c;
+      }
+      int left = W;
+      for (int it = 0; it < 8 && left > 0; ++it)
+      {
+        int kept = 0;
+        for (int k = 0; k < left; ++k)
         {
-          const double last = d;
-          d = depthAt(u, v);
+          const int c = moving[k];
+          const double last = ds[c];
+          const double d = depthAt(us[c], vs[c]);
+          ds[c] = d;
           // The depth of the step before: this step would land where that
           // one did, on (u, v) itself (a move of 0): stop as it would, with
           // the same result, without the ray (most pixels settle so on
           // their second step).
           if (it > 0 && d == last)
           {
-            settled = true;
-            break;
+            settledAt[c] = 1;
+            its[c] = it;
+            continue;
           }
           double un, vn;
-          toInput(ray.at(d), un, vn);
-          const double du = un - u, dv = vn - v;
-          u = un;
-          v = vn;
+          toInput(rays[c].at(d), un, vn);
+          const double du = un - us[c], dv = vn - vs[c];
+          us[c] = un;
+          vs[c] = vn;
           if (du * du + dv * dv < 1e-6) // moved less than 1e-3 pixel
-            break;
+          {
+            its[c] = it;
+            continue;
+          }
+          moving[kept++] = c;
         }
-        if (!settled)
+        left = kept;
+      }
+      for (int c = 0; c < W; ++c)
+      {
+        const size_t i = static_cast<size_t>(r) * W + c;
+        const glm::dvec2 t(out.xTangent(c, pOut), ty);
+        const int it = its[c];
+        double u = us[c], v = vs[c], d = ds[c];
+        if (!settledAt[c])
           d = depthAt(u, v);
         localIt = std::max(localIt, std::min(it + 1, 8));
         if (it == 8)
@@ -174,39 +238,38 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         localFoot = std::max(localFoot, std::max(fu, fv));
         const int nu = std::clamp(static_cast<int>(std::ceil(fu)), 1, 16);
         const int nv = std::clamp(static_cast<int>(std::ceil(fv)), 1, 16);
+        // The samples' offsets from (u, v), the same for every channel.
+        glm::dvec2* off = offsets.data();
+        for (int b = 0; b < nv; ++b)
+          for (int a = 0; a < nu; ++a)
+            *off++ = A * glm::dvec2(kSampleAt[nu][a], kSampleAt[nv][b]);
+        const int samples = nu * nv;
         // One deviation for all channels: each sample's place is found once
         // for them all; per-channel deviations sample each channel apart.
-        const bool shared = plan.channels == 1;
         double acc[4] = { 0, 0, 0, 0 };
-        const int together = shared ? std::min(colour.channels, 4) : 0;
-        for (int b = 0; b < nv && together; ++b)
-          for (int a = 0; a < nu; ++a)
-          {
-            const glm::dvec2 off = A * glm::dvec2((a + 0.5) / nu - 0.5, (b + 0.5) / nv - 0.5);
-            const Bilinear at(in.width, in.height, u + off.x, v + off.y);
-            for (int ch = 0; ch < together; ++ch)
-              acc[ch] += at(colour.channel(ch));
-          }
+        for (int s = 0; s < samples && together; ++s)
+        {
+          const Bilinear at(in.width, in.height, u + offsets[s].x, v + offsets[s].y);
+          for (int ch = 0; ch < together; ++ch)
+            acc[ch] += at(planes[ch]);
+        }
         for (int ch = 0; ch < colour.channels; ++ch)
         {
           if (ch < together)
           {
-            colourOut.at(ch, r, c) = static_cast<float>(acc[ch] / (nu * nv));
+            colourOut.at(ch, r, c) = static_cast<float>(acc[ch] / samples);
             continue;
           }
           double uc = u, vc = v;
           if (!shared && ch != refChannel)
             toInput(RayToObject(t, plan.exit[ch * n + i], plan.leverMm).at(d), uc, vc);
           double sum = 0;
-          for (int b = 0; b < nv; ++b)
-            for (int a = 0; a < nu; ++a)
-            {
-              const glm::dvec2 off = A * glm::dvec2((a + 0.5) / nu - 0.5, (b + 0.5) / nv - 0.5);
-              sum += Bilinear(in.width, in.height, uc + off.x, vc + off.y)(colour.channel(ch));
-            }
-          colourOut.at(ch, r, c) = static_cast<float>(sum / (nu * nv));
+          for (int s = 0; s < samples; ++s)
+            sum += Bilinear(in.width, in.height, uc + offsets[s].x, vc + offsets[s].y)(planes[ch]);
+          colourOut.at(ch, r, c) = static_cast<float>(sum / samples);
         }
       }
+    }
     outside += localOutside;
     unsettled += localUnsettled;
     atomicMax(maxIt, localIt);

@@ -1,6 +1,7 @@
 // Google Benchmark: the progressive surface solve, and the distortion warp
 // per frame at 512 and 1024 through the default progressive lens, beside the
-// same warp without a lens (a plain resample: the reference in the same run).
+// same warp without a lens (a plain resample: the reference in the same run),
+// and the warp of a scene's frame through the dispersive lens (warpScene).
 // Run by hand: build/Testing/Benchmarks/BenchDistortion --benchmark_repetitions=3
 #include "DistortionWarp.h"
 
@@ -56,4 +57,44 @@ static void warp(benchmark::State& state, bool lens)
 BENCHMARK_CAPTURE(warp, progressive, true)->Args({ 512, 0 })->Args({ 1024, 0 })->Args({ 512, 1 })->Args({ 1024, 1 })
   ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(warp, no_lens, false)->Args({ 512, 0 })->Args({ 1024, 0 })->Unit(benchmark::kMillisecond);
+
+// The frame `lenssim render` and `view` warp: the built-in progressive lens
+// has a deviation per colour channel (610, 550 and 465 nm through a
+// dispersive material), so each channel finds its own place and samples
+// apart; the depth is a scene's, planes at a few distances with edges
+// between them (a depth changing at every pixel, as above, is the worst case
+// of the depth fixed point, not a scene's).
+static void warpScene(benchmark::State& state)
+{
+  static const ProgressiveDesign design{ ProgressiveParams{} };
+  std::vector<LensDeviation> devs;
+  for (double wl : { 610.0, 550.0, 465.0 })
+  {
+    LensDeviation::Options o;
+    o.fittingCrossYMm = 4.0;
+    o.design = &design;
+    o.scale = dispersionScale(1.6, 42, wl);
+    devs.emplace_back(o);
+  }
+  std::vector<const DeviationModel*> perChannel;
+  for (const auto& d : devs)
+    perChannel.push_back(&d);
+  const int n = static_cast<int>(state.range(0));
+  const DisplayGeometry out{ n, n, 60.0 };
+  const DisplayGeometry in = marginGeometry(out, requiredMarginPx(perChannel, out));
+  PlanarImage colour(in.width, in.height, 3), depth(in.width, in.height, 1);
+  for (size_t i = 0; i < colour.data.size(); ++i)
+    colour.data[i] = static_cast<float>(i % 17) / 16.0f;
+  for (int r = 0; r < in.height; ++r)
+    for (int c = 0; c < in.width; ++c)
+      depth.at(0, r, c) = r < in.height / 3 ? 5.0f : (c < in.width / 2 ? 0.7f : 0.4f + 0.1f * r / in.height);
+  const WarpPlan plan = makeWarpPlan(perChannel, in, out);
+  PlanarImage c2, d2;
+  for (auto _ : state)
+  {
+    warpToEyeDirections(plan, colour, depth, c2, d2);
+    benchmark::DoNotOptimize(c2.data.data());
+  }
+}
+BENCHMARK(warpScene)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

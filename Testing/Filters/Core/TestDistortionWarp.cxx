@@ -5,8 +5,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <iostream>
 #include <set>
+#include <tuple>
 
 using namespace lenssim;
 
@@ -320,4 +322,112 @@ TEST(DistortionWarp, SwimOfAHeadTurnMatchesTheMap)
   std::sort(errors.begin(), errors.end());
   std::cout << "swim: " << errors.size() << " features, error median " << 100 * errors[errors.size() / 2]
             << "%, worst " << 100 * errors.back() << "% of the motion in excess of the bare eye's\n";
+}
+
+TEST(DistortionWarp, TheDepthFixedPointIsThePixelByPixelOne)
+{
+  // The warp steps every pixel of a row together; here the fixed point is
+  // run pixel after pixel as documented (from the direction at infinity,
+  // depth at the nearest input pixel, along the ray to that depth, until a
+  // step moves less than 1e-3 pixel or finds the depth it left, at most 8),
+  // and the warped depth, the steps taken and the unsettled share must be
+  // the same.
+  ProgressiveParams p;
+  p.spacingMm = 1.0;
+  const ProgressiveDesign design(p);
+  LensDeviation::Options o;
+  o.fittingCrossYMm = p.fittingCrossYMm;
+  o.design = &design;
+  const LensDeviation dev(o);
+  const DisplayGeometry out{ 97, 61, 70.0 };
+  const DisplayGeometry in = marginGeometry(out, requiredMarginPx({ &dev }, out));
+  PlanarImage colour(in.width, in.height, 1), depth(in.width, in.height, 1);
+  // rough: a depth that changes at every pixel (up to 2 m) sends rays far
+  // and keeps some unsettled; planes: a near one below a far one, where
+  // every pixel settles within a few steps.
+  for (const bool rough : { true, false })
+  {
+    for (int r = 0; r < in.height; ++r)
+      for (int c = 0; c < in.width; ++c)
+        depth.at(0, r, c) = rough ? (c < in.width / 3 ? INFINITY : 0.3f + static_cast<float>((r * 31 + c * 17) % 23) * 0.08f)
+                                  : (r > in.height / 2 ? 0.4f : 3.0f);
+    PlanarImage c2, d2;
+    WarpStats st;
+    warpToEyeDirections(colour, depth, in, { &dev }, out, c2, d2, &st);
+
+    const double pIn = in.pixelTangent(), pOut = out.pixelTangent();
+    auto nearest = [](double x, int n) {
+      return std::clamp(static_cast<int>(std::lround(x > -1.0 ? std::min(x, double(n)) : -1.0)), 0, n - 1);
+    };
+    int maxSteps = 0;
+    long unsettled = 0;
+    for (int r = 0; r < out.height; ++r)
+      for (int c = 0; c < out.width; ++c)
+      {
+        const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut)), te = dev.exitTangents(t);
+        const RayToObject ray(t, te, dev.leverMm());
+        auto toInput = [&](glm::dvec2 x) {
+          return glm::dvec2(x.x * (1 / pIn) + in.width / 2.0 - 0.5, in.height / 2.0 - 0.5 - x.y * (1 / pIn));
+        };
+        glm::dvec2 uv = toInput(te);
+        double d = INFINITY;
+        int step = 0;
+        for (; step < 8; ++step)
+        {
+          const double last = d;
+          d = depth.at(0, nearest(uv.y, in.height), nearest(uv.x, in.width));
+          if (step > 0 && d == last)
+            break;
+          const glm::dvec2 next = toInput(ray.at(d));
+          const double moved = glm::dot(next - uv, next - uv);
+          uv = next;
+          if (moved < 1e-6)
+            break;
+        }
+        d = depth.at(0, nearest(uv.y, in.height), nearest(uv.x, in.width));
+        maxSteps = std::max(maxSteps, std::min(step + 1, 8));
+        unsettled += step == 8;
+        ASSERT_EQ(d2.at(0, r, c), static_cast<float>(d)) << rough << " " << r << " " << c;
+      }
+    EXPECT_EQ(st.maxIterations, maxSteps) << rough;
+    EXPECT_EQ(st.unsettledShare, static_cast<double>(unsettled) / (out.width * out.height)) << rough;
+    if (rough)
+    {
+      EXPECT_GT(unsettled, 0); // the case the bookkeeping is for
+    }
+    else
+    {
+      EXPECT_GE(maxSteps, 2); // the near plane needed its depth
+      EXPECT_LT(maxSteps, 8);
+    }
+  }
+}
+
+TEST(DistortionWarp, RefilledOutputsEqualFreshOnes)
+{
+  // A frame loop passes last frame's outputs back in: of another size, or
+  // holding other values, they must come back as a fresh warp's, bit for bit.
+  const LensDeviation dev = sphere(-3.0);
+  const DisplayGeometry out{ 40, 30, 50.0 };
+  const DisplayGeometry in = marginGeometry(out, requiredMarginPx({ &dev }, out));
+  PlanarImage colour(in.width, in.height, 3), depth(in.width, in.height, 1);
+  for (size_t i = 0; i < colour.data.size(); ++i)
+    colour.data[i] = static_cast<float>((i * 7919) % 101) / 100.0f;
+  for (size_t i = 0; i < depth.data.size(); ++i)
+    depth.data[i] = 0.5f + static_cast<float>(i % 13);
+  PlanarImage fresh, freshDepth;
+  warpToEyeDirections(colour, depth, in, { &dev }, out, fresh, freshDepth);
+  for (const auto& [w, h, fill] : { std::tuple{ 40, 30, 7.0f }, std::tuple{ 80, 70, NAN }, std::tuple{ 3, 2, -1.0f } })
+  {
+    PlanarImage c2(w, h, 3), d2(w, h, 1);
+    std::fill(c2.data.begin(), c2.data.end(), fill);
+    std::fill(d2.data.begin(), d2.data.end(), fill);
+    warpToEyeDirections(colour, depth, in, { &dev }, out, c2, d2);
+    ASSERT_EQ(c2.width, 40);
+    ASSERT_EQ(c2.height, 30);
+    ASSERT_EQ(c2.channels, 3);
+    ASSERT_EQ(c2.data.size(), fresh.data.size());
+    EXPECT_EQ(std::memcmp(c2.data.data(), fresh.data.data(), fresh.data.size() * sizeof(float)), 0) << w;
+    EXPECT_EQ(d2.data, freshDepth.data) << w;
+  }
 }
