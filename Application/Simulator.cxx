@@ -29,19 +29,6 @@ double since(std::chrono::steady_clock::time_point t)
 {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
-
-// The picture without its margin of `m` pixels each side.
-PlanarImage cropMargin(const PlanarImage& p, int m)
-{
-  if (m == 0)
-    return p;
-  PlanarImage out(p.width - 2 * m, p.height - 2 * m, p.channels);
-  for (int c = 0; c < p.channels; ++c)
-    for (int r = 0; r < out.height; ++r)
-      for (int i = 0; i < out.width; ++i)
-        out.at(c, r, i) = p.at(c, r + m, i + m);
-  return out;
-}
 } // namespace
 
 struct Simulator::Pipeline
@@ -199,20 +186,22 @@ const SimulatorFrame& Simulator::renderFrame()
   mFrame.totalSeconds = since(t0);
   mFrame.stats = P.blur->GetLastStats();
 
-  mFrame.originalSRGB = cropMargin(vtkImageToPicture(P.color->GetOutput(), 1.0 / 255.0), mMargin);
+  // The frame's pictures refill last frame's (fresh ones cost a page fault
+  // per 4 KB: a tenth of a view's frame).
+  vtkImageToPicture(P.color->GetOutput(), 1.0 / 255.0, mFrame.originalSRGB, mMargin);
   mFrame.original = mFrame.originalSRGB;
   decodeSrgbInPlace(mFrame.original.data.data(), mFrame.original.data.size()); // a pow per 8-bit code, not per sample
   if (mMargin > 0)
   {
-    mFrame.distorted = vtkImageToPicture(P.warp->GetOutput(0), 1.0);
-    mFrame.depth = vtkImageToPicture(P.warp->GetOutput(1), 1.0);
+    vtkImageToPicture(P.warp->GetOutput(0), 1.0, mFrame.distorted);
+    vtkImageToPicture(P.warp->GetOutput(1), 1.0, mFrame.depth);
   }
   else
   {
     mFrame.distorted = PlanarImage();
-    mFrame.depth = vtkImageToPicture(P.distance->GetOutput(), 1.0);
+    vtkImageToPicture(P.distance->GetOutput(), 1.0, mFrame.depth);
   }
-  mFrame.blurred = vtkImageToPicture(P.blur->GetOutput(), 1.0);
+  vtkImageToPicture(P.blur->GetOutput(), 1.0, mFrame.blurred);
   mFrame.nearestM = std::numeric_limits<double>::infinity();
   mFrame.farthestM = 0;
   for (float d : mFrame.depth.data)

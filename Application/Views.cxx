@@ -22,6 +22,7 @@
 #include <vtkProperty2D.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
+#include <vtkSMPTools.h>
 #include <vtkTextActor.h>
 #include <vtkTextProperty.h>
 #include <vtkUnsignedCharArray.h>
@@ -61,27 +62,31 @@ vtkSmartPointer<vtkImageData> pictureToVTK(const PlanarImage& p, bool encoded)
   // every picture of every frame; encoded ones round(255 v), clamped, as
   // std::lround rounds a value >= 0 (half away from zero) without its call.
   // A call per sample (lround, the encoder) was a tenth of `view`.
-  std::vector<unsigned char> codes(static_cast<size_t>(3) * p.width);
-  for (int j = 0; j < p.height; ++j)
-  {
-    for (int k = 0; k < 3; ++k)
+  // Rows in parallel: the view converts three pictures every frame.
+  vtkSMPTools::For(0, p.height, [&](int j0, int j1) {
+    std::vector<unsigned char> codes(static_cast<size_t>(3) * p.width);
+    for (int j = j0; j < j1; ++j)
     {
-      const float* row = p.channel(std::min(k, p.channels - 1)) + static_cast<size_t>(p.height - 1 - j) * p.width;
-      unsigned char* out = codes.data() + static_cast<size_t>(k) * p.width;
-      if (!encoded)
-        encodeSrgb8Codes(row, static_cast<size_t>(p.width), out);
-      else
-        for (int i = 0; i < p.width; ++i)
-        {
-          const double x = std::clamp(static_cast<double>(row[i]), 0.0, 1.0) * 255; // NaN: clamp gives NaN
-          const int f = x >= 0 ? static_cast<int>(x) : 0;                            // NaN: 0, as lround's cast here
-          out[i] = static_cast<unsigned char>(f + (x - f >= 0.5 ? 1 : 0));
-        }
-    }
-    for (int i = 0; i < p.width; ++i)
       for (int k = 0; k < 3; ++k)
-        *d++ = codes[static_cast<size_t>(k) * p.width + i];
-  }
+      {
+        const float* row = p.channel(std::min(k, p.channels - 1)) + static_cast<size_t>(p.height - 1 - j) * p.width;
+        unsigned char* out = codes.data() + static_cast<size_t>(k) * p.width;
+        if (!encoded)
+          encodeSrgb8Codes(row, static_cast<size_t>(p.width), out);
+        else
+          for (int i = 0; i < p.width; ++i)
+          {
+            const double x = std::clamp(static_cast<double>(row[i]), 0.0, 1.0) * 255; // NaN: clamp gives NaN
+            const int f = x >= 0 ? static_cast<int>(x) : 0;                            // NaN: 0, as lround's cast here
+            out[i] = static_cast<unsigned char>(f + (x - f >= 0.5 ? 1 : 0));
+          }
+      }
+      unsigned char* dst = d + static_cast<size_t>(j) * p.width * 3;
+      for (int i = 0; i < p.width; ++i)
+        for (int k = 0; k < 3; ++k)
+          *dst++ = codes[static_cast<size_t>(k) * p.width + i];
+    }
+  });
   return img;
 }
 
@@ -114,6 +119,7 @@ struct Views::Parts
   ImageView original, blurred, bands, psf;
   vtkNew<vtkLegendBoxActor> legend;
   int legendEntries = 1;
+  PlanarImage encodedScene; // the distorted frame as 8-bit sRGB values, refilled every frame
   std::vector<vtkSmartPointer<vtkTextActor>> psfLabels;
   vtkNew<vtkTextActor> status;
 };
@@ -258,16 +264,17 @@ void Views::update()
   // original.
   const LensModel& lens = *mSim.lens();
   const bool vergence = lens.depthAxis == DepthAxis::VergenceD;
-  PlanarImage scene = f.originalSRGB;
-  if (f.distorted.width == f.depth.width && f.distorted.height == f.depth.height && f.distorted.channels >= 3)
+  const bool distorted =
+    f.distorted.width == f.depth.width && f.distorted.height == f.depth.height && f.distorted.channels >= 3;
+  if (distorted)
   {
     // As 8-bit sRGB, like the original frame it stands for where there is
     // no lens map (by table: a pow per sample was most of this picture).
-    scene = f.distorted;
-    for (float& v : scene.data)
-      v = encodeSrgb8(v);
+    P.encodedScene = f.distorted;
+    encodeSrgb8InPlace(P.encodedScene.data.data(), P.encodedScene.data.size());
   }
-  const auto overlay = pictureToVTK(depthBandOverlay(f.depth, scene, lens.depths, vergence), true);
+  const auto overlay =
+    pictureToVTK(depthBandOverlay(f.depth, distorted ? P.encodedScene : f.originalSRGB, lens.depths, vergence), true);
   P.bands.actor->SetInputData(overlay);
   P.bands.actor->Modified();
   const std::vector<double> shares = depthBandShares(f.depth, lens.depths, vergence);

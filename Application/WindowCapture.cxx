@@ -1,10 +1,13 @@
 #include "WindowCapture.h"
 
+#include <algorithm>
+
 #include <vtkDataArray.h>
 #include <vtkFloatArray.h>
 #include <vtkImageData.h>
 #include <vtkNew.h>
 #include <vtkPointData.h>
+#include <vtkSMPTools.h>
 #include <vtkUnsignedCharArray.h>
 #include <vtkRenderWindow.h>
 #include <vtkWindowToImageFilter.h>
@@ -13,37 +16,48 @@ namespace lenssim
 {
 PlanarImage vtkImageToPicture(vtkImageData* img, double scale)
 {
+  PlanarImage p;
+  vtkImageToPicture(img, scale, p);
+  return p;
+}
+
+void vtkImageToPicture(vtkImageData* img, double scale, PlanarImage& p, int m)
+{
   int dims[3];
   img->GetDimensions(dims);
   vtkDataArray* a = img->GetPointData()->GetScalars();
   const int C = a->GetNumberOfComponents();
-  PlanarImage p(dims[0], dims[1], C);
+  m = std::clamp(m, 0, std::min(dims[0], dims[1]) / 2);
+  const int w = dims[0] - 2 * m, h = dims[1] - 2 * m;
+  p.reshape(w, h, C);
   // The frame's arrays (8-bit colour, float depth) read through their
   // pointers, others through GetComponent: the same values (a sample as a
-  // double times the scale), without a virtual call per sample.
+  // double times the scale), without a virtual call per sample. Picture row
+  // r is VTK row dims[1] - 1 - m - r.
   auto fill = [&](const auto* s) {
-    for (int j = 0; j < dims[1]; ++j)
-    {
-      const auto* row = s + static_cast<size_t>(j) * dims[0] * C;
-      for (int k = 0; k < C; ++k)
+    vtkSMPTools::For(0, h, [&](int r0, int r1) {
+      for (int r = r0; r < r1; ++r)
       {
-        float* out = p.channel(k) + static_cast<size_t>(dims[1] - 1 - j) * dims[0];
-        for (int i = 0; i < dims[0]; ++i)
-          out[i] = static_cast<float>(static_cast<double>(row[static_cast<size_t>(i) * C + k]) * scale);
+        const auto* row = s + (static_cast<size_t>(dims[1] - 1 - m - r) * dims[0] + m) * C;
+        for (int k = 0; k < C; ++k)
+        {
+          float* out = p.channel(k) + static_cast<size_t>(r) * w;
+          for (int i = 0; i < w; ++i)
+            out[i] = static_cast<float>(static_cast<double>(row[static_cast<size_t>(i) * C + k]) * scale);
+        }
       }
-    }
+    });
   };
   if (auto* u = vtkUnsignedCharArray::SafeDownCast(a))
     fill(u->GetPointer(0));
   else if (auto* f = vtkFloatArray::SafeDownCast(a))
     fill(f->GetPointer(0));
   else
-    for (int j = 0; j < dims[1]; ++j)
-      for (int i = 0; i < dims[0]; ++i)
+    for (int r = 0; r < h; ++r)
+      for (int i = 0; i < w; ++i)
         for (int k = 0; k < C; ++k)
-          p.at(k, dims[1] - 1 - j, i) =
-            static_cast<float>(a->GetComponent(static_cast<vtkIdType>(j) * dims[0] + i, k) * scale);
-  return p;
+          p.at(k, r, i) = static_cast<float>(
+            a->GetComponent(static_cast<vtkIdType>(dims[1] - 1 - m - r) * dims[0] + m + i, k) * scale);
 }
 
 PlanarImage captureWindow(vtkRenderWindow* window)

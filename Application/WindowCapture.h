@@ -10,6 +10,10 @@ namespace lenssim
 {
 // Every component of the image's scalars times `scale`.
 PlanarImage vtkImageToPicture(vtkImageData* image, double scale = 1.0);
+// The same into `into` (its storage kept where the size allows: a frame loop
+// refills the same pictures), without `margin` pixels on each side; rows in
+// parallel.
+void vtkImageToPicture(vtkImageData* image, double scale, PlanarImage& into, int margin = 0);
 // The window's back buffer, RGB, 8-bit values / 255 (sRGB as displayed).
 PlanarImage captureWindow(vtkRenderWindow* window);
 } // namespace lenssim

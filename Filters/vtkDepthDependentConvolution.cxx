@@ -165,41 +165,58 @@ int vtkDepthDependentConvolution::RequestData(
     this->PrepareEngine(W, H);
     // VTK rows run bottom-up; pictures top-down: row r of the picture is
     // VTK j = top - r.
-    lenssim::PlanarImage c(w, h, colorComps), d(w, h, 1);
+    lenssim::PlanarImage& c = this->ColourIn;
+    lenssim::PlanarImage& d = this->DepthIn;
+    c.reshape(w, h, colorComps);
+    d.reshape(w, h, 1);
     // 8-bit colour decodes through a table of the same formula (a pow per
     // sample was half the blur stage of a 512 x 512 frame through the paper
-    // lens), read typed where the render window gives unsigned char and
-    // float: a virtual call per sample costs more than the decoding.
+    // lens), read typed where the render window (unsigned char) or the warp
+    // (float) gives it: a virtual call per sample costs more than the
+    // decoding. Rows in parallel: on one thread this copy was a tenth of the
+    // stage behind the warp.
     const std::array<float, 256>& lut = lenssim::srgb8ToLinear();
     const auto* c8 = srgb ? static_cast<const unsigned char*>(cs->GetVoidPointer(0)) : nullptr;
+    const auto* cf = cs->GetDataType() == VTK_FLOAT ? static_cast<const float*>(cs->GetVoidPointer(0)) : nullptr;
     const auto* df = ds->GetDataType() == VTK_FLOAT ? static_cast<const float*>(ds->GetVoidPointer(0)) : nullptr;
-    for (int r = 0; r < h; ++r)
-    {
-      const int j = inExt[3] - r;
-      for (int i = 0; i < w; ++i)
-      {
-        const vtkIdType id = static_cast<vtkIdType>(j - cExt[2]) * (cExt[1] - cExt[0] + 1) + (inExt[0] + i - cExt[0]);
-        const vtkIdType did = static_cast<vtkIdType>(j - dExt[2]) * (dExt[1] - dExt[0] + 1) + (inExt[0] + i - dExt[0]);
-        for (int k = 0; k < colorComps; ++k)
-          c.at(k, r, i) = c8 ? lut[c8[id * comps + k]] : static_cast<float>(cs->GetComponent(id, k));
-        double z = df ? df[did] : ds->GetComponent(did, 0);
-        if (z >= VTK_FLOAT_MAX)
-          z = INFINITY;
-        d.at(0, r, i) = static_cast<float>(z);
-      }
-    }
     const lenssim::DisplayGeometry display{ W, H, this->FieldOfViewH };
     const int ox = inExt[0] - whole[0], oy = whole[3] - inExt[3];
-    if (this->DepthKind == 1)
-    {
-      const double pixel = display.pixelTangent();
-      for (int r = 0; r < h; ++r)
+    const double pixel = display.pixelTangent();
+    const int cRow = cExt[1] - cExt[0] + 1, dRow = dExt[1] - dExt[0] + 1;
+    vtkSMPTools::For(0, h, [&](int r0, int r1) {
+      for (int r = r0; r < r1; ++r)
+      {
+        const int j = inExt[3] - r;
+        const vtkIdType first = static_cast<vtkIdType>(j - cExt[2]) * cRow + (inExt[0] - cExt[0]);
+        const vtkIdType dfirst = static_cast<vtkIdType>(j - dExt[2]) * dRow + (inExt[0] - dExt[0]);
+        for (int k = 0; k < colorComps; ++k)
+        {
+          float* dst = c.channel(k) + static_cast<size_t>(r) * w;
+          if (c8)
+            for (int i = 0; i < w; ++i)
+              dst[i] = lut[c8[(first + i) * comps + k]];
+          else if (cf)
+            for (int i = 0; i < w; ++i)
+              dst[i] = cf[(first + i) * comps + k];
+          else
+            for (int i = 0; i < w; ++i)
+              dst[i] = static_cast<float>(cs->GetComponent(first + i, k));
+        }
+        float* dd = d.channel(0) + static_cast<size_t>(r) * w;
         for (int i = 0; i < w; ++i)
         {
-          const double xt = display.xTangent(ox + i, pixel), yt = display.yTangent(oy + r, pixel);
-          d.at(0, r, i) = static_cast<float>(d.at(0, r, i) * std::sqrt(1 + xt * xt + yt * yt));
+          double z = df ? df[dfirst + i] : ds->GetComponent(dfirst + i, 0);
+          if (z >= VTK_FLOAT_MAX)
+            z = INFINITY;
+          dd[i] = static_cast<float>(z);
+          if (this->DepthKind == 1) // z-depth: along the line of sight
+          {
+            const double xt = display.xTangent(ox + i, pixel), yt = display.yTangent(oy + r, pixel);
+            dd[i] = static_cast<float>(dd[i] * std::sqrt(1 + xt * xt + yt * yt));
+          }
         }
-    }
+      }
+    });
     this->Engine->setProgressCallback([this](double f) {
       this->UpdateProgress(f);
       return !this->GetAbortExecute();
@@ -217,29 +234,33 @@ int vtkDepthDependentConvolution::RequestData(
     // encoder call per sample were a tenth of the view's blur stage).
     const bool typed = comps == colorComps && blurred.channels == colorComps &&
       (encode ? os->GetDataType() == VTK_UNSIGNED_CHAR : os->GetDataType() == VTK_FLOAT);
-    std::vector<uint8_t> codes(typed && encode ? static_cast<size_t>(ow) : 0);
-    for (int j = outExt[2]; typed && j <= outExt[3]; ++j)
-    {
-      const int r = inExt[3] - j;
-      const size_t first = static_cast<size_t>(j - outExt[2]) * ow;
-      for (int k = 0; k < comps; ++k)
-      {
-        const float* row = blurred.channel(k) + static_cast<size_t>(r) * blurred.width + (outExt[0] - inExt[0]);
-        if (encode)
+    void* const outPtr = typed ? os->GetVoidPointer(0) : nullptr;
+    if (typed)
+      vtkSMPTools::For(outExt[2], outExt[3] + 1, [&](int j0, int j1) {
+        std::vector<uint8_t> codes(encode ? static_cast<size_t>(ow) : 0);
+        for (int j = j0; j < j1; ++j)
         {
-          auto* o8 = static_cast<unsigned char*>(os->GetVoidPointer(0)) + first * comps;
-          lenssim::encodeSrgb8Codes(row, static_cast<size_t>(ow), codes.data());
-          for (int i = 0; i < ow; ++i)
-            o8[static_cast<size_t>(i) * comps + k] = codes[static_cast<size_t>(i)];
+          const int r = inExt[3] - j;
+          const size_t first = static_cast<size_t>(j - outExt[2]) * ow;
+          for (int k = 0; k < comps; ++k)
+          {
+            const float* row = blurred.channel(k) + static_cast<size_t>(r) * blurred.width + (outExt[0] - inExt[0]);
+            if (encode)
+            {
+              auto* o8 = static_cast<unsigned char*>(outPtr) + first * comps;
+              lenssim::encodeSrgb8Codes(row, static_cast<size_t>(ow), codes.data());
+              for (int i = 0; i < ow; ++i)
+                o8[static_cast<size_t>(i) * comps + k] = codes[static_cast<size_t>(i)];
+            }
+            else
+            {
+              auto* of = static_cast<float*>(outPtr) + first * comps;
+              for (int i = 0; i < ow; ++i)
+                of[static_cast<size_t>(i) * comps + k] = row[i];
+            }
+          }
         }
-        else
-        {
-          auto* of = static_cast<float*>(os->GetVoidPointer(0)) + first * comps;
-          for (int i = 0; i < ow; ++i)
-            of[static_cast<size_t>(i) * comps + k] = row[i];
-        }
-      }
-    }
+      });
     for (int j = outExt[2]; !typed && j <= outExt[3]; ++j)
     {
       const int r = inExt[3] - j;

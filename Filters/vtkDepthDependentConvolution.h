@@ -104,4 +104,7 @@ private:
   vtkMTimeType EngineTime = 0;
   int EngineSize[2] = { 0, 0 };
   lenssim::BlurStats LastStats;
+  // The core's pictures of the inputs, refilled frame after frame (fresh
+  // ones cost a page fault per 4 KB on every frame).
+  lenssim::PlanarImage ColourIn, DepthIn;
 };

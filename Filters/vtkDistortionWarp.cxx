@@ -10,6 +10,7 @@
 #include <vtkInformationVector.h>
 #include <vtkObjectFactory.h>
 #include <vtkPointData.h>
+#include <vtkSMPTools.h>
 #include <vtkStreamingDemandDrivenPipeline.h>
 
 #include <cmath>
@@ -106,24 +107,44 @@ int vtkDistortionWarp::RequestData(vtkInformation*, vtkInformationVector** input
   const int comps = std::min(3, cs->GetNumberOfComponents());
   const bool srgb = cs->GetDataType() == VTK_UNSIGNED_CHAR;
   // VTK images are bottom-up; the core works on pictures (row 0 at the top).
-  lenssim::PlanarImage colour(W, H, comps), depth(W, H, 1);
+  lenssim::PlanarImage& colour = this->ColourIn;
+  lenssim::PlanarImage& depth = this->DepthIn;
+  colour.reshape(W, H, comps);
+  depth.reshape(W, H, 1);
   // Typed access where the render window gives it (unsigned char colour,
   // float depth): a virtual call per sample costs more than the warp here.
+  // Rows in parallel: on one thread this copy was a quarter of the stage.
   const std::array<float, 256>& lut = lenssim::srgb8ToLinear();
   const int nc = cs->GetNumberOfComponents();
   const auto* c8 = srgb ? static_cast<const unsigned char*>(cs->GetVoidPointer(0)) : nullptr;
   const auto* df = ds->GetDataType() == VTK_FLOAT ? static_cast<const float*>(ds->GetVoidPointer(0)) : nullptr;
-  for (int j = 0; j < H; ++j)
-    for (int i = 0; i < W; ++i)
+  vtkSMPTools::For(0, H, [&](int j0, int j1) {
+    for (int j = j0; j < j1; ++j)
     {
-      const vtkIdType id = static_cast<vtkIdType>(j) * W + i;
+      const int r = H - 1 - j;
       for (int k = 0; k < comps; ++k)
-        colour.at(k, H - 1 - j, i) = c8 ? lut[c8[id * nc + k]] : static_cast<float>(cs->GetComponent(id, k));
-      depth.at(0, H - 1 - j, i) = df ? df[id] : static_cast<float>(ds->GetComponent(id, 0));
+      {
+        float* dst = colour.channel(k) + static_cast<size_t>(r) * W;
+        const vtkIdType first = static_cast<vtkIdType>(j) * W;
+        if (c8)
+          for (int i = 0; i < W; ++i)
+            dst[i] = lut[c8[(first + i) * nc + k]];
+        else
+          for (int i = 0; i < W; ++i)
+            dst[i] = static_cast<float>(cs->GetComponent(first + i, k));
+      }
+      float* dd = depth.channel(0) + static_cast<size_t>(r) * W;
+      for (int i = 0; i < W; ++i)
+      {
+        const vtkIdType id = static_cast<vtkIdType>(j) * W + i;
+        dd[i] = df ? df[id] : static_cast<float>(ds->GetComponent(id, 0));
+      }
     }
+  });
   const lenssim::DisplayGeometry in{ W, H, this->InputFieldOfViewH };
   const lenssim::DisplayGeometry out{ this->OutputSize[0], this->OutputSize[1], this->OutputFieldOfViewH };
-  lenssim::PlanarImage c2, d2;
+  lenssim::PlanarImage& c2 = this->ColourOut;
+  lenssim::PlanarImage& d2 = this->DepthOut;
   try
   {
     if (!this->Plan || this->PlanTime < this->GetMTime() || this->PlanChannels != comps ||
@@ -151,10 +172,16 @@ int vtkDistortionWarp::RequestData(vtkInformation*, vtkInformationVector** input
     a->SetNumberOfComponents(p.channels);
     a->SetNumberOfTuples(static_cast<vtkIdType>(out.width) * out.height);
     float* dst = a->GetPointer(0);
-    for (int j = 0; j < out.height; ++j)
-      for (int i = 0; i < out.width; ++i)
+    vtkSMPTools::For(0, out.height, [&](int j0, int j1) {
+      for (int j = j0; j < j1; ++j)
         for (int k = 0; k < p.channels; ++k)
-          dst[(static_cast<size_t>(j) * out.width + i) * p.channels + k] = p.at(k, out.height - 1 - j, i);
+        {
+          const float* src = p.channel(k) + static_cast<size_t>(out.height - 1 - j) * out.width;
+          float* row = dst + static_cast<size_t>(j) * out.width * p.channels + k;
+          for (int i = 0; i < out.width; ++i)
+            row[static_cast<size_t>(i) * p.channels] = src[i];
+        }
+    });
     img->GetPointData()->SetScalars(a);
   };
   write(vtkImageData::GetData(outputVector, 0), c2, "Color");

@@ -73,6 +73,9 @@ protected:
   std::unique_ptr<lenssim::WarpPlan> Plan;
   vtkMTimeType PlanTime = 0;
   int PlanChannels = 0;
+  // The core's pictures of the inputs and outputs, refilled frame after
+  // frame (fresh ones cost a page fault per 4 KB on every frame).
+  lenssim::PlanarImage ColourIn, DepthIn, ColourOut, DepthOut;
 
 private:
   vtkDistortionWarp(const vtkDistortionWarp&) = delete;

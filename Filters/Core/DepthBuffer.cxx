@@ -2,7 +2,11 @@
 
 #include "LensError.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -110,30 +114,39 @@ PlanarImage depthBandOverlay(const PlanarImage& depth, const PlanarImage& scene,
   const int bands = static_cast<int>(depths.size()) + 1;
   std::vector<int> band(depth.planeSize());
   const BandPlanes planes(depths, vergenceAxis);
-  for (size_t i = 0; i < band.size(); ++i)
-  {
-    const double d = depth.data[i];
-    band[i] = planes.band(std::isnan(d) ? INFINITY : d);
-  }
+  // Each band's colour once; rows in parallel (the view draws this every
+  // frame).
+  std::vector<std::array<double, 3>> colours(static_cast<size_t>(bands));
+  for (int b = 0; b < bands; ++b)
+    depthBandColor(b, bands, colours[static_cast<size_t>(b)].data());
+  const tbb::blocked_range<int> rows(0, depth.height);
+  tbb::parallel_for(rows, [&](const tbb::blocked_range<int>& rs) {
+    for (size_t i = static_cast<size_t>(rs.begin()) * depth.width; i < static_cast<size_t>(rs.end()) * depth.width; ++i)
+    {
+      const double d = depth.data[i];
+      band[i] = planes.band(std::isnan(d) ? INFINITY : d);
+    }
+  });
   PlanarImage out(depth.width, depth.height, 3);
   const bool sameSize = scene.width == depth.width && scene.height == depth.height && scene.channels >= 1;
-  for (int r = 0; r < depth.height; ++r)
-    for (int c = 0; c < depth.width; ++c)
-    {
-      const size_t i = static_cast<size_t>(r) * depth.width + c;
-      const bool border = (c + 1 < depth.width && band[i + 1] != band[i]) ||
-        (r + 1 < depth.height && band[i + depth.width] != band[i]);
-      double rgb[3];
-      depthBandColor(band[i], bands, rgb);
-      double lum = 0.75;
-      if (sameSize)
-        lum = scene.channels >= 3
-          ? 0.2126 * scene.at(0, r, c) + 0.7152 * scene.at(1, r, c) + 0.0722 * scene.at(2, r, c)
-          : scene.at(0, r, c);
-      const double f = border ? 0.08 : 0.3 + 0.7 * std::clamp(lum, 0.0, 1.0);
-      for (int k = 0; k < 3; ++k)
-        out.at(k, r, c) = static_cast<float>(border ? f : rgb[k] * f);
-    }
+  tbb::parallel_for(rows, [&](const tbb::blocked_range<int>& rs) {
+    for (int r = rs.begin(); r < rs.end(); ++r)
+      for (int c = 0; c < depth.width; ++c)
+      {
+        const size_t i = static_cast<size_t>(r) * depth.width + c;
+        const bool border = (c + 1 < depth.width && band[i + 1] != band[i]) ||
+          (r + 1 < depth.height && band[i + depth.width] != band[i]);
+        const std::array<double, 3>& rgb = colours[static_cast<size_t>(std::clamp(band[i], 0, bands - 1))];
+        double lum = 0.75;
+        if (sameSize)
+          lum = scene.channels >= 3
+            ? 0.2126 * scene.at(0, r, c) + 0.7152 * scene.at(1, r, c) + 0.0722 * scene.at(2, r, c)
+            : scene.at(0, r, c);
+        const double f = border ? 0.08 : 0.3 + 0.7 * std::clamp(lum, 0.0, 1.0);
+        for (int k = 0; k < 3; ++k)
+          out.at(k, r, c) = static_cast<float>(border ? f : rgb[k] * f);
+      }
+  });
   return out;
 }
 } // namespace lenssim

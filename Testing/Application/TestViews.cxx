@@ -768,5 +768,24 @@ TEST(Views, PicturesConvertToAndFromVTKAsTheFormulasSay)
           ASSERT_TRUE(std::memcmp(&want, &got, sizeof want) == 0 || (std::isnan(want) && std::isnan(got)))
             << "type " << type << " at " << i << ", " << j << ": " << got << " for " << want;
         }
+    // Into a picture a frame loop hands back (another size, other values),
+    // without a margin of m pixels each side: the same samples, cropped.
+    for (const int m : { 0, 1, 5 })
+    {
+      PlanarImage into(m + 3, 2, 1);
+      std::fill(into.data.begin(), into.data.end(), 9.0f);
+      vtkImageToPicture(img, scale, into, m);
+      ASSERT_EQ(into.width, W - 2 * m);
+      ASSERT_EQ(into.height, H - 2 * m);
+      ASSERT_EQ(into.channels, 2);
+      for (int k = 0; k < 2; ++k)
+        for (int r = 0; r < into.height; ++r)
+          for (int c = 0; c < into.width; ++c)
+          {
+            const float want = back.at(k, r + m, c + m), got = into.at(k, r, c);
+            ASSERT_TRUE(std::memcmp(&want, &got, sizeof want) == 0 || (std::isnan(want) && std::isnan(got)))
+              << "type " << type << " margin " << m << " at " << c << ", " << r;
+          }
+    }
   }
 }

@@ -88,6 +88,36 @@ TEST(vtkDepthDependentConvolution, MatchesTheCoreWithTheRowFlip)
   EXPECT_EQ(filter->GetPixelPSFGrid()->width, grid->width);
 }
 
+TEST(vtkDepthDependentConvolution, FloatAndDoubleColourReadAlike)
+{
+  // Float colour (the warp's output) is read through its pointer, other
+  // types through GetComponent: the same samples give the same blur, and a
+  // second frame into the kept buffers gives a fresh filter's result.
+  auto lens = smallProgressive();
+  Frame f(70, 50, VTK_FLOAT), g(70, 50, VTK_DOUBLE);
+  auto run = [&](vtkImageData* colour, vtkImageData* depth, vtkDepthDependentConvolution* filter) {
+    filter->SetColorInputData(colour);
+    filter->SetDepthInputData(depth);
+    filter->SetLens(lens);
+    filter->SetFieldOfViewH(50);
+    filter->SetMethod(2);
+    filter->Update();
+    vtkNew<vtkImageData> copy;
+    copy->DeepCopy(filter->GetOutput());
+    return vtkSmartPointer<vtkImageData>(copy.GetPointer());
+  };
+  vtkNew<vtkDepthDependentConvolution> a, b, kept;
+  const auto fromFloat = run(f.color, f.depth, a), fromDouble = run(g.color, g.depth, b);
+  run(g.color, g.depth, kept);
+  const auto second = run(f.color, f.depth, kept);
+  for (vtkImageData* other : { fromDouble.GetPointer(), second.GetPointer() })
+    for (int j = 0; j < 50; ++j)
+      for (int i = 0; i < 70; ++i)
+        for (int k = 0; k < 3; ++k)
+          ASSERT_EQ(other->GetScalarComponentAsFloat(i, j, 0, k), fromFloat->GetScalarComponentAsFloat(i, j, 0, k))
+            << i << ", " << j;
+}
+
 TEST(vtkDepthDependentConvolution, PaddedUpdateExtentGivesTheWholeFrameResult)
 {
   auto lens = smallProgressive();
