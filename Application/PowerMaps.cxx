@@ -27,6 +27,8 @@
 #include <vtkPolyDataMapper.h>
 #include <vtkProperty.h>
 #include <vtkRenderWindow.h>
+#include <vtkRendererCollection.h>
+#include <vtkSmartPointer.h>
 #include <vtkRenderer.h>
 #include <vtkScalarBarActor.h>
 #include <vtkTextActor.h>
@@ -43,16 +45,27 @@ namespace lenssim
 {
 namespace
 {
+constexpr int kMapWidth = 720, kMapHeight = 640;
+} // namespace
+
+vtkSmartPointer<vtkRenderWindow> lensMapWindow()
+{
+  auto win = vtkSmartPointer<vtkRenderWindow>::New();
+  win->SetOffScreenRendering(1);
+  win->SetSize(kMapWidth, kMapHeight);
+  return win;
+}
+
 // One map rendered to a picture, in the same style for every map: the field
 // on the perceptual colour scale (ColorScale.h), iso-lines every isoStep
 // with their values written on them, millimetre axes with ticks, the
 // reference points of the lens and the lens points where the grid's PSFs
 // were computed, a title and a colour bar sized to the picture. Image x, y
 // are lens millimetres, wearer's view.
-PlanarImage renderMap(vtkImageData* field, double maxValue, const std::string& title, const MapMarks& marks,
-  double minValue = 0, double isoStep = 0.5, const char* unit = "D")
+PlanarImage renderLensMap(vtkRenderWindow* window, vtkImageData* field, double maxValue, const std::string& title,
+  const MapMarks& marks, double minValue, double isoStep, const char* unit)
 {
-  constexpr int kWidth = 720, kHeight = 640;
+  const vtkSmartPointer<vtkRenderWindow> win = window ? vtkSmartPointer<vtkRenderWindow>(window) : lensMapWindow();
   vtkNew<vtkLookupTable> lut;
   maxValue = std::max(maxValue, minValue + isoStep);
   // The scale ends on multiples of the iso step, so that the bar's labels
@@ -282,9 +295,7 @@ PlanarImage renderMap(vtkImageData* field, double maxValue, const std::string& t
   text->SetPosition(0.02, 0.95);
   ren->AddViewProp(text);
   ren->SetViewport(0, 0, 1, 1);
-  vtkNew<vtkRenderWindow> win;
-  win->SetOffScreenRendering(1);
-  win->SetSize(kWidth, kHeight);
+  win->GetRenderers()->RemoveAllItems();
   win->AddRenderer(ren);
   vtkCamera* cam = ren->GetActiveCamera();
   cam->ParallelProjectionOn();
@@ -297,12 +308,13 @@ PlanarImage renderMap(vtkImageData* field, double maxValue, const std::string& t
   cam->SetParallelScale(span * 0.64);
   ren->ResetCameraClippingRange();
   win->Render();
-  return captureWindow(win);
+  PlanarImage picture = captureWindow(win);
+  win->RemoveRenderer(ren);
+  return picture;
 }
-} // namespace
 
 std::string writeDistortionMaps(const DeviationModel& d, const LensDesign* design, const std::string& folder,
-  const std::map<std::string, std::string>& md, const MapMarks& marks)
+  const std::map<std::string, std::string>& md, const MapMarks& marks, vtkRenderWindow* window)
 {
   namespace fs = std::filesystem;
   const int n = 161;
@@ -338,9 +350,10 @@ std::string writeDistortionMaps(const DeviationModel& d, const LensDesign* desig
     "motion gain |J - I|, lens mm", "swim |J - J(primary gaze)|, lens mm" };
   const double steps[5] = { 0.5, 0.01, 0.01, 0.01, 0.01 };
   const char* units[5] = { "pD", "", "", "", "" };
+  const vtkSmartPointer<vtkRenderWindow> win = window ? vtkSmartPointer<vtkRenderWindow>(window) : lensMapWindow();
   for (int k = 0; k < 5; ++k)
     writeImageFile((fs::path(folder) / (std::string(names[k]) + ".png")).string(),
-      renderMap(f[k], hi[k], titles[k], marks, k == 0 ? 0.0 : lo[k], steps[k], units[k]), { "R", "G", "B" }, md);
+      renderLensMap(win, f[k], hi[k], titles[k], marks, k == 0 ? 0.0 : lo[k], steps[k], units[k]), { "R", "G", "B" }, md);
   const DistortionFigures fig = distortionFigures(d, design);
   std::ostringstream s2;
   s2.setf(std::ios::fixed);
@@ -417,13 +430,14 @@ std::string writePowerMaps(const LensGeneratorOptions& o, const LensDesign& desi
   {
     const std::map<std::string, std::string> md = { { "Software", "lenssim " LENSSIM_VERSION },
       { "lenssim:command_line", commandLine } };
+    const auto win = lensMapWindow();
     writeImageFile((fs::path(staged) / "mean-add.png").string(),
-      renderMap(meanAdd, maxAdd, "mean add power (D) over the lens, wearer's view", marks), { "R", "G", "B" }, md);
+      renderLensMap(win, meanAdd, maxAdd, "mean add power (D) over the lens, wearer's view", marks), { "R", "G", "B" }, md);
     writeImageFile((fs::path(staged) / "cylinder.png").string(),
-      renderMap(cylinder, maxCyl, "cylinder (D) over the lens, wearer's view", marks), { "R", "G", "B" }, md);
+      renderLensMap(win, cylinder, maxCyl, "cylinder (D) over the lens, wearer's view", marks), { "R", "G", "B" }, md);
     std::ofstream(fs::path(staged) / "power-maps.csv") << csv.str();
     const LensDeviation dev(deviationOptions(o, design, 550.0));
-    distortionLine = writeDistortionMaps(dev, &design, staged, md, marks);
+    distortionLine = writeDistortionMaps(dev, &design, staged, md, marks, win);
     replaceFolder(staged, dir);
   }
   catch (...)

@@ -120,6 +120,7 @@ struct Views::Parts
   vtkNew<vtkLegendBoxActor> legend;
   int legendEntries = 1;
   PlanarImage encodedScene; // the distorted frame as 8-bit sRGB values, refilled every frame
+  vtkSmartPointer<vtkRenderWindow> snapshotWindow; // Views::snapshot's, made on its first call
   std::vector<vtkSmartPointer<vtkTextActor>> psfLabels;
   vtkNew<vtkTextActor> status;
 };
@@ -526,10 +527,17 @@ void Views::updatePSFView()
 
 PlanarImage Views::snapshot(vtkRenderer* view, int width, int height)
 {
-  vtkNew<vtkRenderWindow> win;
-  win->SetOffScreenRendering(1);
+  // One off-screen window for every snapshot of these views (render writes
+  // two, a sweep two per job): a new window is a new GL context, which
+  // compiles its shaders again.
+  if (!mParts->snapshotWindow)
+  {
+    mParts->snapshotWindow = vtkSmartPointer<vtkRenderWindow>::New();
+    mParts->snapshotWindow->SetOffScreenRendering(1);
+    mParts->snapshotWindow->SetMultiSamples(0);
+  }
+  vtkRenderWindow* win = mParts->snapshotWindow;
   win->SetSize(width, height);
-  win->SetMultiSamples(0);
   view->SetViewport(0, 0, 1, 1);
   win->AddRenderer(view);
   vtkImageActor* actor = nullptr;

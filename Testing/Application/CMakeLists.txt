@@ -93,7 +93,7 @@ lenssim_cli_test(apply-overwrite-input 1 "never overwrites its inputs" apply --l
 # Tests that render (VTK regression tests against Testing/Data/Baseline/):
 # skipped (125) without an X display.
 find_package(X11 REQUIRED)
-foreach(name TestViews TestGroundTruth TestvtkAssimpImporter TestModelCorpus TestSimulator)
+foreach(name TestViews TestGroundTruth TestvtkAssimpImporter TestModelCorpus TestSimulator TestPowerMaps)
   add_executable(${name} ${name}.cxx ${PROJECT_SOURCE_DIR}/Testing/RenderTestMain.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensSimApp GTest::gtest X11::X11 VTK::IOImage VTK::ImagingCore VTK::FiltersSources VTK::FiltersCore VTK::IOXML)
