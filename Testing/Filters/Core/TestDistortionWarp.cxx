@@ -21,6 +21,24 @@ LensDeviation sphere(double F)
   return LensDeviation(o);
 }
 
+// The default progressive design on a 1 mm surface grid, as worn (the
+// deviation holds a pointer to its design: they live together).
+struct ProgressiveLens
+{
+  ProgressiveParams params = [] {
+    ProgressiveParams p;
+    p.spacingMm = 1.0;
+    return p;
+  }();
+  ProgressiveDesign design{ params };
+  LensDeviation dev{ [this] {
+    LensDeviation::Options o;
+    o.fittingCrossYMm = params.fittingCrossYMm;
+    o.design = &design;
+    return o;
+  }() };
+};
+
 // Column (fractional, output pixels) of the brightness centroid of `row`
 // between columns lo and hi.
 double centroidColumn(const PlanarImage& img, int ch, int row, int lo, int hi)
@@ -104,13 +122,8 @@ TEST(DistortionWarp, DepthStaysTwoValuedAcrossAnOcclusionEdge)
   // A near surface (0.5 m) beside a far one (5 m), seen through the
   // progressive lens (whose deviation varies over the field and with depth):
   // every warped depth is one of the two, never a blend.
-  ProgressiveParams p;
-  p.spacingMm = 1.0;
-  const ProgressiveDesign design(p);
-  LensDeviation::Options o;
-  o.fittingCrossYMm = p.fittingCrossYMm;
-  o.design = &design;
-  const LensDeviation dev(o);
+  const ProgressiveLens lens;
+  const LensDeviation& dev = lens.dev;
   const DisplayGeometry out{ 160, 120, 60.0 };
   const DisplayGeometry in{ 200, 150, requiredInputFov(dev, out) };
   PlanarImage colour(in.width, in.height, 1), depth(in.width, in.height, 1);
@@ -332,13 +345,8 @@ TEST(DistortionWarp, TheDepthFixedPointIsThePixelByPixelOne)
   // step moves less than 1e-3 pixel or finds the depth it left, at most 8),
   // and the warped depth, the steps taken and the unsettled share must be
   // the same.
-  ProgressiveParams p;
-  p.spacingMm = 1.0;
-  const ProgressiveDesign design(p);
-  LensDeviation::Options o;
-  o.fittingCrossYMm = p.fittingCrossYMm;
-  o.design = &design;
-  const LensDeviation dev(o);
+  const ProgressiveLens lens;
+  const LensDeviation& dev = lens.dev;
   const DisplayGeometry out{ 97, 61, 70.0 };
   const DisplayGeometry in = marginGeometry(out, requiredMarginPx({ &dev }, out));
   PlanarImage colour(in.width, in.height, 1), depth(in.width, in.height, 1);
