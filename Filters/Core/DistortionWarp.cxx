@@ -150,10 +150,11 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
     double localFoot = 0;
     // The depth fixed point runs a row at a time, one step for every pixel
     // still moving before the next step: a pixel's steps are a chain of a
-    // lookup, a square root and three divisions, each waiting on the last,
+    // lookup, a square root and two divisions, each waiting on the last,
     // while the pixels of a row are independent, so the processor overlaps
     // their chains. (Pixel after pixel it waited on each chain: the fixed
-    // point was most of the warp.) Same arithmetic, same results.
+    // point was most of the warp.) Each pixel takes the same steps as it
+    // would alone (TheDepthFixedPointIsThePixelByPixelOne).
     const int W = out.width;
     std::vector<RayToObject> rays;
     rays.reserve(static_cast<size_t>(W));
