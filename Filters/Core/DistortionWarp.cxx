@@ -161,7 +161,9 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
     std::vector<double> us(W), vs(W), ds(W);
     std::vector<int> its(W), moving(W);
     std::vector<char> settledAt(W);
-    std::vector<glm::dvec2> offsets(16 * 16);
+    std::vector<double> uc(W), vc(W);
+    std::vector<size_t> first(static_cast<size_t>(W) + 1);
+    std::vector<glm::dvec2> offsets(static_cast<size_t>(W) * 4);
     std::vector<const float*> planes(static_cast<size_t>(colour.channels));
     for (int ch = 0; ch < colour.channels; ++ch)
       planes[ch] = colour.channel(ch);
@@ -217,20 +219,25 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         }
         left = kept;
       }
+      // The colour in passes over the row, for the same reason: first each
+      // pixel's depth and footprint samples, then per channel the rays of
+      // the dispersed channels (a square root and divisions each, now side
+      // by side), then the samples. Each value is computed as pixel by pixel,
+      // in the same order, so the result is the same to the bit.
+      size_t total = 0;
       for (int c = 0; c < W; ++c)
       {
         const size_t i = static_cast<size_t>(r) * W + c;
-        const glm::dvec2 t(out.xTangent(c, pOut), ty);
         const int it = its[c];
-        double u = us[c], v = vs[c], d = ds[c];
+        const double u = us[c], v = vs[c];
         if (!settledAt[c])
-          d = depthAt(u, v);
+          ds[c] = depthAt(u, v);
         localIt = std::max(localIt, std::min(it + 1, 8));
         if (it == 8)
           ++localUnsettled;
         if (u < -0.5 || v < -0.5 || u > in.width - 0.5 || v > in.height - 0.5)
           ++localOutside;
-        depthOut.at(0, r, c) = static_cast<float>(d);
+        depthOut.at(0, r, c) = static_cast<float>(ds[c]);
         // Colour over the footprint: nu x nv bilinear samples (one where the
         // lens does not minify).
         const glm::dmat2& A = plan.footprint[i];
@@ -240,34 +247,48 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         const int nu = std::clamp(static_cast<int>(std::ceil(fu)), 1, 16);
         const int nv = std::clamp(static_cast<int>(std::ceil(fv)), 1, 16);
         // The samples' offsets from (u, v), the same for every channel.
-        glm::dvec2* off = offsets.data();
+        first[c] = total;
+        if (offsets.size() < total + static_cast<size_t>(nu * nv))
+          offsets.resize(2 * (total + static_cast<size_t>(nu * nv)));
         for (int b = 0; b < nv; ++b)
           for (int a = 0; a < nu; ++a)
-            *off++ = A * glm::dvec2(kSampleAt[nu][a], kSampleAt[nv][b]);
-        const int samples = nu * nv;
-        // One deviation for all channels: each sample's place is found once
-        // for them all; per-channel deviations sample each channel apart.
+            offsets[total++] = A * glm::dvec2(kSampleAt[nu][a], kSampleAt[nv][b]);
+      }
+      first[W] = total;
+      // One deviation for all channels: each sample's place is found once
+      // for them all; per-channel deviations sample each channel apart.
+      for (int c = 0; c < W && together; ++c)
+      {
         double acc[4] = { 0, 0, 0, 0 };
-        for (int s = 0; s < samples && together; ++s)
+        for (size_t s = first[c]; s < first[c + 1]; ++s)
         {
-          const Bilinear at(in.width, in.height, u + offsets[s].x, v + offsets[s].y);
+          const Bilinear at(in.width, in.height, us[c] + offsets[s].x, vs[c] + offsets[s].y);
           for (int ch = 0; ch < together; ++ch)
             acc[ch] += at(planes[ch]);
         }
-        for (int ch = 0; ch < colour.channels; ++ch)
-        {
-          if (ch < together)
+        const double samples = static_cast<double>(first[c + 1] - first[c]);
+        for (int ch = 0; ch < together; ++ch)
+          colourOut.at(ch, r, c) = static_cast<float>(acc[ch] / samples);
+      }
+      for (int ch = together; ch < colour.channels; ++ch)
+      {
+        const bool own = !shared && ch != refChannel;
+        if (own)
+          for (int c = 0; c < W; ++c)
           {
-            colourOut.at(ch, r, c) = static_cast<float>(acc[ch] / samples);
-            continue;
+            const size_t i = static_cast<size_t>(r) * W + c;
+            toInput(RayToObject(glm::dvec2(out.xTangent(c, pOut), ty), plan.exit[ch * n + i], plan.leverMm).at(ds[c]),
+              uc[c], vc[c]);
           }
-          double uc = u, vc = v;
-          if (!shared && ch != refChannel)
-            toInput(RayToObject(t, plan.exit[ch * n + i], plan.leverMm).at(d), uc, vc);
+        const double* bu = own ? uc.data() : us.data();
+        const double* bv = own ? vc.data() : vs.data();
+        float* row = colourOut.channel(ch) + static_cast<size_t>(r) * W;
+        for (int c = 0; c < W; ++c)
+        {
           double sum = 0;
-          for (int s = 0; s < samples; ++s)
-            sum += Bilinear(in.width, in.height, uc + offsets[s].x, vc + offsets[s].y)(planes[ch]);
-          colourOut.at(ch, r, c) = static_cast<float>(sum / samples);
+          for (size_t s = first[c]; s < first[c + 1]; ++s)
+            sum += Bilinear(in.width, in.height, bu[c] + offsets[s].x, bv[c] + offsets[s].y)(planes[ch]);
+          row[c] = static_cast<float>(sum / static_cast<double>(first[c + 1] - first[c]));
         }
       }
     }

@@ -60,6 +60,46 @@ double edgeColumn(const PlanarImage& img, int ch, int row)
       return c - 1 + (0.5 - img.at(ch, row, c - 1)) / (img.at(ch, row, c) - img.at(ch, row, c - 1));
   return NAN;
 }
+
+// The depth fixed point of one output pixel as documented, pixel after
+// pixel: from the direction at infinity, the depth at the nearest input
+// pixel, along the ray to that depth, until a step moves less than 1e-3
+// pixel or finds the depth it left, at most 8 steps; then the depth where it
+// stopped.
+struct PixelFixedPoint
+{
+  glm::dvec2 uv;  // input pixel coordinates (col, row) where it stopped
+  double depth;   // the depth there
+  int steps;      // as counted in WarpStats::maxIterations
+  bool unsettled; // 8 steps without settling
+};
+PixelFixedPoint pixelFixedPoint(const RayToObject& ray, glm::dvec2 te, const PlanarImage& depth, const DisplayGeometry& in)
+{
+  const double pIn = in.pixelTangent();
+  auto nearest = [](double x, int n) {
+    return std::clamp(static_cast<int>(std::lround(x > -1.0 ? std::min(x, double(n)) : -1.0)), 0, n - 1);
+  };
+  auto toInput = [&](glm::dvec2 x) {
+    return glm::dvec2(x.x * (1 / pIn) + in.width / 2.0 - 0.5, in.height / 2.0 - 0.5 - x.y * (1 / pIn));
+  };
+  glm::dvec2 uv = toInput(te);
+  double d = INFINITY;
+  int step = 0;
+  for (; step < 8; ++step)
+  {
+    const double last = d;
+    d = depth.at(0, nearest(uv.y, in.height), nearest(uv.x, in.width));
+    if (step > 0 && d == last)
+      break;
+    const glm::dvec2 next = toInput(ray.at(d));
+    const double moved = glm::dot(next - uv, next - uv);
+    uv = next;
+    if (moved < 1e-6)
+      break;
+  }
+  d = depth.at(0, nearest(uv.y, in.height), nearest(uv.x, in.width));
+  return { uv, d, std::min(step + 1, 8), step == 8 };
+}
 } // namespace
 
 TEST(DistortionWarp, WithoutALensTheFrameIsUnchanged)
@@ -340,11 +380,8 @@ TEST(DistortionWarp, SwimOfAHeadTurnMatchesTheMap)
 TEST(DistortionWarp, TheDepthFixedPointIsThePixelByPixelOne)
 {
   // The warp steps every pixel of a row together; here the fixed point is
-  // run pixel after pixel as documented (from the direction at infinity,
-  // depth at the nearest input pixel, along the ray to that depth, until a
-  // step moves less than 1e-3 pixel or finds the depth it left, at most 8),
-  // and the warped depth, the steps taken and the unsettled share must be
-  // the same.
+  // run pixel after pixel as documented (pixelFixedPoint), and the warped
+  // depth, the steps taken and the unsettled share must be the same.
   const ProgressiveLens lens;
   const LensDeviation& dev = lens.dev;
   const DisplayGeometry out{ 97, 61, 70.0 };
@@ -363,39 +400,17 @@ TEST(DistortionWarp, TheDepthFixedPointIsThePixelByPixelOne)
     WarpStats st;
     warpToEyeDirections(colour, depth, in, { &dev }, out, c2, d2, &st);
 
-    const double pIn = in.pixelTangent(), pOut = out.pixelTangent();
-    auto nearest = [](double x, int n) {
-      return std::clamp(static_cast<int>(std::lround(x > -1.0 ? std::min(x, double(n)) : -1.0)), 0, n - 1);
-    };
+    const double pOut = out.pixelTangent();
     int maxSteps = 0;
     long unsettled = 0;
     for (int r = 0; r < out.height; ++r)
       for (int c = 0; c < out.width; ++c)
       {
         const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut)), te = dev.exitTangents(t);
-        const RayToObject ray(t, te, dev.leverMm());
-        auto toInput = [&](glm::dvec2 x) {
-          return glm::dvec2(x.x * (1 / pIn) + in.width / 2.0 - 0.5, in.height / 2.0 - 0.5 - x.y * (1 / pIn));
-        };
-        glm::dvec2 uv = toInput(te);
-        double d = INFINITY;
-        int step = 0;
-        for (; step < 8; ++step)
-        {
-          const double last = d;
-          d = depth.at(0, nearest(uv.y, in.height), nearest(uv.x, in.width));
-          if (step > 0 && d == last)
-            break;
-          const glm::dvec2 next = toInput(ray.at(d));
-          const double moved = glm::dot(next - uv, next - uv);
-          uv = next;
-          if (moved < 1e-6)
-            break;
-        }
-        d = depth.at(0, nearest(uv.y, in.height), nearest(uv.x, in.width));
-        maxSteps = std::max(maxSteps, std::min(step + 1, 8));
-        unsettled += step == 8;
-        ASSERT_EQ(d2.at(0, r, c), static_cast<float>(d)) << rough << " " << r << " " << c;
+        const PixelFixedPoint p = pixelFixedPoint(RayToObject(t, te, dev.leverMm()), te, depth, in);
+        maxSteps = std::max(maxSteps, p.steps);
+        unsettled += p.unsettled;
+        ASSERT_EQ(d2.at(0, r, c), static_cast<float>(p.depth)) << rough << " " << r << " " << c;
       }
     EXPECT_EQ(st.maxIterations, maxSteps) << rough;
     EXPECT_EQ(st.unsettledShare, static_cast<double>(unsettled) / (out.width * out.height)) << rough;
@@ -437,5 +452,93 @@ TEST(DistortionWarp, RefilledOutputsEqualFreshOnes)
     ASSERT_EQ(c2.data.size(), fresh.data.size());
     EXPECT_EQ(std::memcmp(c2.data.data(), fresh.data.data(), fresh.data.size() * sizeof(float)), 0) << w;
     EXPECT_EQ(d2.data, freshDepth.data) << w;
+  }
+}
+
+TEST(DistortionWarp, TheColourIsTheFootprintMeanPixelByPixel)
+{
+  // The warp samples colour in passes over a row (footprints, then each
+  // dispersed channel's rays, then the samples); here each pixel is done on
+  // its own as documented (nu x nv bilinear samples across the footprint,
+  // nu = ceil of its width in input pixels, at (a + 0.5) / nu - 0.5 of it;
+  // a dispersed channel's samples about its own ray to the warped depth),
+  // and every colour must be the same to the bit. The -8 D lens minifies
+  // toward the edges (footprints of several samples); dispersed (three
+  // deviations) and shared (one for the three channels), it takes both ways
+  // through the warp.
+  const LensMaterial m = parseLensMaterial("polycarbonate");
+  std::vector<LensDeviation> dispersed;
+  for (double nm : { 610.0, 550.0, 465.0 })
+  {
+    LensDeviation::Options o;
+    o.prescription = glm::dmat2(-8.0);
+    o.prism = { 3, 1 };
+    o.scale = dispersionScale(m.index, m.abbe, nm);
+    dispersed.emplace_back(o);
+  }
+  const DisplayGeometry out{ 53, 41, 80.0 };
+  for (const std::vector<const DeviationModel*> perChannel :
+    { std::vector<const DeviationModel*>{ &dispersed[0], &dispersed[1], &dispersed[2] },
+      std::vector<const DeviationModel*>{ &dispersed[1] } })
+  {
+    const DisplayGeometry in = marginGeometry(out, requiredMarginPx(perChannel, out));
+    PlanarImage colour(in.width, in.height, 3), depth(in.width, in.height, 1);
+    for (size_t i = 0; i < colour.data.size(); ++i)
+      colour.data[i] = static_cast<float>((i * 7919) % 1009) / 1008.0f;
+    for (int r = 0; r < in.height; ++r)
+      for (int c = 0; c < in.width; ++c)
+        depth.at(0, r, c) = c < in.width / 4 ? INFINITY : 0.3f + static_cast<float>((r * 31 + c * 17) % 23) * 0.08f;
+    const WarpPlan plan = makeWarpPlan(perChannel, in, out);
+    PlanarImage c2, d2;
+    warpToEyeDirections(plan, colour, depth, c2, d2);
+
+    const double pIn = in.pixelTangent(), pOut = out.pixelTangent();
+    auto toInput = [&](glm::dvec2 x) {
+      return glm::dvec2(x.x * (1 / pIn) + in.width / 2.0 - 0.5, in.height / 2.0 - 0.5 - x.y * (1 / pIn));
+    };
+    auto bilinear = [&](int ch, double u, double v) {
+      u = std::clamp(u, 0.0, in.width - 1.0);
+      v = std::clamp(v, 0.0, in.height - 1.0);
+      const int c0 = std::min(static_cast<int>(std::floor(u)), in.width - 2);
+      const int r0 = std::min(static_cast<int>(std::floor(v)), in.height - 2);
+      const double fu = u - c0, fv = v - r0;
+      const double top = (1 - fu) * colour.at(ch, r0, c0) + fu * colour.at(ch, r0, c0 + 1);
+      const double bottom = (1 - fu) * colour.at(ch, r0 + 1, c0) + fu * colour.at(ch, r0 + 1, c0 + 1);
+      return static_cast<float>((1 - fv) * top + fv * bottom);
+    };
+    const size_t n = static_cast<size_t>(out.width) * out.height;
+    int widest = 0;
+    for (int r = 0; r < out.height; ++r)
+      for (int c = 0; c < out.width; ++c)
+      {
+        const size_t i = static_cast<size_t>(r) * out.width + c;
+        const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut));
+        // The reference channel (the middle one) samples where its fixed
+        // point stopped; the others about their own rays to its depth.
+        const int ref = static_cast<int>(perChannel.size()) / 2;
+        const PixelFixedPoint p = pixelFixedPoint(
+          RayToObject(t, plan.exit[ref * n + i], plan.leverMm), plan.exit[ref * n + i], depth, in);
+        ASSERT_EQ(d2.at(0, r, c), static_cast<float>(p.depth));
+        const glm::dmat2& A = plan.footprint[i];
+        const int nu = std::clamp(static_cast<int>(std::ceil(std::abs(A[0][0]) + std::abs(A[1][0]))), 1, 16);
+        const int nv = std::clamp(static_cast<int>(std::ceil(std::abs(A[0][1]) + std::abs(A[1][1]))), 1, 16);
+        widest = std::max(widest, std::max(nu, nv));
+        for (int ch = 0; ch < 3; ++ch)
+        {
+          const glm::dvec2 uv = perChannel.size() == 1 || ch == ref
+            ? p.uv
+            : toInput(RayToObject(t, plan.exit[ch * n + i], plan.leverMm).at(p.depth));
+          double sum = 0;
+          for (int b = 0; b < nv; ++b)
+            for (int a = 0; a < nu; ++a)
+            {
+              const glm::dvec2 off = A * glm::dvec2((a + 0.5) / nu - 0.5, (b + 0.5) / nv - 0.5);
+              sum += bilinear(ch, uv.x + off.x, uv.y + off.y);
+            }
+          ASSERT_EQ(c2.at(ch, r, c), static_cast<float>(sum / (nu * nv)))
+            << perChannel.size() << " deviation(s), channel " << ch << " at " << r << " " << c;
+        }
+      }
+    EXPECT_GE(widest, 2) << "the lens must minify somewhere for the footprints to be tested";
   }
 }
