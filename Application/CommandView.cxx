@@ -177,6 +177,7 @@ struct ViewSession
 
   void saveScreenshot()
   {
+    window->Render();
     const PlanarImage p = captureWindow(window);
     const std::string name = "lenssim-screenshot-" + std::to_string(++screenshots) + ".png";
     writeImageFile(name, p, { "R", "G", "B" },

@@ -66,6 +66,9 @@ PlanarImage captureWindow(vtkRenderWindow* window)
   grab->SetInput(window);
   grab->SetInputBufferTypeToRGB();
   grab->ReadFrontBufferOff();
+  // What the caller last rendered: the filter would render the window again
+  // (its default), which doubled the cost of every lens map and snapshot.
+  grab->ShouldRerenderOff();
   grab->Update();
   return vtkImageToPicture(grab->GetOutput(), 1.0 / 255.0);
 }

@@ -14,6 +14,7 @@ PlanarImage vtkImageToPicture(vtkImageData* image, double scale = 1.0);
 // refills the same pictures), without `margin` pixels on each side; rows in
 // parallel.
 void vtkImageToPicture(vtkImageData* image, double scale, PlanarImage& into, int margin = 0);
-// The window's back buffer, RGB, 8-bit values / 255 (sRGB as displayed).
+// The window's back buffer as last rendered, RGB, 8-bit values / 255 (sRGB as
+// displayed): render the window first; this does not render it again.
 PlanarImage captureWindow(vtkRenderWindow* window);
 } // namespace lenssim

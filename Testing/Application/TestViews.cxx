@@ -789,3 +789,34 @@ TEST(Views, PicturesConvertToAndFromVTKAsTheFormulasSay)
     }
   }
 }
+
+TEST(Views, CaptureReadsTheFrameLastRendered)
+{
+  // captureWindow reads what the window last rendered and does not render it
+  // again (the second render doubled the cost of every lens map and
+  // snapshot): a change made after the render shows only after the next.
+  vtkNew<vtkRenderWindow> win;
+  win->SetOffScreenRendering(1);
+  win->SetMultiSamples(0);
+  win->SetSize(64, 48);
+  vtkNew<vtkRenderer> ren;
+  win->AddRenderer(ren);
+  ren->SetBackground(1, 0, 0);
+  win->Render();
+  ren->SetBackground(0, 0, 1);
+  for (const bool rendered : { false, true })
+  {
+    if (rendered)
+      win->Render();
+    const PlanarImage p = captureWindow(win);
+    ASSERT_EQ(p.width, 64);
+    ASSERT_EQ(p.height, 48);
+    ASSERT_EQ(p.channels, 3);
+    for (int r = 0; r < p.height; ++r)
+      for (int c = 0; c < p.width; ++c)
+      {
+        ASSERT_EQ(p.at(0, r, c), rendered ? 0.0f : 1.0f) << rendered << " at " << r << " " << c;
+        ASSERT_EQ(p.at(2, r, c), rendered ? 1.0f : 0.0f) << rendered << " at " << r << " " << c;
+      }
+  }
+}
