@@ -27,6 +27,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <iomanip>
 #include <iostream>
 #include <optional>
@@ -386,14 +387,21 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
       { "ImageDescription", commandLine }, { "lenssim:command_line", commandLine },
       { "lenssim:version", LENSSIM_VERSION } };
     auto path = [&](const char* name) { return (fs::path(staged) / name).string(); };
-    writeImageFile(path("original.png"), f.originalSRGB, { "R", "G", "B" }, md);
-    writeColorImage(path("blurred.png"), f.blurred, md);
-    writeColorImage(path("blurred.exr"), f.blurred, md);
-    writeImageFile(path("depth.exr"), f.depth, { "Z" }, md);
+    // The frame's pictures are encoded and written on a second thread while
+    // this one renders the lens maps and the view snapshots, which mostly
+    // wait for Mesa's rasteriser: the writes (a third of a second at 768 x
+    // 768, most of it the two EXR files) no longer add to the run.
+    std::future<void> pictures = std::async(std::launch::async, [&] {
+      writeImageFile(path("original.png"), f.originalSRGB, { "R", "G", "B" }, md);
+      writeColorImage(path("blurred.png"), f.blurred, md);
+      writeColorImage(path("blurred.exr"), f.blurred, md);
+      writeImageFile(path("depth.exr"), f.depth, { "Z" }, md);
+      if (!f.distorted.data.empty())
+        writeColorImage(path("distorted.png"), f.distorted, md);
+    });
     std::string distortionLine;
     if (!f.distorted.data.empty())
     {
-      writeColorImage(path("distorted.png"), f.distorted, md);
       // The lens's distortion maps, from the map the frame used.
       const DeviationMap& map = *sim.lens()->deviation;
       const SampledDeviation dev(map, map.channels() / 2);
@@ -459,6 +467,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     if (headPath)
       s["path"] = { { "file", r.path }, { "frames", r.frames }, { "fps", r.fps }, { "duration_s", headPath->duration() },
         { "frames_show", r.pathImage }, { "video", "video.mp4 (H.264, yuv420p)" } };
+    pictures.get(); // a failed write is this run's error
     {
       std::ofstream out(path("summary.json"));
       out << s.dump(2) << "\n";
