@@ -30,7 +30,9 @@
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
+#include <memory>
 #include <sstream>
+#include <utility>
 
 namespace lenssim
 {
@@ -121,7 +123,18 @@ struct Views::Parts
   int legendEntries = 1;
   PlanarImage encodedScene; // the distorted frame as 8-bit sRGB values, refilled every frame
   vtkSmartPointer<vtkRenderWindow> snapshotWindow; // Views::snapshot's, made on its first call
+  // The PSF view's text actors, kept from frame to frame and refilled: a
+  // label whose text and style stay is not rasterised again (new actors for
+  // every frame were a tenth of the view's frame).
   std::vector<vtkSmartPointer<vtkTextActor>> psfLabels;
+  // The PSF view's picture without what the picked pixel changes (the
+  // mosaic of one plane, the scale bar, the frame of the picked PSF), and
+  // what it was drawn for.
+  PlanarImage psfBase;
+  std::shared_ptr<const PixelPSFGrid> psfBaseGrid;
+  int psfBasePlane = -1, psfBaseDetail = -1;
+  // The depth-band legend's entries as last set (text, then band index).
+  std::vector<std::pair<std::string, int>> legendShown;
   vtkNew<vtkTextActor> status;
 };
 
@@ -284,20 +297,31 @@ void Views::update()
   for (size_t b = 0; b < shares.size(); ++b)
     if (shares[b] > 0 && !labels[b].empty())
       present.push_back(static_cast<int>(b));
-  vtkNew<vtkPlaneSource> swatch; // a filled square drawn in each entry's colour
-  swatch->Update();
-  P.legend->SetNumberOfEntries(static_cast<int>(present.size()));
-  for (size_t i = 0; i < present.size(); ++i)
+  std::vector<std::pair<std::string, int>> entries;
+  for (int b : present)
   {
-    double rgb[3];
-    depthBandColor(present[i], static_cast<int>(shares.size()), rgb);
     std::ostringstream e;
-    e << labels[present[i]] << "  ";
-    if (shares[present[i]] < 0.001)
+    e << labels[b] << "  ";
+    if (shares[b] < 0.001)
       e << "<0.1%"; // present, if only in a few pixels
     else
-      e << std::fixed << std::setprecision(shares[present[i]] < 0.1 ? 1 : 0) << 100 * shares[present[i]] << "%";
-    P.legend->SetEntry(static_cast<int>(i), swatch->GetOutput(), e.str().c_str(), rgb);
+      e << std::fixed << std::setprecision(shares[b] < 0.1 ? 1 : 0) << 100 * shares[b] << "%";
+    entries.emplace_back(e.str(), b);
+  }
+  // Set again only when an entry's text changes (the shares are rounded):
+  // the legend lays out and rasterises its text anew when set.
+  if (entries != P.legendShown)
+  {
+    vtkNew<vtkPlaneSource> swatch; // a filled square drawn in each entry's colour
+    swatch->Update();
+    P.legend->SetNumberOfEntries(static_cast<int>(entries.size()));
+    for (size_t i = 0; i < entries.size(); ++i)
+    {
+      double rgb[3];
+      depthBandColor(entries[i].second, static_cast<int>(shares.size()), rgb);
+      P.legend->SetEntry(static_cast<int>(i), swatch->GetOutput(), entries[i].first.c_str(), rgb);
+    }
+    P.legendShown = std::move(entries);
   }
   P.legendEntries = std::max<int>(1, static_cast<int>(present.size()));
   layoutBands();
@@ -380,8 +404,7 @@ void Views::updatePSFView()
   };
   const PsfSlicesLayout L = psfSlicesLayout(static_cast<int>(g.nh()), static_cast<int>(g.nv()),
     static_cast<int>(g.nd()), g.width, g.height, 2 * detailR + 1);
-  PlanarImage canvas(L.width, L.height, 3);
-  std::fill(canvas.data.begin(), canvas.data.end(), 0.03f);
+  PlanarImage canvas;
   // A PSF drawn zoomed at (x0, y0): its luminance over its own peak, square
   // root (so that shape shows, not energy), in `tint`.
   auto draw = [&](const PlanarImage& psf, int x0, int y0, int zoom, const float tint[3]) {
@@ -399,50 +422,72 @@ void Views::updatePSFView()
       }
   };
   const float grey[3] = { 1, 1, 1 }, amber[3] = { 1, 0.8f, 0.35f }, cyan[3] = { 0.45f, 0.85f, 1 };
-  for (size_t v = 0; v < g.nv(); ++v)
-    for (size_t h = 0; h < g.nh(); ++h)
-      draw(g.psfs[g.nodeIndex(h, v, static_cast<size_t>(mPlane))], L.columnX[h] - g.width * L.mosaicZoom / 2,
-        L.rowY[v] - g.height * L.mosaicZoom / 2, L.mosaicZoom, grey);
+  // The scale bar: whole display pixels, about half a PSF wide.
+  const int barPx = g.width >= 21 ? 10 : g.width >= 9 ? 5 : 1;
+  if (P.psfBaseGrid != grid || P.psfBasePlane != mPlane || P.psfBaseDetail != detailR)
+  {
+    // The mosaic and the marks that stay while only the picked pixel moves
+    // (the layout depends on the grid, the plane shown and the detail size).
+    canvas.reshape(L.width, L.height, 3);
+    std::fill(canvas.data.begin(), canvas.data.end(), 0.03f);
+    for (size_t v = 0; v < g.nv(); ++v)
+      for (size_t h = 0; h < g.nh(); ++h)
+        draw(g.psfs[g.nodeIndex(h, v, static_cast<size_t>(mPlane))], L.columnX[h] - g.width * L.mosaicZoom / 2,
+          L.rowY[v] - g.height * L.mosaicZoom / 2, L.mosaicZoom, grey);
+    for (int r = L.scaleBar.y0; r < L.scaleBar.y1; ++r)
+      for (int c = L.scaleBar.x0; c < L.scaleBar.x0 + barPx * L.mosaicZoom; ++c)
+        for (int k = 0; k < 3; ++k)
+          canvas.at(k, r, c) = 0.95f;
+    // The frame of the picked PSF, so that its extent reads.
+    for (int c = L.magnified.x0 - 1; c <= L.magnified.x1; ++c)
+      for (int r : { L.magnified.y0 - 1, L.magnified.y1 })
+        for (int k = 0; k < 3; ++k)
+          canvas.at(k, r, c) = 0.35f;
+    for (int r = L.magnified.y0 - 1; r <= L.magnified.y1; ++r)
+      for (int c : { L.magnified.x0 - 1, L.magnified.x1 })
+        for (int k = 0; k < 3; ++k)
+          canvas.at(k, r, c) = 0.35f;
+    P.psfBase = canvas;
+    P.psfBaseGrid = grid;
+    P.psfBasePlane = mPlane;
+    P.psfBaseDetail = detailR;
+  }
+  else
+    canvas = P.psfBase;
+  // What the picked pixel chooses, on a copy of that: its direction's PSFs
+  // through the planes and its own PSF.
   for (size_t d = 0; d < g.nd(); ++d)
     draw(crop(g.psfs[g.nodeIndex(th, tv, d)]), L.thumbs[d].x0, L.thumbs[d].y0, L.thumbZoom, amber);
   draw(crop(picked), L.magnified.x0, L.magnified.y0, L.magnifiedZoom, cyan);
-  // The scale bar: whole display pixels, about half a PSF wide.
-  const int barPx = g.width >= 21 ? 10 : g.width >= 9 ? 5 : 1;
-  for (int r = L.scaleBar.y0; r < L.scaleBar.y1; ++r)
-    for (int c = L.scaleBar.x0; c < L.scaleBar.x0 + barPx * L.mosaicZoom; ++c)
-      for (int k = 0; k < 3; ++k)
-        canvas.at(k, r, c) = 0.95f;
-  // The frame of the picked PSF, so that its extent reads.
-  for (int c = L.magnified.x0 - 1; c <= L.magnified.x1; ++c)
-    for (int r : { L.magnified.y0 - 1, L.magnified.y1 })
-      for (int k = 0; k < 3; ++k)
-        canvas.at(k, r, c) = 0.35f;
-  for (int r = L.magnified.y0 - 1; r <= L.magnified.y1; ++r)
-    for (int c : { L.magnified.x0 - 1, L.magnified.x1 })
-      for (int k = 0; k < 3; ++k)
-        canvas.at(k, r, c) = 0.35f;
   vtkSmartPointer<vtkImageData> img = pictureToVTK(canvas, true);
   P.psf.actor->SetInputData(img);
   fitImage(P.psf.renderer, img);
 
-  // Text, placed at canvas pixels (world x = column, y = height - 1 - row).
-  for (auto& t : P.psfLabels)
-    P.psf.renderer->RemoveViewProp(t);
-  P.psfLabels.clear();
-  auto label = [&](const std::string& text, double x, double y, int size, int hj, const double rgb[3],
-                 double angle = 0) {
-    auto t = vtkSmartPointer<vtkTextActor>::New();
+  // Text, placed at canvas pixels (world x = column, y = height - 1 - row),
+  // on the kept actors in turn; every property is set each time, so that an
+  // actor shows exactly what a new one would.
+  size_t used = 0;
+  auto nextLabel = [&]() -> vtkTextActor* {
+    if (used == P.psfLabels.size())
+    {
+      P.psfLabels.push_back(vtkSmartPointer<vtkTextActor>::New());
+      P.psf.renderer->AddViewProp(P.psfLabels.back());
+    }
+    return P.psfLabels[used++];
+  };
+  auto place = [&](vtkTextActor* t, const std::string& text, double x, double y, int size, int hj, int vj,
+                 const double rgb[3], double angle) {
     t->SetInput(text.c_str());
     t->GetTextProperty()->SetFontSize(size);
     t->GetTextProperty()->SetColor(rgb[0], rgb[1], rgb[2]);
     t->GetTextProperty()->SetJustification(hj);
-    t->GetTextProperty()->SetVerticalJustificationToCentered();
+    t->GetTextProperty()->SetVerticalJustification(vj);
     t->GetTextProperty()->SetOrientation(angle);
     t->GetPositionCoordinate()->SetCoordinateSystemToWorld();
     t->GetPositionCoordinate()->SetValue(x, L.height - 1 - y, 0.1);
-    P.psf.renderer->AddViewProp(t);
-    P.psfLabels.push_back(t);
   };
+  auto label = [&](const std::string& text, double x, double y, int size, int hj, const double rgb[3],
+                 double angle = 0) { place(nextLabel(), text, x, y, size, hj, VTK_TEXT_CENTERED, rgb, angle); };
   const double text[3] = { 0.92, 0.92, 0.85 }, dim[3] = { 0.7, 0.7, 0.65 };
   const bool vergence = lens.depthAxis == DepthAxis::VergenceD;
   auto planeName = [&](size_t d) {
@@ -502,17 +547,7 @@ void Views::updatePSFView()
   if (zero)
     info << "\n  (" << zero << " of the 8 corners weigh 0)";
   mPsfPanelText = info.str();
-  {
-    auto t = vtkSmartPointer<vtkTextActor>::New();
-    t->SetInput(mPsfPanelText.c_str());
-    t->GetTextProperty()->SetFontSize(10);
-    t->GetTextProperty()->SetColor(text[0], text[1], text[2]);
-    t->GetTextProperty()->SetVerticalJustificationToTop();
-    t->GetPositionCoordinate()->SetCoordinateSystemToWorld();
-    t->GetPositionCoordinate()->SetValue(L.info.x0, L.height - 1 - L.info.y0, 0.1);
-    P.psf.renderer->AddViewProp(t);
-    P.psfLabels.push_back(t);
-  }
+  place(nextLabel(), mPsfPanelText, L.info.x0, L.info.y0, 10, VTK_TEXT_LEFT, VTK_TEXT_TOP, text, 0);
   {
     std::ostringstream s;
     s << "PSF at the picked pixel (shift+click), centre " << 2 * detailR + 1 << " px";
@@ -523,6 +558,10 @@ void Views::updatePSFView()
     << g.nv() << " directions (keys [ and ] change the plane)";
   P.psf.title->SetInput(t.str().c_str());
   P.psf.title->GetTextProperty()->SetFontSize(13);
+  // Labels the last picture had beyond this one's.
+  for (size_t i = used; i < P.psfLabels.size(); ++i)
+    P.psf.renderer->RemoveViewProp(P.psfLabels[i]);
+  P.psfLabels.resize(used);
 }
 
 PlanarImage Views::snapshot(vtkRenderer* view, int width, int height)

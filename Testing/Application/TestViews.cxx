@@ -33,6 +33,7 @@
 #include <fstream>
 #include <iomanip>
 #include <sstream>
+#include <tuple>
 #include <vtkCoordinate.h>
 #include <vtkLegendBoxActor.h>
 #include <vtkRenderWindow.h>
@@ -818,5 +819,51 @@ TEST(Views, CaptureReadsTheFrameLastRendered)
         ASSERT_EQ(p.at(0, r, c), rendered ? 0.0f : 1.0f) << rendered << " at " << r << " " << c;
         ASSERT_EQ(p.at(2, r, c), rendered ? 1.0f : 0.0f) << rendered << " at " << r << " " << c;
       }
+  }
+}
+
+TEST(Views, KeptViewsShowWhatFreshOnesShow)
+{
+  // The views keep their text actors, the PSF view's mosaic and the legend
+  // from frame to frame: after frames of a pan, a plane change and picks,
+  // every view must show exactly what views made for the last frame show.
+  SimulatorOptions o;
+  o.scene.scene = "builtin:optometry";
+  o.lens = "builtin:progressive";
+  o.width = 192;
+  o.height = 160;
+  Simulator sim(o, nullptr);
+  Views kept(sim);
+  for (int i = 0; i < 4; ++i)
+  {
+    if (i > 0)
+      sim.camera()->Yaw(2.0);
+    sim.renderFrame();
+    if (i == 2)
+    {
+      kept.setPlane(kept.plane() - 2);
+      kept.setPickedPixel(20, 30);
+    }
+    if (i == 3)
+      kept.setPickedPixel(150, 100);
+    kept.update();
+    // Each frame's pictures are rendered, as the window does.
+    kept.snapshot(kept.psfSlices(), 480, 320);
+    kept.snapshot(kept.depthBands(), 300, 200);
+  }
+  Views fresh(sim);
+  fresh.setPlane(kept.plane());
+  fresh.setPickedPixel(150, 100);
+  fresh.update();
+  EXPECT_EQ(kept.psfPanelText(), fresh.psfPanelText());
+  for (const auto& [view, w, h] : { std::tuple{ &Views::psfSlices, 480, 320 }, std::tuple{ &Views::depthBands, 300, 200 },
+         std::tuple{ &Views::blurred, 192, 160 } })
+  {
+    const PlanarImage a = kept.snapshot((kept.*view)(), w, h), b = fresh.snapshot((fresh.*view)(), w, h);
+    ASSERT_EQ(a.data.size(), b.data.size());
+    size_t differ = 0;
+    for (size_t i = 0; i < a.data.size(); ++i)
+      differ += a.data[i] != b.data[i];
+    EXPECT_EQ(differ, 0u) << w << " x " << h;
   }
 }
