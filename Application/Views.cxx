@@ -287,11 +287,11 @@ void Views::update()
     P.encodedScene = f.distorted;
     encodeSrgb8InPlace(P.encodedScene.data.data(), P.encodedScene.data.size());
   }
-  const auto overlay =
-    pictureToVTK(depthBandOverlay(f.depth, distorted ? P.encodedScene : f.originalSRGB, lens.depths, vergence), true);
+  std::vector<double> shares;
+  const auto overlay = pictureToVTK(
+    depthBandOverlay(f.depth, distorted ? P.encodedScene : f.originalSRGB, lens.depths, vergence, &shares), true);
   P.bands.actor->SetInputData(overlay);
   P.bands.actor->Modified();
-  const std::vector<double> shares = depthBandShares(f.depth, lens.depths, vergence);
   const std::vector<std::string> labels = depthBandLabels(lens);
   std::vector<int> present;
   for (size_t b = 0; b < shares.size(); ++b)

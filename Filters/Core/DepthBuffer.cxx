@@ -109,7 +109,7 @@ std::vector<double> depthBandShares(const PlanarImage& depth, const std::vector<
 }
 
 PlanarImage depthBandOverlay(const PlanarImage& depth, const PlanarImage& scene, const std::vector<double>& depths,
-  bool vergenceAxis)
+  bool vergenceAxis, std::vector<double>* shares)
 {
   const int bands = static_cast<int>(depths.size()) + 1;
   std::vector<int> band(depth.planeSize());
@@ -127,6 +127,16 @@ PlanarImage depthBandOverlay(const PlanarImage& depth, const PlanarImage& scene,
       band[i] = planes.band(std::isnan(d) ? INFINITY : d);
     }
   });
+  if (shares)
+  {
+    // Counted as depthBandShares counts (whole numbers in doubles: exact).
+    shares->assign(static_cast<size_t>(bands), 0.0);
+    for (int b : band)
+      (*shares)[static_cast<size_t>(b)] += 1;
+    const size_t n = band.size();
+    for (double& s : *shares)
+      s = n ? s / n : 0;
+  }
   PlanarImage out(depth.width, depth.height, 3);
   const bool sameSize = scene.width == depth.width && scene.height == depth.height && scene.channels >= 1;
   tbb::parallel_for(rows, [&](const tbb::blocked_range<int>& rs) {

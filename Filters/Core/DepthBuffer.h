@@ -39,6 +39,8 @@ std::vector<double> depthBandShares(const PlanarImage& depth, const std::vector<
 // the scene's own lightness there (so objects stay recognisable), dark
 // lines where the band changes. `sceneSRGB` is the original (sRGB, 0 to 1);
 // the result is sRGB too.
+// With `shares`, also each band's share of the pixels, as depthBandShares
+// gives them (the view needs both every frame: the bands are found once).
 PlanarImage depthBandOverlay(const PlanarImage& depth, const PlanarImage& sceneSRGB, const std::vector<double>& depths,
-  bool vergenceAxis);
+  bool vergenceAxis, std::vector<double>* shares = nullptr);
 } // namespace lenssim

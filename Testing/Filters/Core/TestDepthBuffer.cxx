@@ -83,6 +83,11 @@ TEST(DepthBuffer, BandSharesSumToOneAndCountTheDepthMap)
   for (int b = 0; b < 5; ++b)
     EXPECT_NEAR(shares[b], count[b] / depth.planeSize(), 1e-12) << b;
   EXPECT_EQ(shares[4], 0.0); // nothing lies beyond an infinite last plane
+  // The overlay finds the same shares with its bands (the view takes them
+  // from it), to the bit.
+  std::vector<double> fromOverlay;
+  depthBandOverlay(depth, PlanarImage(), diopters, true, &fromOverlay);
+  EXPECT_EQ(fromOverlay, shares);
 }
 
 TEST(DepthBuffer, BandOverlayKeepsTheSceneAndDrawsBorders)
