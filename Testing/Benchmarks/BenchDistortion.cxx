@@ -1,7 +1,8 @@
 // Google Benchmark: the progressive surface solve, and the distortion warp
 // per frame at 512 and 1024 through the default progressive lens, beside the
 // same warp without a lens (a plain resample: the reference in the same run),
-// and the warp of a scene's frame through the dispersive lens (warpScene).
+// and the warp of a scene's frame (warpScene: through the built-in lens's
+// one deviation, and through an --rgb lens's three).
 // Run by hand: build/Testing/Benchmarks/BenchDistortion --benchmark_repetitions=3
 #include "DistortionWarp.h"
 
@@ -59,17 +60,21 @@ BENCHMARK_CAPTURE(warp, progressive, true)->Args({ 512, 0 })->Args({ 1024, 0 })-
 BENCHMARK_CAPTURE(warp, no_lens, false)->Args({ 512, 0 })->Args({ 1024, 0 })->Unit(benchmark::kMillisecond);
 
 // The frame `lenssim render` and `view` warp: the built-in progressive lens
-// has a deviation per colour channel (610, 550 and 465 nm through a
-// dispersive material), so each channel finds its own place and samples
-// apart; the depth is a scene's, planes at a few distances with edges
-// between them (a depth changing at every pixel, as above, is the worst case
-// of the depth fixed point, not a scene's).
-static void warpScene(benchmark::State& state)
+// has one deviation for every colour channel (one_deviation: each sample's
+// place serves the three channels); a lens made with --rgb has one per
+// channel (rgb: 610, 550 and 465 nm through a dispersive material), so each
+// channel finds its own place and samples apart. The depth is a scene's,
+// planes at a few distances with edges between them (a depth changing at
+// every pixel, as above, is the worst case of the depth fixed point, not a
+// scene's).
+static void warpScene(benchmark::State& state, bool rgb)
 {
   static const ProgressiveDesign design{ ProgressiveParams{} };
   std::vector<LensDeviation> devs;
   for (double wl : { 610.0, 550.0, 465.0 })
   {
+    if (!rgb && wl != 550.0)
+      continue;
     LensDeviation::Options o;
     o.fittingCrossYMm = 4.0;
     o.design = &design;
@@ -96,5 +101,6 @@ static void warpScene(benchmark::State& state)
     benchmark::DoNotOptimize(c2.data.data());
   }
 }
-BENCHMARK(warpScene)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(warpScene, one_deviation, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(warpScene, rgb, true)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();
