@@ -93,6 +93,17 @@ void depthBandColor(int band, int bands, double rgb[3])
   rgb[2] = shade * (0.85 - 0.8 * t);
 }
 
+namespace
+{
+// Each band's share of n pixels from its count (whole numbers in doubles:
+// exact), for depthBandShares and depthBandOverlay alike.
+void countsToShares(std::vector<double>& counts, size_t n)
+{
+  for (double& s : counts)
+    s = n ? s / n : 0;
+}
+} // namespace
+
 std::vector<double> depthBandShares(const PlanarImage& depth, const std::vector<double>& depths, bool vergenceAxis)
 {
   std::vector<double> shares(depths.size() + 1, 0.0);
@@ -103,8 +114,7 @@ std::vector<double> depthBandShares(const PlanarImage& depth, const std::vector<
     const double d = depth.data[i];
     shares[static_cast<size_t>(planes.band(std::isnan(d) ? INFINITY : d))] += 1;
   }
-  for (double& s : shares)
-    s = n ? s / n : 0;
+  countsToShares(shares, n);
   return shares;
 }
 
@@ -129,13 +139,10 @@ PlanarImage depthBandOverlay(const PlanarImage& depth, const PlanarImage& scene,
   });
   if (shares)
   {
-    // Counted as depthBandShares counts (whole numbers in doubles: exact).
     shares->assign(static_cast<size_t>(bands), 0.0);
     for (int b : band)
       (*shares)[static_cast<size_t>(b)] += 1;
-    const size_t n = band.size();
-    for (double& s : *shares)
-      s = n ? s / n : 0;
+    countsToShares(*shares, band.size());
   }
   PlanarImage out(depth.width, depth.height, 3);
   const bool sameSize = scene.width == depth.width && scene.height == depth.height && scene.channels >= 1;
