@@ -61,6 +61,14 @@ double edgeColumn(const PlanarImage& img, int ch, int row)
   return NAN;
 }
 
+// Input pixel coordinates (col, row) of an object direction's tangents, as
+// the warp finds them (by the pitch's reciprocal).
+glm::dvec2 inputPlace(const DisplayGeometry& in, glm::dvec2 tangent)
+{
+  const double perTangent = 1 / in.pixelTangent();
+  return { tangent.x * perTangent + in.width / 2.0 - 0.5, in.height / 2.0 - 0.5 - tangent.y * perTangent };
+}
+
 // The depth fixed point of one output pixel as documented, pixel after
 // pixel: from the direction at infinity, the depth at the nearest input
 // pixel, along the ray to that depth, until a step moves less than 1e-3
@@ -75,14 +83,10 @@ struct PixelFixedPoint
 };
 PixelFixedPoint pixelFixedPoint(const RayToObject& ray, glm::dvec2 te, const PlanarImage& depth, const DisplayGeometry& in)
 {
-  const double pIn = in.pixelTangent();
   auto nearest = [](double x, int n) {
     return std::clamp(static_cast<int>(std::lround(x > -1.0 ? std::min(x, double(n)) : -1.0)), 0, n - 1);
   };
-  auto toInput = [&](glm::dvec2 x) {
-    return glm::dvec2(x.x * (1 / pIn) + in.width / 2.0 - 0.5, in.height / 2.0 - 0.5 - x.y * (1 / pIn));
-  };
-  glm::dvec2 uv = toInput(te);
+  glm::dvec2 uv = inputPlace(in, te);
   double d = INFINITY;
   int step = 0;
   for (; step < 8; ++step)
@@ -91,7 +95,7 @@ PixelFixedPoint pixelFixedPoint(const RayToObject& ray, glm::dvec2 te, const Pla
     d = depth.at(0, nearest(uv.y, in.height), nearest(uv.x, in.width));
     if (step > 0 && d == last)
       break;
-    const glm::dvec2 next = toInput(ray.at(d));
+    const glm::dvec2 next = inputPlace(in, ray.at(d));
     const double moved = glm::dot(next - uv, next - uv);
     uv = next;
     if (moved < 1e-6)
@@ -492,10 +496,7 @@ TEST(DistortionWarp, TheColourIsTheFootprintMeanPixelByPixel)
     PlanarImage c2, d2;
     warpToEyeDirections(plan, colour, depth, c2, d2);
 
-    const double pIn = in.pixelTangent(), pOut = out.pixelTangent();
-    auto toInput = [&](glm::dvec2 x) {
-      return glm::dvec2(x.x * (1 / pIn) + in.width / 2.0 - 0.5, in.height / 2.0 - 0.5 - x.y * (1 / pIn));
-    };
+    const double pOut = out.pixelTangent();
     auto bilinear = [&](int ch, double u, double v) {
       u = std::clamp(u, 0.0, in.width - 1.0);
       v = std::clamp(v, 0.0, in.height - 1.0);
@@ -527,7 +528,7 @@ TEST(DistortionWarp, TheColourIsTheFootprintMeanPixelByPixel)
         {
           const glm::dvec2 uv = perChannel.size() == 1 || ch == ref
             ? p.uv
-            : toInput(RayToObject(t, plan.exit[ch * n + i], plan.leverMm).at(p.depth));
+            : inputPlace(in, RayToObject(t, plan.exit[ch * n + i], plan.leverMm).at(p.depth));
           double sum = 0;
           for (int b = 0; b < nv; ++b)
             for (int a = 0; a < nu; ++a)
