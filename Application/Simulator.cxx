@@ -15,6 +15,7 @@
 #include <vtkPointData.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
+#include <vtkSMPTools.h>
 #include <vtkWindowToImageFilter.h>
 
 #include <chrono>
@@ -190,7 +191,11 @@ const SimulatorFrame& Simulator::renderFrame()
   // per 4 KB: a tenth of a view's frame).
   vtkImageToPicture(P.color->GetOutput(), 1.0 / 255.0, mFrame.originalSRGB, mMargin);
   mFrame.original = mFrame.originalSRGB;
-  decodeSrgbInPlace(mFrame.original.data.data(), mFrame.original.data.size()); // a pow per 8-bit code, not per sample
+  // A pow per 8-bit code, not per sample; in blocks on every core (each
+  // block keeps its own codes: the same values).
+  float* linear = mFrame.original.data.data();
+  vtkSMPTools::For(vtkIdType(0), static_cast<vtkIdType>(mFrame.original.data.size()), vtkIdType(1) << 16,
+    [linear](vtkIdType begin, vtkIdType end) { decodeSrgbInPlace(linear + begin, static_cast<size_t>(end - begin)); });
   if (mMargin > 0)
   {
     vtkImageToPicture(P.warp->GetOutput(0), 1.0, mFrame.distorted);

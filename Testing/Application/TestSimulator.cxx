@@ -5,10 +5,12 @@
 #include "PixelPSF.h"
 #include "Scenes.h"
 #include "Simulator.h"
+#include "ColorImage.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <sstream>
 
 using namespace lenssim;
@@ -81,4 +83,23 @@ TEST(Simulator, AdaptiveStaysWithinItsBoundOnEveryBuiltinScene)
     }
   }
   EXPECT_TRUE(approximated) << "no scene ran on fewer terms than nodes: the bounds were never put to the test";
+}
+
+TEST(Simulator, TheFramesLinearOriginalIsItsSRGBDecoded)
+{
+  // The simulator decodes the frame in blocks on every core; each value must
+  // be the one the whole picture decoded at once gives, to the bit (a frame
+  // of more than one block: 400 x 300 x 3 samples).
+  SimulatorOptions so;
+  so.scene.scene = "builtin:optometry";
+  so.lens = "builtin:paper";
+  so.width = 400;
+  so.height = 300;
+  Simulator sim(so, nullptr);
+  const SimulatorFrame& f = sim.renderFrame();
+  ASSERT_GT(f.originalSRGB.data.size(), size_t(1) << 17);
+  std::vector<float> expected = f.originalSRGB.data;
+  decodeSrgbInPlace(expected.data(), expected.size());
+  ASSERT_EQ(f.original.data.size(), expected.size());
+  EXPECT_EQ(std::memcmp(f.original.data.data(), expected.data(), expected.size() * sizeof(float)), 0);
 }
