@@ -18,6 +18,10 @@
 #include "Distortion.h"
 #include "ImageFile.h"
 
+#include <memory>
+#include <new>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace lenssim
@@ -30,6 +34,35 @@ struct WarpStats
   double maxFootprintPx = 0; // the largest input footprint (in input pixels) of one output pixel
 };
 
+// An allocator whose resize leaves new elements default-initialised (unset
+// for glm's vectors and matrices): the plan's arrays are written whole, in
+// parallel, right after. Zeroing them first took a third of making the plan
+// at 768 x 768, on one thread (with every page fault of the 30 MB).
+template <typename T>
+struct WrittenAfter : std::allocator<T>
+{
+  template <typename U>
+  struct rebind
+  {
+    using other = WrittenAfter<U>;
+  };
+  WrittenAfter() = default;
+  template <typename U>
+  WrittenAfter(const WrittenAfter<U>&) noexcept
+  {
+  }
+  template <typename U>
+  void construct(U* p) noexcept(std::is_nothrow_default_constructible<U>::value)
+  {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <typename U, typename... Args>
+  void construct(U* p, Args&&... args)
+  {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+
 // What does not change from frame to frame while the lens and both
 // geometries stay (the lens moves with the head): per output pixel and
 // channel the exit tangents, and the footprint of the reference channel.
@@ -40,8 +73,8 @@ struct WarpPlan
   DisplayGeometry input, output;
   double leverMm = 0;
   int channels = 0;                 // deviations: 1 (all colour channels) or one per channel
-  std::vector<glm::dvec2> exit;     // [channel][pixel] exit tangents
-  std::vector<glm::dmat2> footprint; // [pixel] input pixels per output pixel (columns: d/dcol, d/drow)
+  std::vector<glm::dvec2, WrittenAfter<glm::dvec2>> exit;     // [channel][pixel] exit tangents
+  std::vector<glm::dmat2, WrittenAfter<glm::dmat2>> footprint; // [pixel] input pixels per output pixel (columns: d/dcol, d/drow)
 };
 WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& input,
   const DisplayGeometry& output);

@@ -543,3 +543,49 @@ TEST(DistortionWarp, TheColourIsTheFootprintMeanPixelByPixel)
     EXPECT_GE(widest, 2) << "the lens must minify somewhere for the footprints to be tested";
   }
 }
+
+TEST(DistortionWarp, ThePlanHoldsEveryPixelsDeviation)
+{
+  // The plan's arrays are not zeroed before they are filled (WrittenAfter):
+  // every entry must be the deviation's own value for its pixel, bit for
+  // bit, so that none is left unset. Three dispersed channels; the footprint
+  // from the middle one.
+  const LensMaterial m = parseLensMaterial("polycarbonate");
+  std::vector<LensDeviation> devs;
+  for (double nm : { 610.0, 550.0, 465.0 })
+  {
+    LensDeviation::Options o;
+    o.prescription = glm::dmat2(-4.0);
+    o.prism = { 2, -1 };
+    o.scale = dispersionScale(m.index, m.abbe, nm);
+    devs.emplace_back(o);
+  }
+  const std::vector<const DeviationModel*> perChannel{ &devs[0], &devs[1], &devs[2] };
+  const DisplayGeometry out{ 61, 47, 70.0 };
+  const DisplayGeometry in = marginGeometry(out, requiredMarginPx(perChannel, out));
+  const WarpPlan plan = makeWarpPlan(perChannel, in, out);
+  const size_t n = static_cast<size_t>(out.width) * out.height;
+  ASSERT_EQ(plan.exit.size(), 3 * n);
+  ASSERT_EQ(plan.footprint.size(), n);
+  const double pOut = out.pixelTangent(), scale = pOut / in.pixelTangent();
+  for (int r = 0; r < out.height; ++r)
+    for (int c = 0; c < out.width; ++c)
+    {
+      const size_t i = static_cast<size_t>(r) * out.width + c;
+      const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut));
+      for (size_t ch = 0; ch < 3; ++ch)
+      {
+        const glm::dvec2 e = perChannel[ch]->exitTangents(t);
+        ASSERT_EQ(plan.exit[ch * n + i].x, e.x) << ch << " at " << r << " " << c;
+        ASSERT_EQ(plan.exit[ch * n + i].y, e.y) << ch << " at " << r << " " << c;
+      }
+      // Input pixels per output pixel: x columns as they are, y flipped
+      // (rows grow downward in both pictures).
+      const glm::dmat2 J = devs[1].deviationJacobian(t) * scale;
+      const glm::dmat2& A = plan.footprint[i];
+      ASSERT_EQ(A[0][0], J[0][0]) << r << " " << c;
+      ASSERT_EQ(A[0][1], -J[0][1]) << r << " " << c;
+      ASSERT_EQ(A[1][0], -J[1][0]) << r << " " << c;
+      ASSERT_EQ(A[1][1], J[1][1]) << r << " " << c;
+    }
+}
