@@ -39,6 +39,23 @@ struct ProgressiveLens
   }() };
 };
 
+// A lens of polycarbonate seen in three colours (610, 550 and 465 nm): one
+// deviation per channel, each with the material's dispersion.
+std::vector<LensDeviation> polycarbonateChannels(double sphereD, Prism prism)
+{
+  const LensMaterial m = parseLensMaterial("polycarbonate");
+  std::vector<LensDeviation> channels;
+  for (double nm : { 610.0, 550.0, 465.0 })
+  {
+    LensDeviation::Options o;
+    o.prescription = glm::dmat2(sphereD);
+    o.prism = prism;
+    o.scale = dispersionScale(m.index, m.abbe, nm);
+    channels.emplace_back(o);
+  }
+  return channels;
+}
+
 // Column (fractional, output pixels) of the brightness centroid of `row`
 // between columns lo and hi.
 double centroidColumn(const PlanarImage& img, int ch, int row, int lo, int hi)
@@ -215,14 +232,7 @@ TEST(DistortionWarp, ColourFringesThroughAPolycarbonatePrism)
   // degrees: a black-white edge's red and blue images lie 1.014 P / V_d
   // apart (about 10 px), blue deviated more.
   const LensMaterial m = parseLensMaterial("polycarbonate");
-  std::vector<LensDeviation> channels;
-  for (double nm : { 610.0, 550.0, 465.0 })
-  {
-    LensDeviation::Options o;
-    o.prism = { 10, 0 };
-    o.scale = dispersionScale(m.index, m.abbe, nm);
-    channels.emplace_back(o);
-  }
+  const std::vector<LensDeviation> channels = polycarbonateChannels(0.0, { 10, 0 });
   const DisplayGeometry out{ 1024, 16, 20.0 };
   const DisplayGeometry in{ 2048, 64, requiredInputFov(channels[2], out) };
   PlanarImage colour(in.width, in.height, 3), depth(in.width, in.height, 1);
@@ -470,16 +480,7 @@ TEST(DistortionWarp, TheColourIsTheFootprintMeanPixelByPixel)
   // toward the edges (footprints of several samples); dispersed (three
   // deviations) and shared (one for the three channels), it takes both ways
   // through the warp.
-  const LensMaterial m = parseLensMaterial("polycarbonate");
-  std::vector<LensDeviation> dispersed;
-  for (double nm : { 610.0, 550.0, 465.0 })
-  {
-    LensDeviation::Options o;
-    o.prescription = glm::dmat2(-8.0);
-    o.prism = { 3, 1 };
-    o.scale = dispersionScale(m.index, m.abbe, nm);
-    dispersed.emplace_back(o);
-  }
+  const std::vector<LensDeviation> dispersed = polycarbonateChannels(-8.0, { 3, 1 });
   const DisplayGeometry out{ 53, 41, 80.0 };
   for (const std::vector<const DeviationModel*> perChannel :
     { std::vector<const DeviationModel*>{ &dispersed[0], &dispersed[1], &dispersed[2] },
@@ -550,16 +551,7 @@ TEST(DistortionWarp, ThePlanHoldsEveryPixelsDeviation)
   // every entry must be the deviation's own value for its pixel, bit for
   // bit, so that none is left unset. Three dispersed channels; the footprint
   // from the middle one.
-  const LensMaterial m = parseLensMaterial("polycarbonate");
-  std::vector<LensDeviation> devs;
-  for (double nm : { 610.0, 550.0, 465.0 })
-  {
-    LensDeviation::Options o;
-    o.prescription = glm::dmat2(-4.0);
-    o.prism = { 2, -1 };
-    o.scale = dispersionScale(m.index, m.abbe, nm);
-    devs.emplace_back(o);
-  }
+  const std::vector<LensDeviation> devs = polycarbonateChannels(-4.0, { 2, -1 });
   const std::vector<const DeviationModel*> perChannel{ &devs[0], &devs[1], &devs[2] };
   const DisplayGeometry out{ 61, 47, 70.0 };
   const DisplayGeometry in = marginGeometry(out, requiredMarginPx(perChannel, out));
