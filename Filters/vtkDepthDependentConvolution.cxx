@@ -1,4 +1,5 @@
 #include "vtkDepthDependentConvolution.h"
+#include "vtkPictureRows.h"
 
 #include "ColorImage.h"
 #include "LensError.h"
@@ -175,9 +176,7 @@ int vtkDepthDependentConvolution::RequestData(
     // (float) gives it: a virtual call per sample costs more than the
     // decoding. Rows in parallel: on one thread this copy was a tenth of the
     // stage behind the warp.
-    const std::array<float, 256>& lut = lenssim::srgb8ToLinear();
-    const auto* c8 = srgb ? static_cast<const unsigned char*>(cs->GetVoidPointer(0)) : nullptr;
-    const auto* cf = cs->GetDataType() == VTK_FLOAT ? static_cast<const float*>(cs->GetVoidPointer(0)) : nullptr;
+    const std::array<float, 256>* lut = &lenssim::srgb8ToLinear();
     const auto* df = ds->GetDataType() == VTK_FLOAT ? static_cast<const float*>(ds->GetVoidPointer(0)) : nullptr;
     const lenssim::DisplayGeometry display{ W, H, this->FieldOfViewH };
     const int ox = inExt[0] - whole[0], oy = whole[3] - inExt[3];
@@ -190,18 +189,7 @@ int vtkDepthDependentConvolution::RequestData(
         const vtkIdType first = static_cast<vtkIdType>(j - cExt[2]) * cRow + (inExt[0] - cExt[0]);
         const vtkIdType dfirst = static_cast<vtkIdType>(j - dExt[2]) * dRow + (inExt[0] - dExt[0]);
         for (int k = 0; k < colorComps; ++k)
-        {
-          float* dst = c.channel(k) + static_cast<size_t>(r) * w;
-          if (c8)
-            for (int i = 0; i < w; ++i)
-              dst[i] = lut[c8[(first + i) * comps + k]];
-          else if (cf)
-            for (int i = 0; i < w; ++i)
-              dst[i] = cf[(first + i) * comps + k];
-          else
-            for (int i = 0; i < w; ++i)
-              dst[i] = static_cast<float>(cs->GetComponent(first + i, k));
-        }
+          lenssim::readComponentRow(cs, first, k, w, lut, c.channel(k) + static_cast<size_t>(r) * w);
         float* dd = d.channel(0) + static_cast<size_t>(r) * w;
         for (int i = 0; i < w; ++i)
         {
@@ -253,11 +241,7 @@ int vtkDepthDependentConvolution::RequestData(
                 o8[static_cast<size_t>(i) * comps + k] = codes[static_cast<size_t>(i)];
             }
             else
-            {
-              auto* of = static_cast<float*>(outPtr) + first * comps;
-              for (int i = 0; i < ow; ++i)
-                of[static_cast<size_t>(i) * comps + k] = row[i];
-            }
+              lenssim::writeComponentRow(row, ow, k, comps, static_cast<float*>(outPtr) + first * comps);
           }
         }
       });

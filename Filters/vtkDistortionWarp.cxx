@@ -1,4 +1,5 @@
 #include "vtkDistortionWarp.h"
+#include "vtkPictureRows.h"
 
 #include "ColorImage.h"
 #include "LensError.h"
@@ -105,7 +106,6 @@ int vtkDistortionWarp::RequestData(vtkInformation*, vtkInformationVector** input
   }
   const int W = dims[0], H = dims[1];
   const int comps = std::min(3, cs->GetNumberOfComponents());
-  const bool srgb = cs->GetDataType() == VTK_UNSIGNED_CHAR;
   // VTK images are bottom-up; the core works on pictures (row 0 at the top).
   lenssim::PlanarImage& colour = this->ColourIn;
   lenssim::PlanarImage& depth = this->DepthIn;
@@ -114,31 +114,15 @@ int vtkDistortionWarp::RequestData(vtkInformation*, vtkInformationVector** input
   // Typed access where the render window gives it (unsigned char colour,
   // float depth): a virtual call per sample costs more than the warp here.
   // Rows in parallel: on one thread this copy was a quarter of the stage.
-  const std::array<float, 256>& lut = lenssim::srgb8ToLinear();
-  const int nc = cs->GetNumberOfComponents();
-  const auto* c8 = srgb ? static_cast<const unsigned char*>(cs->GetVoidPointer(0)) : nullptr;
-  const auto* df = ds->GetDataType() == VTK_FLOAT ? static_cast<const float*>(ds->GetVoidPointer(0)) : nullptr;
+  const std::array<float, 256>* lut = &lenssim::srgb8ToLinear();
   vtkSMPTools::For(0, H, [&](int j0, int j1) {
     for (int j = j0; j < j1; ++j)
     {
       const int r = H - 1 - j;
+      const vtkIdType first = static_cast<vtkIdType>(j) * W;
       for (int k = 0; k < comps; ++k)
-      {
-        float* dst = colour.channel(k) + static_cast<size_t>(r) * W;
-        const vtkIdType first = static_cast<vtkIdType>(j) * W;
-        if (c8)
-          for (int i = 0; i < W; ++i)
-            dst[i] = lut[c8[(first + i) * nc + k]];
-        else
-          for (int i = 0; i < W; ++i)
-            dst[i] = static_cast<float>(cs->GetComponent(first + i, k));
-      }
-      float* dd = depth.channel(0) + static_cast<size_t>(r) * W;
-      for (int i = 0; i < W; ++i)
-      {
-        const vtkIdType id = static_cast<vtkIdType>(j) * W + i;
-        dd[i] = df ? df[id] : static_cast<float>(ds->GetComponent(id, 0));
-      }
+        lenssim::readComponentRow(cs, first, k, W, lut, colour.channel(k) + static_cast<size_t>(r) * W);
+      lenssim::readComponentRow(ds, first, 0, W, nullptr, depth.channel(0) + static_cast<size_t>(r) * W);
     }
   });
   const lenssim::DisplayGeometry in{ W, H, this->InputFieldOfViewH };
@@ -175,12 +159,8 @@ int vtkDistortionWarp::RequestData(vtkInformation*, vtkInformationVector** input
     vtkSMPTools::For(0, out.height, [&](int j0, int j1) {
       for (int j = j0; j < j1; ++j)
         for (int k = 0; k < p.channels; ++k)
-        {
-          const float* src = p.channel(k) + static_cast<size_t>(out.height - 1 - j) * out.width;
-          float* row = dst + static_cast<size_t>(j) * out.width * p.channels + k;
-          for (int i = 0; i < out.width; ++i)
-            row[static_cast<size_t>(i) * p.channels] = src[i];
-        }
+          lenssim::writeComponentRow(p.channel(k) + static_cast<size_t>(out.height - 1 - j) * out.width, out.width, k,
+            p.channels, dst + static_cast<size_t>(j) * out.width * p.channels);
     });
     img->GetPointData()->SetScalars(a);
   };
