@@ -9,6 +9,7 @@
 #include "LensError.h"
 #include "LensGenerator.h"
 #include "LensSimVersion.h"
+#include "MemoryLimit.h"
 #include "Simulator.h"
 #include "WindowCapture.h"
 #include "vtkDepthDependentConvolution.h"
@@ -29,7 +30,6 @@
 #include <vtkTable.h>
 #include <vtkTextProperty.h>
 
-#include <malloc.h>
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -129,7 +129,7 @@ class MemoryWatch
 public:
   void start()
   {
-    malloc_trim(0); // what earlier rows freed goes back, so it is not counted here
+    returnFreedMemory(); // what earlier rows freed goes back, so it is not counted here
     std::ofstream f("/proc/self/clear_refs");
     f << "5" << std::flush;
     mResettable = static_cast<bool>(f);

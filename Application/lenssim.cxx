@@ -23,7 +23,7 @@
 
 int main(int argc, char** argv)
 {
-  lenssim::keepFreedMemoryInProcess();
+  lenssim::setUpAllocator();
   CLI::App app{ "lenssim " LENSSIM_VERSION
                 " - how a scene looks through a spectacle lens (PSF-grid lens models, "
                 "depth-dependent blur).\nLENS is builtin:NAME, or the path of a lens.json or of "

@@ -4,7 +4,15 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <malloc.h>
+#include <sstream>
+#include <string>
+#include <sys/mman.h>
+#include <utility>
 #include <unistd.h>
 
 namespace lenssim
@@ -44,11 +52,84 @@ void checkMemory(double bytes, const std::string& what)
       " MB (--max-memory MB sets it)");
   }
 }
-void keepFreedMemoryInProcess()
+namespace
+{
+constexpr size_t kHeapReserve = size_t(768) << 20;
+
+// The main heap's mapping ([heap] in /proc/self/maps), or {0, 0}.
+std::pair<uintptr_t, uintptr_t> heapMapping()
+{
+  std::ifstream maps("/proc/self/maps");
+  std::string line;
+  while (std::getline(maps, line))
+    if (line.size() > 6 && line.compare(line.size() - 6, 6, "[heap]") == 0)
+    {
+      unsigned long long lo = 0, hi = 0;
+      if (std::sscanf(line.c_str(), "%llx-%llx", &lo, &hi) == 2)
+        return { static_cast<uintptr_t>(lo), static_cast<uintptr_t>(hi) };
+    }
+  return { 0, 0 };
+}
+
+// Grows the heap's mapping by kHeapReserve of address space (nothing is
+// touched, so nothing becomes resident) and asks for huge pages over all of
+// it: every block served from it later faults in 2 MB at a time.
+void reserveHugePageHeap()
+{
+#if defined(M_TOP_PAD) && defined(MADV_HUGEPAGE)
+  // A block larger than the heap's free top makes malloc extend the heap by
+  // it plus the top pad; freed, it stays as the heap's top (below the trim
+  // threshold). volatile: the compiler may not drop the pair.
+  void* volatile block = std::malloc(size_t(16) << 20);
+  std::free(block);
+  const auto heap = heapMapping();
+  if (heap.second > heap.first)
+    madvise(reinterpret_cast<void*>(heap.first), heap.second - heap.first, MADV_HUGEPAGE);
+#endif
+}
+} // namespace
+
+void setUpAllocator()
 {
 #ifdef M_MMAP_THRESHOLD
   mallopt(M_MMAP_THRESHOLD, 32 << 20); // glibc's largest
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  // The main thread's heap on huge pages. The worker threads keep arenas of
+  // their own (on 4 KB pages): with one arena for all (M_ARENA_MAX 1), the
+  // blur's tiles waited on its lock (a steady 1024 x 1024 frame's blur
+  // 0.045 -> 0.057 s), and most of a frame's large blocks come from the main
+  // thread anyway.
+  mallopt(M_TOP_PAD, static_cast<int>(kHeapReserve));
+  reserveHugePageHeap();
 #endif
+}
+
+bool onHugePageHeap(const void* p)
+{
+  const auto a = reinterpret_cast<uintptr_t>(p);
+  std::ifstream smaps("/proc/self/smaps");
+  std::string line;
+  bool inside = false, isHeap = false;
+  while (std::getline(smaps, line))
+  {
+    unsigned long long lo = 0, hi = 0;
+    char dash = 0;
+    std::istringstream head(line);
+    if (head >> std::hex >> lo >> dash >> hi && dash == '-' && line.find(':') > line.find(' '))
+    {
+      inside = a >= lo && a < hi;
+      isHeap = line.size() > 6 && line.compare(line.size() - 6, 6, "[heap]") == 0;
+    }
+    else if (inside && line.rfind("VmFlags:", 0) == 0)
+      return isHeap && (line + " ").find(" hg ") != std::string::npos;
+  }
+  return false;
+}
+
+void returnFreedMemory()
+{
+  malloc_trim(0);
+  // The trim gave the heap's top back, huge-page advice included: reserve it again.
+  reserveHugePageHeap();
 }
 } // namespace lenssim

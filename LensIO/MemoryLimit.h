@@ -12,13 +12,30 @@ void setMemoryLimitBytes(size_t bytes);
 // Throws LensError "<what> needs about N MB, more than the limit of M MB
 // (--max-memory)" when `bytes` exceeds the limit.
 void checkMemory(double bytes, const std::string& what);
-// Keeps freed memory in the process for reuse (the program's first step:
-// lenssim's main, the benchmarks'). Every frame allocates and frees the same
-// large buffers (its weights, images, the tiles' work arrays); glibc hands
-// blocks beyond 128 KB back to the system when they are freed, and each
-// reuse then faults in fresh zeroed pages, which costs most in a virtual
-// machine: an exact fft frame at 1024 x 1024 took 144 ms instead of 61 here
-// (Benchmarks.md). Blocks up to 32 MB now come from the heap, and the heap
-// gives its top back beyond 1 GB free only.
-void keepFreedMemoryInProcess();
+// Sets up glibc's malloc as the program's first step (lenssim's main, the
+// benchmarks'):
+// - freed memory stays in the process for reuse: every frame frees and
+//   allocates the same large buffers (its weights, images, the tiles' work
+//   arrays), and glibc handed blocks beyond 128 KB back to the system when
+//   freed, so each reuse faulted in fresh zeroed pages (an exact fft frame
+//   at 1024 x 1024 took 144 ms instead of 61 here: Benchmarks.md). Blocks up
+//   to 32 MB come from the heap, which gives its top back beyond 1 GB free.
+// - the heap on 2 MB pages: one run touches a few hundred MB of fresh memory
+//   (the frame's pictures, the warp plan, the PSF spectra, Mesa's
+//   framebuffers), and each first touch of a 4 KB page is a fault, dear on
+//   a virtual machine. The heap reserves 768 MB of address space ahead
+//   (nothing resident until used) with transparent huge pages asked for
+//   over it (madvise; Debian's kernels default to that mode). It serves the
+//   main thread, which allocates most of a frame's large blocks; worker
+//   threads keep their own arenas. Benchmarks.md, "The allocator".
+//   glibc's own `glibc.malloc.hugetlb` tunable would do it too, but it is
+//   read only when a process starts.
+void setUpAllocator();
+// Whether `p` lies in the heap's mapping with huge pages asked for (the
+// "hg" of its VmFlags in /proc/self/smaps).
+bool onHugePageHeap(const void* p);
+// Gives freed memory back to the system now (`lenssim bench` resets its
+// memory peak per row, so that each row counts its own), and reserves the
+// heap's huge-page address space again.
+void returnFreedMemory();
 } // namespace lenssim

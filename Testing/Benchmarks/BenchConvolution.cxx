@@ -223,10 +223,11 @@ BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3_no_flat, std::string("optomet
 BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3_bases_only, std::string("optometry_eps"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3, false, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(invariantFFT, optometry_invariant, std::string("optometry"))->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 
-// As lenssim's main: freed frame buffers stay in the process.
+// The allocator set up as lenssim's main does (freed frame buffers stay in
+// the process, the heap on huge pages).
 int main(int argc, char** argv)
 {
-  keepFreedMemoryInProcess();
+  setUpAllocator();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv))
     return 1;

@@ -5,6 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <vector>
+
 using namespace lenssim;
 
 TEST(MemoryLimit, RefusesUpFrontWithTheEstimateAndTheLimit)
@@ -31,4 +34,27 @@ TEST(MemoryLimit, RefusesUpFrontWithTheEstimateAndTheLimit)
   EXPECT_THROW(readImageFile(dir.str("big.exr")), LensError);
   setMemoryLimitBytes(saved);
   EXPECT_NO_THROW(readImageFile(dir.str("big.exr")));
+}
+
+// The main thread's blocks come from the heap on huge pages, before and
+// after the memory was given back (`lenssim bench` does between rows).
+// Without the madvise this fails.
+// Sanitizer builds replace malloc; there the heap is not malloc's.
+TEST(MemoryLimit, TheMainThreadAllocatesFromTheHugePageHeap)
+{
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer's malloc has no heap of glibc's";
+#endif
+  if (std::ifstream("/sys/kernel/mm/transparent_hugepage/enabled").good() == false)
+    GTEST_SKIP() << "this kernel has no transparent huge pages";
+  setUpAllocator();
+  const size_t n = size_t(4) << 20;
+  std::vector<float> mine(n);
+  EXPECT_TRUE(onHugePageHeap(mine.data()));
+  int onTheStack = 0;
+  EXPECT_FALSE(onHugePageHeap(&onTheStack));
+  mine = {};
+  returnFreedMemory();
+  std::vector<float> after(n);
+  EXPECT_TRUE(onHugePageHeap(after.data()));
 }
