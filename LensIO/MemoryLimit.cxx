@@ -9,7 +9,6 @@
 #include <cstdlib>
 #include <fstream>
 #include <malloc.h>
-#include <sstream>
 #include <string>
 #include <sys/mman.h>
 #include <utility>
@@ -56,18 +55,33 @@ namespace
 {
 constexpr size_t kHeapReserve = size_t(768) << 20;
 
+// A mapping's first line in /proc/self/maps and smaps, "lo-hi perms ...":
+// its address range. False for smaps' field lines ("Size: ...").
+bool mappingRange(const std::string& line, uintptr_t& lo, uintptr_t& hi)
+{
+  unsigned long long a = 0, b = 0;
+  char dash = 0;
+  if (std::sscanf(line.c_str(), "%llx%c%llx", &a, &dash, &b) != 3 || dash != '-')
+    return false;
+  lo = static_cast<uintptr_t>(a);
+  hi = static_cast<uintptr_t>(b);
+  return true;
+}
+
+bool isHeapLine(const std::string& line)
+{
+  return line.size() > 6 && line.compare(line.size() - 6, 6, "[heap]") == 0;
+}
+
 // The main heap's mapping ([heap] in /proc/self/maps), or {0, 0}.
 std::pair<uintptr_t, uintptr_t> heapMapping()
 {
   std::ifstream maps("/proc/self/maps");
   std::string line;
+  uintptr_t lo = 0, hi = 0;
   while (std::getline(maps, line))
-    if (line.size() > 6 && line.compare(line.size() - 6, 6, "[heap]") == 0)
-    {
-      unsigned long long lo = 0, hi = 0;
-      if (std::sscanf(line.c_str(), "%llx-%llx", &lo, &hi) == 2)
-        return { static_cast<uintptr_t>(lo), static_cast<uintptr_t>(hi) };
-    }
+    if (isHeapLine(line) && mappingRange(line, lo, hi))
+      return { lo, hi };
   return { 0, 0 };
 }
 
@@ -109,19 +123,14 @@ bool onHugePageHeap(const void* p)
   const auto a = reinterpret_cast<uintptr_t>(p);
   std::ifstream smaps("/proc/self/smaps");
   std::string line;
-  bool inside = false, isHeap = false;
+  bool inHeap = false;
+  uintptr_t lo = 0, hi = 0;
   while (std::getline(smaps, line))
   {
-    unsigned long long lo = 0, hi = 0;
-    char dash = 0;
-    std::istringstream head(line);
-    if (head >> std::hex >> lo >> dash >> hi && dash == '-' && line.find(':') > line.find(' '))
-    {
-      inside = a >= lo && a < hi;
-      isHeap = line.size() > 6 && line.compare(line.size() - 6, 6, "[heap]") == 0;
-    }
-    else if (inside && line.rfind("VmFlags:", 0) == 0)
-      return isHeap && (line + " ").find(" hg ") != std::string::npos;
+    if (mappingRange(line, lo, hi))
+      inHeap = a >= lo && a < hi && isHeapLine(line);
+    else if (inHeap && line.rfind("VmFlags:", 0) == 0)
+      return (line + " ").find(" hg ") != std::string::npos;
   }
   return false;
 }
