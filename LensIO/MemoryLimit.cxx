@@ -113,7 +113,14 @@ void setUpAllocator()
   // blur's tiles waited on its lock (a steady 1024 x 1024 frame's blur
   // 0.045 -> 0.057 s), and most of a frame's large blocks come from the main
   // thread anyway.
-  mallopt(M_TOP_PAD, static_cast<int>(kHeapReserve));
+  // Where the kernel accounts every byte of address space (strict
+  // overcommit, vm.overcommit_memory = 2, as on some clusters) a reserve
+  // would count as memory taken, once per process: there the heap is
+  // advised as it is, without one.
+  int overcommit = 0;
+  std::ifstream("/proc/sys/vm/overcommit_memory") >> overcommit;
+  if (overcommit != 2)
+    mallopt(M_TOP_PAD, static_cast<int>(kHeapReserve));
   reserveHugePageHeap();
 #endif
 }

@@ -24,7 +24,8 @@ void checkMemory(double bytes, const std::string& what);
 //   (the frame's pictures, the warp plan, the PSF spectra, Mesa's
 //   framebuffers), and each first touch of a 4 KB page is a fault, dear on
 //   a virtual machine. The heap reserves 768 MB of address space ahead
-//   (nothing resident until used) with transparent huge pages asked for
+//   (nothing resident until used; no reserve under strict overcommit,
+//   where address space counts as memory) with transparent huge pages asked for
 //   over it (madvise; Debian's kernels default to that mode). It serves the
 //   main thread, which allocates most of a frame's large blocks; worker
 //   threads keep their own arenas. Benchmarks.md, "The allocator".
