@@ -119,9 +119,13 @@ struct ViewSession
     log("toggle " + lensLabel());
   }
 
-  void frame()
+  // One frame of the window: the simulator's frame, the views, the status
+  // line. `simulate` false: the simulator's last frame still stands (the
+  // window's first frame, when the camera has not moved since the frame the
+  // views were made from), so it is shown without being rendered again.
+  void frame(bool simulate = true)
   {
-    const SimulatorFrame& f = sim->renderFrame();
+    const SimulatorFrame& f = simulate ? sim->renderFrame() : sim->lastFrame();
     views->update();
     if (left)
     {
@@ -364,6 +368,9 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
                                                  : static_cast<unsigned long long>(
                                                      std::chrono::system_clock::now().time_since_epoch().count());
     sim.renderFrame();
+    // Stereo shifts the camera below; otherwise the window's first frame
+    // shows this one.
+    const vtkMTimeType firstFrameCamera = sim.camera()->GetMTime();
     Views views(sim);
     vtkNew<vtkRenderWindow> window;
     window->SetWindowName("lenssim " LENSSIM_VERSION);
@@ -436,7 +443,7 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
       {
         if (i > 0)
           sim.camera()->Yaw(0.25);
-        session.frame();
+        session.frame(sim.camera()->GetMTime() != firstFrameCamera);
       }
       session.frame();
       if (recorder)
@@ -460,7 +467,7 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
            vtkCommand::MouseMoveEvent, vtkCommand::MouseWheelForwardEvent, vtkCommand::MouseWheelBackwardEvent,
            vtkCommand::KeyPressEvent })
       interactor->AddObserver(e, cb);
-    session.frame();
+    session.frame(sim.camera()->GetMTime() != firstFrameCamera);
     interactor->Initialize();
     interactor->Start();
     if (recorder)
