@@ -121,8 +121,9 @@ struct ViewSession
 
   // One frame of the window: the simulator's frame, the views, the status
   // line. `simulate` false: the simulator's last frame still stands (the
-  // window's first frame, when the camera has not moved since the frame the
-  // views were made from), so it is shown without being rendered again.
+  // window's first frame, when the camera has not changed since the frame
+  // the views were made from; stereo shifts it), so it is shown without
+  // being rendered again.
   void frame(bool simulate = true)
   {
     const SimulatorFrame& f = simulate ? sim->renderFrame() : sim->lastFrame();
@@ -368,9 +369,6 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
                                                  : static_cast<unsigned long long>(
                                                      std::chrono::system_clock::now().time_since_epoch().count());
     sim.renderFrame();
-    // Stereo shifts the camera below; otherwise the window's first frame
-    // shows this one.
-    const vtkMTimeType firstFrameCamera = sim.camera()->GetMTime();
     Views views(sim);
     vtkNew<vtkRenderWindow> window;
     window->SetWindowName("lenssim " LENSSIM_VERSION);
@@ -443,7 +441,7 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
       {
         if (i > 0)
           sim.camera()->Yaw(0.25);
-        session.frame(sim.camera()->GetMTime() != firstFrameCamera);
+        session.frame(sim.cameraChangedSinceLastFrame());
       }
       session.frame();
       if (recorder)
@@ -467,7 +465,7 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
            vtkCommand::MouseMoveEvent, vtkCommand::MouseWheelForwardEvent, vtkCommand::MouseWheelBackwardEvent,
            vtkCommand::KeyPressEvent })
       interactor->AddObserver(e, cb);
-    session.frame(sim.camera()->GetMTime() != firstFrameCamera);
+    session.frame(sim.cameraChangedSinceLastFrame());
     interactor->Initialize();
     interactor->Start();
     if (recorder)

@@ -217,6 +217,13 @@ const SimulatorFrame& Simulator::renderFrame()
     }
   if (!std::isfinite(mFrame.nearestM))
     throw LensError("the scene has nothing visible from this viewpoint (check --eye and --look)");
+  // After this frame's own clipping range, which does not count as a change.
+  mFrameCamera = cam->GetMTime();
   return mFrame;
+}
+
+bool Simulator::cameraChangedSinceLastFrame() const
+{
+  return mFrameCamera == 0 || camera()->GetMTime() > mFrameCamera;
 }
 } // namespace lenssim

@@ -69,6 +69,10 @@ public:
   // Renders, captures and blurs one frame with the current camera.
   const SimulatorFrame& renderFrame();
   const SimulatorFrame& lastFrame() const { return mFrame; }
+  // Whether the camera changed since the last renderFrame (true before the
+  // first): where it did not, lastFrame() is what renderFrame would give
+  // (the view's first frame shows it instead of rendering it again).
+  bool cameraChangedSinceLastFrame() const;
 
   vtkRenderWindow* sceneWindow() const;
   vtkRenderer* sceneRenderer() const;
@@ -87,6 +91,7 @@ private:
   std::shared_ptr<const LensModel> mLens;
   SceneInfo mScene;
   SimulatorFrame mFrame;
+  vtkMTimeType mFrameCamera = 0; // the camera's modification time at the last frame
   int mMargin = 0;
   struct Pipeline;
   std::unique_ptr<Pipeline> mP;

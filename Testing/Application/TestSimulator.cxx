@@ -9,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include <vtkCamera.h>
+
 #include <cmath>
 #include <cstring>
 #include <sstream>
@@ -102,4 +104,28 @@ TEST(Simulator, TheFramesLinearOriginalIsItsSRGBDecoded)
   decodeSrgbInPlace(expected.data(), expected.size());
   ASSERT_EQ(f.original.data.size(), expected.size());
   EXPECT_EQ(std::memcmp(f.original.data.data(), expected.data(), expected.size() * sizeof(float)), 0);
+}
+
+// The view shows the simulator's last frame again instead of rendering it
+// where the camera has not changed since (its first frame): the simulator
+// must tell every change of the camera, and not count the clipping range it
+// sets itself.
+TEST(Simulator, TellsWhetherTheCameraChangedSinceTheLastFrame)
+{
+  SimulatorOptions so;
+  so.scene.scene = "builtin:cubes";
+  so.lens = "builtin:eye";
+  so.width = so.height = 64;
+  Simulator sim(so, nullptr);
+  EXPECT_TRUE(sim.cameraChangedSinceLastFrame()); // no frame yet
+  sim.renderFrame();
+  EXPECT_FALSE(sim.cameraChangedSinceLastFrame());
+  sim.camera()->Yaw(0.25); // the view's head turn
+  EXPECT_TRUE(sim.cameraChangedSinceLastFrame());
+  sim.renderFrame();
+  EXPECT_FALSE(sim.cameraChangedSinceLastFrame());
+  double p[3];
+  sim.camera()->GetPosition(p);
+  sim.camera()->SetPosition(p[0] + 0.031, p[1], p[2]); // stereo's right eye
+  EXPECT_TRUE(sim.cameraChangedSinceLastFrame());
 }
