@@ -20,6 +20,8 @@ pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 # module loaded on first use for other formats (LensIO/OIIOModule.h).
 pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+# libdeflate compresses and inflates the PNGs' pixels (LensIO/PngCodec.h).
+pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 # FFmpeg (Debian 12: libavcodec 59) for H.264 video; Debian's VTK has no FFMPEG writer.
 pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)

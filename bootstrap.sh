@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 
-PACKAGES=(cmake g++ make pkg-config libvtk9-dev libopenimageio-dev libopenexr-dev libpng-dev libglm-dev libfftw3-dev libeigen3-dev
+PACKAGES=(cmake g++ make pkg-config libvtk9-dev libopenimageio-dev libopenexr-dev libpng-dev libdeflate-dev libglm-dev libfftw3-dev libeigen3-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev libgtest-dev libbenchmark-dev libx11-dev xvfb xauth
   libavcodec-dev libavformat-dev libswscale-dev libavutil-dev libassimp-dev
   openmpi-bin libopenmpi-dev)

@@ -4,6 +4,7 @@ add_library(LensIO
   ColorImage.cxx
   ImageFile.cxx
   ImageFormats.cxx
+  PngCodec.cxx
   LensManifest.cxx
   LensModel.cxx
   MemoryLimit.cxx
@@ -18,7 +19,7 @@ target_include_directories(LensIO PUBLIC
   ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(LensIO
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::OPENEXR PkgConfig::PNG PkgConfig::FFMPEG ${CMAKE_DL_LIBS}
+  PRIVATE PkgConfig::OPENEXR PkgConfig::PNG PkgConfig::DEFLATE PkgConfig::FFMPEG ${CMAKE_DL_LIBS}
   PUBLIC PkgConfig::ASSIMP Threads::Threads)
 
 # OpenImageIO's module, beside the lenssim executable (where the loader looks

@@ -1,6 +1,7 @@
 #include "ImageFormats.h"
 
 #include "LensError.h"
+#include "PngCodec.h"
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -31,9 +32,10 @@ std::string extensionOf(const std::string& path)
 }
 
 // --- PNG -------------------------------------------------------------------
+// Written by PngCodec.h; read by it where it can, by libpng otherwise.
 // libpng reports errors by longjmp: the calls that can fail run in small
 // functions holding no C++ objects, each with its own setjmp.
-// One PNG being read or written, and libpng's last error message.
+// One PNG being read, and libpng's last error message.
 struct PngFile
 {
   png_structp png = nullptr;
@@ -84,33 +86,6 @@ bool pngReadRows(PngFile& r, png_bytepp rows)
     return false;
   png_read_image(r.png, rows);
   png_read_end(r.png, nullptr);
-  return true;
-}
-
-
-bool pngWriteAll(PngFile& w, png_uint_32 width, png_uint_32 height, int colorType, png_textp text, int texts,
-  bool srgb, png_bytepp rows)
-{
-  if (setjmp(png_jmpbuf(w.png)))
-    return false;
-  png_init_io(w.png, w.fp);
-  // The "up" filter on every row and zlib level 2, not libpng's adaptive
-  // choice among five filters per row at level 6: a 1024 x 1024 blurred
-  // frame encodes in 0.019 s instead of 0.095 s (level 3 with adaptive
-  // filters: 0.044 s) and decodes in 0.007 s instead of 0.012, for 4% more
-  // bytes than level 3 with adaptive filters; rendered frames are 8% larger
-  // (Benchmarks.md, "Sequences and image files").
-  png_set_compression_level(w.png, 2);
-  png_set_filter(w.png, PNG_FILTER_TYPE_BASE, PNG_FILTER_UP);
-  png_set_IHDR(w.png, w.info, width, height, 8, colorType, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
-    PNG_FILTER_TYPE_DEFAULT);
-  if (srgb)
-    png_set_sRGB_gAMA_and_cHRM(w.png, w.info, PNG_sRGB_INTENT_PERCEPTUAL);
-  if (texts > 0)
-    png_set_text(w.png, w.info, text, texts);
-  png_write_info(w.png, w.info);
-  png_write_image(w.png, rows);
-  png_write_end(w.png, nullptr);
   return true;
 }
 
@@ -172,7 +147,45 @@ ImageFormat imageFormatOfName(const std::string& path)
   return ImageFormat::Other;
 }
 
-PlanarImage readPng(const std::string& path, ImageFileInfo* info)
+namespace
+{
+// The common files, whole in memory, through PngCodec.h; false (nothing
+// read) for a file it leaves to libpng. Files beyond 256 MB stream through
+// libpng instead of being held whole.
+bool readPngFast(const std::string& path, png_uint_32& w, png_uint_32& h, int& channels, int& bits,
+  std::vector<unsigned char>& pixels)
+{
+  std::FILE* fp = std::fopen(path.c_str(), "rb");
+  if (!fp)
+    return false;
+  std::vector<unsigned char> bytes;
+  long size = -1;
+  if (std::fseek(fp, 0, SEEK_END) == 0)
+    size = std::ftell(fp);
+  bool read = size > 0 && size <= (256L << 20) && std::fseek(fp, 0, SEEK_SET) == 0;
+  if (read)
+  {
+    bytes.resize(static_cast<size_t>(size));
+    read = std::fread(bytes.data(), 1, bytes.size(), fp) == bytes.size();
+  }
+  std::fclose(fp);
+  PngLayout layout;
+  if (!read || !scanPng(bytes.data(), bytes.size(), layout))
+    return false;
+  checkImageHeader(path, static_cast<int>(layout.width), static_cast<int>(layout.height), 1, layout.channels);
+  if (!decodePngRows(bytes.data(), layout, pixels))
+    return false;
+  w = layout.width;
+  h = layout.height;
+  channels = layout.channels;
+  bits = layout.bitDepth;
+  return true;
+}
+
+// Any other file, and those readPngFast found damaged: libpng reads them or
+// says what is wrong. `pixels` as readPngFast leaves them.
+void readPngWithLibpng(const std::string& path, png_uint_32& w, png_uint_32& h, int& channels, int& bits,
+  std::vector<unsigned char>& pixels)
 {
   PngFile r;
   r.fp = std::fopen(path.c_str(), "rb");
@@ -190,8 +203,6 @@ PlanarImage readPng(const std::string& path, ImageFileInfo* info)
     png_destroy_read_struct(&r.png, &r.info, nullptr);
     std::fclose(r.fp);
   };
-  png_uint_32 w = 0, h = 0;
-  int channels = 0, bits = 0;
   if (!r.info || !pngReadHeader(r, w, h, channels, bits))
   {
     const std::string why = r.message;
@@ -208,7 +219,7 @@ PlanarImage readPng(const std::string& path, ImageFileInfo* info)
     throw;
   }
   const size_t rowBytes = png_get_rowbytes(r.png, r.info);
-  std::vector<unsigned char> pixels(rowBytes * h);
+  pixels.assign(rowBytes * h, 0);
   std::vector<png_bytep> rows(h);
   for (png_uint_32 y = 0; y < h; ++y)
     rows[y] = pixels.data() + y * rowBytes;
@@ -219,6 +230,17 @@ PlanarImage readPng(const std::string& path, ImageFileInfo* info)
     throw LensError(path + ": could not read the pixels (" + (why.empty() ? "truncated or corrupt" : why) + ")");
   }
   done();
+}
+} // namespace
+
+PlanarImage readPng(const std::string& path, ImageFileInfo* info)
+{
+  png_uint_32 w = 0, h = 0;
+  int channels = 0, bits = 0;
+  std::vector<unsigned char> pixels;
+  if (!readPngFast(path, w, h, channels, bits, pixels))
+    readPngWithLibpng(path, w, h, channels, bits, pixels);
+  const size_t rowBytes = size_t(w) * channels * (bits / 8);
   PlanarImage img(static_cast<int>(w), static_cast<int>(h), channels);
   // The stored codes over their range, as OpenImageIO converts them.
   if (bits == 16)
@@ -262,10 +284,9 @@ void writePng(const std::string& path, const std::string& temporaryPath, const P
   const int C = image.channels;
   if (C > 4)
     throw LensError(path + ": PNG holds at most 4 channels, the image has " + std::to_string(C));
-  const int colorType = C == 1 ? PNG_COLOR_TYPE_GRAY
-    : C == 2                   ? PNG_COLOR_TYPE_GRAY_ALPHA
-    : C == 3                   ? PNG_COLOR_TYPE_RGB
-                               : PNG_COLOR_TYPE_RGBA;
+  if (image.width <= 0 || image.height <= 0)
+    throw LensError(path + ": writing failed (an empty image, " + std::to_string(image.width) + " x " +
+      std::to_string(image.height) + ")");
   const size_t W = static_cast<size_t>(image.width), H = static_cast<size_t>(image.height);
   std::vector<unsigned char> pixels(W * H * C);
   for (int c = 0; c < C; ++c)
@@ -279,12 +300,9 @@ void writePng(const std::string& path, const std::string& temporaryPath, const P
       pixels[i * C + c] = static_cast<unsigned char>(q);
     }
   }
-  std::vector<png_bytep> rows(H);
-  for (size_t y = 0; y < H; ++y)
-    rows[y] = pixels.data() + y * W * C;
   // Text chunks: keys of 1 to 79 Latin-1 characters; "oiio:ColorSpace" sRGB
   // becomes the sRGB chunk, as OpenImageIO writes it.
-  std::vector<std::string> keys, values;
+  std::vector<std::pair<std::string, std::string>> text;
   bool srgb = false;
   for (const auto& [k, v] : attributes)
   {
@@ -295,31 +313,30 @@ void writePng(const std::string& path, const std::string& temporaryPath, const P
     }
     if (k.empty() || k.size() > 79 || k == "compression")
       continue;
-    keys.push_back(k == "ImageDescription" ? "Description" : k);
-    values.push_back(v);
+    text.emplace_back(k == "ImageDescription" ? "Description" : k, v);
   }
-  std::vector<png_text> text(keys.size());
-  for (size_t i = 0; i < keys.size(); ++i)
+  std::vector<unsigned char> bytes;
+  try
   {
-    std::memset(&text[i], 0, sizeof(png_text));
-    text[i].compression = PNG_TEXT_COMPRESSION_NONE;
-    text[i].key = const_cast<char*>(keys[i].c_str());
-    text[i].text = const_cast<char*>(values[i].c_str());
-    text[i].text_length = values[i].size();
+    bytes = encodePng(pixels.data(), image.width, image.height, C, srgb, text);
   }
-  PngFile w;
-  w.fp = std::fopen(temporaryPath.c_str(), "wb");
-  if (!w.fp)
+  catch (const std::bad_alloc&)
+  {
+    throw;
+  }
+  catch (const std::exception& e)
+  {
+    throw LensError(path + ": writing failed (" + e.what() + ")");
+  }
+  pixels = std::vector<unsigned char>();
+  std::FILE* fp = std::fopen(temporaryPath.c_str(), "wb");
+  if (!fp)
     throw LensError(path + ": cannot open for writing (" + std::strerror(errno) + ")");
-  w.png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &w, pngError, pngWarning);
-  w.info = w.png ? png_create_info_struct(w.png) : nullptr;
-  const bool ok = w.info &&
-    pngWriteAll(w, static_cast<png_uint_32>(W), static_cast<png_uint_32>(H), colorType, text.data(),
-      static_cast<int>(text.size()), srgb, rows.data());
-  png_destroy_write_struct(&w.png, &w.info);
-  const bool closed = std::fclose(w.fp) == 0;
-  if (!ok || !closed)
-    throw LensError(path + ": writing failed (" + (w.message[0] ? std::string(w.message) : std::strerror(errno)) + ")");
+  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), fp) == bytes.size();
+  const int writeErrno = errno;
+  const bool closed = std::fclose(fp) == 0;
+  if (!written || !closed)
+    throw LensError(path + ": writing failed (" + std::strerror(written ? errno : writeErrno) + ")");
 }
 
 PlanarImage readExr(const std::string& path, ImageFileInfo* info)

@@ -1,8 +1,9 @@
 #pragma once
-// PNG and OpenEXR read and written directly (libpng, OpenEXR), the formats
-// lenssim writes and its lenses, scenes and studies use; other formats go
-// through OpenImageIO's module (OIIOModule.h). Behind readImageFile and
-// writeImageFile (ImageFile.h); internal to LensIO. Plain C++.
+// PNG and OpenEXR read and written directly (PngCodec.h with libpng behind
+// it, OpenEXR), the formats lenssim writes and its lenses, scenes and
+// studies use; other formats go through OpenImageIO's module (OIIOModule.h).
+// Behind readImageFile and writeImageFile (ImageFile.h); internal to LensIO.
+// Plain C++.
 #include "ImageFile.h"
 
 #include <map>
@@ -35,8 +36,8 @@ PlanarImage readExr(const std::string& path, ImageFileInfo* info);
 // pixels within the limit (MemoryLimit.h). Throws LensError naming the file.
 void checkImageHeader(const std::string& path, int width, int height, int depth, int channels);
 
-// Writes `temporaryPath`: PNG 8-bit (samples clamped to [0, 1], rounded),
-// the "up" filter on every row at zlib level 2, attributes as text chunks; OpenEXR float32, zip unless the
+// Writes `temporaryPath`: PNG 8-bit (samples clamped to [0, 1], rounded;
+// PngCodec.h: the "up" filter, libdeflate), attributes as text chunks; OpenEXR float32, zip unless the
 // attribute "compression" names another (none, rle, zips, zip, piz, pxr24,
 // b44, b44a, dwaa, dwab), attributes as string attributes. Channels without
 // names are Y (one) or R, G, B, A, channel4, ... Throws LensError naming

@@ -21,14 +21,15 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 find_package(nlohmann_json 3.10 REQUIRED)
 set(SAN -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g -O1)
 add_library(LensIOFuzz STATIC
   ${ROOT}/LensIO/AtomicFile.cxx ${ROOT}/LensIO/ColorImage.cxx ${ROOT}/LensIO/ImageFile.cxx
-  ${ROOT}/LensIO/ImageFormats.cxx ${ROOT}/LensIO/OIIOModule.cxx
+  ${ROOT}/LensIO/ImageFormats.cxx ${ROOT}/LensIO/PngCodec.cxx ${ROOT}/LensIO/OIIOModule.cxx
   ${ROOT}/LensIO/LensManifest.cxx ${ROOT}/LensIO/LensModel.cxx ${ROOT}/LensIO/MemoryLimit.cxx ${ROOT}/LensIO/ZemaxPSF.cxx)
 target_include_directories(LensIOFuzz PUBLIC ${ROOT}/LensIO ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_link_libraries(LensIOFuzz PUBLIC nlohmann_json::nlohmann_json PkgConfig::OPENEXR PkgConfig::PNG ${CMAKE_DL_LIBS})
+target_link_libraries(LensIOFuzz PUBLIC nlohmann_json::nlohmann_json PkgConfig::OPENEXR PkgConfig::PNG PkgConfig::DEFLATE ${CMAKE_DL_LIBS})
 # The formats lenssim does not read itself, through OpenImageIO's module as
 # in lenssim (not instrumented: OpenImageIO is not lenssim's code).
 add_library(lenssim_oiio MODULE ${ROOT}/LensIO/OIIOPlugin.cxx)

@@ -8,6 +8,7 @@
 
 #include "ImageFile.h"
 #include "LensError.h"
+#include "LibpngReference.h"
 #include "TestLenses.h"
 
 #include <OpenImageIO/imageio.h>
@@ -106,6 +107,51 @@ TEST(ImageFormats, PngKindsReadAsStored)
       EXPECT_FALSE(info.isFloat);
       EXPECT_EQ(info.format, "png");
     }
+}
+
+TEST(ImageFormats, PngKindsLeftToLibpngReadAsOpenImageIOReadsThem)
+{
+  // The kinds lenssim's own PNG reader leaves to libpng (PngCodec.h):
+  // palettes, grey below 8 bits, interlacing, a transparent colour.
+  test::TempDir dir;
+  std::mt19937 rng(6);
+  auto samples = [&](size_t n, int range) {
+    test::Bytes b(n);
+    for (auto& v : b)
+      v = static_cast<unsigned char>(std::uniform_int_distribution<int>(0, range - 1)(rng));
+    return b;
+  };
+  png_color_16 key{};
+  key.red = 3;
+  key.green = 7;
+  test::Bytes keyed = samples(9 * 4 * 3, 8);
+  keyed[0] = 3, keyed[1] = 7, keyed[2] = 0; // the first pixel has the transparent colour
+  const std::vector<std::pair<std::string, test::Bytes>> files = {
+    { "palette.png", test::encodeWithLibpng(samples(9 * 4, 16), 9, 4, 8, PNG_COLOR_TYPE_PALETTE, PNG_FILTER_NONE) },
+    { "grey4.png", test::encodeWithLibpng(samples(5 * 4, 256), 9, 4, 4, PNG_COLOR_TYPE_GRAY, PNG_FILTER_SUB) },
+    { "adam7.png", test::encodeWithLibpng(samples(9 * 4 * 3, 256), 9, 4, 8, PNG_COLOR_TYPE_RGB, PNG_ALL_FILTERS,
+                     PNG_INTERLACE_ADAM7) },
+    { "adam7-16.png", test::encodeWithLibpng(samples(9 * 4 * 8, 256), 9, 4, 16, PNG_COLOR_TYPE_RGB_ALPHA,
+                        PNG_FILTER_PAETH, PNG_INTERLACE_ADAM7) },
+    { "trns.png", test::encodeWithLibpng(keyed, 9, 4, 8, PNG_COLOR_TYPE_RGB, PNG_FILTER_UP,
+                    PNG_INTERLACE_NONE, 8192, {}, &key) },
+  };
+  for (const auto& [name, bytes] : files)
+  {
+    ASSERT_FALSE(bytes.empty()) << name;
+    std::ofstream(dir.str(name), std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    expectSameAsOIIO(dir.str(name));
+  }
+  // The transparent colour became alpha: 0 where a pixel has it, else 1.
+  const PlanarImage t = readImageFile(dir.str("trns.png"));
+  ASSERT_EQ(t.channels, 4);
+  for (size_t i = 0; i < t.planeSize(); ++i)
+  {
+    const bool transparent = keyed[3 * i] == 3 && keyed[3 * i + 1] == 7 && keyed[3 * i + 2] == 0;
+    EXPECT_EQ(t.channel(3)[i], transparent ? 0.0f : 1.0f) << i;
+  }
+  EXPECT_EQ(t.channel(3)[0], 0.0f);
 }
 
 TEST(ImageFormats, WrittenFilesReadBackInOpenImageIO)
