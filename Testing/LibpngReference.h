@@ -2,12 +2,14 @@
 // PNG files written by libpng in memory, the reference that lenssim's own
 // PNG codec (LensIO/PngCodec.h) and its fall-back to libpng are tested
 // against: every filter, colour type, bit depth, interlacing, IDAT chunk
-// size and transparency chunk libpng writes.
+// size and transparency chunk libpng writes; and the random samples they
+// are made of.
 #include <gtest/gtest.h>
 #include <png.h>
 
 #include <csetjmp>
 #include <cstring>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -15,6 +17,17 @@
 namespace lenssim::test
 {
 using Bytes = std::vector<unsigned char>;
+
+// n samples uniform in [0, range), the same for the same seed.
+inline Bytes randomBytes(size_t n, unsigned seed, int range = 256)
+{
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> u(0, range - 1);
+  Bytes b(n);
+  for (auto& v : b)
+    v = static_cast<unsigned char>(u(rng));
+  return b;
+}
 
 inline void writePngToMemory(png_structp png, png_bytep data, png_size_t n)
 {

@@ -114,13 +114,8 @@ TEST(ImageFormats, PngKindsLeftToLibpngReadAsOpenImageIOReadsThem)
   // The kinds lenssim's own PNG reader leaves to libpng (PngCodec.h):
   // palettes, grey below 8 bits, interlacing, a transparent colour.
   test::TempDir dir;
-  std::mt19937 rng(6);
-  auto samples = [&](size_t n, int range) {
-    test::Bytes b(n);
-    for (auto& v : b)
-      v = static_cast<unsigned char>(std::uniform_int_distribution<int>(0, range - 1)(rng));
-    return b;
-  };
+  unsigned seed = 6;
+  auto samples = [&](size_t n, int range) { return test::randomBytes(n, ++seed, range); };
   png_color_16 key{};
   key.red = 3;
   key.green = 7;

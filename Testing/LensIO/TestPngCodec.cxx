@@ -19,6 +19,7 @@ using namespace lenssim;
 
 using lenssim::test::Bytes;
 using lenssim::test::encodeWithLibpng;
+using lenssim::test::randomBytes;
 
 namespace
 {
@@ -90,16 +91,6 @@ bool decodeWithLibpng(const Bytes& file, Decoded& d)
   return true;
 }
 
-Bytes randomBytes(size_t n, unsigned seed, int range = 256)
-{
-  std::mt19937 rng(seed);
-  std::uniform_int_distribution<int> u(0, range - 1);
-  Bytes b(n);
-  for (auto& v : b)
-    v = static_cast<unsigned char>(u(rng));
-  return b;
-}
-
 // A smooth image with noise, like a rendered or blurred frame, where each
 // filter has something to predict.
 Bytes imageLike(int w, int h, int channels, unsigned seed)
@@ -112,21 +103,18 @@ Bytes imageLike(int w, int h, int channels, unsigned seed)
   return b;
 }
 
+// The length field of the chunk at `at`.
+uint32_t lengthAt(const Bytes& f, size_t at)
+{
+  return (uint32_t(f[at]) << 24) | (uint32_t(f[at + 1]) << 16) | (uint32_t(f[at + 2]) << 8) | f[at + 3];
+}
 // The chunks of a file: type and the offset of the length field.
 std::vector<std::pair<std::string, size_t>> chunksOf(const Bytes& f)
 {
   std::vector<std::pair<std::string, size_t>> chunks;
-  for (size_t at = 8; at + 12 <= f.size();)
-  {
-    const uint32_t n = (uint32_t(f[at]) << 24) | (uint32_t(f[at + 1]) << 16) | (uint32_t(f[at + 2]) << 8) | f[at + 3];
+  for (size_t at = 8; at + 12 <= f.size(); at += 12 + size_t(lengthAt(f, at)))
     chunks.emplace_back(std::string(reinterpret_cast<const char*>(&f[at + 4]), 4), at);
-    at += 12 + n;
-  }
   return chunks;
-}
-uint32_t lengthAt(const Bytes& f, size_t at)
-{
-  return (uint32_t(f[at]) << 24) | (uint32_t(f[at + 1]) << 16) | (uint32_t(f[at + 2]) << 8) | f[at + 3];
 }
 // Writes a right CRC (zlib's) for the chunk at `at`, after a change to its data.
 void fixCrc(Bytes& f, size_t at)
