@@ -384,12 +384,12 @@ void addApplyCommand(CLI::App& app, int& exitCode, const std::string& commandLin
   cmd->add_option("--method", c->method,
        "auto (fastest exact, default) | direct (the paper's algorithm, the reference) | fft (exact, tiled FFT)\n"
        "| lowrank (K-term PSF basis, approximate, reports its error bound) | adaptive (per tile the fewest terms\n"
-       "of a basis of its own nodes whose proven error bound stays within --tolerance; auto with a tolerance)")
+       "of a basis of the PSFs its pixels mix whose proven error bound stays within --tolerance; auto with a tolerance)")
     ->check(CLI::IsMember({ "auto", "direct", "fft", "lowrank", "adaptive" }));
   cmd->add_option("--rank", c->rank, "lowrank: basis terms K (default 8)")->check(CLI::Range(1, 100000));
   CLI::Option* toleranceOpt = cmd->add_option("--tolerance", c->tolerance,
        "adaptive: the largest error allowed, relative to the brightest colour, the PSF crop included (e.g. 1e-3;\n"
-       "with --method auto it selects adaptive; without --psf-eps the crop takes half: eps = T/6)")
+       "with --method auto it selects adaptive; without --psf-eps the crop takes a twentieth: eps = T/60)")
     ->check(CLI::Range(1e-9, 1.0));
   cmd->add_option("--mode", c->mode,
        "gather (the paper's: the receiving pixel's PSF, default) | scatter (each source spreads by its own PSF)\n"
@@ -398,7 +398,7 @@ void addApplyCommand(CLI::App& app, int& exitCode, const std::string& commandLin
   cmd->add_option("--psf-scale", c->psfScale, "local (exact per node, default) | uniform (the paper's)")
     ->check(CLI::IsMember({ "local", "uniform" }));
   CLI::Option* epsOpt = cmd->add_option("--psf-eps", c->eps,
-       "fraction of PSF energy the pixel support may drop (default 1e-4; with --tolerance T: T/6)")
+       "fraction of PSF energy the pixel support may drop (default 1e-4; with --tolerance T: T/60)")
     ->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--depth-kind", c->depthKind, "distance (along the ray, default) | z (along the view axis)")
     ->check(CLI::IsMember({ "distance", "z" }));

@@ -94,12 +94,12 @@ void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
     ->check(CLI::IsMember({ "auto", "direct", "fft", "lowrank", "adaptive" }));
   cmd->add_option_function<double>("--tolerance", [&r](double v) { r.sim.tolerance = v; r.toleranceGiven = true; },
        "adaptive: the largest error allowed, relative to the brightest colour, the PSF crop included (e.g. 1e-3;\n"
-       "with --method auto it selects adaptive; without --psf-eps, eps = T/6)")
+       "with --method auto it selects adaptive; without --psf-eps, eps = T/60)")
     ->check(CLI::Range(1e-9, 1.0));
   cmd->add_option("--mode", r.sim.mode, "gather | scatter | layered")->check(CLI::IsMember({ "gather", "scatter", "layered" }));
   cmd->add_option("--rank", r.sim.rank, "lowrank: basis terms (default 8)")->check(CLI::Range(1, 100000));
   cmd->add_option_function<double>("--psf-eps", [&r](double v) { r.sim.eps = v; r.epsGiven = true; },
-       "fraction of PSF energy the pixel support may drop (default 1e-4; with --tolerance T: T/6)")
+       "fraction of PSF energy the pixel support may drop (default 1e-4; with --tolerance T: T/60)")
     ->check(CLI::Range(0.0, 0.999999));
   cmd->add_option("--psf-scale", r.sim.psfScale, "local | uniform")->check(CLI::IsMember({ "local", "uniform" }));
   cmd->add_option("--units", r.sim.scene.units,

@@ -140,22 +140,35 @@ struct DepthDependentConvolution::Impl
   double residualBudget = 0; // the tolerance less the crop bound and rounding
   bool spatialTiles = true;  // gather tiles may be convolved in space
   bool flatTiles = true;     // gather tiles whose colours are flat enough take no convolution
+  bool boxBases = true;      // gather tiles inside one angular cell take their box's basis
   // The SVD basis of a tile's n nodes over its window, made once per node
   // set and window; how many terms a tile takes is chosen per frame from its
   // colours (tileTerms in FFTConvolution.cxx).
+  //
+  // A gather tile inside one angular cell may instead take the basis of its
+  // box (boxBasis): the PSFs its pixels actually mix, not its nodes'.
   struct LocalBasis
   {
     std::once_flag once;
     long id = 0; // names its spectra in the cache
-    int n = 0;
-    // Per PSF channel: term k = sum_j mix[k n + j] node_j (cropped), and
-    // node_j ~ sum_k coeff[j n + k] term_k (the first K terms for any K).
+    int n = 0;   // terms at most (with n, the kernels it stands for are exact)
+    std::vector<int> nodes; // the grid nodes its terms are made of
+    // Per PSF channel: term k = sum_j mix[k nodes.size() + j] nodes_j
+    // (cropped), and node_j's projection on the terms is sum_k coeff[j n + k]
+    // term_k (the first K terms for any K).
     std::vector<std::vector<double>> mix, coeff;
-    // Per PSF channel, with k + 1 terms: the largest |R_j|_1 and |sum R_j|
-    // over the nodes, and the sum of the |R_j|_1.
+    // Per PSF channel, with k + 1 terms: the largest |R|_1 and |sum R| of
+    // what it stands for (a node basis: its nodes; a box basis: its box's
+    // corners), and the sum of the |R|_1.
     std::vector<std::vector<double>> l1Max, sumMax, l1Sum;
   };
-  using LocalKey = std::tuple<std::vector<int>, int, int>; // nodes, rx, ry
+  // A gather tile's box: its angular cell (h0, v0) and the ranges of the
+  // pixels' weights toward the cell's far nodes, in 1 / kBoxSteps, widened
+  // outward to whole steps: t_h in [a0, a1], t_v in [b0, b1], and per depth
+  // cell d the pixels in it have t_d in [c0, c1] (code: h0, v0, a0, a1, b0,
+  // b1, then d, c0, c1 per depth cell).
+  static constexpr int kBoxSteps = 64;
+  using LocalKey = std::tuple<std::vector<int>, int, int, std::vector<int>>; // nodes, rx, ry, box (empty: nodes)
   std::mutex localMutex;
   std::map<LocalKey, std::shared_ptr<LocalBasis>> localBases;
   // Spectra of the kernels cropped to a tile's support, per transform size:
@@ -276,7 +289,19 @@ struct DepthDependentConvolution::Impl
   // The basis of a tile's nodes over the window (rx, ry) and its residuals'
   // bounds for every number of terms (FFTConvolution.cxx).
   // `made`: set when this call made it (it was not kept from an earlier tile or frame).
+  std::shared_ptr<LocalBasis> basisSlot(const LocalKey& key, bool* made);
+  // Whether an earlier tile or frame made (or is making) the basis of that key.
+  bool hasBasis(const LocalKey& key)
+  {
+    std::lock_guard<std::mutex> lock(localMutex);
+    return localBases.count(key) > 0;
+  }
   std::shared_ptr<const LocalBasis> localBasis(const std::vector<int>& nodes, int rx, int ry, bool* made = nullptr);
+  // The basis of a tile's box (code as in LocalKey) over the window (rx, ry):
+  // the SVD of the PSFs at the box's corners, which every PSF its pixels mix
+  // lies between (FFTConvolution.cxx). Its nodes are the cell nodes with a
+  // weight at some corner.
+  std::shared_ptr<const LocalBasis> boxBasis(const std::vector<int>& box, int nh, int nv, int rx, int ry, bool* made = nullptr);
 
   // Called at the start of a frame.
   void startFrame()

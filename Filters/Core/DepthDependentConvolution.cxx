@@ -218,6 +218,7 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
     I.residualBudget = options.tolerance - crop - kRoundingMargin;
     I.spatialTiles = options.spatialTiles;
     I.flatTiles = options.flatTiles;
+    I.boxBases = options.boxBases;
     if (I.residualBudget < 0)
     {
       std::ostringstream m;

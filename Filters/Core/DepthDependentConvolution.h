@@ -76,6 +76,10 @@ struct BlurOptions
   // for the tolerance takes no convolution: each pixel gets the window's mid
   // colour times its PSF's sum (default). Off: for testing the others.
   bool flatTiles = true;
+  // adaptive gather: a tile inside one angular cell takes the basis of the
+  // PSFs its pixels mix (their box of weights; default) rather than of its
+  // nodes. Off: for measuring what it saves and testing the node bases.
+  bool boxBases = true;
 };
 
 // Float rounding in the FFT paths and the float basis, added to the bounds of
@@ -99,10 +103,14 @@ inline double psfCropErrorBound(double eps)
 }
 
 // The PSF threshold a tolerance T chooses when none is given: the crop then
-// takes half of T (3 eps = T / 2), the tiles' bases the rest less rounding.
+// takes a twentieth of T (3 eps = T / 20), the tiles' bases the rest less
+// rounding. The lens's PSFs have compact cores, so a smaller eps widens the
+// windows little and leaves the bases more room: measured (adaptive, the
+// optometry frame at 1024, Benchmarks.md), T / 60 ran 7% faster than T / 6
+// at T = 1e-3 and 1e-2, 3% at 1e-4; T / 333 only 1% faster than T / 100.
 inline double psfEpsForTolerance(double tolerance)
 {
-  return tolerance / 6.0;
+  return tolerance / 60.0;
 }
 // A command line's --method and --tolerance together: adaptive needs a
 // tolerance, the exact methods and lowrank take none. Throws LensError.

@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 namespace lenssim
 {
@@ -86,32 +87,36 @@ double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank)
 // The residual R_j of each node at K terms is computed sample by sample from
 // M itself, so the bounds are those of the terms the tile convolves with,
 // whatever the eigensolver's accuracy (tileTerms says how they are used).
+std::shared_ptr<DepthDependentConvolution::Impl::LocalBasis> DepthDependentConvolution::Impl::basisSlot(
+  const LocalKey& key, bool* made)
+{
+  std::lock_guard<std::mutex> lock(localMutex);
+  // Bases are small (2 n n numbers per channel) but a long sequence of
+  // changing depths could make many: start afresh beyond this many.
+  if (localBases.size() > 50000)
+    localBases.clear();
+  auto& slot = localBases[key];
+  if (made)
+    *made = !slot;
+  if (!slot)
+  {
+    slot = std::make_shared<LocalBasis>();
+    static long next = 0;
+    slot->id = next++;
+  }
+  return slot;
+}
+
 std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependentConvolution::Impl::localBasis(
   const std::vector<int>& nodes, int rx, int ry, bool* made)
 {
-  std::shared_ptr<LocalBasis> e;
-  {
-    std::lock_guard<std::mutex> lock(localMutex);
-    // Bases are small (2 n n numbers per channel) but a long sequence of
-    // changing depths could make many: start afresh beyond this many.
-    if (localBases.size() > 50000)
-      localBases.clear();
-    auto& slot = localBases[LocalKey{ nodes, rx, ry }];
-    if (made)
-      *made = !slot;
-    if (!slot)
-    {
-      slot = std::make_shared<LocalBasis>();
-      static long next = 0;
-      slot->id = next++;
-    }
-    e = slot;
-  }
+  std::shared_ptr<LocalBasis> e = basisSlot(LocalKey{ nodes, rx, ry, {} }, made);
   std::call_once(e->once, [&] {
     const int n = static_cast<int>(nodes.size());
     const int w = 2 * rx + 1, h = 2 * ry + 1;
     const size_t S = static_cast<size_t>(w) * h;
     e->n = n;
+    e->nodes = nodes;
     e->mix.assign(Cp, std::vector<double>(static_cast<size_t>(n) * n, 0.0));
     e->coeff = e->mix;
     e->l1Max.assign(Cp, std::vector<double>(n, 0.0));
@@ -149,6 +154,116 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
           const double l1 = R.row(j).cwiseAbs().sum();
           e->l1Max[cp][k] = std::max(e->l1Max[cp][k], l1);
           e->sumMax[cp][k] = std::max(e->sumMax[cp][k], std::abs(R.row(j).sum()));
+          e->l1Sum[cp][k] += l1;
+        }
+      }
+    }
+  });
+  return e;
+}
+
+// A box basis. A gather pixel in angular cell (h0, v0) and depth cell d
+// mixes the cell's eight nodes with the weights (1 - t or t) of its t_h,
+// t_v, t_d, so its PSF P(t_h, t_v, t_d) is multilinear in them; a tile's
+// pixels lie in the box of their ranges, and on a tile far smaller than its
+// cell, or on one surface, that box is small: the PSFs there differ far less
+// than the nodes do. The terms are the SVD of the PSFs at the box's corners
+// (at most 8 per depth cell), and a pixel's term weights are its PSF's
+// projections on them, sum_j w_j <node_j, term_k>, which lowMaps sums from
+// the nodes' coefficients as for a node basis. The residual of a projection
+// is linear in the PSF, so multilinear over the box, and its |R|_1 and |sum
+// R| are convex along each axis: their largest values over the box are at
+// its corners, which l1Max and sumMax hold.
+std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependentConvolution::Impl::boxBasis(
+  const std::vector<int>& box, int nh, int nv, int rx, int ry, bool* made)
+{
+  std::shared_ptr<LocalBasis> e = basisSlot(LocalKey{ {}, rx, ry, box }, made);
+  std::call_once(e->once, [&] {
+    const int h0 = box[0], v0 = box[1];
+    const double step = 1.0 / kBoxSteps;
+    const int nd = static_cast<int>(g.nodeCount()) / (nh * nv);
+    // Each corner as (node, weight) pairs.
+    std::vector<std::vector<std::pair<int, double>>> corners;
+    auto ends = [](int lo, int hi) { return lo == hi ? std::vector<int>{ lo } : std::vector<int>{ lo, hi }; };
+    for (size_t i = 6; i + 2 < box.size(); i += 3)
+    {
+      const int d = box[i];
+      for (int ta : ends(box[2], box[3]))
+        for (int tb : ends(box[4], box[5]))
+          for (int tc : ends(box[i + 1], box[i + 2]))
+          {
+            std::vector<std::pair<int, double>> corner;
+            for (int c = 0; c < 2; ++c)
+              for (int b = 0; b < 2; ++b)
+                for (int a = 0; a < 2; ++a)
+                {
+                  const double w = (a ? ta * step : 1 - ta * step) * (b ? tb * step : 1 - tb * step) *
+                    (c ? tc * step : 1 - tc * step);
+                  if (w == 0)
+                    continue;
+                  if (h0 + a >= nh || v0 + b >= nv || d + c >= nd)
+                    throw LensError("internal: a tile's box reaches beyond the grid");
+                  corner.emplace_back(((d + c) * nv + v0 + b) * nh + h0 + a, w);
+                }
+            corners.push_back(std::move(corner));
+          }
+    }
+    for (const auto& corner : corners)
+      for (const auto& nw : corner)
+        e->nodes.push_back(nw.first);
+    std::sort(e->nodes.begin(), e->nodes.end());
+    e->nodes.erase(std::unique(e->nodes.begin(), e->nodes.end()), e->nodes.end());
+    const int nb = static_cast<int>(e->nodes.size()), m = static_cast<int>(corners.size());
+    const int w = 2 * rx + 1, h = 2 * ry + 1;
+    const size_t S = static_cast<size_t>(w) * h;
+    Eigen::MatrixXd Wc = Eigen::MatrixXd::Zero(m, nb); // corner x node weights
+    for (int c = 0; c < m; ++c)
+      for (const auto& nw : corners[c])
+        Wc(c, std::lower_bound(e->nodes.begin(), e->nodes.end(), nw.first) - e->nodes.begin()) += nw.second;
+    const int n = std::min(m, nb);
+    e->n = n;
+    e->mix.assign(Cp, std::vector<double>(static_cast<size_t>(n) * nb, 0.0));
+    e->coeff = e->mix;
+    e->l1Max.assign(Cp, std::vector<double>(n, 0.0));
+    e->sumMax = e->l1Max;
+    e->l1Sum = e->l1Max;
+    for (int cp = 0; cp < Cp; ++cp)
+    {
+      Eigen::MatrixXd M(nb, S);
+      for (int j = 0; j < nb; ++j)
+      {
+        const float* p = g.psf(e->nodes[j], cp);
+        for (int r = 0; r < h; ++r)
+          for (int c = 0; c < w; ++c)
+            M(j, static_cast<size_t>(r) * w + c) = p[static_cast<size_t>(Ry - ry + r) * Sw + (Rx - rx + c)];
+      }
+      const Eigen::MatrixXd P = Wc * M; // the corners' PSFs
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(P * P.transpose());
+      Eigen::MatrixXd R = P;
+      for (int k = 0; k < n; ++k)
+      {
+        const int col = m - 1 - k; // eigenvalues ascend
+        const double sigma = std::sqrt(std::max(es.eigenvalues()(col), 0.0));
+        if (sigma > 1e-12 * std::sqrt(std::max(es.eigenvalues()(m - 1), 0.0)))
+        {
+          const Eigen::VectorXd u = es.eigenvectors().col(col);
+          const Eigen::VectorXd mixK = Wc.transpose() * u / sigma; // term k over the nodes
+          const Eigen::RowVectorXd term = mixK.transpose() * M;
+          // Projections: the nodes' (what the pixels' term weights sum) and
+          // the corners' (what the bound is of), by the same formula.
+          const Eigen::VectorXd nodeCoeff = M * term.transpose();
+          R -= (P * term.transpose()) * term;
+          for (int j = 0; j < nb; ++j)
+          {
+            e->mix[cp][static_cast<size_t>(k) * nb + j] = mixK(j);
+            e->coeff[cp][static_cast<size_t>(j) * n + k] = nodeCoeff(j);
+          }
+        }
+        for (int c = 0; c < m; ++c)
+        {
+          const double l1 = R.row(c).cwiseAbs().sum();
+          e->l1Max[cp][k] = std::max(e->l1Max[cp][k], l1);
+          e->sumMax[cp][k] = std::max(e->sumMax[cp][k], std::abs(R.row(c).sum()));
           e->l1Sum[cp][k] += l1;
         }
       }
@@ -270,11 +385,99 @@ inline float nodeFactor(const AxisWeight& a, int idx)
 // narrower tiles, so shorter runs) 2 and less, and 3 already lost 10%; 2
 // takes most of the gain at 512 and little loss at 1024 (Benchmarks.md).
 constexpr double kSpatialPerTransformPoint = 2.0;
-// A multiply-add of a basis tile's term weights (short, scalar loops) in
-// the spatial correlation's vectorised multiply-adds.
+// A multiply-add of a basis tile's term weights in the spatial
+// correlation's vectorised multiply-adds. Set when the weights were summed a
+// pixel at a time; since they run in vectors, 0.5 to 4 ran alike on the
+// optometry frame at 512 (apply of a still frame, render's pan).
 constexpr double kTermWeightWork = 4.0;
+// A box basis made after the first frame: its depth ranges in quarters of
+// the depth cell (the first frame's in 1 / kBoxSteps). Measured with every
+// frame's boxes in such steps (the optometry scene, T = 1e-3: a still frame
+// at 1024, render's pan at 512): quarters cost the still frame 5% and the
+// pan nothing, sixteenths the pan 5%, 1 / 64 the pan 12%; whole cells cost
+// the still frame 11%.
+constexpr int kCoarseDepthSteps = 4;
+// Rows between those counted to estimate a tile's spatial work.
+constexpr int kSpatialRowStep = 4;
 // Zero-weight gaps up to this many pixels stay inside a spatial run.
 constexpr int kSpatialGap = 8;
+} // namespace
+
+namespace
+{
+// A gather tile's box (ConvolutionMethods.h, LocalKey) before it is coded:
+// the ranges of its pixels' t_h, t_v and, per depth cell, t_d.
+struct TileRanges
+{
+  int h0 = 0, v0 = 0;
+  float a0 = 1, a1 = 0, b0 = 1, b1 = 0;
+  std::vector<float> c0, c1; // per depth cell; c1 < 0: no pixel in it
+};
+
+// False where the tile spans more than one angular cell.
+bool tileRanges(const FrameWeights& fw, const Tile& t, int W, TileRanges& b)
+{
+  b.h0 = fw.col[t.x0].i0;
+  b.v0 = fw.row[t.y0].i0;
+  for (int c = 0; c < t.w; ++c)
+  {
+    const AxisWeight& a = fw.col[t.x0 + c];
+    if (a.i0 != b.h0)
+      return false;
+    b.a0 = std::min(b.a0, a.t);
+    b.a1 = std::max(b.a1, a.t);
+  }
+  for (int r = 0; r < t.h; ++r)
+  {
+    const AxisWeight& a = fw.row[t.y0 + r];
+    if (a.i0 != b.v0)
+      return false;
+    b.b0 = std::min(b.b0, a.t);
+    b.b1 = std::max(b.b1, a.t);
+  }
+  const int nd = static_cast<int>(fw.planeUsed.size());
+  b.c0.assign(nd, 1.0f);
+  b.c1.assign(nd, -1.0f);
+  for (int r = 0; r < t.h; ++r)
+  {
+    // Along a row the depth cell changes only at objects' edges.
+    const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
+    for (int c = 0; c < t.w;)
+    {
+      const int d = depthRow[c].i0;
+      float l = depthRow[c].t, u = l;
+      for (++c; c < t.w && depthRow[c].i0 == d; ++c)
+      {
+        l = std::min(l, depthRow[c].t);
+        u = std::max(u, depthRow[c].t);
+      }
+      b.c0[d] = std::min(b.c0[d], l);
+      b.c1[d] = std::max(b.c1[d], u);
+    }
+  }
+  return true;
+}
+
+// The box's code, its ranges widened outward to whole steps (a larger box
+// only loosens the bound): 1 / kBoxSteps along the angles, 1 / depthSteps
+// (a divisor of kBoxSteps) along depth.
+std::vector<int> boxCode(const TileRanges& b, int depthSteps)
+{
+  const int Q = DepthDependentConvolution::Impl::kBoxSteps, f = Q / depthSteps;
+  auto lo = [&](float v, int step) { return std::max(0, static_cast<int>(std::floor(v * Q)) / step * step); };
+  auto hi = [&](float v, int step) {
+    return std::min(Q, (static_cast<int>(std::ceil(v * Q)) + step - 1) / step * step);
+  };
+  std::vector<int> box{ b.h0, b.v0, lo(b.a0, 1), hi(b.a1, 1), lo(b.b0, 1), hi(b.b1, 1) };
+  for (size_t d = 0; d < b.c0.size(); ++d)
+    if (b.c1[d] >= 0.0f)
+    {
+      box.push_back(static_cast<int>(d));
+      box.push_back(lo(b.c0[d], f));
+      box.push_back(hi(b.c1[d], f));
+    }
+  return box;
+}
 } // namespace
 
 void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
@@ -352,16 +555,30 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             codes.push_back(code);
         }
         std::vector<uint64_t> planes(codes.size());
+        // Columns in runs of one code (an angle pair changes at a cell's
+        // edge only), so that a row's bits are ORed in a register.
+        std::vector<std::array<int, 3>> codeRuns; // first, end, code index
+        for (int c = 0; c < pw; ++c)
+          if (codeRuns.empty() || codeRuns.back()[2] != colCode[c])
+            codeRuns.push_back({ c, c + 1, colCode[c] });
+          else
+            codeRuns.back()[1] = c + 1;
+        const bool inside = px0 >= 0 && px0 + pw <= W; // no clamping along the row
         for (int r = 0; r < ph; ++r)
         {
           const int cr = clampi(py0 + r, 0, H - 1);
           const AxisWeight& v = fw.row[cr];
           const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(cr) * W;
           std::fill(planes.begin(), planes.end(), 0);
-          for (int c = 0; c < pw; ++c)
+          for (const auto& run : codeRuns)
           {
-            const AxisWeight& d = depthRow[clampi(px0 + c, 0, W - 1)];
-            planes[colCode[c]] |= (1.0f - d.t != 0.0f ? uint64_t(1) << d.i0 : 0) | (d.t != 0.0f ? uint64_t(2) << d.i0 : 0);
+            uint64_t bitsOr = 0;
+            for (int c = run[0]; c < run[1]; ++c)
+            {
+              const AxisWeight& d = depthRow[inside ? px0 + c : clampi(px0 + c, 0, W - 1)];
+              bitsOr |= (1.0f - d.t != 0.0f ? uint64_t(1) << d.i0 : 0) | (d.t != 0.0f ? uint64_t(2) << d.i0 : 0);
+            }
+            planes[run[2]] |= bitsOr;
           }
           const int vb = pairBits(v);
           for (size_t k = 0; k < codes.size(); ++k)
@@ -486,6 +703,12 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         flat = !nodes.empty() && worst <= I.residualBudget;
         flatBound = worst;
       }
+      const int NRt = I.transformSide(t.h + 2 * ry), NWt = I.transformSide(t.w + 2 * rx);
+      // One whole transform of the tile's size, in the units of spatialWork
+      // (multiply-adds): measured, see kSpatialPerTransformPoint.
+      const double transformWork = kSpatialPerTransformPoint * NRt * NWt * std::log2(static_cast<double>(NRt) * NWt);
+      const double exactTransforms = C * (1.0 + exactTransformCost(groups)); // a forward and the split inverses
+      const double exactWork = exactTransforms * transformWork;
       // Gather: the tile convolved in space (exact over its window) where
       // that costs less than its transforms. Its work is the pixels each
       // (h, d) group weighs on, row by row, times the window's taps.
@@ -508,18 +731,58 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         // once for all the groups; beyond 64 planes, from the weights.
         const bool planeBits = fw.planeUsed.size() <= 64;
         std::vector<uint64_t> bits(planeBits ? static_cast<size_t>(t.w) * t.h : 0);
-        for (int r = 0; planeBits && r < t.h; ++r)
-        {
-          const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
-          for (int c = 0; c < t.w; ++c)
+        // Every kSpatialRowStep-th row from `first` (the estimate's), or with
+        // step 1 the others.
+        auto fillBits = [&](int first, int step) {
+          for (int r = first; planeBits && r < t.h; r += step)
           {
-            const AxisWeight& a = depthRow[c];
-            bits[static_cast<size_t>(r) * t.w + c] =
-              (1.0f - a.t != 0.0f ? uint64_t(1) << a.i0 : 0) | (a.t != 0.0f ? uint64_t(2) << a.i0 : 0);
+            if (step == 1 && r % kSpatialRowStep == 0)
+              continue; // filled for the estimate
+            const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
+            for (int c = 0; c < t.w; ++c)
+            {
+              const AxisWeight& a = depthRow[c];
+              bits[static_cast<size_t>(r) * t.w + c] =
+                (1.0f - a.t != 0.0f ? uint64_t(1) << a.i0 : 0) | (a.t != 0.0f ? uint64_t(2) << a.i0 : 0);
+            }
           }
-        }
+        };
+        fillBits(0, kSpatialRowStep); // the estimate's rows; the others only for the runs
         std::vector<char> colWeighs(t.w);
-        for (size_t gi = 0; gi < groups.size(); ++gi)
+        // Every weighing pixel is in a run, so the taps times their count
+        // are at most the spatial work. Counted on every kSpatialRowStep-th
+        // row and scaled: where that already costs a quarter more than the
+        // exact transforms, the runs (a scan with a branch per pixel and
+        // group) are not made. An estimate only decides how much to look;
+        // whichever way a tile goes, it stays within its bound.
+        double countedWork = 0;
+        int sampledRows = 0;
+        for (int r = 0; r < t.h; r += kSpatialRowStep)
+          ++sampledRows;
+        for (size_t gi = 0; planeBits && gi < groups.size(); ++gi)
+        {
+          const NodeGroup& gr = groups[gi];
+          for (int c = 0; c < t.w; ++c)
+            colWeighs[c] = nodeFactor(fw.col[t.x0 + c], gr.h) != 0.0f;
+          size_t count = 0;
+          for (int r = 0; r < t.h; r += kSpatialRowStep)
+          {
+            bool rowWeighs = false;
+            for (const auto& m : gr.members)
+              rowWeighs |= nodeFactor(fw.row[t.y0 + r], m.second) != 0.0f;
+            const uint64_t* rowBits = bits.data() + static_cast<size_t>(r) * t.w;
+            for (int c = 0; rowWeighs && c < t.w; ++c)
+              count += static_cast<size_t>(colWeighs[c] & (rowBits[c] >> gr.d & 1));
+          }
+          countedWork += static_cast<double>(2 * groupWindow[gi][0] + 1) * (2 * groupWindow[gi][1] + 1) * count;
+        }
+        countedWork *= static_cast<double>(t.h) / std::max(sampledRows, 1);
+        const bool runsNeeded = !planeBits || C * countedWork < 1.25 * exactWork;
+        if (!runsNeeded)
+          spatialWork = countedWork;
+        else
+          fillBits(1, 1);
+        for (size_t gi = 0; runsNeeded && gi < groups.size(); ++gi)
         {
           const NodeGroup& gr = groups[gi];
           for (int c = 0; c < t.w; ++c)
@@ -563,18 +826,27 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         runStart.back() = runs.size();
         spatialWork *= C;
       }
-      const int NRt = I.transformSide(t.h + 2 * ry), NWt = I.transformSide(t.w + 2 * rx);
-      // One whole transform of the tile's size, in the units of spatialWork
-      // (multiply-adds): measured, see kSpatialPerTransformPoint.
-      const double transformWork = kSpatialPerTransformPoint * NRt * NWt * std::log2(static_cast<double>(NRt) * NWt);
-      const double exactTransforms = C * (1.0 + exactTransformCost(groups)); // a forward and the split inverses
-      const double exactWork = exactTransforms * transformWork;
       // A basis costs at least a forward and one term per channel.
       spatial = !flat && !fwdScatter && f.prune && I.spatialTiles && spatialWork < exactWork;
       if (!flat && !(spatial && spatialWork < 2.0 * C * transformWork))
       {
         bool made = false;
-        local = I.localBasis(nodes, rx, ry, &made);
+        TileRanges ranges;
+        if (I.boxBases && !fwdScatter && f.prune && tileRanges(fw, t, W, ranges))
+        {
+          // The box in fine depth steps is the tightest; after the first
+          // frame a moving scene's depths leave it, and the box in coarse
+          // steps, kept from an earlier frame, serves (measured on a pan,
+          // Benchmarks.md: fine steps alone made a basis per tile and frame).
+          using Key = DepthDependentConvolution::Impl::LocalKey;
+          const std::vector<int> fine = boxCode(ranges, DepthDependentConvolution::Impl::kBoxSteps);
+          std::vector<int> code = fine;
+          if (I.frame > 1 && !I.hasBasis(Key{ {}, rx, ry, fine }))
+            code = boxCode(ranges, kCoarseDepthSteps);
+          local = I.boxBasis(code, fw.nh, fw.nv, rx, ry, &made);
+        }
+        else
+          local = I.localBasis(nodes, rx, ry, &made);
         terms = tileTerms(*local, halfRange, midAbs, fwdScatter, f.maxColour, I.residualBudget,
           exactTransformCost(groups));
         // The basis's transforms: per colour channel a forward and its terms.
@@ -637,13 +909,23 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       const size_t KC = static_cast<size_t>(Kt) * I.Cp;
       std::vector<int> rowOf(g.nodeCount(), -1); // -1: the node weighs nothing in the tile
       std::vector<float> coeffRows(nodes.size() * KC);
+      // Each tile node's row among the basis's nodes (a box basis's nodes
+      // include every node that weighs in the tile).
+      std::vector<size_t> localRow(local ? nodes.size() : 0);
+      for (size_t j = 0; j < localRow.size(); ++j)
+      {
+        const auto it = std::lower_bound(local->nodes.begin(), local->nodes.end(), nodes[j]);
+        if (it == local->nodes.end() || *it != nodes[j])
+          throw LensError("internal: a tile node is missing from its basis");
+        localRow[j] = static_cast<size_t>(it - local->nodes.begin());
+      }
       for (size_t j = 0; j < nodes.size(); ++j)
       {
         rowOf[nodes[j]] = static_cast<int>(j);
         for (int ki = 0; ki < Kt; ++ki)
           for (int cp = 0; cp < I.Cp; ++cp)
             coeffRows[j * KC + static_cast<size_t>(ki) * I.Cp + cp] = static_cast<float>(
-              local ? local->coeff[cp][j * nodes.size() + ki] : I.coeff[cp][static_cast<size_t>(nodes[j]) * K + ki]);
+              local ? local->coeff[cp][localRow[j] * local->n + ki] : I.coeff[cp][static_cast<size_t>(nodes[j]) * K + ki]);
       }
       std::vector<float> sum(KC);
       // A gather tile inside one angular cell (every column between the same
@@ -673,6 +955,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         std::vector<char> planeInTile(nd, 0);
         for (int n : nodes)
           planeInTile[n / (fw.nh * fw.nv)] = 1;
+        // Per column of the block: t_h; per column of a row: the depth cell and t_d.
+        std::vector<float> colT(ew), depthT(ew);
+        std::vector<int> cellOf(ew);
+        for (int c = 0; c < ew; ++c)
+          colT[c] = fw.col[clampi(ex0 + c, 0, W - 1)].t;
         for (int r = 0; r < eh; ++r)
         {
           const int cr = clampi(ey0 + r, 0, H - 1);
@@ -687,31 +974,36 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
                 for (size_t i = 0; i < KC; ++i)
                   m[i] = (1.0f - tv) * top[i] + tv * bottom[i];
               }
+          // A pixel in depth cell d mixes A = mixed(d) and B = mixed(d + 1):
+          // (1 - t_d) ((1 - t_h) A_0 + t_h A_1) + t_d ((1 - t_h) B_0 + t_h B_1),
+          // map by map along the row's stretches of one depth cell (in
+          // vectors; a pixel at a time with short loops over the maps cost
+          // more than the basis saved).
           const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(cr) * W;
           for (int c = 0; c < ew; ++c)
           {
-            const int cc = clampi(ex0 + c, 0, W - 1);
-            const float th = fw.col[cc].t;
-            const AxisWeight& dw = depthRow[cc];
-            std::fill(sum.begin(), sum.end(), 0.0f);
-            for (int e = 0; e < 2; ++e)
-            {
-              const float wd = e ? dw.t : 1.0f - dw.t;
-              if (wd == 0.0f)
-                continue;
-              for (int a = 0; a < 2; ++a)
-              {
-                const float w = wd * (a ? th : 1.0f - th);
-                if (w == 0.0f)
-                  continue;
-                const float* m = mixed.data() + (static_cast<size_t>(dw.i0 + e) * 2 + a) * KC;
-                for (size_t i = 0; i < KC; ++i)
-                  sum[i] += w * m[i];
-              }
-            }
-            const size_t p = static_cast<size_t>(r) * ew + c;
+            const AxisWeight& dw = depthRow[clampi(ex0 + c, 0, W - 1)];
+            cellOf[c] = dw.i0;
+            depthT[c] = dw.t;
+          }
+          for (int c = 0; c < ew;)
+          {
+            const int d = cellOf[c];
+            int end = c + 1;
+            while (end < ew && cellOf[end] == d)
+              ++end;
+            const float* A0 = mixed.data() + static_cast<size_t>(d) * 2 * KC;
+            const float* A1 = A0 + KC;
+            const float* B0 = d + 1 < nd ? A0 + 2 * KC : zeros.data();
+            const float* B1 = d + 1 < nd ? A0 + 3 * KC : zeros.data();
             for (size_t i = 0; i < KC; ++i)
-              lowMaps[i * npix + p] = sum[i];
+            {
+              const float a0 = A0[i], da = A1[i] - A0[i], db = B0[i] - A0[i], dd = (B1[i] - B0[i]) - da;
+              float* dst = lowMaps.data() + i * npix + static_cast<size_t>(r) * ew;
+              for (int x = c; x < end; ++x)
+                dst[x] = a0 + colT[x] * da + depthT[x] * (db + colT[x] * dd);
+            }
+            c = end;
           }
         }
       }
@@ -774,11 +1066,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       // Term ki of the tile's basis, over the tile's window.
       return I.spectrum(ki, cp, NR, NW, ry, rx, local.get(), [&] {
         std::vector<double> term(static_cast<size_t>(2 * rx + 1) * (2 * ry + 1), 0.0);
-        const size_t n = nodes.size();
+        const size_t n = local->nodes.size();
         for (size_t j = 0; j < n; ++j)
         {
           const double m = local->mix[cp][ki * n + j];
-          const float* p = g.psf(nodes[j], cp);
+          const float* p = g.psf(local->nodes[j], cp);
           for (int r = -ry; r <= ry; ++r)
             for (int c = -rx; c <= rx; ++c)
               term[static_cast<size_t>(r + ry) * (2 * rx + 1) + (c + rx)] +=
@@ -918,12 +1210,41 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           multiplyAdd(a + static_cast<size_t>(r) * t.w, w, src, static_cast<size_t>(t.w));
         }
       };
-      if (basisTile)
+      if (basisTile && local)
+      {
+        // A tile basis's term on the split inverse: the column pass, then
+        // the row pass on the tile's rows only (a whole 2D inverse also
+        // transforms the apron's rows). Rows are copied to an aligned buffer
+        // for the row plan.
+        const int NWc = NW / 2 + 1;
+        const fftwf_plan columnPlan = fftwPlan(FFTKind::ComplexColumnsBackward, NR, NWc, true);
+        const fftwf_plan rowPlan = fftwPlan(FFTKind::ComplexToRealRow, 1, NW, true);
+        FFTWBuffer<fftwf_complex> rowIn(static_cast<size_t>(NWc));
+        FFTWBuffer<float> rowOut(static_cast<size_t>(NW));
+        for (size_t ki = 0; ki < nk; ++ki)
+          for (int ch = 0; ch < C; ++ch)
+          {
+            const int cp = std::min(ch, I.Cp - 1);
+            if (static_cast<int>(ki) >= terms.channelK[cp]) // a channel's basis may end sooner
+              continue;
+            const float* wmap = weightMap(ki, cp);
+            multiplyInto(toComplex(F[ch]->p), kernelSpectrum(ki, cp)->data, toComplex(spec.p), false);
+            fftwf_execute_dft(columnPlan, spec.p, spec.p);
+            float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
+            for (int r = 0; r < t.h; ++r)
+            {
+              std::memcpy(rowIn.p, spec.p + static_cast<size_t>(r + ry) * NWc, sizeof(fftwf_complex) * NWc);
+              fftwf_execute_dft_c2r(rowPlan, rowIn.p, rowOut.p);
+              multiplyAdd(a + static_cast<size_t>(r) * t.w, wmap + static_cast<size_t>(r) * t.w, rowOut.p + rx,
+                static_cast<size_t>(t.w));
+            }
+          }
+      }
+      else if (basisTile)
       {
         for (size_t ki = 0; ki < nk; ++ki)
           for (int ch = 0; ch < C; ++ch)
-            if (!local || static_cast<int>(ki) < terms.channelK[std::min(ch, I.Cp - 1)]) // a channel's basis may end sooner
-              inverseWhole(ki, ch);
+            inverseWhole(ki, ch);
       }
       else
       {

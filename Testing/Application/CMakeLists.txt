@@ -80,7 +80,7 @@ lenssim_cli_test(apply-tiff-through-the-module 0 "apply: testcard-blurred.tif \\
 add_test(NAME cli.start-without-openimageio
   COMMAND sh -c "readelf -d \"$1\" | grep NEEDED | grep -q OpenImageIO && echo 'lenssim links OpenImageIO' && exit 1; exit 0" sh $<TARGET_FILE:lenssim>)
 set_tests_properties(cli.start-without-openimageio PROPERTIES LABELS "cli")
-lenssim_cli_test(apply-adaptive 0 "method adaptive, mode gather, tolerance 0.01, error bound 0\\.00[0-9]+ x max colour, [0-9]+% of fft's kernel transforms \\([0-9]+/[0-9]+ tiles on their own basis, [0-9]+/[0-9]+ in space, [0-9]+/[0-9]+ flat\\).*eps 0.00167: error <= 0.005" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --tolerance 1e-2 --out testcard-adaptive.exr)
+lenssim_cli_test(apply-adaptive 0 "method adaptive, mode gather, tolerance 0.01, error bound 0\\.00[0-9]+ x max colour, [0-9]+% of fft's kernel transforms \\([0-9]+/[0-9]+ tiles on their own basis, [0-9]+/[0-9]+ in space, [0-9]+/[0-9]+ flat\\).*eps 0.000167: error <= 0.0005 x" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --tolerance 1e-2 --out testcard-adaptive.exr)
 lenssim_cli_test(apply-adaptive-no-tolerance 1 "--method adaptive needs --tolerance T" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --method adaptive --out x.exr)
 lenssim_cli_test(apply-tolerance-exact-method 1 "--tolerance is for --method adaptive \\(or auto\\); --method fft has no tolerance" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --method fft --tolerance 1e-3 --out x.exr)
 lenssim_cli_test(apply-tolerance-below-crop 1 "--tolerance 0.0001 is below what the pixel PSFs already allow: their crop bound 3 eps = 0.003" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --tolerance 1e-4 --psf-eps 1e-3 --out x.exr)
@@ -116,7 +116,7 @@ set_tests_properties(cli.render-summary-says-what-was-used PROPERTIES LABELS "cl
   ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
 add_test(NAME cli.render-adaptive
   COMMAND ${CMAKE_COMMAND} "-DCMD=${LENSSIM};render;--size;160x120;--tolerance;1e-2;--out;render-adaptive" -DEXPECT_RC=0
-          "-DEXPECT_REGEX=adaptive/gather.*\\(tolerance 0.01, error bound 0\\.00[0-9]+ x max colour.*\"psf_eps\": 0.001666.*\"adaptive\": [{][^}]*\"tolerance_rel_max_colour\": 0.01,[^}]*\"error_bound_rel_max_colour\": 0\\.00[0-9]+,[^}]*\"tiles_in_space\": [0-9]+,[^}]*\"tiles_flat\": [0-9]+"
+          "-DEXPECT_REGEX=adaptive/gather.*\\(tolerance 0.01, error bound 0\\.00[0-9]+ x max colour.*\"psf_eps\": 0.0001666.*\"adaptive\": [{][^}]*\"tolerance_rel_max_colour\": 0.01,[^}]*\"error_bound_rel_max_colour\": 0\\.00[0-9]+,[^}]*\"tiles_in_space\": [0-9]+,[^}]*\"tiles_flat\": [0-9]+"
           -DALSO_FILE=render-adaptive/summary.json -DWORKDIR=${CMAKE_CURRENT_BINARY_DIR} -P ${EXPECT})
 set_tests_properties(cli.render-adaptive PROPERTIES LABELS "cli"
   ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")

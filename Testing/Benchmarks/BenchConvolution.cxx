@@ -123,7 +123,7 @@ Setup& setup(const std::string& which, int size)
     // A frame of the optometry scene rendered by `lenssim render --size
     // NxN --fov-h 60 --no-distortion --out $LENSSIM_BENCH_RENDERS/N`,
     // through the built-in progressive lens; "optometry_eps" prepares the
-    // PSFs with adaptive's eps at T = 1e-3 (T / 6), as apply and render do.
+    // PSFs with adaptive's eps at T = 1e-3 (T / 60), as apply and render do.
     const char* dir = std::getenv("LENSSIM_BENCH_RENDERS");
     if (!dir)
       throw std::runtime_error("optometry: set LENSSIM_BENCH_RENDERS (see BenchConvolution.cxx)");

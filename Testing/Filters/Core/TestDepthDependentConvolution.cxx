@@ -1070,6 +1070,8 @@ TEST(DepthDependentConvolution, AdaptiveChargesABasisMadeAfterTheFirstFrame)
   o.method = BlurMethod::Adaptive;
   o.tolerance = T;
   o.spatialTiles = false;
+  o.flatTiles = false; // the gentle image is flat within T - T / 20
+  o.boxBases = false;  // node sets (the box bases' own test follows)
   BlurStats fresh, first, second, third;
   const PlanarImage freshFar = DepthDependentConvolution(grid, d, o).apply(gentle, farDepth, &fresh);
   DepthDependentConvolution engine(grid, d, o);
@@ -1086,6 +1088,131 @@ TEST(DepthDependentConvolution, AdaptiveChargesABasisMadeAfterTheFirstFrame)
   const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(gentle, farDepth);
   for (const auto* p : { &secondFar, &thirdFar })
     EXPECT_LE(maxDifference(*p, ref) / maxAbs(gentle), third.adaptiveErrorBound);
+}
+
+namespace
+{
+// A scene of surfaces: a slanted floor-like plane (distance growing with the
+// row) and, in the middle, a nearer card: tiles on one surface have a narrow
+// range of depths, tiles on the card's edge two.
+PlanarImage surfaceDepth(const PixelPSFGrid& grid, int W, int H)
+{
+  PlanarImage depth(W, H, 1);
+  const double lo = grid.depths.front(), hi = grid.depths.back();
+  for (int r = 0; r < H; ++r)
+    for (int x = 0; x < W; ++x)
+    {
+      const bool card = x > W / 3 && x < 2 * W / 3 && r > H / 3 && r < 2 * H / 3;
+      // In the grid's own depth unit, a fraction of its span.
+      const double f = card ? 0.1 : 0.35 + 0.5 * r / H;
+      const double axis = lo + f * (hi - lo);
+      depth.at(0, r, x) = static_cast<float>(grid.depthAxis == DepthAxis::DistanceM ? axis : 1.0 / axis);
+    }
+  return depth;
+}
+} // namespace
+
+// A gather tile inside one angular cell takes the basis of the PSFs its
+// pixels mix (the box of their weights, FFTConvolution.cxx's boxBasis), not
+// of its nodes: on a smooth lens and a scene of surfaces, at the same
+// tolerance, the box bases run fewer transforms than the node bases, and
+// both stay within the bound they state against direct on the uncropped
+// PSFs. On random depths (every tile spans its depth cells) the box bases
+// hold the bound too.
+TEST(DepthDependentConvolution, AdaptiveBoxBasesTakeFewerTermsThanNodeBases)
+{
+  std::mt19937 rng(59);
+  const LensModel lens = smoothRandomLens(rng, 3, 3, 3);
+  const int W = 192, H = 144;
+  const DisplayGeometry d{ W, H, 10 }; // 3 arcmin pixels, as above
+  const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
+  const PlanarImage color = randomImage(rng, W, H, 3, 0, 1);
+  for (const bool surfaces : { true, false })
+  {
+    const PlanarImage depth = surfaces ? surfaceDepth(*uncropped, W, H) : randomDepth(rng, W, H);
+    BlurOptions exact;
+    exact.method = BlurMethod::Direct;
+    const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(color, depth);
+    for (double T : { 1e-3, 1e-2 })
+    {
+      const auto grid =
+        std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
+      double share[2] = { 0, 0 };
+      size_t basisTiles[2] = { 0, 0 };
+      for (const bool box : { false, true })
+      {
+        BlurOptions o;
+        o.method = BlurMethod::Adaptive;
+        o.tolerance = T;
+        o.spatialTiles = false; // transforms only: the share is the bases'
+        o.flatTiles = false;
+        o.fftSize = 64;         // tiles smaller than the angular cells
+        o.boxBases = box;
+        BlurStats s;
+        const PlanarImage out = DepthDependentConvolution(grid, d, o).apply(color, depth, &s);
+        EXPECT_LE(maxDifference(out, ref) / maxAbs(color), s.adaptiveErrorBound)
+          << "box " << box << " surfaces " << surfaces << " T " << T;
+        EXPECT_LE(s.adaptiveErrorBound, T);
+        share[box] = s.adaptiveTransformShare;
+        basisTiles[box] = s.adaptiveBasisTiles;
+      }
+      if (surfaces)
+      {
+        EXPECT_GT(basisTiles[1], 0u) << T;
+        EXPECT_LT(share[1], 0.8 * share[0]) << "T " << T << ": node bases " << share[0] << ", box bases " << share[1];
+      }
+    }
+  }
+}
+
+// After the first frame a box whose fine depth steps no frame has made takes
+// the box in quarters of a depth cell (a moving scene's depths move within
+// them), made once and kept: every frame within its bound, a repeated frame
+// the same bits, and a box made after the first frame charged as a node
+// set's basis is.
+TEST(DepthDependentConvolution, AdaptiveBoxBasesAfterTheFirstFrameTakeCoarseSteps)
+{
+  std::mt19937 rng(61);
+  const LensModel lens = smoothRandomLens(rng, 3, 3, 3);
+  const int W = 192, H = 144;
+  const DisplayGeometry d{ W, H, 10 };
+  const double T = 1e-2;
+  const auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
+  const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
+  const PlanarImage color = randomImage(rng, W, H, 3, 0, 1);
+  const PlanarImage still = surfaceDepth(*grid, W, H);
+  PlanarImage moved = still; // every depth a little farther: new fine steps, mostly the same quarters
+  for (float& v : moved.data)
+    v *= 1.01f;
+  BlurOptions o;
+  o.method = BlurMethod::Adaptive;
+  o.tolerance = T;
+  o.spatialTiles = false;
+  o.flatTiles = false;
+  o.fftSize = 64;
+  BlurStats fresh, again, first, second, third;
+  DepthDependentConvolution one(grid, d, o);
+  const PlanarImage freshMoved = one.apply(color, moved, &fresh);
+  const PlanarImage againMoved = one.apply(color, moved, &again);
+  EXPECT_EQ(againMoved.data, freshMoved.data); // the fine boxes kept
+  DepthDependentConvolution engine(grid, d, o);
+  engine.apply(color, still, &first);
+  const PlanarImage secondMoved = engine.apply(color, moved, &second);
+  const PlanarImage thirdMoved = engine.apply(color, moved, &third);
+  const PlanarImage fourthMoved = engine.apply(color, moved);
+  ASSERT_GT(fresh.adaptiveBasisTiles, 0u);
+  // Charged in the second frame, kept in the third.
+  EXPECT_LT(second.adaptiveBasisTiles, fresh.adaptiveBasisTiles);
+  EXPECT_GT(third.adaptiveBasisTiles, second.adaptiveBasisTiles);
+  EXPECT_EQ(fourthMoved.data, thirdMoved.data);
+  EXPECT_NE(thirdMoved.data, freshMoved.data); // coarse steps, not the fine ones
+  BlurOptions exact;
+  exact.method = BlurMethod::Direct;
+  const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(color, moved);
+  EXPECT_LE(maxDifference(freshMoved, ref) / maxAbs(color), fresh.adaptiveErrorBound);
+  EXPECT_LE(maxDifference(secondMoved, ref) / maxAbs(color), second.adaptiveErrorBound);
+  EXPECT_LE(maxDifference(thirdMoved, ref) / maxAbs(color), third.adaptiveErrorBound);
+  EXPECT_LE(third.adaptiveErrorBound, T);
 }
 
 // Progress and abort: the callback runs on the calling thread only, with
