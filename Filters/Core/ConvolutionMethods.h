@@ -161,6 +161,16 @@ struct DepthDependentConvolution::Impl
     // what it stands for (a node basis: its nodes; a box basis: its box's
     // corners), and the sum of the |R|_1.
     std::vector<std::vector<double>> l1Max, sumMax, l1Sum;
+    // Room for `terms` terms over `nodes`, per PSF channel, zeroed.
+    void allocate(int channels, int terms)
+    {
+      n = terms;
+      mix.assign(channels, std::vector<double>(static_cast<size_t>(terms) * nodes.size(), 0.0));
+      coeff = mix;
+      l1Max.assign(channels, std::vector<double>(terms, 0.0));
+      sumMax = l1Max;
+      l1Sum = l1Max;
+    }
   };
   // A gather tile's box: its angular cell (h0, v0) and the ranges of the
   // pixels' weights toward the cell's far nodes, in 1 / kBoxSteps, widened

@@ -87,6 +87,39 @@ double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank)
 // The residual R_j of each node at K terms is computed sample by sample from
 // M itself, so the bounds are those of the terms the tile convolves with,
 // whatever the eigensolver's accuracy (tileTerms says how they are used).
+namespace
+{
+// The nodes' PSFs (channel cp) cropped to the window (rx, ry), one row each.
+Eigen::MatrixXd windowMatrix(
+  const DepthDependentConvolution::Impl& I, const std::vector<int>& nodes, int cp, int rx, int ry)
+{
+  const int w = 2 * rx + 1, h = 2 * ry + 1;
+  Eigen::MatrixXd M(static_cast<Eigen::Index>(nodes.size()), static_cast<Eigen::Index>(w) * h);
+  for (size_t j = 0; j < nodes.size(); ++j)
+  {
+    const float* p = I.g.psf(nodes[j], cp);
+    for (int r = 0; r < h; ++r)
+      for (int c = 0; c < w; ++c)
+        M(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(r) * w + c) =
+          p[static_cast<size_t>(I.Ry - ry + r) * I.Sw + (I.Rx - rx + c)];
+  }
+  return M;
+}
+
+// With k + 1 terms, the residuals R (one row per kernel the basis stands
+// for): their largest |R|_1 and |sum R|, and the sum of the |R|_1.
+void recordResiduals(DepthDependentConvolution::Impl::LocalBasis& e, int cp, int k, const Eigen::MatrixXd& R)
+{
+  for (Eigen::Index j = 0; j < R.rows(); ++j)
+  {
+    const double l1 = R.row(j).cwiseAbs().sum();
+    e.l1Max[cp][k] = std::max(e.l1Max[cp][k], l1);
+    e.sumMax[cp][k] = std::max(e.sumMax[cp][k], std::abs(R.row(j).sum()));
+    e.l1Sum[cp][k] += l1;
+  }
+}
+} // namespace
+
 std::shared_ptr<DepthDependentConvolution::Impl::LocalBasis> DepthDependentConvolution::Impl::basisSlot(
   const LocalKey& key, bool* made)
 {
@@ -113,25 +146,11 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
   std::shared_ptr<LocalBasis> e = basisSlot(LocalKey{ nodes, rx, ry, {} }, made);
   std::call_once(e->once, [&] {
     const int n = static_cast<int>(nodes.size());
-    const int w = 2 * rx + 1, h = 2 * ry + 1;
-    const size_t S = static_cast<size_t>(w) * h;
-    e->n = n;
     e->nodes = nodes;
-    e->mix.assign(Cp, std::vector<double>(static_cast<size_t>(n) * n, 0.0));
-    e->coeff = e->mix;
-    e->l1Max.assign(Cp, std::vector<double>(n, 0.0));
-    e->sumMax = e->l1Max;
-    e->l1Sum = e->l1Max;
+    e->allocate(Cp, n);
     for (int cp = 0; cp < Cp; ++cp)
     {
-      Eigen::MatrixXd M(n, S);
-      for (int j = 0; j < n; ++j)
-      {
-        const float* p = g.psf(nodes[j], cp);
-        for (int r = 0; r < h; ++r)
-          for (int c = 0; c < w; ++c)
-            M(j, static_cast<size_t>(r) * w + c) = p[static_cast<size_t>(Ry - ry + r) * Sw + (Rx - rx + c)];
-      }
+      const Eigen::MatrixXd M = windowMatrix(*this, nodes, cp, rx, ry);
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M * M.transpose());
       // R = M - sum_{k<K} s_k u_k B_k, term by term.
       Eigen::MatrixXd R = M;
@@ -149,13 +168,7 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
             e->coeff[cp][static_cast<size_t>(j) * n + k] = sigma * u(j);
           }
         }
-        for (int j = 0; j < n; ++j)
-        {
-          const double l1 = R.row(j).cwiseAbs().sum();
-          e->l1Max[cp][k] = std::max(e->l1Max[cp][k], l1);
-          e->sumMax[cp][k] = std::max(e->sumMax[cp][k], std::abs(R.row(j).sum()));
-          e->l1Sum[cp][k] += l1;
-        }
+        recordResiduals(*e, cp, k, R);
       }
     }
   });
@@ -214,29 +227,15 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
     std::sort(e->nodes.begin(), e->nodes.end());
     e->nodes.erase(std::unique(e->nodes.begin(), e->nodes.end()), e->nodes.end());
     const int nb = static_cast<int>(e->nodes.size()), m = static_cast<int>(corners.size());
-    const int w = 2 * rx + 1, h = 2 * ry + 1;
-    const size_t S = static_cast<size_t>(w) * h;
     Eigen::MatrixXd Wc = Eigen::MatrixXd::Zero(m, nb); // corner x node weights
     for (int c = 0; c < m; ++c)
       for (const auto& nw : corners[c])
         Wc(c, std::lower_bound(e->nodes.begin(), e->nodes.end(), nw.first) - e->nodes.begin()) += nw.second;
     const int n = std::min(m, nb);
-    e->n = n;
-    e->mix.assign(Cp, std::vector<double>(static_cast<size_t>(n) * nb, 0.0));
-    e->coeff = e->mix;
-    e->l1Max.assign(Cp, std::vector<double>(n, 0.0));
-    e->sumMax = e->l1Max;
-    e->l1Sum = e->l1Max;
+    e->allocate(Cp, n);
     for (int cp = 0; cp < Cp; ++cp)
     {
-      Eigen::MatrixXd M(nb, S);
-      for (int j = 0; j < nb; ++j)
-      {
-        const float* p = g.psf(e->nodes[j], cp);
-        for (int r = 0; r < h; ++r)
-          for (int c = 0; c < w; ++c)
-            M(j, static_cast<size_t>(r) * w + c) = p[static_cast<size_t>(Ry - ry + r) * Sw + (Rx - rx + c)];
-      }
+      const Eigen::MatrixXd M = windowMatrix(*this, e->nodes, cp, rx, ry);
       const Eigen::MatrixXd P = Wc * M; // the corners' PSFs
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(P * P.transpose());
       Eigen::MatrixXd R = P;
@@ -259,13 +258,7 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
             e->coeff[cp][static_cast<size_t>(j) * n + k] = nodeCoeff(j);
           }
         }
-        for (int c = 0; c < m; ++c)
-        {
-          const double l1 = R.row(c).cwiseAbs().sum();
-          e->l1Max[cp][k] = std::max(e->l1Max[cp][k], l1);
-          e->sumMax[cp][k] = std::max(e->sumMax[cp][k], std::abs(R.row(c).sum()));
-          e->l1Sum[cp][k] += l1;
-        }
+        recordResiduals(*e, cp, k, R);
       }
     }
   });
@@ -417,24 +410,20 @@ struct TileRanges
 // False where the tile spans more than one angular cell.
 bool tileRanges(const FrameWeights& fw, const Tile& t, int W, TileRanges& b)
 {
-  b.h0 = fw.col[t.x0].i0;
-  b.v0 = fw.row[t.y0].i0;
-  for (int c = 0; c < t.w; ++c)
-  {
-    const AxisWeight& a = fw.col[t.x0 + c];
-    if (a.i0 != b.h0)
-      return false;
-    b.a0 = std::min(b.a0, a.t);
-    b.a1 = std::max(b.a1, a.t);
-  }
-  for (int r = 0; r < t.h; ++r)
-  {
-    const AxisWeight& a = fw.row[t.y0 + r];
-    if (a.i0 != b.v0)
-      return false;
-    b.b0 = std::min(b.b0, a.t);
-    b.b1 = std::max(b.b1, a.t);
-  }
+  // Along one angle axis: false where the weights leave the first's cell.
+  auto axis = [](const AxisWeight* w, int count, int& i0, float& lo, float& hi) {
+    i0 = w[0].i0;
+    for (int k = 0; k < count; ++k)
+    {
+      if (w[k].i0 != i0)
+        return false;
+      lo = std::min(lo, w[k].t);
+      hi = std::max(hi, w[k].t);
+    }
+    return true;
+  };
+  if (!axis(fw.col.data() + t.x0, t.w, b.h0, b.a0, b.a1) || !axis(fw.row.data() + t.y0, t.h, b.v0, b.b0, b.b1))
+    return false;
   const int nd = static_cast<int>(fw.planeUsed.size());
   b.c0.assign(nd, 1.0f);
   b.c1.assign(nd, -1.0f);
