@@ -1254,6 +1254,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         FFTWBuffer<fftwf_complex> sums(split ? static_cast<size_t>(t.h) * S : 0);
         FFTWBuffer<float> rowOut(split ? static_cast<size_t>(NW) : 0);
         std::vector<float> groupMap(split ? npix : 0), rowFactors;
+        std::vector<char> groupRow(split ? t.h : 0); // the group weighs somewhere in row r
         for (const NodeGroup& gr : groups)
         {
           if (gr.members.size() == 1)
@@ -1272,10 +1273,19 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             {
               const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
               float* dst = groupMap.data() + static_cast<size_t>(r) * t.w;
+              bool any = false;
               for (int c = 0; c < t.w; ++c)
+              {
                 dst[c] = colFactor[c] * nodeFactor(depthRow[c], dc);
+                any |= dst[c] != 0.0f;
+              }
+              groupRow[r] = any;
             }
           }
+          // A row where the group weighs nothing (its depth plane is not
+          // there: a receding floor crosses planes row by row, an object's
+          // edge leaves rows of the wall behind) takes no row pass, and its
+          // sum is not made: it would only add zeros.
           // Each node's row factors, once for all colour channels.
           rowFactors.resize(gr.members.size() * t.h);
           for (size_t m = 0; m < gr.members.size(); ++m)
@@ -1297,7 +1307,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
               for (int r = 0; r < t.h; ++r)
               {
                 const float v = rowFactor[r];
-                if (v == 0.0f)
+                if (v == 0.0f || !groupRow[r])
                   continue;
                 scaleAdd(sum + 2 * static_cast<size_t>(r) * S, v, b + 2 * static_cast<size_t>(r + ry) * NWc,
                   2 * static_cast<size_t>(NWc));
@@ -1306,6 +1316,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
             for (int r = 0; r < t.h; ++r)
             {
+              if (!groupRow[r])
+                continue;
               fftwf_execute_dft_c2r(rowPlan, sums.p + static_cast<size_t>(r) * S, rowOut.p);
               multiplyAdd(a + static_cast<size_t>(r) * t.w, groupMap.data() + static_cast<size_t>(r) * t.w, rowOut.p + rx,
                 static_cast<size_t>(t.w));

@@ -903,6 +903,41 @@ TEST(DepthDependentConvolution, SplitTransformsAgreeWithDirectInEveryMode)
   EXPECT_EQ(cases, 12);
 }
 
+// Exact gather skips a group's row pass on rows where it weighs nothing.
+// A floor-like scene, its depth a function of the row that steps across the
+// planes (rows on a plane, rows between two, rows beyond the ends), so that
+// whole rows of a tile weigh on one plane only: against direct, in gather
+// (scatter and layered split their forwards, not their rows' inverses).
+TEST(DepthDependentConvolution, SplitTransformsSkipRowsWhereAGroupWeighsNothing)
+{
+  std::mt19937 rng(810);
+  for (int trial = 0; trial < 2; ++trial)
+  {
+    const int W = 57, H = 71;
+    Case k = randomCase(rng, W, H, 40, 2, 2 + trial, 3, 7, 5, trial ? 3 : 1, trial ? DepthAxis::VergenceD
+                                                                                     : DepthAxis::DistanceM);
+    const PlanarImage color = randomImage(rng, W, H, 3);
+    PlanarImage depth(W, H, 1);
+    const std::vector<double>& planes = k.grid->depths;
+    for (int r = 0; r < H; ++r)
+    {
+      // Bands of 6 rows: on plane 0, between 0 and 1, on 1, between 1 and 2, on 2, beyond.
+      const int band = (r / 6) % 6;
+      const double axis = band == 5 ? planes.back() * 1.5
+                                    : band % 2 == 0 ? planes[band / 2] : 0.5 * (planes[band / 2] + planes[band / 2 + 1]);
+      for (int x = 0; x < W; ++x)
+        depth.at(0, r, x) = static_cast<float>(k.grid->depthAxis == DepthAxis::DistanceM ? axis : 1.0 / axis);
+    }
+    BlurOptions o;
+    o.method = BlurMethod::Direct;
+    const PlanarImage ref = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth);
+    o.method = BlurMethod::FFT;
+    BlurStats stats;
+    const PlanarImage out = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth, &stats);
+    EXPECT_LT(maxDifference(out, ref), 1e-5 * maxAbs(color)) << "trial " << trial;
+  }
+}
+
 // Adaptive gather convolves a tile in space where that costs less than its
 // transforms (small PSFs): the same sum as exact over the same window, so
 // it agrees with direct to float rounding. Random, asymmetric PSFs (a
