@@ -81,12 +81,6 @@ double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank)
   return bound;
 }
 
-// Adaptive: the tile's nodes, cropped to its window, as a matrix M (node x
-// sample) per channel; its SVD through the Gram matrix M M^T gives the
-// orthonormal terms B_k = M^T u_k / s_k, and node j ~ sum_k s_k u_kj B_k.
-// The residual R_j of each node at K terms is computed sample by sample from
-// M itself, so the bounds are those of the terms the tile convolves with,
-// whatever the eigensolver's accuracy (tileTerms says how they are used).
 namespace
 {
 // The nodes' PSFs (channel cp) cropped to the window (rx, ry), one row each.
@@ -140,6 +134,12 @@ std::shared_ptr<DepthDependentConvolution::Impl::LocalBasis> DepthDependentConvo
   return slot;
 }
 
+// Adaptive: the tile's nodes, cropped to its window, as a matrix M (node x
+// sample) per channel; its SVD through the Gram matrix M M^T gives the
+// orthonormal terms B_k = M^T u_k / s_k, and node j ~ sum_k s_k u_kj B_k.
+// The residual R_j of each node at K terms is computed sample by sample from
+// M itself, so the bounds are those of the terms the tile convolves with,
+// whatever the eigensolver's accuracy (tileTerms says how they are used).
 std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependentConvolution::Impl::localBasis(
   const std::vector<int>& nodes, int rx, int ry, bool* made)
 {
