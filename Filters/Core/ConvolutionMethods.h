@@ -296,9 +296,8 @@ struct DepthDependentConvolution::Impl
       spectraLimit += 8.0 * NC * Cp * 4.0 * tiles.size();
   }
 
-  // The basis of a tile's nodes over the window (rx, ry) and its residuals'
-  // bounds for every number of terms (FFTConvolution.cxx).
-  // `made`: set when this call made it (it was not kept from an earlier tile or frame).
+  // The kept basis of that key, or a new empty one (`made` set) for the
+  // caller to fill once.
   std::shared_ptr<LocalBasis> basisSlot(const LocalKey& key, bool* made);
   // Whether an earlier tile or frame made (or is making) the basis of that key.
   bool hasBasis(const LocalKey& key)
@@ -306,6 +305,9 @@ struct DepthDependentConvolution::Impl
     std::lock_guard<std::mutex> lock(localMutex);
     return localBases.count(key) > 0;
   }
+  // The basis of a tile's nodes over the window (rx, ry) and its residuals'
+  // bounds for every number of terms (FFTConvolution.cxx).
+  // `made`: set when this call made it (it was not kept from an earlier tile or frame).
   std::shared_ptr<const LocalBasis> localBasis(const std::vector<int>& nodes, int rx, int ry, bool* made = nullptr);
   // The basis of a tile's box (code as in LocalKey) over the window (rx, ry):
   // the SVD of the PSFs at the box's corners, which every PSF its pixels mix
