@@ -2,6 +2,7 @@
 add_library(LensIO
   AtomicFile.cxx
   ColorImage.cxx
+  ExrCodec.cxx
   ImageFile.cxx
   ImageFormats.cxx
   PngCodec.cxx

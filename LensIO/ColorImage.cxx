@@ -1,5 +1,6 @@
 #include "ColorImage.h"
 
+#include "ImageFormats.h"
 #include "LensError.h"
 
 #include <algorithm>
@@ -172,8 +173,17 @@ bool isLinearFloatFormat(const std::string& path)
 
 PlanarImage readColorImage(const std::string& path, ColorImageInfo* info)
 {
+  // What decodeSrgbInPlace makes of an 8-bit sample as read (code / 255 in
+  // float), applied by the reader as it widens the codes: the same bits
+  // for a fifth of the time (Benchmarks.md, "OpenEXR through libdeflate").
+  static const std::array<float, 256> kDecoded8 = [] {
+    std::array<float, 256> t{};
+    for (int k = 0; k < 256; ++k)
+      t[static_cast<size_t>(k)] = static_cast<float>(srgbToLinear(static_cast<float>(k) * (1.0f / 255.0f)));
+    return t;
+  }();
   ImageFileInfo fi;
-  PlanarImage img = readImageFile(path, &fi);
+  PlanarImage img = readImageFile(path, &fi, kDecoded8);
   ColorImageInfo ci;
   ci.fileChannels = img.channels;
   ci.bitsPerSample = fi.bitsPerSample;
@@ -206,7 +216,7 @@ PlanarImage readColorImage(const std::string& path, ColorImageInfo* info)
         std::to_string(px % out.width) + ") is " + std::to_string(v) +
         "; colour must be finite and non-negative (linear light)");
     }
-  if (ci.srgb)
+  if (ci.srgb && !fi.codeValuesApplied)
     decodeSrgbInPlace(out.data.data(), out.data.size());
   if (info)
     *info = ci;
@@ -237,10 +247,27 @@ void writeColorImage(const std::string& path, const PlanarImage& linear,
     writeImageFile(path, linear, names, metadata);
     return;
   }
-  PlanarImage enc = linear;
-  encodeSrgb8InPlace(enc.data.data(), enc.data.size());
   std::map<std::string, std::string> md = metadata;
   md["oiio:ColorSpace"] = "sRGB";
+  if (imageFormatOfName(path) == ImageFormat::PNG && linear.channels <= 4 && linear.width > 0 && linear.height > 0)
+  {
+    // The codes straight into the PNG's samples: no float copy of the
+    // image to quantise again (the same bytes: code k's value k / 255
+    // quantises back to k).
+    const EncodeTables& T = encodeTables();
+    const size_t C = static_cast<size_t>(linear.channels), n = linear.planeSize();
+    std::vector<unsigned char> samples(n * C);
+    for (size_t c = 0; c < C; ++c)
+    {
+      const float* v = linear.channel(static_cast<int>(c));
+      for (size_t i = 0; i < n; ++i)
+        samples[i * C + c] = static_cast<unsigned char>(encodeCode(T, v[i]));
+    }
+    writePngSamples(path, samples.data(), linear.width, linear.height, linear.channels, md);
+    return;
+  }
+  PlanarImage enc = linear;
+  encodeSrgb8InPlace(enc.data.data(), enc.data.size());
   writeImageFile(path, enc, names, md);
 }
 } // namespace lenssim

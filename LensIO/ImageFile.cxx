@@ -1,5 +1,7 @@
 #include "ImageFile.h"
 
+#include <stdexcept>
+
 #include "AtomicFile.h"
 #include "ImageFormats.h"
 #include "LensError.h"
@@ -36,6 +38,16 @@ void checkImageHeader(const std::string& path, int w, int h, int depth, int c)
     " x " + std::to_string(c) + " image");
 }
 
+PlanarImage readImageFile(const std::string& path, ImageFileInfo* info, const std::array<float, 256>& codeValues)
+{
+  if (!info)
+    throw std::invalid_argument("readImageFile with code values needs the info");
+  info->codeValuesApplied = false;
+  if (imageFormatOfFile(path) == ImageFormat::PNG)
+    return readPng(path, info, &codeValues);
+  return readImageFile(path, info);
+}
+
 PlanarImage readImageFile(const std::string& path, ImageFileInfo* info)
 {
   std::error_code ec;
@@ -50,7 +62,7 @@ PlanarImage readImageFile(const std::string& path, ImageFileInfo* info)
   switch (imageFormatOfFile(path))
   {
     case ImageFormat::PNG:
-      return readPng(path, info);
+      return readPng(path, info, nullptr);
     case ImageFormat::OpenEXR:
       return readExr(path, info);
     case ImageFormat::Other:
@@ -127,6 +139,16 @@ void writeImageFile(const std::string& path, const PlanarImage& image,
       throw LensError(path + ": " + why);
     }
   }
+  target.commit();
+}
+
+void writePngSamples(const std::string& path, const unsigned char* samples, int width, int height, int channels,
+  const std::map<std::string, std::string>& attributes)
+{
+  if (width <= 0 || height <= 0 || channels <= 0)
+    throw LensError(path + ": refusing to write an empty image");
+  AtomicFile target(path);
+  writePngCodes(path, target.temporaryPath(), samples, width, height, channels, attributes);
   target.commit();
 }
 

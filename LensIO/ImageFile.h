@@ -4,6 +4,7 @@
 // In memory an image is planar and top-down (row 0 = top of the picture, as
 // in the file): data[(c * height + row) * width + col]. VTK images are
 // bottom-up; the flip happens once, in the VTK adapters.
+#include <array>
 #include <cstddef>
 #include <map>
 #include <string>
@@ -51,6 +52,7 @@ struct ImageFileInfo
   bool isFloat = true;        // stored as floating point
   std::vector<std::string> channelNames;
   int alphaChannel = -1;      // index of an alpha channel, or -1
+  bool codeValuesApplied = false; // 8-bit samples came out as codeValues[code] (readImageFile)
 };
 
 // Largest width or height accepted from any image file, checked on the header
@@ -62,12 +64,25 @@ constexpr int kMaxImageDimension = 32768;
 // colour conversion). Throws LensError naming the file on any failure.
 PlanarImage readImageFile(const std::string& path, ImageFileInfo* info = nullptr);
 
+// The same, but an 8-bit PNG's samples come out as codeValues[code] instead
+// of code / 255, in the pass that widens them (a colour image's sRGB
+// decoding: readColorImage). Other files, 16-bit PNGs among them, read as
+// above; info->codeValuesApplied (info must be given) says which it was.
+PlanarImage readImageFile(const std::string& path, ImageFileInfo* info, const std::array<float, 256>& codeValues);
+
 // Writes an image; format by extension. EXR files are float32 with lossless
 // (zip) compression. `attributes` become string metadata. The file is written
 // under a temporary name beside the target and renamed, so a reader never
 // sees a half-written file. Throws LensError naming the file.
 void writeImageFile(const std::string& path, const PlanarImage& image,
   const std::vector<std::string>& channelNames,
+  const std::map<std::string, std::string>& attributes = {});
+
+// An image already quantised to 8 bits, `samples` interleaved (height rows
+// of width * channels, 1 to 4 channels), written as writeImageFile writes a
+// PNG: for writers that hold the codes (writeColorImage), without a float
+// copy to quantise again. Throws LensError naming the file.
+void writePngSamples(const std::string& path, const unsigned char* samples, int width, int height, int channels,
   const std::map<std::string, std::string>& attributes = {});
 
 } // namespace lenssim

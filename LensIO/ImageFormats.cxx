@@ -1,6 +1,7 @@
 #include "ImageFormats.h"
 
 #include "LensError.h"
+#include "ExrCodec.h"
 #include "PngCodec.h"
 
 #include <ImfChannelList.h>
@@ -149,16 +150,14 @@ ImageFormat imageFormatOfName(const std::string& path)
 
 namespace
 {
-// The common files, whole in memory, through PngCodec.h; false (nothing
-// read) for a file it leaves to libpng. Files beyond 256 MB stream through
-// libpng instead of being held whole.
-bool readPngFast(const std::string& path, png_uint_32& w, png_uint_32& h, int& channels, int& bits,
-  std::vector<unsigned char>& pixels)
+// The whole file in `bytes`; false when it cannot be read or is empty or
+// larger than 256 MB (such files stream through libpng or OpenEXR instead
+// of being held whole, and those name what is wrong).
+bool readWholeFile(const std::string& path, std::vector<unsigned char>& bytes)
 {
   std::FILE* fp = std::fopen(path.c_str(), "rb");
   if (!fp)
     return false;
-  std::vector<unsigned char> bytes;
   long size = -1;
   if (std::fseek(fp, 0, SEEK_END) == 0)
     size = std::ftell(fp);
@@ -169,8 +168,30 @@ bool readPngFast(const std::string& path, png_uint_32& w, png_uint_32& h, int& c
     read = std::fread(bytes.data(), 1, bytes.size(), fp) == bytes.size();
   }
   std::fclose(fp);
+  return read;
+}
+
+// Writes `bytes` to `temporaryPath`; errors name `path`.
+void writeWholeFile(const std::string& path, const std::string& temporaryPath, const std::vector<unsigned char>& bytes)
+{
+  std::FILE* fp = std::fopen(temporaryPath.c_str(), "wb");
+  if (!fp)
+    throw LensError(path + ": cannot open for writing (" + std::strerror(errno) + ")");
+  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), fp) == bytes.size();
+  const int writeErrno = errno;
+  const bool closed = std::fclose(fp) == 0;
+  if (!written || !closed)
+    throw LensError(path + ": writing failed (" + std::strerror(written ? errno : writeErrno) + ")");
+}
+
+// The common files, whole in memory, through PngCodec.h; false (nothing
+// read) for a file it leaves to libpng.
+bool readPngFast(const std::string& path, png_uint_32& w, png_uint_32& h, int& channels, int& bits,
+  std::vector<unsigned char>& pixels)
+{
+  std::vector<unsigned char> bytes;
   PngLayout layout;
-  if (!read || !scanPng(bytes.data(), bytes.size(), layout))
+  if (!readWholeFile(path, bytes) || !scanPng(bytes.data(), bytes.size(), layout))
     return false;
   checkImageHeader(path, static_cast<int>(layout.width), static_cast<int>(layout.height), 1, layout.channels);
   if (!decodePngRows(bytes.data(), layout, pixels))
@@ -233,7 +254,7 @@ void readPngWithLibpng(const std::string& path, png_uint_32& w, png_uint_32& h, 
 }
 } // namespace
 
-PlanarImage readPng(const std::string& path, ImageFileInfo* info)
+PlanarImage readPng(const std::string& path, ImageFileInfo* info, const std::array<float, 256>* codeValues)
 {
   png_uint_32 w = 0, h = 0;
   int channels = 0, bits = 0;
@@ -256,12 +277,16 @@ PlanarImage readPng(const std::string& path, ImageFileInfo* info)
   }
   else
   {
+    std::array<float, 256> byCode;
+    for (int k = 0; k < 256; ++k)
+      byCode[static_cast<size_t>(k)] = codeValues ? (*codeValues)[static_cast<size_t>(k)]
+                                                  : static_cast<float>(k) * (1.0f / 255.0f);
     for (int c = 0; c < channels; ++c)
     {
       float* d = img.channel(c);
       for (size_t y = 0; y < h; ++y)
         for (size_t x = 0; x < w; ++x)
-          d[y * w + x] = static_cast<float>(pixels[y * rowBytes + x * channels + c]) * (1.0f / 255.0f);
+          d[y * w + x] = byCode[pixels[y * rowBytes + x * channels + c]];
     }
   }
   if (info)
@@ -274,6 +299,7 @@ PlanarImage readPng(const std::string& path, ImageFileInfo* info)
       : channels == 3                  ? std::vector<std::string>{ "R", "G", "B" }
                                        : std::vector<std::string>{ "R", "G", "B", "A" };
     info->alphaChannel = channels == 2 ? 1 : channels == 4 ? 3 : -1;
+    info->codeValuesApplied = codeValues && bits == 8;
   }
   return img;
 }
@@ -282,11 +308,8 @@ void writePng(const std::string& path, const std::string& temporaryPath, const P
   const std::map<std::string, std::string>& attributes)
 {
   const int C = image.channels;
-  if (C > 4)
-    throw LensError(path + ": PNG holds at most 4 channels, the image has " + std::to_string(C));
   if (image.width <= 0 || image.height <= 0)
-    throw LensError(path + ": writing failed (an empty image, " + std::to_string(image.width) + " x " +
-      std::to_string(image.height) + ")");
+    return writePngCodes(path, temporaryPath, nullptr, image.width, image.height, C, attributes); // throws
   const size_t W = static_cast<size_t>(image.width), H = static_cast<size_t>(image.height);
   std::vector<unsigned char> pixels(W * H * C);
   for (int c = 0; c < C; ++c)
@@ -300,6 +323,17 @@ void writePng(const std::string& path, const std::string& temporaryPath, const P
       pixels[i * C + c] = static_cast<unsigned char>(q);
     }
   }
+  writePngCodes(path, temporaryPath, pixels.data(), image.width, image.height, C, attributes);
+}
+
+void writePngCodes(const std::string& path, const std::string& temporaryPath, const unsigned char* samples, int width,
+  int height, int C, const std::map<std::string, std::string>& attributes)
+{
+  if (C > 4)
+    throw LensError(path + ": PNG holds at most 4 channels, the image has " + std::to_string(C));
+  if (width <= 0 || height <= 0)
+    throw LensError(path + ": writing failed (an empty image, " + std::to_string(width) + " x " +
+      std::to_string(height) + ")");
   // Text chunks: keys of 1 to 79 Latin-1 characters; "oiio:ColorSpace" sRGB
   // becomes the sRGB chunk, as OpenImageIO writes it.
   std::vector<std::pair<std::string, std::string>> text;
@@ -318,7 +352,7 @@ void writePng(const std::string& path, const std::string& temporaryPath, const P
   std::vector<unsigned char> bytes;
   try
   {
-    bytes = encodePng(pixels.data(), image.width, image.height, C, srgb, text);
+    bytes = encodePng(samples, width, height, C, srgb, text);
   }
   catch (const std::bad_alloc&)
   {
@@ -328,18 +362,80 @@ void writePng(const std::string& path, const std::string& temporaryPath, const P
   {
     throw LensError(path + ": writing failed (" + e.what() + ")");
   }
-  pixels = std::vector<unsigned char>();
-  std::FILE* fp = std::fopen(temporaryPath.c_str(), "wb");
-  if (!fp)
-    throw LensError(path + ": cannot open for writing (" + std::strerror(errno) + ")");
-  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), fp) == bytes.size();
-  const int writeErrno = errno;
-  const bool closed = std::fclose(fp) == 0;
-  if (!written || !closed)
-    throw LensError(path + ": writing failed (" + std::strerror(written ? errno : writeErrno) + ")");
+  writeWholeFile(path, temporaryPath, bytes);
 }
 
-PlanarImage readExr(const std::string& path, ImageFileInfo* info)
+namespace
+{
+// An OpenEXR channel as lenssim orders them; type as OpenEXR's PixelType
+// (0 uint, 1 half, 2 float), `order` its place in the file.
+struct ExrChan
+{
+  std::string name;
+  int type;
+  size_t order;
+};
+
+// R G B A first within each layer, others in file order.
+void sortExrChannels(std::vector<ExrChan>& chans)
+{
+  std::stable_sort(chans.begin(), chans.end(), [](const ExrChan& a, const ExrChan& b) {
+    const std::string la = layerOf(a.name), lb = layerOf(b.name);
+    if (la != lb)
+      return la < lb;
+    return channelRank(a.name) < channelRank(b.name);
+  });
+}
+
+void describeExr(const std::vector<ExrChan>& chans, ImageFileInfo* info)
+{
+  if (!info)
+    return;
+  bool anyFloat = false, anyUint = false;
+  for (const auto& c : chans)
+  {
+    anyFloat = anyFloat || c.type == Imf::FLOAT;
+    anyUint = anyUint || c.type == Imf::UINT;
+  }
+  info->format = "openexr";
+  info->bitsPerSample = anyFloat || anyUint ? 32 : 16;
+  info->isFloat = !anyUint;
+  info->channelNames.clear();
+  info->alphaChannel = -1;
+  for (size_t c = 0; c < chans.size(); ++c)
+  {
+    info->channelNames.push_back(chans[c].name);
+    if (info->alphaChannel < 0 && channelRank(chans[c].name) == 3 && layerOf(chans[c].name).empty())
+      info->alphaChannel = static_cast<int>(c);
+  }
+}
+
+// Through ExrCodec.h, whole in memory; false (nothing read) for a file it
+// leaves to OpenEXR. Throws only checkImageHeader's errors.
+bool readExrFast(const std::string& path, ImageFileInfo* info, PlanarImage& img)
+{
+  std::vector<unsigned char> bytes;
+  ExrLayout layout;
+  if (!readWholeFile(path, bytes) || !scanExr(bytes.data(), bytes.size(), layout))
+    return false;
+  std::vector<ExrChan> chans;
+  for (const auto& c : layout.channels)
+    chans.push_back({ c.name, static_cast<int>(c.type), chans.size() });
+  sortExrChannels(chans);
+  checkImageHeader(path, static_cast<int>(std::min<int64_t>(layout.width, 1LL << 30)),
+    static_cast<int>(std::min<int64_t>(layout.height, 1LL << 30)), 1, static_cast<int>(chans.size()));
+  PlanarImage out(static_cast<int>(layout.width), static_cast<int>(layout.height), static_cast<int>(chans.size()));
+  std::vector<float*> planes(chans.size());
+  for (size_t c = 0; c < chans.size(); ++c)
+    planes[chans[c].order] = out.channel(static_cast<int>(c));
+  if (!decodeExr(bytes.data(), bytes.size(), layout, planes))
+    return false;
+  describeExr(chans, info);
+  img = std::move(out);
+  return true;
+}
+
+PlanarImage readExrWithOpenExr(const std::string& path, ImageFileInfo* info)
 {
   try
   {
@@ -349,26 +445,14 @@ PlanarImage readExr(const std::string& path, ImageFileInfo* info)
       throw LensError(path + ": a deep OpenEXR image; lenssim reads flat images");
     const Imath::Box2i dw = header.dataWindow();
     const long long w = static_cast<long long>(dw.max.x) - dw.min.x + 1, h = static_cast<long long>(dw.max.y) - dw.min.y + 1;
-    // The channels: R G B A first within each layer, others in file order.
-    struct Chan
-    {
-      std::string name;
-      Imf::PixelType type;
-      size_t order;
-    };
-    std::vector<Chan> chans;
+    std::vector<ExrChan> chans;
     for (auto it = header.channels().begin(); it != header.channels().end(); ++it)
     {
       if (it.channel().xSampling != 1 || it.channel().ySampling != 1)
         throw LensError(path + ": channel " + it.name() + " is subsampled; lenssim reads full-resolution channels");
-      chans.push_back({ it.name(), it.channel().type, chans.size() });
+      chans.push_back({ it.name(), static_cast<int>(it.channel().type), chans.size() });
     }
-    std::stable_sort(chans.begin(), chans.end(), [](const Chan& a, const Chan& b) {
-      const std::string la = layerOf(a.name), lb = layerOf(b.name);
-      if (la != lb)
-        return la < lb;
-      return channelRank(a.name) < channelRank(b.name);
-    });
+    sortExrChannels(chans);
     checkImageHeader(path, static_cast<int>(std::min<long long>(w, 1LL << 30)),
       static_cast<int>(std::min<long long>(h, 1LL << 30)), 1, static_cast<int>(chans.size()));
     PlanarImage img(static_cast<int>(w), static_cast<int>(h), static_cast<int>(chans.size()));
@@ -382,26 +466,7 @@ PlanarImage readExr(const std::string& path, ImageFileInfo* info)
     }
     file.setFrameBuffer(fb);
     file.readPixels(dw.min.y, dw.max.y);
-    if (info)
-    {
-      bool anyFloat = false, anyUint = false;
-      for (const auto& c : chans)
-      {
-        anyFloat = anyFloat || c.type == Imf::FLOAT;
-        anyUint = anyUint || c.type == Imf::UINT;
-      }
-      info->format = "openexr";
-      info->bitsPerSample = anyFloat || anyUint ? 32 : 16;
-      info->isFloat = !anyUint;
-      info->channelNames.clear();
-      info->alphaChannel = -1;
-      for (size_t c = 0; c < chans.size(); ++c)
-      {
-        info->channelNames.push_back(chans[c].name);
-        if (info->alphaChannel < 0 && channelRank(chans[c].name) == 3 && layerOf(chans[c].name).empty())
-          info->alphaChannel = static_cast<int>(c);
-      }
-    }
+    describeExr(chans, info);
     return img;
   }
   catch (const LensError&)
@@ -413,17 +478,66 @@ PlanarImage readExr(const std::string& path, ImageFileInfo* info)
     throw LensError(path + ": not a readable OpenEXR image (" + e.what() + ")");
   }
 }
+} // namespace
 
-void writeExr(const std::string& path, const std::string& temporaryPath, const PlanarImage& image,
-  const std::vector<std::string>& channelNames, const std::map<std::string, std::string>& attributes)
+PlanarImage readExr(const std::string& path, ImageFileInfo* info)
+{
+  PlanarImage img;
+  if (readExrFast(path, info, img))
+    return img;
+  return readExrWithOpenExr(path, info);
+}
+
+namespace
+{
+// Writes the file through ExrCodec.h when it can: float channels, none,
+// zips or zip, distinct names, attributes it may write (OpenEXR then names
+// the problem with the others, as before). False when it leaves the file to
+// OpenEXR.
+bool writeExrFast(const std::string& path, const std::string& temporaryPath, const PlanarImage& image,
+  const std::vector<std::string>& names, const std::map<std::string, std::string>& attributes)
+{
+  int compression = 3;
+  std::vector<std::pair<std::string, std::string>> text;
+  for (const auto& [k, v] : attributes)
+  {
+    if (k == "compression")
+    {
+      if (v == "none")
+        compression = 0;
+      else if (v == "zips")
+        compression = 2;
+      else if (v != "zip")
+        return false;
+    }
+    else if (k.rfind("oiio:", 0) == 0 || k == "DateTime")
+      continue; // as writeExrWithOpenExr
+    else
+      text.emplace_back(k, v);
+  }
+  std::vector<ExrPlane> planes;
+  for (int c = 0; c < image.channels; ++c)
+    planes.push_back({ names[static_cast<size_t>(c)], image.channel(c) });
+  std::vector<unsigned char> bytes;
+  try
+  {
+    bytes = encodeExr(image.width, image.height, compression, planes, text);
+  }
+  catch (const std::invalid_argument&)
+  {
+    return false; // a name twice or reserved, an empty image: OpenEXR says what
+  }
+  writeWholeFile(path, temporaryPath, bytes);
+  return true;
+}
+
+void writeExrWithOpenExr(const std::string& path, const std::string& temporaryPath, const PlanarImage& image,
+  const std::vector<std::string>& names, const std::map<std::string, std::string>& attributes)
 {
   static const std::map<std::string, Imf::Compression> kCompression = { { "none", Imf::NO_COMPRESSION },
     { "rle", Imf::RLE_COMPRESSION }, { "zips", Imf::ZIPS_COMPRESSION }, { "zip", Imf::ZIP_COMPRESSION },
     { "piz", Imf::PIZ_COMPRESSION }, { "pxr24", Imf::PXR24_COMPRESSION }, { "b44", Imf::B44_COMPRESSION },
     { "b44a", Imf::B44A_COMPRESSION }, { "dwaa", Imf::DWAA_COMPRESSION }, { "dwab", Imf::DWAB_COMPRESSION } };
-  const std::vector<std::string> names = static_cast<int>(channelNames.size()) == image.channels
-    ? channelNames
-    : defaultChannelNames(image.channels);
   try
   {
     Imf::Header header(image.width, image.height);
@@ -462,5 +576,16 @@ void writeExr(const std::string& path, const std::string& temporaryPath, const P
   {
     throw LensError(path + ": writing failed (" + e.what() + ")");
   }
+}
+} // namespace
+
+void writeExr(const std::string& path, const std::string& temporaryPath, const PlanarImage& image,
+  const std::vector<std::string>& channelNames, const std::map<std::string, std::string>& attributes)
+{
+  const std::vector<std::string> names = static_cast<int>(channelNames.size()) == image.channels
+    ? channelNames
+    : defaultChannelNames(image.channels);
+  if (!writeExrFast(path, temporaryPath, image, names, attributes))
+    writeExrWithOpenExr(path, temporaryPath, image, names, attributes);
 }
 } // namespace lenssim

@@ -1,11 +1,13 @@
 #pragma once
 // PNG and OpenEXR read and written directly (PngCodec.h with libpng behind
-// it, OpenEXR), the formats lenssim writes and its lenses, scenes and
-// studies use; other formats go through OpenImageIO's module (OIIOModule.h).
+// it, ExrCodec.h with OpenEXR behind it), the formats lenssim writes and its
+// lenses, scenes and studies use; other formats go through OpenImageIO's
+// module (OIIOModule.h).
 // Behind readImageFile and writeImageFile (ImageFile.h); internal to LensIO.
 // Plain C++.
 #include "ImageFile.h"
 
+#include <array>
 #include <map>
 #include <string>
 #include <vector>
@@ -28,7 +30,9 @@ ImageFormat imageFormatOfName(const std::string& path);
 // channels of any type, the first part, its data window, R G B A first (as
 // OpenImageIO orders them), then the others in the file's order. Throw
 // LensError naming the file.
-PlanarImage readPng(const std::string& path, ImageFileInfo* info);
+// readPng with codeValues: 8-bit samples as codeValues[code] (and
+// info->codeValuesApplied set), 16-bit ones as above.
+PlanarImage readPng(const std::string& path, ImageFileInfo* info, const std::array<float, 256>* codeValues);
 PlanarImage readExr(const std::string& path, ImageFileInfo* info);
 
 // The checks every reader makes on a header before reading pixels: a size
@@ -39,11 +43,15 @@ void checkImageHeader(const std::string& path, int width, int height, int depth,
 // Writes `temporaryPath`: PNG 8-bit (samples clamped to [0, 1], rounded;
 // PngCodec.h: the "up" filter, libdeflate), attributes as text chunks; OpenEXR float32, zip unless the
 // attribute "compression" names another (none, rle, zips, zip, piz, pxr24,
-// b44, b44a, dwaa, dwab), attributes as string attributes. Channels without
+// b44, b44a, dwaa, dwab; none, zips and zip through ExrCodec.h), attributes
+// as string attributes. Channels without
 // names are Y (one) or R, G, B, A, channel4, ... Throws LensError naming
 // `path`.
 void writePng(const std::string& path, const std::string& temporaryPath, const PlanarImage& image,
   const std::map<std::string, std::string>& attributes);
+// The same from 8-bit samples, interleaved (writePngSamples).
+void writePngCodes(const std::string& path, const std::string& temporaryPath, const unsigned char* samples, int width,
+  int height, int channels, const std::map<std::string, std::string>& attributes);
 void writeExr(const std::string& path, const std::string& temporaryPath, const PlanarImage& image,
   const std::vector<std::string>& channelNames, const std::map<std::string, std::string>& attributes);
 } // namespace lenssim

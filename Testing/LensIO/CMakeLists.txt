@@ -1,4 +1,4 @@
-foreach(name TestLensModel TestLensManifest TestImageFile TestZemaxPSF TestAtomicFile TestMemoryLimit TestVideoFile TestModelImport TestSceneFile TestStudyFile TestColorImage TestImageFormats TestPngCodec)
+foreach(name TestLensModel TestLensManifest TestImageFile TestZemaxPSF TestAtomicFile TestMemoryLimit TestVideoFile TestModelImport TestSceneFile TestStudyFile TestColorImage TestImageFormats TestPngCodec TestExrCodec)
   add_executable(${name} ${name}.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensIO GTest::gtest_main)
@@ -12,3 +12,5 @@ target_compile_definitions(TestImageFormats PRIVATE LENSSIM_SOURCE_DIR="${PROJEC
 # libpng and zlib: the independent reference PngCodec is tested against.
 pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
 target_link_libraries(TestPngCodec PRIVATE PkgConfig::PNG PkgConfig::ZLIB)
+# OpenEXR: the independent reference ExrCodec is tested against.
+target_link_libraries(TestExrCodec PRIVATE PkgConfig::OPENEXR)

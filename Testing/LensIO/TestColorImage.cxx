@@ -1,5 +1,6 @@
 // sRGB encoding of 8-bit outputs: the table gives exactly what the formula
-// gives, on dense samples and on both sides of every code's threshold.
+// gives, on dense samples and on both sides of every code's threshold; a
+// PNG written from the codes directly is the file the encoded floats make.
 #include "ColorImage.h"
 
 #include "TestLenses.h"
@@ -9,6 +10,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <fstream>
+#include <map>
 #include <random>
 
 using namespace lenssim;
@@ -144,4 +147,36 @@ TEST(ColorImage, InPlaceDecodingEqualsTheFormulaOnAnySamples)
   for (const std::vector<float>& order :
     { std::vector<float>{ 0.0f, -0.0f }, { -0.0f, 0.0f }, { c, n, c }, { n, c, n } })
     expectTheFormula(order);
+}
+
+TEST(ColorImage, EightBitPngsHoldTheEncodedCodes)
+{
+  // writeColorImage puts the codes straight into the PNG: the very file
+  // that quantising the encoded floats writes, for 1, 3 and 4 channels, on
+  // samples across and outside [0, 1] (NaN too).
+  test::TempDir dir;
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<float> u(-0.1f, 1.1f);
+  for (int channels : { 1, 3, 4 })
+  {
+    PlanarImage linear(37, 11, channels);
+    for (float& v : linear.data)
+      v = u(rng);
+    linear.data[5] = std::nanf("");
+    linear.data[6] = INFINITY;
+    const std::map<std::string, std::string> md = { { "Software", "lenssim test" } };
+    const std::string direct = dir.str("direct" + std::to_string(channels) + ".png");
+    writeColorImage(direct, linear, md);
+    PlanarImage enc = linear;
+    encodeSrgb8InPlace(enc.data.data(), enc.data.size());
+    std::map<std::string, std::string> encMd = md;
+    encMd["oiio:ColorSpace"] = "sRGB";
+    const std::string viaFloats = dir.str("floats" + std::to_string(channels) + ".png");
+    writeImageFile(viaFloats, enc, {}, encMd);
+    std::ifstream a(direct, std::ios::binary), b(viaFloats, std::ios::binary);
+    const std::string bytesA((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
+    const std::string bytesB((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+    EXPECT_GT(bytesA.size(), 100u);
+    EXPECT_EQ(bytesA, bytesB) << channels;
+  }
 }

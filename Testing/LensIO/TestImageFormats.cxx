@@ -174,7 +174,7 @@ TEST(ImageFormats, WrittenFilesReadBackInOpenImageIO)
     EXPECT_EQ(in->spec().get_string_attribute("lenssim:command_line"), "lenssim apply --x");
   }
   // OpenEXR: float32, named channels, attributes, the compression asked for.
-  for (const char* compression : { "", "none", "piz", "dwaa" })
+  for (const char* compression : { "", "none", "zips", "piz", "dwaa" })
   {
     std::map<std::string, std::string> a = attrs;
     if (*compression)
@@ -258,5 +258,21 @@ TEST(ImageFormats, DamagedFilesAreErrorsNamingTheFile)
         EXPECT_NE(std::string(e.what()).find(cut), std::string::npos) << e.what();
       }
     }
+  }
+  // A zip block's checksum changed: lenssim's reader declines it, OpenEXR
+  // then names the damage.
+  std::ifstream f(dir.str("ok.exr"), std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  bytes[bytes.size() - 2] ^= 0x5a; // the last block's Adler-32
+  const std::string bad = dir.str("bad.exr");
+  std::ofstream(bad, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  try
+  {
+    readImageFile(bad);
+    ADD_FAILURE() << bad << " read";
+  }
+  catch (const LensError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
   }
 }
