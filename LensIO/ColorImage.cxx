@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <memory>
 #include <vector>
 
 namespace lenssim
@@ -256,14 +257,15 @@ void writeColorImage(const std::string& path, const PlanarImage& linear,
     // quantises back to k).
     const EncodeTables& T = encodeTables();
     const size_t C = static_cast<size_t>(linear.channels), n = linear.planeSize();
-    std::vector<unsigned char> samples(n * C);
+    std::unique_ptr<unsigned char[]> samples(new unsigned char[n * C]); // every sample written below
     for (size_t c = 0; c < C; ++c)
     {
       const float* v = linear.channel(static_cast<int>(c));
+      unsigned char* out = samples.get() + c;
       for (size_t i = 0; i < n; ++i)
-        samples[i * C + c] = static_cast<unsigned char>(encodeCode(T, v[i]));
+        out[i * C] = static_cast<unsigned char>(encodeCode(T, v[i]));
     }
-    writePngSamples(path, samples.data(), linear.width, linear.height, linear.channels, md);
+    writePngSamples(path, samples.get(), linear.width, linear.height, linear.channels, md);
     return;
   }
   PlanarImage enc = linear;
