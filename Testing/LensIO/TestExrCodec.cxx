@@ -141,6 +141,18 @@ bool readWithCodec(const Bytes& bytes, std::vector<std::vector<float>>& planes, 
   return decodeExr(bytes.data(), bytes.size(), layout, out);
 }
 
+// A 40 x 64 zip file as OpenEXR writes it (four blocks: two smooth, two
+// random), and its layout; the layout is empty if the codec declined it.
+Bytes zipFile(const test::TempDir& dir, std::mt19937& rng, ExrLayout& layout)
+{
+  const std::string path = dir.str("zip.exr");
+  writeWithOpenExr(path, 40, 64, 0, 0, Imf::ZIP_COMPRESSION, Imf::INCREASING_Y, rng);
+  const Bytes bytes = fileBytes(path);
+  if (!scanExr(bytes.data(), bytes.size(), layout))
+    layout = ExrLayout();
+  return bytes;
+}
+
 // Bit for bit.
 bool samePlanes(const std::vector<std::vector<float>>& a, const std::vector<std::vector<float>>& b)
 {
@@ -191,11 +203,8 @@ TEST(ExrCodec, BlocksCompressedAndBlocksStoredBothOccur)
   // file's smooth top blocks shrink, its random bottom ones do not.
   test::TempDir dir;
   std::mt19937 rng(3);
-  const std::string path = dir.str("z.exr");
-  writeWithOpenExr(path, 40, 64, 0, 0, Imf::ZIP_COMPRESSION, Imf::INCREASING_Y, rng);
-  const Bytes bytes = fileBytes(path);
   ExrLayout layout;
-  ASSERT_TRUE(scanExr(bytes.data(), bytes.size(), layout));
+  const Bytes bytes = zipFile(dir, rng, layout);
   ASSERT_EQ(layout.chunks.size(), 4u);
   int stored = 0, compressed = 0;
   for (uint64_t offset : layout.chunks)
@@ -280,11 +289,9 @@ TEST(ExrCodec, DamageMakesItDeclineOrReadWhatOpenExrReads)
 {
   test::TempDir dir;
   std::mt19937 rng(5);
-  const std::string path = dir.str("ok.exr");
-  writeWithOpenExr(path, 40, 64, 0, 0, Imf::ZIP_COMPRESSION, Imf::INCREASING_Y, rng);
-  const Bytes ok = fileBytes(path);
   ExrLayout layout;
-  ASSERT_TRUE(scanExr(ok.data(), ok.size(), layout));
+  const Bytes ok = zipFile(dir, rng, layout);
+  ASSERT_FALSE(layout.chunks.empty());
   const size_t firstChunk = layout.chunks[0];
   std::vector<std::vector<float>> planes;
   // Cut anywhere: never read.
