@@ -141,6 +141,7 @@ struct DepthDependentConvolution::Impl
   bool spatialTiles = true;  // gather tiles may be convolved in space
   bool flatTiles = true;     // gather tiles whose colours are flat enough take no convolution
   bool boxBases = true;      // gather tiles inside one angular cell take their box's basis
+  bool keptSums = true;      // gather basis tiles may keep each pixel's PSF sum (LocalBasis)
   // The SVD basis of a tile's n nodes over its window, made once per node
   // set and window; how many terms a tile takes is chosen per frame from its
   // colours (tileTerms in FFTConvolution.cxx).
@@ -161,6 +162,12 @@ struct DepthDependentConvolution::Impl
     // what it stands for (a node basis: its nodes; a box basis: its box's
     // corners), and the sum of the |R|_1.
     std::vector<std::vector<double>> l1Max, sumMax, l1Sum;
+    // Kept sums (gather): with K terms a kernel P may instead take the
+    // coefficients c_k + s_k (sum P - sum_{l<K} c_l s_l) / sum_{l<K} s_l^2,
+    // s_k = sum term_k: the least-squares approximation whose sum is P's,
+    // so its residual sums to zero. termSum = s_k, nodeSum = sum node_j
+    // (cropped), and the largest |R|_1 and |sum R| of those residuals.
+    std::vector<std::vector<double>> termSum, nodeSum, l1MaxKept, sumMaxKept;
     // Room for `terms` terms over `nodes`, per PSF channel, zeroed.
     void allocate(int channels, int terms)
     {
@@ -170,6 +177,10 @@ struct DepthDependentConvolution::Impl
       l1Max.assign(channels, std::vector<double>(terms, 0.0));
       sumMax = l1Max;
       l1Sum = l1Max;
+      termSum = l1Max;
+      l1MaxKept = l1Max;
+      sumMaxKept = l1Max;
+      nodeSum.assign(channels, std::vector<double>(nodes.size(), 0.0));
     }
   };
   // A gather tile's box: its angular cell (h0, v0) and the ranges of the

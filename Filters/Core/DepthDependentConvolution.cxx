@@ -219,6 +219,7 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
     I.spatialTiles = options.spatialTiles;
     I.flatTiles = options.flatTiles;
     I.boxBases = options.boxBases;
+    I.keptSums = options.keptSums;
     if (I.residualBudget < 0)
     {
       std::ostringstream m;

@@ -80,6 +80,11 @@ struct BlurOptions
   // PSFs its pixels mix (their box of weights; default) rather than of its
   // nodes. Off: for measuring what it saves and testing the node bases.
   bool boxBases = true;
+  // adaptive gather: a basis tile's term weights may keep each pixel's PSF
+  // sum (its residual then sums to zero: a tile's mean colour costs no
+  // error, only its range does), where that bound is the smaller (default).
+  // Off: plain projections, for measuring what it saves.
+  bool keptSums = true;
 };
 
 // Float rounding in the FFT paths and the float basis, added to the bounds of

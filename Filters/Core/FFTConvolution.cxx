@@ -101,16 +101,35 @@ Eigen::MatrixXd windowMatrix(
 }
 
 // With k + 1 terms, the residuals R (one row per kernel the basis stands
-// for): their largest |R|_1 and |sum R|, and the sum of the |R|_1.
-void recordResiduals(DepthDependentConvolution::Impl::LocalBasis& e, int cp, int k, const Eigen::MatrixXd& R)
+// for): their largest |R|_1 and |sum R|, and the sum of the |R|_1. Then
+// those with kept sums (LocalBasis::termSum): the coefficients' correction
+// moves a kernel's approximation by (sum R / S) T, with T = sum_{l<=k} s_l
+// term_l and S = sum_{l<=k} s_l^2, so its residual is R - (sum R / S) T,
+// which sums to zero (up to rounding, which sumMaxKept holds).
+void recordResiduals(DepthDependentConvolution::Impl::LocalBasis& e, int cp, int k, const Eigen::MatrixXd& R,
+  const Eigen::RowVectorXd& T, double S)
 {
   for (Eigen::Index j = 0; j < R.rows(); ++j)
   {
-    const double l1 = R.row(j).cwiseAbs().sum();
+    const double l1 = R.row(j).cwiseAbs().sum(), sum = R.row(j).sum();
     e.l1Max[cp][k] = std::max(e.l1Max[cp][k], l1);
-    e.sumMax[cp][k] = std::max(e.sumMax[cp][k], std::abs(R.row(j).sum()));
+    e.sumMax[cp][k] = std::max(e.sumMax[cp][k], std::abs(sum));
     e.l1Sum[cp][k] += l1;
+    // Without a term that sums to anything, nothing to keep: as R.
+    const Eigen::RowVectorXd kept = S > 0 ? Eigen::RowVectorXd(R.row(j) - (sum / S) * T) : Eigen::RowVectorXd(R.row(j));
+    e.l1MaxKept[cp][k] = std::max(e.l1MaxKept[cp][k], kept.cwiseAbs().sum());
+    e.sumMaxKept[cp][k] = std::max(e.sumMaxKept[cp][k], std::abs(kept.sum()));
   }
+}
+
+// The term sums for kept sums: s_k, and T and S of recordResiduals.
+void addTermSum(DepthDependentConvolution::Impl::LocalBasis& e, int cp, int k, const Eigen::RowVectorXd& term,
+  Eigen::RowVectorXd& T, double& S)
+{
+  const double sk = term.sum();
+  e.termSum[cp][k] = sk;
+  T += sk * term;
+  S += sk * sk;
 }
 } // namespace
 
@@ -152,8 +171,12 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
     {
       const Eigen::MatrixXd M = windowMatrix(*this, nodes, cp, rx, ry);
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M * M.transpose());
+      for (int j = 0; j < n; ++j)
+        e->nodeSum[cp][j] = M.row(j).sum();
       // R = M - sum_{k<K} s_k u_k B_k, term by term.
       Eigen::MatrixXd R = M;
+      Eigen::RowVectorXd T = Eigen::RowVectorXd::Zero(M.cols());
+      double S = 0;
       for (int k = 0; k < n; ++k)
       {
         const int col = n - 1 - k; // eigenvalues ascend
@@ -161,14 +184,16 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
         const Eigen::VectorXd u = es.eigenvectors().col(col);
         if (sigma > 0)
         {
-          R -= (sigma * u) * (M.transpose() * u / sigma).transpose();
+          const Eigen::RowVectorXd term = (M.transpose() * u / sigma).transpose();
+          R -= (sigma * u) * term;
+          addTermSum(*e, cp, k, term, T, S);
           for (int j = 0; j < n; ++j)
           {
             e->mix[cp][static_cast<size_t>(k) * n + j] = u(j) / sigma;
             e->coeff[cp][static_cast<size_t>(j) * n + k] = sigma * u(j);
           }
         }
-        recordResiduals(*e, cp, k, R);
+        recordResiduals(*e, cp, k, R, T, S);
       }
     }
   });
@@ -238,7 +263,11 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
       const Eigen::MatrixXd M = windowMatrix(*this, e->nodes, cp, rx, ry);
       const Eigen::MatrixXd P = Wc * M; // the corners' PSFs
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(P * P.transpose());
+      for (int j = 0; j < nb; ++j)
+        e->nodeSum[cp][j] = M.row(j).sum();
       Eigen::MatrixXd R = P;
+      Eigen::RowVectorXd T = Eigen::RowVectorXd::Zero(M.cols());
+      double S = 0;
       for (int k = 0; k < n; ++k)
       {
         const int col = m - 1 - k; // eigenvalues ascend
@@ -252,13 +281,14 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
           // the corners' (what the bound is of), by the same formula.
           const Eigen::VectorXd nodeCoeff = M * term.transpose();
           R -= (P * term.transpose()) * term;
+          addTermSum(*e, cp, k, term, T, S);
           for (int j = 0; j < nb; ++j)
           {
             e->mix[cp][static_cast<size_t>(k) * nb + j] = mixK(j);
             e->coeff[cp][static_cast<size_t>(j) * n + k] = nodeCoeff(j);
           }
         }
-        recordResiduals(*e, cp, k, R);
+        recordResiduals(*e, cp, k, R, T, S);
       }
     }
   });
@@ -317,32 +347,46 @@ double exactTransformCost(const std::vector<NodeGroup>& groups)
 // (hi - lo) / 2 max_j |R_j|_1 + |mid| max_j |sum R_j|. A flat tile (hi = lo)
 // needs few terms; a tile spanning black to white, (|R|_1 + |sum R|) / 2.
 // Scatter: a pixel receives every node's light once, at most M sum_j |R_j|_1.
+// Gather with kept sums (`keepSums`): a channel's K terms may take the
+// coefficients that keep each PSF's sum (LocalBasis::termSum), whose
+// residuals sum to zero, where their bound is the smaller: the |mid| term
+// then vanishes and only the range costs. The bound's proof is unchanged:
+// those coefficients are linear in the PSF too, so a pixel's residual is
+// the convex mix of its nodes' (or multilinear over its box's corners).
 struct TileTerms
 {
   std::vector<int> channelK; // per PSF channel; n: that channel is exact
+  std::vector<char> keepSum; // per PSF channel: its terms take kept-sum coefficients
   int K = 0;                 // the most of any channel
   double bound = 0;
   bool exact = true; // the bases save too little: run the nodes
 };
 
 TileTerms tileTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const std::vector<double>& halfRange,
-  const std::vector<double>& midAbs, bool scatter, double maxColour, double budget, double exactCost)
+  const std::vector<double>& midAbs, bool scatter, bool keepSums, double maxColour, double budget,
+  double exactCost)
 {
   TileTerms t;
   const int n = b.n, Cp = static_cast<int>(b.l1Max.size());
   t.channelK.assign(Cp, n);
+  t.keepSum.assign(Cp, 0);
   int total = 0;
   for (int cp = 0; cp < Cp; ++cp)
   {
     double bound = 0; // with all n terms: rounding only
     for (int k = 1; k < n; ++k)
     {
-      const double e = scatter ? b.l1Sum[cp][k - 1]
-                               : (halfRange[cp] * b.l1Max[cp][k - 1] + midAbs[cp] * b.sumMax[cp][k - 1]) /
-          std::max(maxColour, 1e-30);
+      const double scale = 1.0 / std::max(maxColour, 1e-30);
+      const double plain = scatter ? b.l1Sum[cp][k - 1]
+                                   : (halfRange[cp] * b.l1Max[cp][k - 1] + midAbs[cp] * b.sumMax[cp][k - 1]) * scale;
+      const double kept = scatter || !keepSums
+        ? plain
+        : (halfRange[cp] * b.l1MaxKept[cp][k - 1] + midAbs[cp] * b.sumMaxKept[cp][k - 1]) * scale;
+      const double e = std::min(plain, kept);
       if (e <= budget)
       {
         t.channelK[cp] = k;
+        t.keepSum[cp] = kept < plain;
         bound = e;
         break;
       }
@@ -836,7 +880,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         }
         else
           local = I.localBasis(nodes, rx, ry, &made);
-        terms = tileTerms(*local, halfRange, midAbs, fwdScatter, f.maxColour, I.residualBudget,
+        terms = tileTerms(*local, halfRange, midAbs, fwdScatter, I.keptSums, f.maxColour, I.residualBudget,
           exactTransformCost(groups));
         // The basis's transforms: per colour channel a forward and its terms.
         double basisTransforms = 0;
@@ -911,10 +955,31 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       for (size_t j = 0; j < nodes.size(); ++j)
       {
         rowOf[nodes[j]] = static_cast<int>(j);
-        for (int ki = 0; ki < Kt; ++ki)
-          for (int cp = 0; cp < I.Cp; ++cp)
-            coeffRows[j * KC + static_cast<size_t>(ki) * I.Cp + cp] = static_cast<float>(
-              local ? local->coeff[cp][localRow[j] * local->n + ki] : I.coeff[cp][static_cast<size_t>(nodes[j]) * K + ki]);
+        for (int cp = 0; cp < I.Cp; ++cp)
+        {
+          // Kept sums: the first K coefficients moved along the term sums
+          // so that the node's approximation sums as the node does.
+          double delta = 0;
+          const bool keep = local && static_cast<size_t>(cp) < terms.keepSum.size() && terms.keepSum[cp];
+          if (keep)
+          {
+            const int Kc = terms.channelK[cp];
+            const double* c = local->coeff[cp].data() + localRow[j] * local->n;
+            const double* sk = local->termSum[cp].data();
+            double dot = 0, S = 0;
+            for (int l = 0; l < Kc; ++l)
+            {
+              dot += c[l] * sk[l];
+              S += sk[l] * sk[l];
+            }
+            delta = S > 0 ? (local->nodeSum[cp][localRow[j]] - dot) / S : 0.0;
+          }
+          for (int ki = 0; ki < Kt; ++ki)
+            coeffRows[j * KC + static_cast<size_t>(ki) * I.Cp + cp] = static_cast<float>(local
+                ? local->coeff[cp][localRow[j] * local->n + ki] +
+                    (keep && ki < terms.channelK[cp] ? local->termSum[cp][ki] * delta : 0.0)
+                : I.coeff[cp][static_cast<size_t>(nodes[j]) * K + ki]);
+        }
       }
       std::vector<float> sum(KC);
       // A gather tile inside one angular cell (every column between the same

@@ -1107,6 +1107,8 @@ TEST(DepthDependentConvolution, AdaptiveChargesABasisMadeAfterTheFirstFrame)
   o.spatialTiles = false;
   o.flatTiles = false; // the gentle image is flat within T - T / 20
   o.boxBases = false;  // node sets (the box bases' own test follows)
+  o.keptSums = false;  // with kept sums the gentle image's tiles need a term or two, which pay even for
+                       // spectra made in the frame (their own test follows)
   BlurStats fresh, first, second, third;
   const PlanarImage freshFar = DepthDependentConvolution(grid, d, o).apply(gentle, farDepth, &fresh);
   DepthDependentConvolution engine(grid, d, o);
@@ -1196,6 +1198,56 @@ TEST(DepthDependentConvolution, AdaptiveBoxBasesTakeFewerTermsThanNodeBases)
         EXPECT_GT(basisTiles[1], 0u) << T;
         EXPECT_LT(share[1], 0.8 * share[0]) << "T " << T << ": node bases " << share[0] << ", box bases " << share[1];
       }
+    }
+  }
+}
+
+// Kept sums: where a tile's colours are bright and vary little, the |mid|
+// |sum R| part of the bound dominates, and coefficients that keep each
+// PSF's sum (residuals summing to zero) need fewer terms; the frame stays
+// within its stated bound against direct either way, on surfaces and on
+// random depths, with node and box bases.
+TEST(DepthDependentConvolution, AdaptiveKeptSumsTakeFewerTermsOnBrightTiles)
+{
+  std::mt19937 rng(71);
+  const LensModel lens = smoothRandomLens(rng, 3, 3, 3);
+  const int W = 192, H = 144;
+  const DisplayGeometry d{ W, H, 10 };
+  const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
+  const PlanarImage color = randomImage(rng, W, H, 3, 0.6, 1.0); // bright, a range of 0.4
+  for (const bool surfaces : { true, false })
+  {
+    const PlanarImage depth = surfaces ? surfaceDepth(*uncropped, W, H) : randomDepth(rng, W, H);
+    BlurOptions exact;
+    exact.method = BlurMethod::Direct;
+    const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(color, depth);
+    for (const bool box : { false, true })
+    {
+      const double T = 1e-2;
+      const auto grid =
+        std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
+      double share[2] = { 0, 0 };
+      for (const bool kept : { false, true })
+      {
+        BlurOptions o;
+        o.method = BlurMethod::Adaptive;
+        o.tolerance = T;
+        o.spatialTiles = false; // transforms only: the share is the bases'
+        o.flatTiles = false;
+        o.fftSize = 64;
+        o.boxBases = box;
+        o.keptSums = kept;
+        BlurStats s;
+        const PlanarImage out = DepthDependentConvolution(grid, d, o).apply(color, depth, &s);
+        EXPECT_LE(maxDifference(out, ref) / maxAbs(color), s.adaptiveErrorBound)
+          << "kept " << kept << " box " << box << " surfaces " << surfaces;
+        EXPECT_LE(s.adaptiveErrorBound, T);
+        share[kept] = s.adaptiveTransformShare;
+      }
+      // Measured: node bases 1.0 -> 0.87 (surfaces) and 0.63 (random
+      // depths), box bases 0.25 -> 0.21 and 0.26 -> 0.25.
+      EXPECT_LT(share[1], (box ? 0.99 : 0.9) * share[0])
+        << "box " << box << " surfaces " << surfaces << ": plain " << share[0] << ", kept sums " << share[1];
     }
   }
 }
