@@ -1129,6 +1129,31 @@ TEST(DepthDependentConvolution, AdaptiveChargesABasisMadeAfterTheFirstFrame)
 
 namespace
 {
+// Adaptive on transforms only (no tiles in space, none flat: the share of
+// fft's transforms is the bases'), on tiles smaller than the angular cells.
+BlurOptions basesOnly(double T)
+{
+  BlurOptions o;
+  o.method = BlurMethod::Adaptive;
+  o.tolerance = T;
+  o.spatialTiles = false;
+  o.flatTiles = false;
+  o.fftSize = 64;
+  return o;
+}
+
+// The frame `o` blurs, against `ref` (direct), within the bound it states,
+// and that bound within the tolerance; its stats.
+BlurStats withinBound(const std::shared_ptr<PixelPSFGrid>& grid, const DisplayGeometry& d, const BlurOptions& o,
+  const PlanarImage& color, const PlanarImage& depth, const PlanarImage& ref, const std::string& what)
+{
+  BlurStats s;
+  const PlanarImage out = DepthDependentConvolution(grid, d, o).apply(color, depth, &s);
+  EXPECT_LE(maxDifference(out, ref) / maxAbs(color), s.adaptiveErrorBound) << what;
+  EXPECT_LE(s.adaptiveErrorBound, o.tolerance) << what;
+  return s;
+}
+
 // A scene of surfaces: a slanted floor-like plane (distance growing with the
 // row) and, in the middle, a nearer card: tiles on one surface have a narrow
 // range of depths, tiles on the card's edge two.
@@ -1178,18 +1203,10 @@ TEST(DepthDependentConvolution, AdaptiveBoxBasesTakeFewerTermsThanNodeBases)
       size_t basisTiles[2] = { 0, 0 };
       for (const bool box : { false, true })
       {
-        BlurOptions o;
-        o.method = BlurMethod::Adaptive;
-        o.tolerance = T;
-        o.spatialTiles = false; // transforms only: the share is the bases'
-        o.flatTiles = false;
-        o.fftSize = 64;         // tiles smaller than the angular cells
+        BlurOptions o = basesOnly(T);
         o.boxBases = box;
-        BlurStats s;
-        const PlanarImage out = DepthDependentConvolution(grid, d, o).apply(color, depth, &s);
-        EXPECT_LE(maxDifference(out, ref) / maxAbs(color), s.adaptiveErrorBound)
-          << "box " << box << " surfaces " << surfaces << " T " << T;
-        EXPECT_LE(s.adaptiveErrorBound, T);
+        const BlurStats s = withinBound(grid, d, o, color, depth, ref,
+          "box " + std::to_string(box) + " surfaces " + std::to_string(surfaces) + " T " + std::to_string(T));
         share[box] = s.adaptiveTransformShare;
         basisTiles[box] = s.adaptiveBasisTiles;
       }
@@ -1229,19 +1246,11 @@ TEST(DepthDependentConvolution, AdaptiveKeptSumsTakeFewerTermsOnBrightTiles)
       double share[2] = { 0, 0 };
       for (const bool kept : { false, true })
       {
-        BlurOptions o;
-        o.method = BlurMethod::Adaptive;
-        o.tolerance = T;
-        o.spatialTiles = false; // transforms only: the share is the bases'
-        o.flatTiles = false;
-        o.fftSize = 64;
+        BlurOptions o = basesOnly(T);
         o.boxBases = box;
         o.keptSums = kept;
-        BlurStats s;
-        const PlanarImage out = DepthDependentConvolution(grid, d, o).apply(color, depth, &s);
-        EXPECT_LE(maxDifference(out, ref) / maxAbs(color), s.adaptiveErrorBound)
-          << "kept " << kept << " box " << box << " surfaces " << surfaces;
-        EXPECT_LE(s.adaptiveErrorBound, T);
+        const BlurStats s = withinBound(grid, d, o, color, depth, ref,
+          "kept " + std::to_string(kept) + " box " + std::to_string(box) + " surfaces " + std::to_string(surfaces));
         share[kept] = s.adaptiveTransformShare;
       }
       // Measured: node bases 1.0 -> 0.87 (surfaces) and 0.63 (random
@@ -1271,12 +1280,7 @@ TEST(DepthDependentConvolution, AdaptiveBoxBasesAfterTheFirstFrameTakeCoarseStep
   PlanarImage moved = still; // every depth a little farther: new fine steps, mostly the same quarters
   for (float& v : moved.data)
     v *= 1.01f;
-  BlurOptions o;
-  o.method = BlurMethod::Adaptive;
-  o.tolerance = T;
-  o.spatialTiles = false;
-  o.flatTiles = false;
-  o.fftSize = 64;
+  const BlurOptions o = basesOnly(T);
   BlurStats fresh, again, first, second, third;
   DepthDependentConvolution one(grid, d, o);
   const PlanarImage freshMoved = one.apply(color, moved, &fresh);
