@@ -176,7 +176,8 @@ PlanarImage readColorImage(const std::string& path, ColorImageInfo* info)
 {
   // What decodeSrgbInPlace makes of an 8-bit sample as read (code / 255 in
   // float), applied by the reader as it widens the codes: the same bits
-  // for a fifth of the time (Benchmarks.md, "OpenEXR through libdeflate").
+  // without a second pass over the image (Benchmarks.md, "OpenEXR through
+  // libdeflate, and colour codes straight through").
   static const std::array<float, 256> kDecoded8 = [] {
     std::array<float, 256> t{};
     for (int k = 0; k < 256; ++k)

@@ -1,7 +1,5 @@
 #include "ImageFile.h"
 
-#include <stdexcept>
-
 #include "AtomicFile.h"
 #include "ImageFormats.h"
 #include "LensError.h"
@@ -11,6 +9,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <memory>
+#include <stdexcept>
 
 namespace lenssim
 {

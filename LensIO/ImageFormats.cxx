@@ -1,7 +1,7 @@
 #include "ImageFormats.h"
 
-#include "LensError.h"
 #include "ExrCodec.h"
+#include "LensError.h"
 #include "PngCodec.h"
 
 #include <ImfChannelList.h>
