@@ -1,5 +1,7 @@
 #include "ExrCodec.h"
 
+#include "DeflateHandles.h"
+
 #include <half.h>
 #include <libdeflate.h>
 
@@ -207,16 +209,6 @@ std::vector<unsigned char> attribute(const std::string& name, const char* type, 
 // through libdeflate"). A float frame's low mantissa bits hardly compress
 // at any level, and a sequence with EXR outputs waits on the write.
 constexpr int kExrDeflateLevel = 1;
-
-struct FreeCompressor
-{
-  void operator()(libdeflate_compressor* c) const { libdeflate_free_compressor(c); }
-};
-
-struct FreeDecompressor
-{
-  void operator()(libdeflate_decompressor* d) const { libdeflate_free_decompressor(d); }
-};
 } // namespace
 
 bool scanExr(const unsigned char* data, size_t size, ExrLayout& layout)
@@ -311,7 +303,7 @@ bool decodeExr(const unsigned char* data, size_t size, const ExrLayout& layout, 
 {
   if (planes.size() != layout.channels.size())
     return false;
-  std::unique_ptr<libdeflate_decompressor, FreeDecompressor> d;
+  DeflateDecompressor d;
   std::vector<unsigned char> inflated, lines;
   const size_t W = static_cast<size_t>(layout.width);
   for (size_t i = 0; i < layout.chunks.size(); ++i)
@@ -457,7 +449,7 @@ std::vector<unsigned char> encodeExr(int width, int height, int compression, std
     throw std::invalid_argument("lines too long for one block");
   const size_t table = out.size();
   out.resize(out.size() + 8 * chunks);
-  std::unique_ptr<libdeflate_compressor, FreeCompressor> z;
+  DeflateCompressor z;
   if (compression != 0)
   {
     z.reset(libdeflate_alloc_compressor(kExrDeflateLevel));

@@ -37,18 +37,13 @@ void checkImageHeader(const std::string& path, int w, int h, int depth, int c)
     " x " + std::to_string(c) + " image");
 }
 
-PlanarImage readImageFile(const std::string& path, ImageFileInfo* info, const std::array<float, 256>& codeValues)
+namespace
 {
-  if (!info)
-    throw std::invalid_argument("readImageFile with code values needs the info");
-  info->codeValuesApplied = false;
-  if (imageFormatOfFile(path) == ImageFormat::PNG)
-    return readPng(path, info, &codeValues);
-  return readImageFile(path, info);
-}
-
-PlanarImage readImageFile(const std::string& path, ImageFileInfo* info)
+// readImageFile's, with an 8-bit PNG's code values or without (nullptr).
+PlanarImage readImageFileWith(const std::string& path, ImageFileInfo* info, const std::array<float, 256>* codeValues)
 {
+  if (info)
+    info->codeValuesApplied = false;
   std::error_code ec;
   if (!fs::exists(path, ec))
   {
@@ -61,7 +56,7 @@ PlanarImage readImageFile(const std::string& path, ImageFileInfo* info)
   switch (imageFormatOfFile(path))
   {
     case ImageFormat::PNG:
-      return readPng(path, info, nullptr);
+      return readPng(path, info, codeValues);
     case ImageFormat::OpenEXR:
       return readExr(path, info);
     case ImageFormat::Other:
@@ -103,6 +98,19 @@ PlanarImage readImageFile(const std::string& path, ImageFileInfo* info)
     }
   }
   return img;
+}
+} // namespace
+
+PlanarImage readImageFile(const std::string& path, ImageFileInfo* info)
+{
+  return readImageFileWith(path, info, nullptr);
+}
+
+PlanarImage readImageFile(const std::string& path, ImageFileInfo* info, const std::array<float, 256>& codeValues)
+{
+  if (!info)
+    throw std::invalid_argument("readImageFile with code values needs the info");
+  return readImageFileWith(path, info, &codeValues);
 }
 
 void writeImageFile(const std::string& path, const PlanarImage& image,

@@ -1,5 +1,7 @@
 #include "PngCodec.h"
 
+#include "DeflateHandles.h"
+
 #include <libdeflate.h>
 
 #include <algorithm>
@@ -66,15 +68,6 @@ std::string cleanKeyword(const std::string& key)
     k.pop_back();
   return k;
 }
-
-struct FreeCompressor
-{
-  void operator()(libdeflate_compressor* c) const { libdeflate_free_compressor(c); }
-};
-struct FreeDecompressor
-{
-  void operator()(libdeflate_decompressor* d) const { libdeflate_free_decompressor(d); }
-};
 
 int paeth(int a, int b, int c)
 {
@@ -198,7 +191,7 @@ bool decodePngRows(const unsigned char* data, const PngLayout& layout, std::vect
     stream = joined.data();
     streamBytes = joined.size();
   }
-  std::unique_ptr<libdeflate_decompressor, FreeDecompressor> d(libdeflate_alloc_decompressor());
+  DeflateDecompressor d(libdeflate_alloc_decompressor());
   if (!d)
     throw std::bad_alloc();
   rows.resize(stride * H);
@@ -252,7 +245,7 @@ std::vector<unsigned char> encodePng(const unsigned char* pixels, int width, int
     for (size_t i = 0; i < rowBytes; ++i)
       f[1 + i] = static_cast<unsigned char>(p[i] - above[i]);
   }
-  std::unique_ptr<libdeflate_compressor, FreeCompressor> c(libdeflate_alloc_compressor(kDeflateLevel));
+  DeflateCompressor c(libdeflate_alloc_compressor(kDeflateLevel));
   if (!c)
     throw std::bad_alloc();
   const size_t zBound = libdeflate_zlib_compress_bound(c.get(), filteredBytes);

@@ -952,27 +952,29 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           throw LensError("internal: a tile node is missing from its basis");
         localRow[j] = static_cast<size_t>(it - local->nodes.begin());
       }
+      // Kept sums: per channel that takes them, S = sum_{l<K} s_l^2 (0: not
+      // kept); each node's first K coefficients then move along the term
+      // sums so that its approximation sums as the node does.
+      std::vector<double> keptS(I.Cp, 0.0);
+      for (int cp = 0; local && cp < I.Cp; ++cp)
+        if (static_cast<size_t>(cp) < terms.keepSum.size() && terms.keepSum[cp])
+          for (int l = 0; l < terms.channelK[cp]; ++l)
+            keptS[cp] += local->termSum[cp][l] * local->termSum[cp][l];
       for (size_t j = 0; j < nodes.size(); ++j)
       {
         rowOf[nodes[j]] = static_cast<int>(j);
         for (int cp = 0; cp < I.Cp; ++cp)
         {
-          // Kept sums: the first K coefficients moved along the term sums
-          // so that the node's approximation sums as the node does.
+          const bool keep = keptS[cp] > 0;
           double delta = 0;
-          const bool keep = local && static_cast<size_t>(cp) < terms.keepSum.size() && terms.keepSum[cp];
           if (keep)
           {
-            const int Kc = terms.channelK[cp];
             const double* c = local->coeff[cp].data() + localRow[j] * local->n;
             const double* sk = local->termSum[cp].data();
-            double dot = 0, S = 0;
-            for (int l = 0; l < Kc; ++l)
-            {
+            double dot = 0;
+            for (int l = 0; l < terms.channelK[cp]; ++l)
               dot += c[l] * sk[l];
-              S += sk[l] * sk[l];
-            }
-            delta = S > 0 ? (local->nodeSum[cp][localRow[j]] - dot) / S : 0.0;
+            delta = (local->nodeSum[cp][localRow[j]] - dot) / keptS[cp];
           }
           for (int ki = 0; ki < Kt; ++ki)
             coeffRows[j * KC + static_cast<size_t>(ki) * I.Cp + cp] = static_cast<float>(local
