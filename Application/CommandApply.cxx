@@ -319,6 +319,8 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
       << seconds(t0) << " s; last: " << frames.back().out;
     return s.str();
   }
+  if (!engine) // the one frame was there already
+    return "apply: " + req.out + " is already there, left alone (--skip-existing)";
   const double tWarpOne = tWarp.empty() ? 0 : tWarp[0];
   s << "apply: " << req.out << " (" << out.width << " x " << out.height << ", " << out.channels << " ch) "
     << "method " << blurMethodName(stats.method) << ", mode " << req.mode;

@@ -40,4 +40,14 @@ grep -q "apply: 24 frames ($((24 - n)) blurred, $n already there" resumed.log ||
 for f in whole/out/blurred_*.png; do
   cmp -s "$f" "killed/out/$(basename "$f")" || fail "$(basename "$f") differs from the uninterrupted run"
 done
-echo "apply-resume: killed after $n of 24 frames; the rerun blurred the other $((24 - n)); outputs identical to an uninterrupted run"
+# One frame, not a sequence: a second run with --skip-existing leaves the
+# output alone and says so (it used to crash reporting on the frame it had
+# not blurred).
+one=(apply --lens builtin:paper --fov-h 20 --method direct --skip-existing
+  --color frames/color_0001.png --depth frames/depth_0001.exr --out one.png)
+"$lenssim" "${one[@]}" > one.log || { cat one.log; fail "the single frame failed"; }
+before=$(stat -c '%i %Y' one.png)
+"$lenssim" "${one[@]}" > again.log 2>&1 || { cat again.log; fail "the single frame's rerun with --skip-existing failed"; }
+grep -q "apply: one.png is already there, left alone (--skip-existing)" again.log || { cat again.log; fail "the rerun did not say it left the frame alone"; }
+[ "$(stat -c '%i %Y' one.png)" = "$before" ] || fail "the rerun rewrote the single frame"
+echo "apply-resume: killed after $n of 24 frames; the rerun blurred the other $((24 - n)); outputs identical to an uninterrupted run; a single frame's rerun left it alone"
