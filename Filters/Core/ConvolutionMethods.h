@@ -103,7 +103,7 @@ struct ConvolutionFrame
   size_t tilesUsed = 0;
   // Adaptive: the largest residual bound of a tile's basis, the inverse
   // transforms run and those exact fft would have run, the tiles that ran
-  // on their own basis.
+  // on their own basis, and those of them on their colour axes.
   double residualBound = 0;
   double maxColour = 0; // adaptive gather: max |colour| of the frame, what the bounds are relative to
   // Adaptive gather: each colour channel's least and greatest value in each
@@ -111,7 +111,7 @@ struct ConvolutionFrame
   static constexpr int kRangeCell = 16;
   int cellsX = 0, cellsY = 0;
   std::vector<float> cellLo, cellHi;
-  size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0, spatialTiles = 0, flatTiles = 0;
+  size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0, spatialTiles = 0, flatTiles = 0, axesTiles = 0;
   // Layered: the depth bands (nd + 1) in compositing order, back to front.
   std::vector<int> bandOrder;
   bool layered() const { return mode == BlurMode::Layered; }
@@ -142,6 +142,7 @@ struct DepthDependentConvolution::Impl
   bool flatTiles = true;     // gather tiles whose colours are flat enough take no convolution
   bool boxBases = true;      // gather tiles inside one angular cell take their box's basis
   bool keptSums = true;      // gather basis tiles may keep each pixel's PSF sum (LocalBasis)
+  bool colorAxes = true;     // gather basis tiles may run on their colours' principal axes
   // The SVD basis of a tile's n nodes over its window, made once per node
   // set and window; how many terms a tile takes is chosen per frame from its
   // colours (tileTerms in FFTConvolution.cxx).

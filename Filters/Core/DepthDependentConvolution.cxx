@@ -105,7 +105,8 @@ std::string approximationText(const BlurStats& s)
   else if (s.method == BlurMethod::Adaptive)
     o << "tolerance " << s.tolerance << ", error bound " << s.adaptiveErrorBound << " x max colour, "
       << std::fixed << std::setprecision(0) << 100 * s.adaptiveTransformShare << "% of fft's kernel transforms ("
-      << s.adaptiveBasisTiles << "/" << s.tiles << " tiles on their own basis, " << s.adaptiveSpatialTiles << "/"
+      << s.adaptiveBasisTiles << "/" << s.tiles << " tiles on their own basis (" << s.adaptiveAxesTiles
+      << " on colour axes), " << s.adaptiveSpatialTiles << "/"
       << s.tiles << " in space, " << s.adaptiveFlatTiles << "/" << s.tiles << " flat)";
   return o.str();
 }
@@ -220,6 +221,7 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
     I.flatTiles = options.flatTiles;
     I.boxBases = options.boxBases;
     I.keptSums = options.keptSums;
+    I.colorAxes = options.colorAxes;
     if (I.residualBudget < 0)
     {
       std::ostringstream m;
@@ -448,6 +450,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     stats->adaptiveBasisTiles = 0;
     stats->adaptiveSpatialTiles = 0;
     stats->adaptiveFlatTiles = 0;
+    stats->adaptiveAxesTiles = 0;
     if (mMethod == BlurMethod::Adaptive)
     {
       stats->adaptiveErrorBound = psfCropErrorBound(g.eps) + frame.residualBound + kRoundingMargin;
@@ -456,6 +459,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
       stats->adaptiveBasisTiles = frame.basisTiles;
       stats->adaptiveSpatialTiles = frame.spatialTiles;
       stats->adaptiveFlatTiles = frame.flatTiles;
+      stats->adaptiveAxesTiles = frame.axesTiles;
     }
   }
   return out;

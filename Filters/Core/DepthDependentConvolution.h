@@ -85,6 +85,11 @@ struct BlurOptions
   // error, only its range does), where that bound is the smaller (default).
   // Off: plain projections, for measuring what it saves.
   bool keptSums = true;
+  // adaptive gather, one PSF for every colour channel: a basis tile may run
+  // on the principal axes of its colours (blur is linear and the same for
+  // each channel), where its minor axes, having little range, take fewer
+  // terms (default). Off: for measuring what it saves.
+  bool colorAxes = true;
 };
 
 // Float rounding in the FFT paths and the float basis, added to the bounds of
@@ -151,6 +156,7 @@ struct BlurStats
   size_t adaptiveBasisTiles = 0;
   size_t adaptiveSpatialTiles = 0; // gather tiles convolved in space (exact over their window)
   size_t adaptiveFlatTiles = 0;    // gather tiles flat enough to take no convolution
+  size_t adaptiveAxesTiles = 0;    // basis tiles that ran on their colour axes
 };
 
 // The PSF windows a frame used, in pixels, for people: "21 x 23" or

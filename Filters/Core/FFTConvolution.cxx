@@ -362,50 +362,176 @@ struct TileTerms
   bool exact = true; // the bases save too little: run the nodes
 };
 
+// One channel's share of that: the fewest terms K < n of basis b (PSF
+// channel cp) whose bound for colours of half-range `half` and |mid| `mid`
+// stays within `budget` (relative to maxColour), whether they keep sums,
+// and the bound; K = n (bound 0) when none does.
+struct ChannelTerms
+{
+  int K = 0;
+  bool keepSum = false;
+  double bound = 0;
+};
+ChannelTerms channelTerms(const DepthDependentConvolution::Impl::LocalBasis& b, int cp, double half, double mid,
+  bool scatter, bool keepSums, double maxColour, double budget)
+{
+  const double scale = 1.0 / std::max(maxColour, 1e-30);
+  for (int k = 1; k < b.n; ++k)
+  {
+    const double plain =
+      scatter ? b.l1Sum[cp][k - 1] : (half * b.l1Max[cp][k - 1] + mid * b.sumMax[cp][k - 1]) * scale;
+    const double kept =
+      scatter || !keepSums ? plain : (half * b.l1MaxKept[cp][k - 1] + mid * b.sumMaxKept[cp][k - 1]) * scale;
+    const double e = std::min(plain, kept);
+    if (e <= budget)
+      return { k, kept < plain, e };
+  }
+  return { b.n, false, 0.0 }; // with all n terms: rounding only
+}
+
+// The tile runs on its terms only if they save a third of what exact costs
+// (`exactCost`, in whole transforms per PSF channel: less than n where the
+// passes split, exactTransformCost): the term weights cost about 4 K
+// multiply-adds per pixel and channel against the nodes' one, and a basis
+// tile looks up its own spectra. Measured before the split (apply, 10
+// frames): at 7 of 8 terms BenchConvolution's grid332 ran 7% slower than
+// exact; the progressive lens at 1024 (about 8 nodes per tile) ran 10%
+// slower allowing 4/5 of the transforms, as fast as exact at 2/3, 6% faster
+// at 1/2.
+bool termsSave(double terms, double exactCost)
+{
+  return 3 * terms <= 2 * exactCost;
+}
+
 TileTerms tileTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const std::vector<double>& halfRange,
   const std::vector<double>& midAbs, bool scatter, bool keepSums, double maxColour, double budget,
   double exactCost)
 {
   TileTerms t;
-  const int n = b.n, Cp = static_cast<int>(b.l1Max.size());
-  t.channelK.assign(Cp, n);
+  const int Cp = static_cast<int>(b.l1Max.size());
+  t.channelK.assign(Cp, b.n);
   t.keepSum.assign(Cp, 0);
   int total = 0;
   for (int cp = 0; cp < Cp; ++cp)
   {
-    double bound = 0; // with all n terms: rounding only
-    for (int k = 1; k < n; ++k)
+    const ChannelTerms c = channelTerms(b, cp, halfRange[cp], midAbs[cp], scatter, keepSums, maxColour, budget);
+    t.channelK[cp] = c.K;
+    t.keepSum[cp] = c.keepSum;
+    t.K = std::max(t.K, c.K);
+    t.bound = std::max(t.bound, c.bound);
+    total += c.K;
+  }
+  t.exact = !termsSave(total, Cp * exactCost);
+  return t;
+}
+
+// Colour axes (adaptive gather, one PSF channel). The blur is linear and the
+// same for every colour channel, so a tile may blur any orthonormal
+// combination of its channels and turn the results back: blur(A c) = A
+// blur(c). Along the principal axes of the tile's colours (the eigenvectors
+// of their covariance, the largest variance first) a tile of one or two
+// hues, as most of a rendered scene is, has most of its range on the first
+// axis and little on the others, and a channel's bound grows with its
+// range: the minor axes take fewer terms. An error e_j on axis j is
+// sum_j A(j, c) e_j on colour channel c, so the axes' bounds weighted by
+// |A(j, c)| must stay within the budget on every channel.
+//
+// The principal axes of a block's colours (three channels; the block at
+// (x0, y0), w x h, clamped to the image), from every third sample of every
+// fourth row: the axes only steer, the bound comes from the colours' ranges
+// along them over every sample. The rows of an orthonormal 3 x 3 matrix,
+// the largest variance first.
+Eigen::Matrix3d principalAxes(const PlanarImage& color, int x0, int y0, int w, int h)
+{
+  double sum[3] = {}, prod[3][3] = {};
+  size_t count = 0;
+  for (int r = 0; r < h; r += 4)
+  {
+    const size_t row = static_cast<size_t>(clampi(y0 + r, 0, color.height - 1)) * color.width;
+    for (int c = 0; c < w; c += 3, ++count)
     {
-      const double scale = 1.0 / std::max(maxColour, 1e-30);
-      const double plain = scatter ? b.l1Sum[cp][k - 1]
-                                   : (halfRange[cp] * b.l1Max[cp][k - 1] + midAbs[cp] * b.sumMax[cp][k - 1]) * scale;
-      const double kept = scatter || !keepSums
-        ? plain
-        : (halfRange[cp] * b.l1MaxKept[cp][k - 1] + midAbs[cp] * b.sumMaxKept[cp][k - 1]) * scale;
-      const double e = std::min(plain, kept);
-      if (e <= budget)
+      const size_t at = row + clampi(x0 + c, 0, color.width - 1);
+      const double v[3] = { color.channel(0)[at], color.channel(1)[at], color.channel(2)[at] };
+      for (int a = 0; a < 3; ++a)
       {
-        t.channelK[cp] = k;
-        t.keepSum[cp] = kept < plain;
-        bound = e;
-        break;
+        sum[a] += v[a];
+        for (int b = a; b < 3; ++b)
+          prod[a][b] += v[a] * v[b];
       }
     }
-    t.K = std::max(t.K, t.channelK[cp]);
-    t.bound = std::max(t.bound, bound);
-    total += t.channelK[cp];
   }
-  // The tile runs on them only if they save a third of what exact costs
-  // (`exactCost`, in whole transforms per PSF channel: less than n where
-  // the passes split, exactTransformCost): the term weights cost
-  // about 4 K multiply-adds per pixel and channel against the nodes' one,
-  // and a basis tile looks up its own spectra. Measured before the split
-  // (apply, 10 frames): at 7 of 8 terms BenchConvolution's grid332 ran 7%
-  // slower than exact; the progressive lens at 1024 (about 8 nodes per tile)
-  // ran 10% slower allowing 4/5 of the transforms, as fast as exact at 2/3,
-  // 6% faster at 1/2.
-  t.exact = 3 * total > 2 * Cp * exactCost;
-  return t;
+  Eigen::Matrix3d cov;
+  for (int a = 0; a < 3; ++a)
+    for (int b = a; b < 3; ++b)
+      cov(a, b) = cov(b, a) = prod[a][b] / count - sum[a] / count * (sum[b] / count);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+  es.computeDirect(cov); // closed form for 3 x 3
+  // Eigen orders the eigenvalues increasing: reversed, as rows.
+  return es.eigenvectors().rowwise().reverse().transpose();
+}
+
+// A tile's plan on its colour axes: per axis -1 (exact: the nodes) or its
+// terms, whether they keep sums, the bound on every colour channel, and the
+// cost in whole transforms per tile (forwards included).
+struct AxesTerms
+{
+  std::vector<int> K;
+  std::vector<char> keepSum;
+  double bound = 0;
+  double cost = 0;
+};
+
+// The cheapest split of the budget between the axes among a few: the minor
+// axes within a share of it each, the first axis with what every channel
+// has left.
+AxesTerms axesTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const Eigen::Matrix3d& A,
+  const std::vector<double>& half, const std::vector<double>& mid, bool keepSums, double maxColour, double budget,
+  double exactCost)
+{
+  const int C = static_cast<int>(A.rows());
+  AxesTerms best;
+  best.cost = INFINITY;
+  for (double share : { 0.05, 0.1, 0.2, 0.35 })
+  {
+    AxesTerms t;
+    t.K.assign(C, -1);
+    t.keepSum.assign(C, 0);
+    std::vector<double> bound(C, 0.0);
+    auto plan = [&](int j, double b0) {
+      const ChannelTerms c = channelTerms(b, 0, half[j], mid[j], false, keepSums, maxColour, b0);
+      if (c.K < b.n && termsSave(c.K, exactCost))
+      {
+        t.K[j] = c.K;
+        t.keepSum[j] = c.keepSum;
+        bound[j] = c.bound;
+        t.cost += 1.0 + c.K;
+      }
+      else
+        t.cost += 1.0 + exactCost;
+    };
+    for (int j = 1; j < C; ++j)
+      plan(j, share * budget / (C - 1));
+    double left = INFINITY;
+    for (int c = 0; c < C; ++c)
+    {
+      double minor = 0;
+      for (int j = 1; j < C; ++j)
+        minor += std::abs(A(j, c)) * bound[j];
+      if (std::abs(A(0, c)) > 1e-12)
+        left = std::min(left, (budget - minor) / std::abs(A(0, c)));
+    }
+    plan(0, std::isfinite(left) ? left : budget);
+    for (int c = 0; c < C; ++c)
+    {
+      double e = 0;
+      for (int j = 0; j < C; ++j)
+        e += std::abs(A(j, c)) * bound[j];
+      t.bound = std::max(t.bound, e);
+    }
+    if (t.cost < best.cost)
+      best = t;
+  }
+  return best;
 }
 
 // A node's factor along one axis: 1 - t for node i0, t for i0 + 1, else 0.
@@ -434,6 +560,12 @@ constexpr double kTermWeightWork = 4.0;
 // pan nothing, sixteenths the pan 5%, 1 / 64 the pan 12%; whole cells cost
 // the still frame 11%.
 constexpr int kCoarseDepthSteps = 4;
+
+// What a tile on its colour axes costs beyond its transforms, in whole
+// transforms: the pass that turns the block's colours, and the term
+// weights of the axes' several term sets. Measured: see Benchmarks.md,
+// "Colour axes".
+constexpr double kAxesCost = 1.0;
 // Rows between those counted to estimate a tile's spatial work.
 constexpr int kSpatialRowStep = 4;
 // Zero-weight gaps up to this many pixels stay inside a spatial run.
@@ -659,6 +791,13 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     // Adaptive: the tile's own basis, when it needs fewer terms than nodes.
     std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> local;
     TileTerms terms;
+    // Adaptive gather: the tile on its colour axes (axesTerms), its block's
+    // colours along them in axisBlock (3 planes of the block; kept per
+    // thread from tile to tile, as a fresh one costs its page faults).
+    bool onAxes = false;
+    thread_local std::vector<float> axisBlock;
+    AxesTerms axes;
+    Eigen::Matrix3f axesMatrix;
     bool spatial = false;                // adaptive gather: the tile convolved in space
     // Adaptive gather: the tile's colours are flat enough that every pixel
     // gets the window's mid colour (per colour channel) times the middle of
@@ -899,6 +1038,74 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           if (3 * (basisTransforms + spectra) > 2 * exactTransforms)
             terms.exact = true;
         }
+        // On its colour axes a tile costs at least a forward and a term per
+        // channel, and kAxesCost: a tile that costs less cannot gain.
+        const double rgbCost = terms.exact ? exactTransforms : basisTransforms;
+        if (I.colorAxes && !fwdScatter && f.prune && I.Cp == 1 && C == 3 && color.channels == 3 &&
+          rgbCost > 6.0 + kAxesCost)
+        {
+          // The tile on its colour axes (principalAxes): the block's colours
+          // along them, and the terms each axis takes.
+          const int bw0 = t.w + 2 * rx, bh0 = t.h + 2 * ry;
+          const size_t np = static_cast<size_t>(bw0) * bh0;
+          const Eigen::Matrix3d A = principalAxes(color, t.x0 - rx, t.y0 - ry, bw0, bh0);
+          if (axisBlock.size() < 3 * np)
+            axisBlock.resize(3 * np); // every sample of the block is written below
+          float m[9], lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
+          for (int j = 0; j < 3; ++j)
+            for (int ch = 0; ch < 3; ++ch)
+              m[3 * j + ch] = static_cast<float>(A(j, ch));
+          std::vector<float> clampedRows(static_cast<size_t>(3) * bw0);
+          for (int r = 0; r < bh0; ++r)
+          {
+            const int sr = clampi(t.y0 - ry + r, 0, H - 1);
+            const float* src[3];
+            for (int ch = 0; ch < 3; ++ch)
+            {
+              if (t.x0 - rx >= 0 && t.x0 - rx + bw0 <= W)
+                src[ch] = color.channel(ch) + static_cast<size_t>(sr) * W + (t.x0 - rx);
+              else
+              {
+                float* row = clampedRows.data() + static_cast<size_t>(ch) * bw0;
+                Channel{ color.channel(ch), W, H }.copyRow(sr, t.x0 - rx, bw0, row);
+                src[ch] = row;
+              }
+            }
+            float* dst[3];
+            for (int j = 0; j < 3; ++j)
+              dst[j] = axisBlock.data() + static_cast<size_t>(j) * np + static_cast<size_t>(r) * bw0;
+            turnColors3(src, m, dst, static_cast<size_t>(bw0), lo, hi);
+          }
+          std::vector<double> half(3), mid(3);
+          for (int j = 0; j < 3; ++j)
+          {
+            half[j] = 0.5 * (static_cast<double>(hi[j]) - lo[j]);
+            mid[j] = 0.5 * std::abs(static_cast<double>(hi[j]) + lo[j]);
+          }
+          const double ex = exactTransformCost(groups);
+          AxesTerms at = axesTerms(*local, A, half, mid, I.keptSums, f.maxColour, I.residualBudget, ex);
+          bool anyTerms = false;
+          int mostTerms = 0;
+          for (int k : at.K)
+          {
+            anyTerms |= k >= 0;
+            mostTerms = std::max(mostTerms, k);
+          }
+          // Charged as the channels' own bases are (above), and for the
+          // extra term weights and the pass over the block: measured,
+          // kAxesCost.
+          double cost = at.cost + kAxesCost;
+          if (made && I.frame > 1)
+            cost += mostTerms;
+          if (anyTerms && cost < rgbCost)
+          {
+            onAxes = true;
+            axes = std::move(at);
+            axesMatrix = A.cast<float>();
+            terms.exact = false;
+            basisTransforms = axes.cost;
+          }
+        }
         if (terms.exact)
           local.reset();
         else if (spatial)
@@ -909,12 +1116,61 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           if (basisTransforms * transformWork + termWeights <= spatialWork)
             spatial = false;
           else
+          {
             local.reset();
+            onAxes = false;
+          }
         }
       }
     }
     const bool basisTile = lowRank || local;
-    const int Kt = local ? terms.K : K;
+    // Each colour channel's terms (gather; on the colour axes, each axis's):
+    // -1 runs the nodes (exact); scatter runs every PSF channel on its own.
+    std::vector<int> channelTermsK(C, -1);
+    std::vector<char> channelKeep(C, 0);
+    for (int ch = 0; local && ch < C; ++ch)
+    {
+      const int cp = std::min(ch, I.Cp - 1);
+      channelTermsK[ch] = !onAxes ? terms.channelK[cp] : axes.K[ch];
+      channelKeep[ch] = !onAxes ? terms.keepSum[cp] : axes.keepSum[ch];
+    }
+    // The term sets whose weights the tile's pixels need: a PSF channel, its
+    // terms and whether they keep sums. Without colour axes, set cp serves
+    // PSF channel cp (every term up to the most any channel takes: lowrank
+    // and scatter read them by PSF channel); on them, the axes that take the
+    // same terms share a set.
+    struct TermSet
+    {
+      int cp, K;
+      bool keep;
+      size_t column; // its first column among the maps
+    };
+    std::vector<TermSet> termSets;
+    std::vector<int> channelSet(C, -1);
+    size_t KC = 0; // the maps' columns, all sets together
+    if (basisTile && !onAxes)
+      for (int cp = 0; cp < I.Cp; ++cp)
+      {
+        const bool keep = local && static_cast<size_t>(cp) < terms.keepSum.size() && terms.keepSum[cp];
+        termSets.push_back({ cp, local ? terms.K : K, keep, KC });
+        KC += static_cast<size_t>(termSets.back().K);
+      }
+    for (int ch = 0; ch < C; ++ch)
+    {
+      if (onAxes && channelTermsK[ch] >= 0)
+      {
+        const auto it = std::find_if(termSets.begin(), termSets.end(),
+          [&](const TermSet& ts) { return ts.K == channelTermsK[ch] && ts.keep == (channelKeep[ch] != 0); });
+        channelSet[ch] = static_cast<int>(it - termSets.begin());
+        if (it == termSets.end())
+        {
+          termSets.push_back({ 0, channelTermsK[ch], channelKeep[ch] != 0, KC });
+          KC += static_cast<size_t>(channelTermsK[ch]);
+        }
+      }
+      else if (basisTile && !onAxes)
+        channelSet[ch] = std::min(ch, I.Cp - 1);
+    }
     const int bw = t.w + 2 * rx, bh = t.h + 2 * ry; // block with its apron
     // A circular convolution of the block with a kernel of half-width rx
     // is exact on the tile when the transform is at least bw wide.
@@ -933,13 +1189,12 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     const int ew = fwdScatter ? bw : t.w, eh = fwdScatter ? bh : t.h;
     const size_t npix = static_cast<size_t>(ew) * eh;
     // Low-rank weights mix every node, so they are summed once for all
-    // basis terms: lowMaps[(ki * Cp + cp) * npix + p].
-    std::vector<float> lowMaps(basisTile ? static_cast<size_t>(Kt) * I.Cp * npix : 0, 0.0f);
-    if (basisTile)
+    // basis terms: lowMaps[(set's column + ki) * npix + p].
+    std::vector<float> lowMaps(KC * npix, 0.0f);
+    if (KC > 0)
     {
-      // Per pixel, its nodes' coefficient rows (ki * Cp + cp, in float)
+      // Per pixel, its nodes' coefficient rows (the sets' columns, in float)
       // summed with its weights, then spread to the term maps.
-      const size_t KC = static_cast<size_t>(Kt) * I.Cp;
       std::vector<int> rowOf(g.nodeCount(), -1); // -1: the node weighs nothing in the tile
       std::vector<float> coeffRows(nodes.size() * KC);
       // Each tile node's row among the basis's nodes (a box basis's nodes
@@ -952,34 +1207,43 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           throw LensError("internal: a tile node is missing from its basis");
         localRow[j] = static_cast<size_t>(it - local->nodes.begin());
       }
-      // Kept sums: per channel that takes them, S = sum_{l<K} s_l^2 (0: not
+      // Kept sums: per set that takes them, S = sum_{l<K} s_l^2 (0: not
       // kept); each node's first K coefficients then move along the term
-      // sums so that its approximation sums as the node does.
-      std::vector<double> keptS(I.Cp, 0.0);
-      for (int cp = 0; local && cp < I.Cp; ++cp)
-        if (static_cast<size_t>(cp) < terms.keepSum.size() && terms.keepSum[cp])
-          for (int l = 0; l < terms.channelK[cp]; ++l)
-            keptS[cp] += local->termSum[cp][l] * local->termSum[cp][l];
+      // sums so that its approximation sums as the node does. Without
+      // colour axes a PSF channel's set holds the most terms of any channel
+      // but keeps the sum of its own channel's.
+      std::vector<double> keptS(termSets.size(), 0.0);
+      std::vector<int> keptK(termSets.size(), 0);
+      for (size_t si = 0; local && si < termSets.size(); ++si)
+        if (termSets[si].keep)
+        {
+          const int cp = termSets[si].cp;
+          keptK[si] = !onAxes ? terms.channelK[cp] : termSets[si].K;
+          for (int l = 0; l < keptK[si]; ++l)
+            keptS[si] += local->termSum[cp][l] * local->termSum[cp][l];
+        }
       for (size_t j = 0; j < nodes.size(); ++j)
       {
         rowOf[nodes[j]] = static_cast<int>(j);
-        for (int cp = 0; cp < I.Cp; ++cp)
+        for (size_t si = 0; si < termSets.size(); ++si)
         {
-          const bool keep = keptS[cp] > 0;
+          const TermSet& ts = termSets[si];
+          const int cp = ts.cp;
+          const bool keep = keptS[si] > 0;
           double delta = 0;
           if (keep)
           {
             const double* c = local->coeff[cp].data() + localRow[j] * local->n;
             const double* sk = local->termSum[cp].data();
             double dot = 0;
-            for (int l = 0; l < terms.channelK[cp]; ++l)
+            for (int l = 0; l < keptK[si]; ++l)
               dot += c[l] * sk[l];
-            delta = (local->nodeSum[cp][localRow[j]] - dot) / keptS[cp];
+            delta = (local->nodeSum[cp][localRow[j]] - dot) / keptS[si];
           }
-          for (int ki = 0; ki < Kt; ++ki)
-            coeffRows[j * KC + static_cast<size_t>(ki) * I.Cp + cp] = static_cast<float>(local
+          for (int ki = 0; ki < ts.K; ++ki)
+            coeffRows[j * KC + ts.column + static_cast<size_t>(ki)] = static_cast<float>(local
                 ? local->coeff[cp][localRow[j] * local->n + ki] +
-                    (keep && ki < terms.channelK[cp] ? local->termSum[cp][ki] * delta : 0.0)
+                    (keep && ki < keptK[si] ? local->termSum[cp][ki] * delta : 0.0)
                 : I.coeff[cp][static_cast<size_t>(nodes[j]) * K + ki]);
         }
       }
@@ -1083,15 +1347,27 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     }
     // Kernel list and, per kernel and PSF channel, the weight of each
     // expanded pixel.
-    const size_t nk = basisTile ? static_cast<size_t>(Kt) : nodes.size();
+    bool exactChannels = !basisTile; // some channel runs the nodes
+    int mostTerms = local ? terms.K : K;
+    if (onAxes)
+    {
+      mostTerms = 0;
+      for (int k : channelTermsK)
+      {
+        exactChannels |= k < 0;
+        mostTerms = std::max(mostTerms, k);
+      }
+    }
+    const size_t nk = basisTile ? static_cast<size_t>(mostTerms) : nodes.size();
     // Weight maps over the expanded pixels. A node's weight is the product
     // of its column, row and depth factors, filled in one sequential pass
     // per node.
-    std::vector<float> nodeMap(basisTile ? 0 : npix), colFactor(ew);
+    std::vector<float> nodeMap(exactChannels ? npix : 0), colFactor(ew);
     size_t mappedKernel = static_cast<size_t>(-1);
-    auto weightMap = [&](size_t ki, int cp) -> const float* {
-      if (basisTile)
-        return lowMaps.data() + (ki * I.Cp + cp) * npix;
+    // Term ki's weights in term set `set`, or (term false) node ki's.
+    auto weightMap = [&](size_t ki, int set, bool term) -> const float* {
+      if (term)
+        return lowMaps.data() + (termSets[set].column + ki) * npix;
       if (mappedKernel == ki)
         return nodeMap.data();
       const int node = nodes[ki];
@@ -1116,9 +1392,10 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       mappedKernel = ki;
       return nodeMap.data();
     };
-    auto kernelSpectrum = [&](size_t ki, int cp) {
-      if (!local)
-        return I.spectrum(lowRank ? ki : static_cast<size_t>(nodes[ki]), cp, NR, NW, ry, rx);
+    // Term ki's spectrum (lowrank's or the tile basis's), or (term false) node ki's.
+    auto kernelSpectrum = [&](size_t ki, int cp, bool term) {
+      if (!term || !local)
+        return I.spectrum(term ? ki : static_cast<size_t>(nodes[ki]), cp, NR, NW, ry, rx);
       // Term ki of the tile's basis, over the tile's window.
       return I.spectrum(ki, cp, NR, NW, ry, rx, local.get(), [&] {
         std::vector<double> term(static_cast<size_t>(2 * rx + 1) * (2 * ry + 1), 0.0);
@@ -1238,13 +1515,18 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       // one inverse per channel, weighted by the receiving pixels.
       // Transformed straight into FFTW-aligned buffers (the plan's
       // alignment); only the padding beyond the block is zeroed.
+      // On colour axes, the block's colours along them (made for the plan).
       for (int ch = 0; ch < C; ++ch)
       {
         Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
+        const float* axisPlane = !onAxes ? nullptr : axisBlock.data() + static_cast<size_t>(ch) * bw * bh;
         for (int r = 0; r < bh; ++r)
         {
           float* row = real.p + static_cast<size_t>(r) * NW;
-          src.copyRow(t.y0 - ry + r, t.x0 - rx, bw, row);
+          if (axisPlane)
+            std::copy(axisPlane + static_cast<size_t>(r) * bw, axisPlane + static_cast<size_t>(r + 1) * bw, row);
+          else
+            src.copyRow(t.y0 - ry + r, t.x0 - rx, bw, row);
           std::fill(row + bw, row + NW, 0.0f);
         }
         std::fill(real.p + static_cast<size_t>(bh) * NW, real.p + NN, 0.0f);
@@ -1253,10 +1535,10 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       }
       std::vector<float> acc(static_cast<size_t>(C) * t.w * t.h, 0.0f);
       // One kernel on a whole 2D inverse, weighted by the receiving pixels.
-      auto inverseWhole = [&](size_t ki, int ch) {
+      auto inverseWhole = [&](size_t ki, int ch, bool term) {
         const int cp = std::min(ch, I.Cp - 1);
-        const float* wmap = weightMap(ki, cp);
-        multiplyInto(toComplex(F[ch]->p), kernelSpectrum(ki, cp)->data, toComplex(spec.p), false);
+        const float* wmap = weightMap(ki, channelSet[ch], term);
+        multiplyInto(toComplex(F[ch]->p), kernelSpectrum(ki, cp, term)->data, toComplex(spec.p), false);
         fftwf_execute_dft_c2r(plans.backward, spec.p, real.p);
         float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
         for (int r = 0; r < t.h; ++r)
@@ -1266,7 +1548,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           multiplyAdd(a + static_cast<size_t>(r) * t.w, w, src, static_cast<size_t>(t.w));
         }
       };
-      if (basisTile && local)
+      if (local)
       {
         // A tile basis's term on the split inverse: the column pass, then
         // the row pass on the tile's rows only (a whole 2D inverse also
@@ -1281,10 +1563,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           for (int ch = 0; ch < C; ++ch)
           {
             const int cp = std::min(ch, I.Cp - 1);
-            if (static_cast<int>(ki) >= terms.channelK[cp]) // a channel's basis may end sooner
+            // A channel's basis may end sooner; on colour axes one may run the nodes.
+            if (static_cast<int>(ki) >= channelTermsK[ch])
               continue;
-            const float* wmap = weightMap(ki, cp);
-            multiplyInto(toComplex(F[ch]->p), kernelSpectrum(ki, cp)->data, toComplex(spec.p), false);
+            const float* wmap = weightMap(ki, channelSet[ch], true);
+            multiplyInto(toComplex(F[ch]->p), kernelSpectrum(ki, cp, true)->data, toComplex(spec.p), false);
             fftwf_execute_dft(columnPlan, spec.p, spec.p);
             float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
             for (int r = 0; r < t.h; ++r)
@@ -1300,9 +1583,9 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       {
         for (size_t ki = 0; ki < nk; ++ki)
           for (int ch = 0; ch < C; ++ch)
-            inverseWhole(ki, ch);
+            inverseWhole(ki, ch, true);
       }
-      else
+      if (exactChannels)
       {
         // Exact: a pixel's weight of node (h, v, d) is col_h(x) row_v(y)
         // depth_d(x, y), and a 2D inverse is a pass over the columns (along
@@ -1327,7 +1610,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           if (gr.members.size() == 1)
           {
             for (int ch = 0; ch < C; ++ch)
-              inverseWhole(gr.members[0].first, ch);
+              if (channelTermsK[ch] < 0)
+                inverseWhole(gr.members[0].first, ch, false);
             continue;
           }
           // The group's weight without the row factor: col_h(x) depth_d(x, y).
@@ -1360,6 +1644,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
               rowFactors[m * t.h + r] = nodeFactor(fw.row[t.y0 + r], gr.members[m].second);
           for (int ch = 0; ch < C; ++ch)
           {
+            if (channelTermsK[ch] >= 0) // on its tile basis
+              continue;
             const int cp = std::min(ch, I.Cp - 1);
             float* sum = reinterpret_cast<float*>(sums.p);
             std::fill(sum, sum + 2 * static_cast<size_t>(t.h) * S, 0.0f);
@@ -1367,7 +1653,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             {
               const size_t ki = gr.members[m].first;
               const float* rowFactor = rowFactors.data() + m * t.h;
-              const auto kernelSpec = kernelSpectrum(ki, cp);
+              const auto kernelSpec = kernelSpectrum(ki, cp, false);
               multiplyInto(toComplex(F[ch]->p), kernelSpec->data, toComplex(spec.p), false);
               fftwf_execute_dft(columnPlan, spec.p, spec.p);
               const float* b = reinterpret_cast<const float*>(spec.p);
@@ -1391,6 +1677,21 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             }
           }
         }
+      }
+      if (onAxes)
+      {
+        // Back from the colour axes: colour channel c = sum_j A(j, c) axis j.
+        const size_t tilePixels = static_cast<size_t>(t.w) * t.h;
+        std::vector<float> rgb(3 * tilePixels);
+        // (turnColors3's ranges are not needed here.)
+        float back[9], lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
+        for (int c = 0; c < 3; ++c)
+          for (int j = 0; j < 3; ++j)
+            back[3 * c + j] = axesMatrix(j, c);
+        const float* src[3] = { acc.data(), acc.data() + tilePixels, acc.data() + 2 * tilePixels };
+        float* dst[3] = { rgb.data(), rgb.data() + tilePixels, rgb.data() + 2 * tilePixels };
+        turnColors3(src, back, dst, tilePixels, lo, hi);
+        acc.swap(rgb);
       }
       for (int ch = 0; ch < C; ++ch)
         for (int r = 0; r < t.h; ++r)
@@ -1434,7 +1735,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         // One kernel's weighted sources on a whole 2D forward transform.
         auto forwardWhole = [&](size_t ki, int cp) {
           bool nonzero = false;
-          const float* wk = weightMap(ki, cp);
+          const float* wk = weightMap(ki, cp, basisTile);
           for (size_t p = 0; p < wmap.size(); ++p)
           {
             wmap[p] = wk[p] * bandMask[p];
@@ -1442,7 +1743,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           }
           if (!nonzero)
             return;
-          const auto kernelSpec = kernelSpectrum(ki, cp);
+          const auto kernelSpec = kernelSpectrum(ki, cp, basisTile);
           const auto& ks = kernelSpec->data;
           for (int ch = cp; ch < C; ch += (I.Cp == 1 ? 1 : C))
           {
@@ -1561,7 +1862,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
                 }
                 std::fill(specC + static_cast<size_t>(bh) * NWc, specC + NC, std::complex<float>(0));
                 fftwf_execute_dft(columnPlan, spec.p, spec.p);
-                multiplyInto(specC, kernelSpectrum(ki, cp)->data, acc.data(), true);
+                multiplyInto(specC, kernelSpectrum(ki, cp, false)->data, acc.data(), true);
               }
             };
             for (int cp = 0; cp < I.Cp; ++cp)
@@ -1624,7 +1925,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       // Per-kernel transforms, counted per colour channel.
       f.inverseExact += nodes.size() * C;
       for (int ch = 0; ch < C; ++ch)
-        f.inverseUsed += spatial || flat ? 0 : local ? terms.channelK[std::min(ch, I.Cp - 1)] : nodes.size();
+        f.inverseUsed += spatial || flat ? 0 : local && channelTermsK[ch] >= 0 ? channelTermsK[ch] : nodes.size();
+      f.axesTiles += onAxes;
       f.spatialTiles += spatial;
       f.flatTiles += flat;
       if (flat)
@@ -1632,7 +1934,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       if (local)
       {
         ++f.basisTiles;
-        f.residualBound = std::max(f.residualBound, terms.bound);
+        f.residualBound = std::max(f.residualBound, !onAxes ? terms.bound : axes.bound);
       }
     }
   });

@@ -58,7 +58,108 @@ void weightedCorrelateAddScalar(
   }
 }
 
+void turnColors3Scalar(const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
+{
+  for (int j = 0; j < 3; ++j)
+  {
+    const float m0 = m[3 * j], m1 = m[3 * j + 1], m2 = m[3 * j + 2];
+    float l = lo[j], h = hi[j];
+    for (size_t i = 0; i < n; ++i)
+    {
+      const float v = m0 * src[0][i] + m1 * src[1][i] + m2 * src[2][i];
+      dst[j][i] = v;
+      l = v < l ? v : l;
+      h = v > h ? v : h;
+    }
+    lo[j] = l;
+    hi[j] = h;
+  }
+}
+
 #ifdef LENSSIM_X86
+// min_ps / max_ps(v, x) return x where v is NaN, as the scalar comparisons do.
+__attribute__((target("avx2,fma"))) void turnColors3AVX2(
+  const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
+{
+  __m256 mv[9];
+  for (int k = 0; k < 9; ++k)
+    mv[k] = _mm256_set1_ps(m[k]);
+  __m256 l[3], h[3];
+  for (int j = 0; j < 3; ++j)
+  {
+    l[j] = _mm256_set1_ps(lo[j]);
+    h[j] = _mm256_set1_ps(hi[j]);
+  }
+  size_t i = 0;
+  for (; i + 8 <= n; i += 8)
+  {
+    const __m256 a = _mm256_loadu_ps(src[0] + i), b = _mm256_loadu_ps(src[1] + i), c = _mm256_loadu_ps(src[2] + i);
+    for (int j = 0; j < 3; ++j)
+    {
+      const __m256 v =
+        _mm256_fmadd_ps(mv[3 * j + 2], c, _mm256_fmadd_ps(mv[3 * j + 1], b, _mm256_mul_ps(mv[3 * j], a)));
+      _mm256_storeu_ps(dst[j] + i, v);
+      l[j] = _mm256_min_ps(v, l[j]);
+      h[j] = _mm256_max_ps(v, h[j]);
+    }
+  }
+  for (int j = 0; j < 3; ++j)
+  {
+    alignas(32) float ls[8], hs[8];
+    _mm256_store_ps(ls, l[j]);
+    _mm256_store_ps(hs, h[j]);
+    for (int k = 0; k < 8; ++k)
+    {
+      lo[j] = ls[k] < lo[j] ? ls[k] : lo[j];
+      hi[j] = hs[k] > hi[j] ? hs[k] : hi[j];
+    }
+  }
+  const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
+  float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
+  turnColors3Scalar(rest, m, restDst, n - i, lo, hi);
+}
+
+__attribute__((target("avx512f"))) void turnColors3AVX512(
+  const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
+{
+  __m512 mv[9];
+  for (int k = 0; k < 9; ++k)
+    mv[k] = _mm512_set1_ps(m[k]);
+  __m512 l[3], h[3];
+  for (int j = 0; j < 3; ++j)
+  {
+    l[j] = _mm512_set1_ps(lo[j]);
+    h[j] = _mm512_set1_ps(hi[j]);
+  }
+  size_t i = 0;
+  for (; i + 16 <= n; i += 16)
+  {
+    const __m512 a = _mm512_loadu_ps(src[0] + i), b = _mm512_loadu_ps(src[1] + i), c = _mm512_loadu_ps(src[2] + i);
+    for (int j = 0; j < 3; ++j)
+    {
+      const __m512 v =
+        _mm512_fmadd_ps(mv[3 * j + 2], c, _mm512_fmadd_ps(mv[3 * j + 1], b, _mm512_mul_ps(mv[3 * j], a)));
+      _mm512_storeu_ps(dst[j] + i, v);
+      l[j] = _mm512_min_ps(v, l[j]);
+      h[j] = _mm512_max_ps(v, h[j]);
+    }
+  }
+  for (int j = 0; j < 3; ++j)
+  {
+    alignas(64) float ls[16], hs[16];
+    _mm512_store_ps(ls, l[j]);
+    _mm512_store_ps(hs, h[j]);
+    for (int k = 0; k < 16; ++k)
+    {
+      lo[j] = ls[k] < lo[j] ? ls[k] : lo[j];
+      hi[j] = hs[k] > hi[j] ? hs[k] : hi[j];
+    }
+  }
+  const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
+  float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
+  turnColors3Scalar(rest, m, restDst, n - i, lo, hi);
+}
+
 // Interleaved complex products, four (AVX2) or eight (AVX-512) at a time:
 // with b's real parts duplicated (moveldup) and imaginary parts duplicated
 // (movehdup), a * b = a * b.re -+ swap(a) * b.im, one fmaddsub.
@@ -436,5 +537,21 @@ void scaleAdd(float* d, float v, const float* s, size_t n)
   }
 #endif
   scaleAddScalar(d, v, s, n);
+}
+
+void turnColors3(const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
+{
+#ifdef LENSSIM_X86
+  switch (simdPath())
+  {
+    case SimdPath::AVX512:
+      return turnColors3AVX512(src, m, dst, n, lo, hi);
+    case SimdPath::AVX2:
+      return turnColors3AVX2(src, m, dst, n, lo, hi);
+    case SimdPath::Scalar:
+      break;
+  }
+#endif
+  turnColors3Scalar(src, m, dst, n, lo, hi);
 }
 } // namespace lenssim

@@ -40,4 +40,9 @@ void scaleAdd(float* d, float v, const float* s, size_t n);
 // a 2D correlation of one kernel with kh source rows, weighted per output
 // pixel (adaptive's spatial tiles). Each rows[i] must hold n + kw - 1 values.
 void weightedCorrelateAdd(float* d, const float* w, const float* k, int kw, int kh, const float* const* rows, size_t n);
+// Three colour planes turned by the 3 x 3 matrix m (row-major): dst[j][i] =
+// m[3 j] src[0][i] + m[3 j + 1] src[1][i] + m[3 j + 2] src[2][i] for i < n,
+// and lo[j], hi[j] lowered and raised to the least and greatest dst[j][i]
+// (adaptive's colour axes).
+void turnColors3(const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi);
 } // namespace lenssim

@@ -45,7 +45,7 @@ TEST(Simulator, AdaptiveStaysWithinItsBoundOnEveryBuiltinScene)
 {
   const std::vector<std::string> scenes = builtinScenes();
   ASSERT_GE(scenes.size(), 4u) << builtinSceneList();
-  bool approximated = false;
+  bool approximated = false, onAxes = false;
   for (const std::string& scene : scenes)
   {
     SimulatorOptions so;
@@ -81,10 +81,12 @@ TEST(Simulator, AdaptiveStaysWithinItsBoundOnEveryBuiltinScene)
         EXPECT_LE(err, s.adaptiveErrorBound) << scene << " " << blurModeName(mode) << " T " << T;
         EXPECT_LE(s.adaptiveErrorBound, T) << scene << " " << blurModeName(mode);
         approximated = approximated || s.adaptiveTransformShare < 0.9;
+        onAxes = onAxes || s.adaptiveAxesTiles > 0;
       }
     }
   }
   EXPECT_TRUE(approximated) << "no scene ran on fewer terms than nodes: the bounds were never put to the test";
+  EXPECT_TRUE(onAxes) << "no tile ran on its colour axes: their bound was never put to the test on a scene";
 }
 
 TEST(Simulator, TheFramesLinearOriginalIsItsSRGBDecoded)

@@ -175,6 +175,7 @@ void run(benchmark::State& state, const std::string& which, BlurMethod method, B
     state.counters["bound"] = stats.adaptiveErrorBound;
     state.counters["tiles_in_space"] = static_cast<double>(stats.adaptiveSpatialTiles);
     state.counters["tiles_flat"] = static_cast<double>(stats.adaptiveFlatTiles);
+    state.counters["tiles_on_colour_axes"] = static_cast<double>(stats.adaptiveAxesTiles);
   }
 }
 

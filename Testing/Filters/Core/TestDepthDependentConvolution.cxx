@@ -1261,6 +1261,90 @@ TEST(DepthDependentConvolution, AdaptiveKeptSumsTakeFewerTermsOnBrightTiles)
   }
 }
 
+// Colour axes: with one PSF for every colour channel, a tile of few hues
+// runs on the principal axes of its colours, whose minor axes have little
+// range and take fewer terms. A scene of two hues in linear light (a mix of
+// two colours per pixel, a little noise on top) runs fewer transforms with
+// the axes than without, every frame within the bound it states against
+// direct (the axes' bounds weighted by |A(j, c)| on every channel), on
+// surfaces and random depths, node and box bases; a scene of three
+// independent random channels holds the bound whether its tiles take the
+// axes or not; and a three-channel lens never takes them.
+TEST(DepthDependentConvolution, AdaptiveColourAxesTakeFewerTransformsOnFewHues)
+{
+  std::mt19937 rng(83);
+  std::uniform_real_distribution<double> u(0, 1);
+  const int W = 192, H = 144;
+  const DisplayGeometry d{ W, H, 10 };
+  auto lensOf = [&](int channels) {
+    LensModel lens = test::gaussianLens(3, 3, 3, 41, channels, DepthAxis::VergenceD);
+    for (size_t node = 0; node < lens.nodeCount(); ++node)
+    {
+      const size_t h = node % 3, v = (node / 3) % 3, dd = node / 9;
+      const double s = 1.0 + 0.5 * h + 0.3 * v + 0.6 * dd + 0.2 * u(rng);
+      lens.psfs[node] =
+        test::gaussianPSF(41, 41, s, s * (0.8 + 0.1 * v + 0.1 * u(rng)), 0.3 * u(rng), 0.3 * u(rng), channels);
+      checkAndNormalisePSF(lens.psfs[node], "test");
+    }
+    return lens;
+  };
+  const LensModel lens = lensOf(1);
+  const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
+  // Two hues: a pixel mixes a warm and a cool colour, noise of 1e-3.
+  PlanarImage twoHues(W, H, 3);
+  const float warm[3] = { 0.9f, 0.6f, 0.3f }, cool[3] = { 0.1f, 0.2f, 0.5f };
+  for (size_t p = 0; p < twoHues.planeSize(); ++p)
+  {
+    const float s = static_cast<float>(u(rng));
+    for (int c = 0; c < 3; ++c)
+      twoHues.channel(c)[p] = warm[c] + s * (cool[c] - warm[c]) + static_cast<float>(1e-3 * (u(rng) - 0.5));
+  }
+  const PlanarImage threeChannels = randomImage(rng, W, H, 3, 0, 1);
+  for (const bool surfaces : { true, false })
+  {
+    const PlanarImage depth = surfaces ? surfaceDepth(*uncropped, W, H) : randomDepth(rng, W, H);
+    BlurOptions exact;
+    exact.method = BlurMethod::Direct;
+    const PlanarImage refTwo = DepthDependentConvolution(uncropped, d, exact).apply(twoHues, depth);
+    const PlanarImage refThree = DepthDependentConvolution(uncropped, d, exact).apply(threeChannels, depth);
+    for (double T : { 1e-3, 1e-2 })
+    {
+      const auto grid =
+        std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
+      for (const bool box : { false, true })
+      {
+        const std::string what =
+          "T " + std::to_string(T) + " box " + std::to_string(box) + " surfaces " + std::to_string(surfaces);
+        double share[2] = { 0, 0 };
+        for (const bool axes : { false, true })
+        {
+          BlurOptions o = basesOnly(T);
+          o.boxBases = box;
+          o.colorAxes = axes;
+          const BlurStats s = withinBound(grid, d, o, twoHues, depth, refTwo, what + " axes " + std::to_string(axes));
+          share[axes] = s.adaptiveTransformShare;
+          if (axes)
+            EXPECT_GT(s.adaptiveAxesTiles, 0u) << what;
+          else
+            EXPECT_EQ(s.adaptiveAxesTiles, 0u) << what;
+          withinBound(
+            grid, d, o, threeChannels, depth, refThree, what + " three channels, axes " + std::to_string(axes));
+        }
+        // Measured: 0.39 to 0.62 of the transforms without the axes.
+        EXPECT_LT(share[1], 0.8 * share[0]) << what << ": without the axes " << share[0] << ", with " << share[1];
+      }
+    }
+  }
+  // A lens with a PSF per colour channel: the channels blur differently, no axes.
+  const LensModel chromatic = lensOf(3);
+  const auto grid3 =
+    std::make_shared<PixelPSFGrid>(makePixelPSFs(chromatic, d, { psfEpsForTolerance(1e-2), PSFScale::Local }));
+  BlurStats s3;
+  DepthDependentConvolution(grid3, d, basesOnly(1e-2)).apply(twoHues, surfaceDepth(*grid3, W, H), &s3);
+  EXPECT_GT(s3.adaptiveBasisTiles, 0u);
+  EXPECT_EQ(s3.adaptiveAxesTiles, 0u);
+}
+
 // After the first frame a box whose fine depth steps no frame has made takes
 // the box in quarters of a depth cell (a moving scene's depths move within
 // them), made once and kept: every frame within its bound, a repeated frame

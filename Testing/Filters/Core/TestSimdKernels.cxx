@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -160,6 +162,45 @@ TEST(SimdKernels, WeightedCorrelateAddAgreesWithADoubleSum)
             << simdPathName(p) << " n=" << n << " kernel " << kw << " x " << kh << " x=" << x;
       }
     }
+}
+
+// Colours turned by a matrix, against a double-precision product written out
+// here, on every path, with lengths through each remainder loop (16 and 8
+// lanes); the ranges must be those of the values the path itself wrote, and
+// must extend the ranges passed in, not replace them.
+TEST(SimdKernels, TurnColorsAgreesWithADoubleProductAndKeepsItsRanges)
+{
+  RestorePath restore;
+  const auto m = randoms(9, 5);
+  for (size_t n : { 0, 1, 7, 8, 9, 15, 16, 17, 31, 33, 64, 79, 100 })
+  {
+    const unsigned seed = 900 + static_cast<unsigned>(n);
+    std::vector<std::vector<float>> planes = { randoms(n, seed), randoms(n, seed + 1), randoms(n, seed + 2) };
+    const float* src[3] = { planes[0].data(), planes[1].data(), planes[2].data() };
+    for (SimdPath p : supportedPaths())
+    {
+      setSimdPath(p);
+      std::vector<std::vector<float>> out(3, std::vector<float>(n, NAN));
+      float* dst[3] = { out[0].data(), out[1].data(), out[2].data() };
+      // Ranges passed in: one that the values will pass, one they cannot.
+      float lo[3] = { 0.0f, -100.0f, 0.5f }, hi[3] = { 0.0f, 100.0f, 0.5f };
+      turnColors3(src, m.data(), dst, n, lo, hi);
+      for (int j = 0; j < 3; ++j)
+      {
+        float wantLo = j == 1 ? -100.0f : j == 0 ? 0.0f : 0.5f, wantHi = j == 1 ? 100.0f : j == 0 ? 0.0f : 0.5f;
+        for (size_t i = 0; i < n; ++i)
+        {
+          const double want =
+            double(m[3 * j]) * planes[0][i] + double(m[3 * j + 1]) * planes[1][i] + double(m[3 * j + 2]) * planes[2][i];
+          ASSERT_NEAR(out[j][i], want, 1e-5) << simdPathName(p) << " n=" << n << " axis " << j << " i=" << i;
+          wantLo = std::min(wantLo, out[j][i]);
+          wantHi = std::max(wantHi, out[j][i]);
+        }
+        EXPECT_EQ(lo[j], wantLo) << simdPathName(p) << " n=" << n << " axis " << j;
+        EXPECT_EQ(hi[j], wantHi) << simdPathName(p) << " n=" << n << " axis " << j;
+      }
+    }
+  }
 }
 
 TEST(SimdKernels, TheScalarPathIsPlainArithmetic)
