@@ -122,6 +122,15 @@ double maxAbs(const PlanarImage& img)
     m = std::max(m, static_cast<double>(std::abs(v)));
   return m;
 }
+
+// The reference a method is held to: direct (gather) on `grid`.
+PlanarImage directBlur(const std::shared_ptr<PixelPSFGrid>& grid, const DisplayGeometry& d, const PlanarImage& color,
+  const PlanarImage& depth)
+{
+  BlurOptions exact;
+  exact.method = BlurMethod::Direct;
+  return DepthDependentConvolution(grid, d, exact).apply(color, depth);
+}
 } // namespace
 
 TEST(DepthDependentConvolution, AgreesWithBruteForceReference)
@@ -849,9 +858,7 @@ TEST(DepthDependentConvolution, AdaptiveTakesFewerTermsWhereTheImageIsFlat)
   int i = 0;
   for (const PlanarImage* img : { &contrast, &gentle })
   {
-    BlurOptions exact;
-    exact.method = BlurMethod::Direct;
-    const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(*img, depth);
+    const PlanarImage ref = directBlur(uncropped, d, *img, depth);
     BlurOptions o;
     o.method = BlurMethod::Adaptive;
     o.tolerance = T;
@@ -987,9 +994,7 @@ TEST(DepthDependentConvolution, AdaptiveSpatialTilesOnOwnWindowsHoldTheBound)
     const PlanarImage color = randomImage(rng, 200, 150, 3, 0, 2);
     const PlanarImage depth = randomDepth(rng, 200, 150);
     const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
-    BlurOptions exact;
-    exact.method = BlurMethod::Direct;
-    const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(color, depth);
+    const PlanarImage ref = directBlur(uncropped, d, color, depth);
     const double T = 1e-3;
     const auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
     BlurOptions o;
@@ -1120,9 +1125,7 @@ TEST(DepthDependentConvolution, AdaptiveChargesABasisMadeAfterTheFirstFrame)
   EXPECT_LT(second.adaptiveBasisTiles, fresh.adaptiveBasisTiles);
   EXPECT_EQ(third.adaptiveBasisTiles, fresh.adaptiveBasisTiles);
   EXPECT_EQ(thirdFar.data, freshFar.data);
-  BlurOptions exact;
-  exact.method = BlurMethod::Direct;
-  const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(gentle, farDepth);
+  const PlanarImage ref = directBlur(uncropped, d, gentle, farDepth);
   for (const auto* p : { &secondFar, &thirdFar })
     EXPECT_LE(maxDifference(*p, ref) / maxAbs(gentle), third.adaptiveErrorBound);
 }
@@ -1192,9 +1195,7 @@ TEST(DepthDependentConvolution, AdaptiveBoxBasesTakeFewerTermsThanNodeBases)
   for (const bool surfaces : { true, false })
   {
     const PlanarImage depth = surfaces ? surfaceDepth(*uncropped, W, H) : randomDepth(rng, W, H);
-    BlurOptions exact;
-    exact.method = BlurMethod::Direct;
-    const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(color, depth);
+    const PlanarImage ref = directBlur(uncropped, d, color, depth);
     for (double T : { 1e-3, 1e-2 })
     {
       const auto grid =
@@ -1235,9 +1236,7 @@ TEST(DepthDependentConvolution, AdaptiveKeptSumsTakeFewerTermsOnBrightTiles)
   for (const bool surfaces : { true, false })
   {
     const PlanarImage depth = surfaces ? surfaceDepth(*uncropped, W, H) : randomDepth(rng, W, H);
-    BlurOptions exact;
-    exact.method = BlurMethod::Direct;
-    const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(color, depth);
+    const PlanarImage ref = directBlur(uncropped, d, color, depth);
     for (const bool box : { false, true })
     {
       const double T = 1e-2;
@@ -1303,10 +1302,8 @@ TEST(DepthDependentConvolution, AdaptiveColourAxesTakeFewerTransformsOnFewHues)
   for (const bool surfaces : { true, false })
   {
     const PlanarImage depth = surfaces ? surfaceDepth(*uncropped, W, H) : randomDepth(rng, W, H);
-    BlurOptions exact;
-    exact.method = BlurMethod::Direct;
-    const PlanarImage refTwo = DepthDependentConvolution(uncropped, d, exact).apply(twoHues, depth);
-    const PlanarImage refThree = DepthDependentConvolution(uncropped, d, exact).apply(threeChannels, depth);
+    const PlanarImage refTwo = directBlur(uncropped, d, twoHues, depth);
+    const PlanarImage refThree = directBlur(uncropped, d, threeChannels, depth);
     for (double T : { 1e-3, 1e-2 })
     {
       const auto grid =
@@ -1381,9 +1378,7 @@ TEST(DepthDependentConvolution, AdaptiveBoxBasesAfterTheFirstFrameTakeCoarseStep
   EXPECT_GT(third.adaptiveBasisTiles, second.adaptiveBasisTiles);
   EXPECT_EQ(fourthMoved.data, thirdMoved.data);
   EXPECT_NE(thirdMoved.data, freshMoved.data); // coarse steps, not the fine ones
-  BlurOptions exact;
-  exact.method = BlurMethod::Direct;
-  const PlanarImage ref = DepthDependentConvolution(uncropped, d, exact).apply(color, moved);
+  const PlanarImage ref = directBlur(uncropped, d, color, moved);
   EXPECT_LE(maxDifference(freshMoved, ref) / maxAbs(color), fresh.adaptiveErrorBound);
   EXPECT_LE(maxDifference(secondMoved, ref) / maxAbs(color), second.adaptiveErrorBound);
   EXPECT_LE(maxDifference(thirdMoved, ref) / maxAbs(color), third.adaptiveErrorBound);
