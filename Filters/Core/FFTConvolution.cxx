@@ -1042,7 +1042,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         // channel, and kAxesCost: a tile that costs less cannot gain.
         const double rgbCost = terms.exact ? exactTransforms : basisTransforms;
         if (I.colorAxes && !fwdScatter && f.prune && I.Cp == 1 && C == 3 && color.channels == 3 &&
-          rgbCost > 6.0 + kAxesCost)
+          rgbCost > 2.0 * C + kAxesCost)
         {
           // The tile on its colour axes (principalAxes): the block's colours
           // along them, and the terms each axis takes.
@@ -1085,34 +1085,42 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           const double ex = exactTransformCost(groups);
           AxesTerms at = axesTerms(*local, A, half, mid, I.keptSums, f.maxColour, I.residualBudget, ex);
           bool anyTerms = false;
-          int mostTerms = 0;
+          int mostAxisTerms = 0;
           for (int k : at.K)
           {
             anyTerms |= k >= 0;
-            mostTerms = std::max(mostTerms, k);
+            mostAxisTerms = std::max(mostAxisTerms, k);
           }
           // Charged as the channels' own bases are (above), and for the
           // extra term weights and the pass over the block: measured,
           // kAxesCost.
           double cost = at.cost + kAxesCost;
           if (made && I.frame > 1)
-            cost += mostTerms;
+            cost += mostAxisTerms;
           if (anyTerms && cost < rgbCost)
           {
             onAxes = true;
             axes = std::move(at);
             axesMatrix = A.cast<float>();
             terms.exact = false;
-            basisTransforms = axes.cost;
+            basisTransforms = axes.cost + kAxesCost;
           }
         }
         if (terms.exact)
           local.reset();
         else if (spatial)
         {
-          // Its term weights: per pixel 4 K Cp multiply-adds, in short loops
+          // Its term weights: per pixel 4 multiply-adds per map (K Cp maps; on
+          // colour axes at most the axes' terms together), in short loops
           // (the profile at 512: a fifth of the frame for a tenth of its tiles).
-          const double termWeights = kTermWeightWork * 4.0 * terms.K * I.Cp * t.w * t.h;
+          int weightMaps = terms.K * I.Cp;
+          if (onAxes)
+          {
+            weightMaps = 0;
+            for (int k : axes.K)
+              weightMaps += std::max(k, 0);
+          }
+          const double termWeights = kTermWeightWork * 4.0 * weightMaps * t.w * t.h;
           if (basisTransforms * transformWork + termWeights <= spatialWork)
             spatial = false;
           else
