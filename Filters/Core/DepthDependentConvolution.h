@@ -15,7 +15,7 @@
 //  - adaptive: fft's tiles, each with the fewest terms of a basis of its own
 //    nodes (SVD of the nodes that weigh in the tile) whose proven error bound
 //    keeps the frame within a tolerance T; a tile whose terms would not
-//    save a third of its transforms runs exact. With one PSF for every
+//    save a fifth of its transforms runs exact. With one PSF for every
 //    colour channel a tile may run on the principal axes of its colours,
 //    whose minor axes take fewer terms.
 // Modes: gather (the paper's: PSF of the receiving pixel), scatter (PSF of the

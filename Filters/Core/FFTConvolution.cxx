@@ -389,7 +389,7 @@ ChannelTerms channelTerms(const DepthDependentConvolution::Impl::LocalBasis& b, 
   return { b.n, false, 0.0 }; // with all n terms: rounding only
 }
 
-// The tile runs on its terms only if they save a third of what exact costs
+// The tile runs on its terms only if they save a fifth of what exact costs
 // (`exactCost`, in whole transforms per PSF channel: less than n where the
 // passes split, exactTransformCost): the term weights cost about 4 K
 // multiply-adds per pixel and channel against the nodes' one, and a basis
@@ -397,10 +397,13 @@ ChannelTerms channelTerms(const DepthDependentConvolution::Impl::LocalBasis& b, 
 // frames): at 7 of 8 terms BenchConvolution's grid332 ran 7% slower than
 // exact; the progressive lens at 1024 (about 8 nodes per tile) ran 10%
 // slower allowing 4/5 of the transforms, as fast as exact at 2/3, 6% faster
-// at 1/2.
+// at 1/2. Against the split passes (which made exact cheaper per node, but
+// a basis term too) a third was too much: on the progressive lens's still
+// frame at 1024 allowing 4/5 ran 3% faster at T = 1e-4 and 1e-3 than 2/3,
+// 19/20 no faster again; at 512 the same (Benchmarks.md, "Colour axes").
 bool termsSave(double terms, double exactCost)
 {
-  return 3 * terms <= 2 * exactCost;
+  return 5 * terms <= 4 * exactCost;
 }
 
 TileTerms tileTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const std::vector<double>& halfRange,
