@@ -19,6 +19,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 
 namespace lenssim
 {
@@ -795,10 +796,10 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> local;
     TileTerms terms;
     // Adaptive gather: the tile on its colour axes (axesTerms), its block's
-    // colours along them in axisBlock (3 planes of the block; kept per
-    // thread from tile to tile, as a fresh one costs its page faults).
+    // colours along them in axisBlock (3 planes of the block, every sample
+    // written before it is read: not zeroed first).
     bool onAxes = false;
-    thread_local std::vector<float> axisBlock;
+    std::unique_ptr<float[]> axisBlock;
     AxesTerms axes;
     Eigen::Matrix3f axesMatrix;
     bool spatial = false;                // adaptive gather: the tile convolved in space
@@ -900,106 +901,130 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             groupWindow[gi] = { std::max(groupWindow[gi][0], g.nodeRadiusX[nodes[m.first]]),
               std::max(groupWindow[gi][1], g.nodeRadiusY[nodes[m.first]]) };
         }
-        runs.clear();
-        runStart.assign(groups.size() * t.h + 1, 0);
-        // Which depth planes weigh at each pixel, as bits (bit d: plane d),
-        // once for all the groups; beyond 64 planes, from the weights.
-        const bool planeBits = fw.planeUsed.size() <= 64;
-        std::vector<uint64_t> bits(planeBits ? static_cast<size_t>(t.w) * t.h : 0);
-        // Every kSpatialRowStep-th row from `first` (the estimate's), or with
-        // step 1 the others.
-        auto fillBits = [&](int first, int step) {
-          for (int r = first; planeBits && r < t.h; r += step)
-          {
-            if (step == 1 && r % kSpatialRowStep == 0)
-              continue; // filled for the estimate
-            const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
-            for (int c = 0; c < t.w; ++c)
-            {
-              const AxisWeight& a = depthRow[c];
-              bits[static_cast<size_t>(r) * t.w + c] =
-                (1.0f - a.t != 0.0f ? uint64_t(1) << a.i0 : 0) | (a.t != 0.0f ? uint64_t(2) << a.i0 : 0);
-            }
-          }
-        };
-        fillBits(0, kSpatialRowStep); // the estimate's rows; the others only for the runs
-        std::vector<char> colWeighs(t.w);
-        // Every weighing pixel is in a run, so the taps times their count
-        // are at most the spatial work. Counted on every kSpatialRowStep-th
-        // row and scaled: where that already costs a quarter more than the
-        // exact transforms, the runs (a scan with a branch per pixel and
-        // group) are not made. An estimate only decides how much to look;
-        // whichever way a tile goes, it stays within its bound.
-        double countedWork = 0;
-        int sampledRows = 0;
-        for (int r = 0; r < t.h; r += kSpatialRowStep)
-          ++sampledRows;
-        for (size_t gi = 0; planeBits && gi < groups.size(); ++gi)
+        // A pixel weighs on a group of every column node that weighs at its
+        // column (its own depth plane and row node are among the group's), so
+        // the narrowest group window's taps times those pixels bound the
+        // spatial work from below: where the bound already costs what the
+        // transforms do, the estimate (bits, counts, runs) is not made. At
+        // 1024 with the progressive lens no tile goes to space.
+        size_t minTaps = std::numeric_limits<size_t>::max();
+        std::vector<int> columnNodes;
+        for (size_t gi = 0; gi < groups.size(); ++gi)
         {
-          const NodeGroup& gr = groups[gi];
-          for (int c = 0; c < t.w; ++c)
-            colWeighs[c] = nodeFactor(fw.col[t.x0 + c], gr.h) != 0.0f;
-          size_t count = 0;
-          for (int r = 0; r < t.h; r += kSpatialRowStep)
-          {
-            bool rowWeighs = false;
-            for (const auto& m : gr.members)
-              rowWeighs |= nodeFactor(fw.row[t.y0 + r], m.second) != 0.0f;
-            const uint64_t* rowBits = bits.data() + static_cast<size_t>(r) * t.w;
-            for (int c = 0; rowWeighs && c < t.w; ++c)
-              count += static_cast<size_t>(colWeighs[c] & (rowBits[c] >> gr.d & 1));
-          }
-          countedWork += static_cast<double>(2 * groupWindow[gi][0] + 1) * (2 * groupWindow[gi][1] + 1) * count;
+          minTaps = std::min(minTaps, static_cast<size_t>(2 * groupWindow[gi][0] + 1) * (2 * groupWindow[gi][1] + 1));
+          if (std::find(columnNodes.begin(), columnNodes.end(), groups[gi].h) == columnNodes.end())
+            columnNodes.push_back(groups[gi].h);
         }
-        countedWork *= static_cast<double>(t.h) / std::max(sampledRows, 1);
-        const bool runsNeeded = !planeBits || C * countedWork < 1.25 * exactWork;
-        if (!runsNeeded)
-          spatialWork = countedWork;
+        size_t weighing = 0;
+        for (int c = 0; c < t.w; ++c)
+          for (int h : columnNodes)
+            weighing += nodeFactor(fw.col[t.x0 + c], h) != 0.0f;
+        const double leastWork = static_cast<double>(C) * minTaps * weighing * t.h;
+        if (leastWork >= exactWork)
+          spatialWork = leastWork;
         else
-          fillBits(1, 1);
-        for (size_t gi = 0; runsNeeded && gi < groups.size(); ++gi)
         {
-          const NodeGroup& gr = groups[gi];
-          for (int c = 0; c < t.w; ++c)
-            colWeighs[c] = nodeFactor(fw.col[t.x0 + c], gr.h) != 0.0f;
-          const double taps = static_cast<double>(2 * groupWindow[gi][0] + 1) * (2 * groupWindow[gi][1] + 1);
-          for (int r = 0; r < t.h; ++r)
-          {
-            runStart[gi * t.h + r] = runs.size();
-            bool rowWeighs = false;
-            for (const auto& m : gr.members)
-              rowWeighs |= nodeFactor(fw.row[t.y0 + r], m.second) != 0.0f;
-            if (!rowWeighs)
-              continue;
-            // A pixel weighs on two depth planes, so in a row that crosses
-            // objects a group weighs on some stretches only. Gaps shorter
-            // than kSpatialGap are run through (zero weights): a run's own
-            // cost is about that many pixels.
-            const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
-            const uint64_t* rowBits = planeBits ? bits.data() + static_cast<size_t>(r) * t.w : nullptr;
-            auto weighs = [&](int c) {
-              return colWeighs[c] &&
-                (rowBits ? (rowBits[c] >> gr.d & 1) != 0 : nodeFactor(depthRow[c], gr.d) != 0.0f);
-            };
-            int c = 0;
-            while (c < t.w)
+          runs.clear();
+          runStart.assign(groups.size() * t.h + 1, 0);
+          // Which depth planes weigh at each pixel, as bits (bit d: plane d),
+          // once for all the groups; beyond 64 planes, from the weights.
+          const bool planeBits = fw.planeUsed.size() <= 64;
+          std::vector<uint64_t> bits(planeBits ? static_cast<size_t>(t.w) * t.h : 0);
+          // Every kSpatialRowStep-th row from `first` (the estimate's), or with
+          // step 1 the others.
+          auto fillBits = [&](int first, int step) {
+            for (int r = first; planeBits && r < t.h; r += step)
             {
-              while (c < t.w && !weighs(c))
-                ++c;
-              if (c == t.w)
-                break;
-              int end = c + 1, last = c; // last: the last weighing column so far
-              for (; end < t.w && end - last <= kSpatialGap; ++end)
-                if (weighs(end))
-                  last = end;
-              runs.push_back({ c, last + 1 });
-              spatialWork += taps * (last + 1 - c);
-              c = last + 1;
+              if (step == 1 && r % kSpatialRowStep == 0)
+                continue; // filled for the estimate
+              const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
+              for (int c = 0; c < t.w; ++c)
+              {
+                const AxisWeight& a = depthRow[c];
+                bits[static_cast<size_t>(r) * t.w + c] =
+                  (1.0f - a.t != 0.0f ? uint64_t(1) << a.i0 : 0) | (a.t != 0.0f ? uint64_t(2) << a.i0 : 0);
+              }
+            }
+          };
+          fillBits(0, kSpatialRowStep); // the estimate's rows; the others only for the runs
+          std::vector<char> colWeighs(t.w);
+          // Every weighing pixel is in a run, so the taps times their count
+          // are at most the spatial work. Counted on every kSpatialRowStep-th
+          // row and scaled: where that already costs a quarter more than the
+          // exact transforms, the runs (a scan with a branch per pixel and
+          // group) are not made. An estimate only decides how much to look;
+          // whichever way a tile goes, it stays within its bound.
+          double countedWork = 0;
+          int sampledRows = 0;
+          for (int r = 0; r < t.h; r += kSpatialRowStep)
+            ++sampledRows;
+          for (size_t gi = 0; planeBits && gi < groups.size(); ++gi)
+          {
+            const NodeGroup& gr = groups[gi];
+            for (int c = 0; c < t.w; ++c)
+              colWeighs[c] = nodeFactor(fw.col[t.x0 + c], gr.h) != 0.0f;
+            size_t count = 0;
+            for (int r = 0; r < t.h; r += kSpatialRowStep)
+            {
+              bool rowWeighs = false;
+              for (const auto& m : gr.members)
+                rowWeighs |= nodeFactor(fw.row[t.y0 + r], m.second) != 0.0f;
+              const uint64_t* rowBits = bits.data() + static_cast<size_t>(r) * t.w;
+              for (int c = 0; rowWeighs && c < t.w; ++c)
+                count += static_cast<size_t>(colWeighs[c] & (rowBits[c] >> gr.d & 1));
+            }
+            countedWork += static_cast<double>(2 * groupWindow[gi][0] + 1) * (2 * groupWindow[gi][1] + 1) * count;
+          }
+          countedWork *= static_cast<double>(t.h) / std::max(sampledRows, 1);
+          const bool runsNeeded = !planeBits || C * countedWork < 1.25 * exactWork;
+          if (!runsNeeded)
+            spatialWork = countedWork;
+          else
+            fillBits(1, 1);
+          for (size_t gi = 0; runsNeeded && gi < groups.size(); ++gi)
+          {
+            const NodeGroup& gr = groups[gi];
+            for (int c = 0; c < t.w; ++c)
+              colWeighs[c] = nodeFactor(fw.col[t.x0 + c], gr.h) != 0.0f;
+            const double taps = static_cast<double>(2 * groupWindow[gi][0] + 1) * (2 * groupWindow[gi][1] + 1);
+            for (int r = 0; r < t.h; ++r)
+            {
+              runStart[gi * t.h + r] = runs.size();
+              bool rowWeighs = false;
+              for (const auto& m : gr.members)
+                rowWeighs |= nodeFactor(fw.row[t.y0 + r], m.second) != 0.0f;
+              if (!rowWeighs)
+                continue;
+              // A pixel weighs on two depth planes, so in a row that crosses
+              // objects a group weighs on some stretches only. Gaps shorter
+              // than kSpatialGap are run through (zero weights): a run's own
+              // cost is about that many pixels.
+              const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
+              const uint64_t* rowBits = planeBits ? bits.data() + static_cast<size_t>(r) * t.w : nullptr;
+              auto weighs = [&](int c) {
+                return colWeighs[c] &&
+                  (rowBits ? (rowBits[c] >> gr.d & 1) != 0 : nodeFactor(depthRow[c], gr.d) != 0.0f);
+              };
+              int c = 0;
+              while (c < t.w)
+              {
+                while (c < t.w && !weighs(c))
+                  ++c;
+                if (c == t.w)
+                  break;
+                int end = c + 1, last = c; // last: the last weighing column so far
+                for (; end < t.w && end - last <= kSpatialGap; ++end)
+                  if (weighs(end))
+                    last = end;
+                runs.push_back({ c, last + 1 });
+                spatialWork += taps * (last + 1 - c);
+                c = last + 1;
+              }
             }
           }
+          runStart.back() = runs.size();
+          spatialWork *= C;
         }
-        runStart.back() = runs.size();
-        spatialWork *= C;
       }
       // A basis costs at least a forward and one term per channel.
       spatial = !flat && !fwdScatter && f.prune && I.spatialTiles && spatialWork < exactWork;
@@ -1052,8 +1077,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           const int bw0 = t.w + 2 * rx, bh0 = t.h + 2 * ry;
           const size_t np = static_cast<size_t>(bw0) * bh0;
           const Eigen::Matrix3d A = principalAxes(color, t.x0 - rx, t.y0 - ry, bw0, bh0);
-          if (axisBlock.size() < 3 * np)
-            axisBlock.resize(3 * np); // every sample of the block is written below
+          axisBlock.reset(new float[3 * np]);
           float m[9], lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
           for (int j = 0; j < 3; ++j)
             for (int ch = 0; ch < 3; ++ch)
@@ -1076,7 +1100,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             }
             float* dst[3];
             for (int j = 0; j < 3; ++j)
-              dst[j] = axisBlock.data() + static_cast<size_t>(j) * np + static_cast<size_t>(r) * bw0;
+              dst[j] = axisBlock.get() + static_cast<size_t>(j) * np + static_cast<size_t>(r) * bw0;
             turnColors3(src, m, dst, static_cast<size_t>(bw0), lo, hi);
           }
           std::vector<double> half(3), mid(3);
@@ -1200,8 +1224,10 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     const int ew = fwdScatter ? bw : t.w, eh = fwdScatter ? bh : t.h;
     const size_t npix = static_cast<size_t>(ew) * eh;
     // Low-rank weights mix every node, so they are summed once for all
-    // basis terms: lowMaps[(set's column + ki) * npix + p].
-    std::vector<float> lowMaps(KC * npix, 0.0f);
+    // basis terms: lowMaps[(set's column + ki) * npix + p]. Every sample is
+    // written below before it is read: not zeroed first.
+    const std::unique_ptr<float[]> lowMapsBuffer(KC > 0 ? new float[KC * npix] : nullptr);
+    float* const lowMaps = lowMapsBuffer.get();
     if (KC > 0)
     {
       // Per pixel, its nodes' coefficient rows (the sets' columns, in float)
@@ -1330,7 +1356,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             for (size_t i = 0; i < KC; ++i)
             {
               const float a0 = A0[i], da = A1[i] - A0[i], db = B0[i] - A0[i], dd = (B1[i] - B0[i]) - da;
-              float* dst = lowMaps.data() + i * npix + static_cast<size_t>(r) * ew;
+              float* dst = lowMaps + i * npix + static_cast<size_t>(r) * ew;
               for (int x = c; x < end; ++x)
                 dst[x] = a0 + colT[x] * da + depthT[x] * (db + colT[x] * dd);
             }
@@ -1378,7 +1404,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     // Term ki's weights in term set `set`, or (term false) node ki's.
     auto weightMap = [&](size_t ki, int set, bool term) -> const float* {
       if (term)
-        return lowMaps.data() + (termSets[set].column + ki) * npix;
+        return lowMaps + (termSets[set].column + ki) * npix;
       if (mappedKernel == ki)
         return nodeMap.data();
       const int node = nodes[ki];
@@ -1530,7 +1556,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       for (int ch = 0; ch < C; ++ch)
       {
         Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
-        const float* axisPlane = !onAxes ? nullptr : axisBlock.data() + static_cast<size_t>(ch) * bw * bh;
+        const float* axisPlane = !onAxes ? nullptr : axisBlock.get() + static_cast<size_t>(ch) * bw * bh;
         for (int r = 0; r < bh; ++r)
         {
           float* row = real.p + static_cast<size_t>(r) * NW;
