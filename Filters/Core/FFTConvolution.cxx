@@ -920,7 +920,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           for (int h : columnNodes)
             weighing += nodeFactor(fw.col[t.x0 + c], h) != 0.0f;
         const double leastWork = static_cast<double>(C) * minTaps * weighing * t.h;
-        if (leastWork >= exactWork)
+        if (!groups.empty() && leastWork >= exactWork)
           spatialWork = leastWork;
         else
         {
