@@ -883,7 +883,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       // One whole transform of the tile's size, in the units of spatialWork
       // (multiply-adds): measured, see kSpatialPerTransformPoint.
       const double transformWork = kSpatialPerTransformPoint * NRt * NWt * std::log2(static_cast<double>(NRt) * NWt);
-      const double exactTransforms = C * (1.0 + exactTransformCost(groups)); // a forward and the split inverses
+      const double exactCost = exactTransformCost(groups); // per channel, the split inverses
+      const double exactTransforms = C * (1.0 + exactCost); // and a forward
       const double exactWork = exactTransforms * transformWork;
       // Gather: the tile convolved in space (exact over its window) where
       // that costs less than its transforms. Its work is the pixels each
@@ -1048,7 +1049,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         else
           local = I.localBasis(nodes, rx, ry, &made);
         terms = tileTerms(*local, halfRange, midAbs, fwdScatter, I.keptSums, f.maxColour, I.residualBudget,
-          exactTransformCost(groups));
+          exactCost);
         // The basis's transforms: per colour channel a forward and its terms.
         double basisTransforms = 0;
         for (int ch = 0; ch < C; ++ch)
@@ -1109,8 +1110,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             half[j] = 0.5 * (static_cast<double>(hi[j]) - lo[j]);
             mid[j] = 0.5 * std::abs(static_cast<double>(hi[j]) + lo[j]);
           }
-          const double ex = exactTransformCost(groups);
-          AxesTerms at = axesTerms(*local, A, half, mid, I.keptSums, f.maxColour, I.residualBudget, ex);
+          AxesTerms at = axesTerms(*local, A, half, mid, I.keptSums, f.maxColour, I.residualBudget, exactCost);
           bool anyTerms = false;
           int mostAxisTerms = 0;
           for (int k : at.K)
