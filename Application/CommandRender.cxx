@@ -67,7 +67,7 @@ nlohmann::ordered_json adaptiveSummary(const BlurStats& stats, const std::string
   return { { "tolerance_rel_max_colour", stats.tolerance }, { "error_bound_rel_max_colour", stats.adaptiveErrorBound },
     { "kernel_transform_share", stats.adaptiveTransformShare }, { "tiles_on_own_basis", stats.adaptiveBasisTiles },
     { "tiles_in_space", stats.adaptiveSpatialTiles }, { "tiles_flat", stats.adaptiveFlatTiles },
-    { "tiles_on_colour_axes", stats.adaptiveAxesTiles },
+    { "tiles_on_colour_axes", stats.adaptiveAxesTiles }, { "colour_axes_flat", stats.adaptiveFlatAxes },
     { "bound", mode == "gather" ? "proven" : mode == "scatter" ? "proven (summed over the tile's nodes)"
                                                                : "measured (layered composites nonlinearly)" } };
 }

@@ -111,7 +111,7 @@ struct ConvolutionFrame
   static constexpr int kRangeCell = 16;
   int cellsX = 0, cellsY = 0;
   std::vector<float> cellLo, cellHi;
-  size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0, spatialTiles = 0, flatTiles = 0, axesTiles = 0;
+  size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0, spatialTiles = 0, flatTiles = 0, axesTiles = 0, flatAxes = 0;
   // Layered: the depth bands (nd + 1) in compositing order, back to front.
   std::vector<int> bandOrder;
   bool layered() const { return mode == BlurMode::Layered; }

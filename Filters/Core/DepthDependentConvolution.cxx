@@ -106,7 +106,7 @@ std::string approximationText(const BlurStats& s)
     o << "tolerance " << s.tolerance << ", error bound " << s.adaptiveErrorBound << " x max colour, "
       << std::fixed << std::setprecision(0) << 100 * s.adaptiveTransformShare << "% of fft's kernel transforms ("
       << s.adaptiveBasisTiles << "/" << s.tiles << " tiles on their own basis (" << s.adaptiveAxesTiles
-      << " on colour axes), " << s.adaptiveSpatialTiles << "/"
+      << " on colour axes, " << s.adaptiveFlatAxes << " flat axes), " << s.adaptiveSpatialTiles << "/"
       << s.tiles << " in space, " << s.adaptiveFlatTiles << "/" << s.tiles << " flat)";
   return o.str();
 }
@@ -451,6 +451,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     stats->adaptiveSpatialTiles = 0;
     stats->adaptiveFlatTiles = 0;
     stats->adaptiveAxesTiles = 0;
+    stats->adaptiveFlatAxes = 0;
     if (mMethod == BlurMethod::Adaptive)
     {
       stats->adaptiveErrorBound = psfCropErrorBound(g.eps) + frame.residualBound + kRoundingMargin;
@@ -460,6 +461,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
       stats->adaptiveSpatialTiles = frame.spatialTiles;
       stats->adaptiveFlatTiles = frame.flatTiles;
       stats->adaptiveAxesTiles = frame.axesTiles;
+      stats->adaptiveFlatAxes = frame.flatAxes;
     }
   }
   return out;

@@ -76,7 +76,8 @@ struct BlurOptions
   bool spatialTiles = true;
   // adaptive gather: a tile whose colours (over its window) are flat enough
   // for the tolerance takes no convolution: each pixel gets the window's mid
-  // colour times its PSF's sum (default). Off: for testing the others.
+  // colour times its PSF's sum (default); so may a basis tile's colour axis
+  // (no transform on it). Off: for testing the others.
   bool flatTiles = true;
   // adaptive gather: a tile inside one angular cell takes the basis of the
   // PSFs its pixels mix (their box of weights; default) rather than of its
@@ -159,6 +160,7 @@ struct BlurStats
   size_t adaptiveSpatialTiles = 0; // gather tiles convolved in space (exact over their window)
   size_t adaptiveFlatTiles = 0;    // gather tiles flat enough to take no convolution
   size_t adaptiveAxesTiles = 0;    // basis tiles that ran on their colour axes
+  size_t adaptiveFlatAxes = 0;     // their axes flat enough to take no transform (all such tiles together)
 };
 
 // The PSF windows a frame used, in pixels, for people: "21 x 23" or

@@ -479,18 +479,30 @@ Eigen::Matrix3d principalAxes(const PlanarImage& color, int x0, int y0, int w, i
 // cost in whole transforms per tile (forwards included).
 struct AxesTerms
 {
-  std::vector<int> K;
+  std::vector<int> K; // 0: the axis is flat (FlatAxis), no transform at all
   std::vector<char> keepSum;
   double bound = 0;
   double cost = 0;
 };
 
+// An axis is flat where its colours vary so little over the block that
+// every pixel may take the axis's mid value times the middle of the tile's
+// PSF sums (the flat tile's bound, per axis): half l1 + |mid| spread, with
+// l1 the largest |PSF|_1 of the tile's nodes over its window and spread
+// half the range of their sums. Along the principal axes a tile of two
+// colours and their blends varies along the first only: the other two are
+// constant, and take neither a forward nor an inverse transform.
+struct FlatAxis
+{
+  double l1 = 0, spread = 0;
+};
+
 // The cheapest split of the budget between the axes among a few: the minor
 // axes within a share of it each, the first axis with what every channel
-// has left.
+// has left. `flatAxis` null: no axis may be flat.
 AxesTerms axesTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const Eigen::Matrix3d& A,
   const std::vector<double>& half, const std::vector<double>& mid, bool keepSums, double maxColour, double budget,
-  double exactCost)
+  double exactCost, const FlatAxis* flatAxis)
 {
   const int C = static_cast<int>(A.rows());
   AxesTerms best;
@@ -502,6 +514,16 @@ AxesTerms axesTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
     t.keepSum.assign(C, 0);
     std::vector<double> bound(C, 0.0);
     auto plan = [&](int j, double b0) {
+      if (flatAxis)
+      {
+        const double e = (half[j] * flatAxis->l1 + mid[j] * flatAxis->spread) / std::max(maxColour, 1e-30);
+        if (e <= b0)
+        {
+          t.K[j] = 0;
+          bound[j] = e;
+          return;
+        }
+      }
       const ChannelTerms c = channelTerms(b, 0, half[j], mid[j], false, keepSums, maxColour, b0);
       if (c.K < b.n && termsSave(c.K, exactCost))
       {
@@ -801,6 +823,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     bool onAxes = false;
     std::unique_ptr<float[]> axisBlock;
     AxesTerms axes;
+    double axisMid[3] = { 0, 0, 0 }; // per axis, the middle of its colours over the block (flat axes)
     Eigen::Matrix3f axesMatrix;
     bool spatial = false;                // adaptive gather: the tile convolved in space
     // Adaptive gather: the tile's colours are flat enough that every pixel
@@ -809,6 +832,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     // channel): no convolution at all.
     bool flat = false;
     double flatBound = 0;
+    // The nodes' largest |PSF|_1 and half the range of their sums over the
+    // window (PSF channel 0), for flat colour axes (FlatAxis); flatAxes:
+    // measured (flat tiles on), so an axis may be flat.
+    FlatAxis flatAxis;
+    bool flatAxes = false;
     std::vector<double> flatMid(C, 0.0), flatSum(I.Cp, 0.0);
     // Spatial: the column runs [c0, c1) each (group, row) weighs on, those of
     // (group gi, row r) at runs[runStart[gi * t.h + r] ...  runStart[gi * t.h + r + 1]).
@@ -873,6 +901,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             l1 = std::max(l1, abs);
           }
           flatSum[cp] = 0.5 * (sumLo + sumHi);
+          if (cp == 0 && !nodes.empty())
+          {
+            flatAxis = { l1, 0.5 * (sumHi - sumLo) };
+            flatAxes = true;
+          }
           worst = std::max(worst,
             (halfRange[cp] * l1 + midAbs[cp] * 0.5 * (sumHi - sumLo)) / std::max(f.maxColour, 1e-30));
         }
@@ -1067,11 +1100,12 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           if (3 * (basisTransforms + spectra) > 2 * exactTransforms)
             terms.exact = true;
         }
-        // On its colour axes a tile costs at least a forward and a term per
-        // channel, and kAxesCost: a tile that costs less cannot gain.
+        // On its colour axes a tile costs at least a forward and a term (on
+        // the first axis; per axis where none may be flat), and kAxesCost: a
+        // tile that costs less cannot gain.
         const double rgbCost = terms.exact ? exactTransforms : basisTransforms;
         if (I.colorAxes && !fwdScatter && f.prune && I.Cp == 1 && C == 3 && color.channels == 3 &&
-          rgbCost > 2.0 * C + kAxesCost)
+          rgbCost > (flatAxes ? 2.0 : 2.0 * C) + kAxesCost)
         {
           // The tile on its colour axes (principalAxes): the block's colours
           // along them, and the terms each axis takes.
@@ -1110,7 +1144,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             half[j] = 0.5 * (static_cast<double>(hi[j]) - lo[j]);
             mid[j] = 0.5 * std::abs(static_cast<double>(hi[j]) + lo[j]);
           }
-          AxesTerms at = axesTerms(*local, A, half, mid, I.keptSums, f.maxColour, I.residualBudget, exactCost);
+          AxesTerms at = axesTerms(*local, A, half, mid, I.keptSums, f.maxColour, I.residualBudget, exactCost,
+            flatAxes ? &flatAxis : nullptr);
           bool anyTerms = false;
           int mostAxisTerms = 0;
           for (int k : at.K)
@@ -1128,6 +1163,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           {
             onAxes = true;
             axes = std::move(at);
+            for (int j = 0; j < 3; ++j)
+              axisMid[j] = 0.5 * (static_cast<double>(hi[j]) + lo[j]);
             axesMatrix = A.cast<float>();
             terms.exact = false;
             basisTransforms = axes.cost + kAxesCost;
@@ -1192,7 +1229,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       }
     for (int ch = 0; ch < C; ++ch)
     {
-      if (onAxes && channelTermsK[ch] >= 0)
+      if (onAxes && channelTermsK[ch] > 0) // a flat axis (0) needs no weights
       {
         const auto it = std::find_if(termSets.begin(), termSets.end(),
           [&](const TermSet& ts) { return ts.K == channelTermsK[ch] && ts.keep == (channelKeep[ch] != 0); });
@@ -1552,9 +1589,15 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       // one inverse per channel, weighted by the receiving pixels.
       // Transformed straight into FFTW-aligned buffers (the plan's
       // alignment); only the padding beyond the block is zeroed.
-      // On colour axes, the block's colours along them (made for the plan).
+      // On colour axes, the block's colours along them (made for the plan);
+      // a flat axis is not transformed.
       for (int ch = 0; ch < C; ++ch)
       {
+        if (onAxes && channelTermsK[ch] == 0)
+        {
+          F.emplace_back();
+          continue;
+        }
         Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
         const float* axisPlane = !onAxes ? nullptr : axisBlock.get() + static_cast<size_t>(ch) * bw * bh;
         for (int r = 0; r < bh; ++r)
@@ -1571,6 +1614,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         fftwf_execute_dft_r2c(plans.forward, real.p, F.back()->p);
       }
       std::vector<float> acc(static_cast<size_t>(C) * t.w * t.h, 0.0f);
+      // A flat axis: its mid value times the middle of the PSF sums (FlatAxis).
+      for (int ch = 0; onAxes && ch < C; ++ch)
+        if (channelTermsK[ch] == 0)
+          std::fill_n(acc.data() + static_cast<size_t>(ch) * t.w * t.h, static_cast<size_t>(t.w) * t.h,
+            static_cast<float>(axisMid[ch] * flatSum[0]));
       // One kernel on a whole 2D inverse, weighted by the receiving pixels.
       auto inverseWhole = [&](size_t ki, int ch, bool term) {
         const int cp = std::min(ch, I.Cp - 1);
@@ -1964,6 +2012,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       for (int ch = 0; ch < C; ++ch)
         f.inverseUsed += spatial || flat ? 0 : local && channelTermsK[ch] >= 0 ? channelTermsK[ch] : nodes.size();
       f.axesTiles += onAxes;
+      for (int ch = 0; onAxes && ch < C; ++ch)
+        f.flatAxes += channelTermsK[ch] == 0;
       f.spatialTiles += spatial;
       f.flatTiles += flat;
       if (flat)

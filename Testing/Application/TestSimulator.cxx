@@ -45,7 +45,7 @@ TEST(Simulator, AdaptiveStaysWithinItsBoundOnEveryBuiltinScene)
 {
   const std::vector<std::string> scenes = builtinScenes();
   ASSERT_GE(scenes.size(), 4u) << builtinSceneList();
-  bool approximated = false, onAxes = false;
+  bool approximated = false, onAxes = false, flatAxes = false;
   for (const std::string& scene : scenes)
   {
     SimulatorOptions so;
@@ -82,11 +82,13 @@ TEST(Simulator, AdaptiveStaysWithinItsBoundOnEveryBuiltinScene)
         EXPECT_LE(s.adaptiveErrorBound, T) << scene << " " << blurModeName(mode);
         approximated = approximated || s.adaptiveTransformShare < 0.9;
         onAxes = onAxes || s.adaptiveAxesTiles > 0;
+        flatAxes = flatAxes || s.adaptiveFlatAxes > 0;
       }
     }
   }
   EXPECT_TRUE(approximated) << "no scene ran on fewer terms than nodes: the bounds were never put to the test";
   EXPECT_TRUE(onAxes) << "no tile ran on its colour axes: their bound was never put to the test on a scene";
+  EXPECT_TRUE(flatAxes) << "no colour axis was flat: its bound was never put to the test on a scene";
 }
 
 TEST(Simulator, TheFramesLinearOriginalIsItsSRGBDecoded)

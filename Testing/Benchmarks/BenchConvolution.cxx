@@ -176,6 +176,7 @@ void run(benchmark::State& state, const std::string& which, BlurMethod method, B
     state.counters["tiles_in_space"] = static_cast<double>(stats.adaptiveSpatialTiles);
     state.counters["tiles_flat"] = static_cast<double>(stats.adaptiveFlatTiles);
     state.counters["tiles_on_colour_axes"] = static_cast<double>(stats.adaptiveAxesTiles);
+    state.counters["colour_axes_flat"] = static_cast<double>(stats.adaptiveFlatAxes);
   }
 }
 

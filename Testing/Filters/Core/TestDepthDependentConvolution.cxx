@@ -1260,6 +1260,24 @@ TEST(DepthDependentConvolution, AdaptiveKeptSumsTakeFewerTermsOnBrightTiles)
   }
 }
 
+// A 3 x 3 x 3 grid of elliptical Gaussians (41 px) that widen with h, v and
+// depth, a little random, with `channels` PSF channels (the same shape in
+// each).
+LensModel gaussianGridLens(std::mt19937& rng, int channels)
+{
+  std::uniform_real_distribution<double> u(0, 1);
+  LensModel lens = test::gaussianLens(3, 3, 3, 41, channels, DepthAxis::VergenceD);
+  for (size_t node = 0; node < lens.nodeCount(); ++node)
+  {
+    const size_t h = node % 3, v = (node / 3) % 3, dd = node / 9;
+    const double s = 1.0 + 0.5 * h + 0.3 * v + 0.6 * dd + 0.2 * u(rng);
+    lens.psfs[node] =
+      test::gaussianPSF(41, 41, s, s * (0.8 + 0.1 * v + 0.1 * u(rng)), 0.3 * u(rng), 0.3 * u(rng), channels);
+    checkAndNormalisePSF(lens.psfs[node], "test");
+  }
+  return lens;
+}
+
 // Colour axes: with one PSF for every colour channel, a tile of few hues
 // runs on the principal axes of its colours, whose minor axes have little
 // range and take fewer terms. A scene of two hues in linear light (a mix of
@@ -1275,18 +1293,7 @@ TEST(DepthDependentConvolution, AdaptiveColourAxesTakeFewerTransformsOnFewHues)
   std::uniform_real_distribution<double> u(0, 1);
   const int W = 192, H = 144;
   const DisplayGeometry d{ W, H, 10 };
-  auto lensOf = [&](int channels) {
-    LensModel lens = test::gaussianLens(3, 3, 3, 41, channels, DepthAxis::VergenceD);
-    for (size_t node = 0; node < lens.nodeCount(); ++node)
-    {
-      const size_t h = node % 3, v = (node / 3) % 3, dd = node / 9;
-      const double s = 1.0 + 0.5 * h + 0.3 * v + 0.6 * dd + 0.2 * u(rng);
-      lens.psfs[node] =
-        test::gaussianPSF(41, 41, s, s * (0.8 + 0.1 * v + 0.1 * u(rng)), 0.3 * u(rng), 0.3 * u(rng), channels);
-      checkAndNormalisePSF(lens.psfs[node], "test");
-    }
-    return lens;
-  };
+  auto lensOf = [&](int channels) { return gaussianGridLens(rng, channels); };
   const LensModel lens = lensOf(1);
   const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
   // Two hues: a pixel mixes a warm and a cool colour, noise of 1e-3.
@@ -1340,6 +1347,66 @@ TEST(DepthDependentConvolution, AdaptiveColourAxesTakeFewerTransformsOnFewHues)
   DepthDependentConvolution(grid3, d, basesOnly(1e-2)).apply(twoHues, surfaceDepth(*grid3, W, H), &s3);
   EXPECT_GT(s3.adaptiveBasisTiles, 0u);
   EXPECT_EQ(s3.adaptiveAxesTiles, 0u);
+}
+
+// Flat colour axes: on a tile of two colours and their blends the colours
+// vary along the first principal axis only, so the other two are constant
+// and take no transform (FlatAxis); with noise of 1e-3 they are flat at T =
+// 1e-2 only. Every frame within its bound against direct, with fewer
+// transforms than the same tiles without flat axes (flatTiles off), and a
+// scene of three independent channels has no flat axis.
+TEST(DepthDependentConvolution, AdaptiveFlatColourAxesTakeNoTransform)
+{
+  std::mt19937 rng(89);
+  std::uniform_real_distribution<double> u(0, 1);
+  const int W = 192, H = 144;
+  const DisplayGeometry d{ W, H, 10 };
+  const LensModel lens = gaussianGridLens(rng, 1);
+  const auto uncropped = std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { 0.0, PSFScale::Local }));
+  const float warm[3] = { 0.9f, 0.6f, 0.3f }, cool[3] = { 0.1f, 0.2f, 0.5f };
+  auto twoColours = [&](double noise) {
+    PlanarImage im(W, H, 3);
+    for (size_t p = 0; p < im.planeSize(); ++p)
+    {
+      // Blocks of one blend with sharp edges between them, as a rendered
+      // scene's objects are.
+      const int x = static_cast<int>(p % W) / 12, y = static_cast<int>(p / W) / 12;
+      const float s = static_cast<float>((x * 7 + y * 13) % 5) / 4.0f;
+      for (int c = 0; c < 3; ++c)
+        im.channel(c)[p] = warm[c] + s * (cool[c] - warm[c]) + static_cast<float>(noise * (u(rng) - 0.5));
+    }
+    return im;
+  };
+  const PlanarImage clean = twoColours(0.0), noisy = twoColours(1e-3);
+  const PlanarImage three = randomImage(rng, W, H, 3, 0, 1);
+  const PlanarImage depth = surfaceDepth(*uncropped, W, H);
+  const PlanarImage refClean = directBlur(uncropped, d, clean, depth);
+  const PlanarImage refNoisy = directBlur(uncropped, d, noisy, depth);
+  const PlanarImage refThree = directBlur(uncropped, d, three, depth);
+  for (double T : { 1e-3, 1e-2 })
+  {
+    const auto grid =
+      std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
+    BlurOptions o = basesOnly(T);
+    o.flatTiles = true;
+    const std::string what = "T " + std::to_string(T);
+    const BlurStats sClean = withinBound(grid, d, o, clean, depth, refClean, what + " two colours");
+    const BlurStats sNoisy = withinBound(grid, d, o, noisy, depth, refNoisy, what + " with noise");
+    const BlurStats sThree = withinBound(grid, d, o, three, depth, refThree, what + " three channels");
+    ASSERT_GT(sClean.adaptiveAxesTiles, 0u) << what << " " << approximationText(sClean);
+    // Two constant axes on every axes tile, a flat first axis on none.
+    EXPECT_EQ(sClean.adaptiveFlatAxes, 2 * sClean.adaptiveAxesTiles) << what;
+    if (T < 5e-3)
+      EXPECT_EQ(sNoisy.adaptiveFlatAxes, 0u) << what;
+    else
+      EXPECT_GT(sNoisy.adaptiveFlatAxes, 0u) << what;
+    EXPECT_EQ(sThree.adaptiveFlatAxes, 0u) << what;
+    BlurOptions without = o;
+    without.flatTiles = false;
+    const BlurStats sWithout = withinBound(grid, d, without, clean, depth, refClean, what + " without flat axes");
+    EXPECT_EQ(sWithout.adaptiveFlatAxes, 0u) << what;
+    EXPECT_LT(sClean.adaptiveTransformShare, sWithout.adaptiveTransformShare) << what;
+  }
 }
 
 // After the first frame a box whose fine depth steps no frame has made takes
