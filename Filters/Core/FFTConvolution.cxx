@@ -960,99 +960,133 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         {
           runs.clear();
           runStart.assign(groups.size() * t.h + 1, 0);
-          // Which depth planes weigh at each pixel, as bits (bit d: plane d),
-          // once for all the groups; beyond 64 planes, from the weights.
-          const bool planeBits = fw.planeUsed.size() <= 64;
-          std::vector<uint64_t> bits(planeBits ? static_cast<size_t>(t.w) * t.h : 0);
+          // Per row and depth plane of the tile's groups, the columns where
+          // the plane weighs, as bits (word w, bit b: column 64 w + b), made
+          // once for all the groups: a group weighs in row r at the columns
+          // of (its column node's columns) & (its plane's columns in r), so
+          // counts are popcounts and runs come from the set bits, words at a
+          // time (a scan with a branch per pixel and group cost a tenth of
+          // the frame at 512).
+          const int words = (t.w + 63) / 64;
+          std::vector<int> slotOf(fw.planeUsed.size(), -1);
+          int slots = 0;
+          for (const NodeGroup& gr : groups)
+            if (slotOf[gr.d] < 0)
+              slotOf[gr.d] = slots++;
+          std::vector<uint64_t> planeCols(static_cast<size_t>(t.h) * slots * words, 0);
+          auto planeRow = [&](int r, int d) {
+            return planeCols.data() + (static_cast<size_t>(r) * slots + slotOf[d]) * words;
+          };
           // Every kSpatialRowStep-th row from `first` (the estimate's), or with
           // step 1 the others.
-          auto fillBits = [&](int first, int step) {
-            for (int r = first; planeBits && r < t.h; r += step)
+          auto fillRows = [&](int first, int step) {
+            for (int r = first; r < t.h; r += step)
             {
               if (step == 1 && r % kSpatialRowStep == 0)
                 continue; // filled for the estimate
               const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
+              uint64_t* rowCols = planeCols.data() + static_cast<size_t>(r) * slots * words;
               for (int c = 0; c < t.w; ++c)
               {
                 const AxisWeight& a = depthRow[c];
-                bits[static_cast<size_t>(r) * t.w + c] =
-                  (1.0f - a.t != 0.0f ? uint64_t(1) << a.i0 : 0) | (a.t != 0.0f ? uint64_t(2) << a.i0 : 0);
+                const uint64_t bit = uint64_t(1) << (c & 63);
+                // Every plane that weighs in the tile is some group's.
+                const int s0 = 1.0f - a.t != 0.0f ? slotOf[a.i0] : -1;
+                const int s1 = a.t != 0.0f ? slotOf[a.i0 + 1] : -1;
+                if (s0 >= 0)
+                  rowCols[static_cast<size_t>(s0) * words + (c >> 6)] |= bit;
+                if (s1 >= 0)
+                  rowCols[static_cast<size_t>(s1) * words + (c >> 6)] |= bit;
               }
             }
           };
-          fillBits(0, kSpatialRowStep); // the estimate's rows; the others only for the runs
-          std::vector<char> colWeighs(t.w);
+          fillRows(0, kSpatialRowStep); // the estimate's rows; the others only for the runs
+          // Per group, the columns its column node weighs at.
+          std::vector<uint64_t> colBits(groups.size() * words, 0);
+          for (size_t gi = 0; gi < groups.size(); ++gi)
+            for (int c = 0; c < t.w; ++c)
+              if (nodeFactor(fw.col[t.x0 + c], groups[gi].h) != 0.0f)
+                colBits[gi * words + (c >> 6)] |= uint64_t(1) << (c & 63);
+          auto rowWeighs = [&](const NodeGroup& gr, int r) {
+            bool any = false;
+            for (const auto& m : gr.members)
+              any |= nodeFactor(fw.row[t.y0 + r], m.second) != 0.0f;
+            return any;
+          };
           // Every weighing pixel is in a run, so the taps times their count
           // are at most the spatial work. Counted on every kSpatialRowStep-th
           // row and scaled: where that already costs a quarter more than the
-          // exact transforms, the runs (a scan with a branch per pixel and
-          // group) are not made. An estimate only decides how much to look;
-          // whichever way a tile goes, it stays within its bound.
+          // exact transforms, the runs are not made. An estimate only
+          // decides how much to look; whichever way a tile goes, it stays
+          // within its bound.
           double countedWork = 0;
           int sampledRows = 0;
           for (int r = 0; r < t.h; r += kSpatialRowStep)
             ++sampledRows;
-          for (size_t gi = 0; planeBits && gi < groups.size(); ++gi)
+          for (size_t gi = 0; gi < groups.size(); ++gi)
           {
             const NodeGroup& gr = groups[gi];
-            for (int c = 0; c < t.w; ++c)
-              colWeighs[c] = nodeFactor(fw.col[t.x0 + c], gr.h) != 0.0f;
+            const uint64_t* cols = colBits.data() + gi * words;
             size_t count = 0;
             for (int r = 0; r < t.h; r += kSpatialRowStep)
             {
-              bool rowWeighs = false;
-              for (const auto& m : gr.members)
-                rowWeighs |= nodeFactor(fw.row[t.y0 + r], m.second) != 0.0f;
-              const uint64_t* rowBits = bits.data() + static_cast<size_t>(r) * t.w;
-              for (int c = 0; rowWeighs && c < t.w; ++c)
-                count += static_cast<size_t>(colWeighs[c] & (rowBits[c] >> gr.d & 1));
+              if (!rowWeighs(gr, r))
+                continue;
+              const uint64_t* plane = planeRow(r, gr.d);
+              for (int w = 0; w < words; ++w)
+                count += static_cast<size_t>(__builtin_popcountll(cols[w] & plane[w]));
             }
             countedWork += static_cast<double>(2 * groupWindow[gi][0] + 1) * (2 * groupWindow[gi][1] + 1) * count;
           }
           countedWork *= static_cast<double>(t.h) / std::max(sampledRows, 1);
-          const bool runsNeeded = !planeBits || C * countedWork < 1.25 * exactWork;
+          const bool runsNeeded = C * countedWork < 1.25 * exactWork;
           if (!runsNeeded)
             spatialWork = countedWork;
           else
-            fillBits(1, 1);
+            fillRows(1, 1);
+          std::vector<uint64_t> weighs(words);
           for (size_t gi = 0; runsNeeded && gi < groups.size(); ++gi)
           {
             const NodeGroup& gr = groups[gi];
-            for (int c = 0; c < t.w; ++c)
-              colWeighs[c] = nodeFactor(fw.col[t.x0 + c], gr.h) != 0.0f;
+            const uint64_t* cols = colBits.data() + gi * words;
             const double taps = static_cast<double>(2 * groupWindow[gi][0] + 1) * (2 * groupWindow[gi][1] + 1);
             for (int r = 0; r < t.h; ++r)
             {
               runStart[gi * t.h + r] = runs.size();
-              bool rowWeighs = false;
-              for (const auto& m : gr.members)
-                rowWeighs |= nodeFactor(fw.row[t.y0 + r], m.second) != 0.0f;
-              if (!rowWeighs)
+              if (!rowWeighs(gr, r))
                 continue;
+              const uint64_t* plane = planeRow(r, gr.d);
+              for (int w = 0; w < words; ++w)
+                weighs[w] = cols[w] & plane[w];
+              // The first column at or after c that weighs (set) or does not
+              // (clear), or t.w: a stretch of weighing columns is passed in
+              // one step.
+              auto find = [&](int c, bool set) {
+                for (int w = c >> 6; w < words; ++w)
+                {
+                  uint64_t m = set ? weighs[w] : ~weighs[w];
+                  if (w == c >> 6)
+                    m &= ~uint64_t(0) << (c & 63);
+                  if (m != 0)
+                    return std::min(64 * w + __builtin_ctzll(m), t.w);
+                }
+                return t.w;
+              };
               // A pixel weighs on two depth planes, so in a row that crosses
               // objects a group weighs on some stretches only. Gaps shorter
               // than kSpatialGap are run through (zero weights): a run's own
               // cost is about that many pixels.
-              const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
-              const uint64_t* rowBits = planeBits ? bits.data() + static_cast<size_t>(r) * t.w : nullptr;
-              auto weighs = [&](int c) {
-                return colWeighs[c] &&
-                  (rowBits ? (rowBits[c] >> gr.d & 1) != 0 : nodeFactor(depthRow[c], gr.d) != 0.0f);
-              };
-              int c = 0;
-              while (c < t.w)
+              for (int c = find(0, true); c < t.w;)
               {
-                while (c < t.w && !weighs(c))
-                  ++c;
-                if (c == t.w)
-                  break;
-                int end = c + 1, last = c; // last: the last weighing column so far
-                for (; end < t.w && end - last <= kSpatialGap; ++end)
-                  if (weighs(end))
-                    last = end;
+                int last = find(c, false) - 1, n = find(last + 1, true);
+                while (n < t.w && n - last <= kSpatialGap)
+                {
+                  last = find(n, false) - 1;
+                  n = find(last + 1, true);
+                }
                 runs.push_back({ c, last + 1 });
                 spatialWork += taps * (last + 1 - c);
-                c = last + 1;
+                c = n;
               }
             }
           }
