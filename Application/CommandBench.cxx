@@ -445,6 +445,7 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
         std::vector<double> times;
         for (int i = 0; i < reps; ++i)
         {
+          engine.recycle(std::move(out)); // as a frame loop does (apply, render, view)
           const auto t0 = std::chrono::steady_clock::now();
           out = engine.apply(color, depth, &stats, cf.threads);
           times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());

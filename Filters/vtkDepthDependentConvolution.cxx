@@ -271,6 +271,7 @@ int vtkDepthDependentConvolution::RequestData(
         }
       }
     }
+    this->Engine->recycle(std::move(blurred)); // the next frame blurs into its storage
   }
   catch (const lenssim::BlurAborted&)
   {

@@ -219,6 +219,9 @@ struct DepthDependentConvolution::Impl
   // The last frame's weights, for the next frame to fill in place.
   std::mutex weightsMutex;
   std::unique_ptr<FrameWeights> spareWeights;
+  // Outputs handed back (recycle): a frame takes one as its output's
+  // storage, so that a frame loop writes into memory it already holds.
+  std::vector<PlanarImage> spareOutputs;
 
   Impl(const PixelPSFGrid& grid, const DisplayGeometry& d)
     : g(grid), display(d), Sw(grid.width), Sh(grid.height), Rx(grid.radiusX()), Ry(grid.radiusY()),

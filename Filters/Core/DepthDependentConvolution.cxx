@@ -270,6 +270,18 @@ PlanarImage DepthDependentConvolution::apply(
   return applyRegion(color, depth, 0, 0, stats, threads);
 }
 
+void DepthDependentConvolution::recycle(PlanarImage&& image) const
+{
+  if (image.data.capacity() == 0)
+    return;
+  Impl& I = *mImpl;
+  std::lock_guard<std::mutex> lock(I.weightsMutex);
+  // A frame loop has at most two frames' outputs in flight (one blurred, one
+  // being written); more would only hold memory.
+  if (I.spareOutputs.size() < 2)
+    I.spareOutputs.push_back(std::move(image));
+}
+
 PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, const PlanarImage& depth, int ox,
   int oy, BlurStats* stats, int threads) const
 {
@@ -326,7 +338,21 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
   const double weightsSeconds = since(t0);
   const auto t1 = Clock::now();
 
-  PlanarImage out(W, H, C);
+  // The output: every method writes each of its samples, so it needs no
+  // zeros. A fresh one (12 MB at 1024 x 1024 RGB) was zeroed by the kernel
+  // at its first touch and again by the vector, on the calling thread
+  // alone; a recycled one of the same size or larger is neither
+  // (ARecycledOutputGivesTheSameBits).
+  PlanarImage out;
+  {
+    std::lock_guard<std::mutex> lock(I.weightsMutex);
+    if (!I.spareOutputs.empty())
+    {
+      out = std::move(I.spareOutputs.back());
+      I.spareOutputs.pop_back();
+    }
+  }
+  out.reshape(W, H, C);
   size_t tilesUsed = 0;
   std::vector<char> nodeUsed(g.nodeCount(), 0);
   std::mutex usedMutex;

@@ -209,6 +209,11 @@ public:
   // Direct is tiling-free and equals it to rounding.
   PlanarImage applyRegion(const PlanarImage& color, const PlanarImage& depth, int ox, int oy,
     BlurStats* stats = nullptr, int threads = 0) const;
+  // Gives back an output of apply() the caller is done with: the next
+  // frame writes into its storage (no allocation, no page faults, no zeros;
+  // every sample of an output is computed, so its old values never show).
+  // For frame loops; optional.
+  void recycle(PlanarImage&& image) const;
 
   // About how many bytes apply() needs for a frame of the display's size with
   // `channels` colour channels on `threads` threads (0 = all cores),

@@ -671,6 +671,25 @@ std::vector<int> boxCode(const TileRanges& b, int depthSteps)
 }
 } // namespace
 
+namespace
+{
+// A gather tile's sums into the output, negatives (rounding below a dark
+// pixel) clamped to 0: row by row through pointers, so that the loop is
+// vectorised (through out.at() it ran a compare and a branch per sample, 4%
+// of an adaptive frame). max(0, NaN) stays 0, as std::max(0.0f, x) gave.
+void storeTile(PlanarImage& out, const Tile& t, const float* acc, int C)
+{
+  for (int ch = 0; ch < C; ++ch)
+    for (int r = 0; r < t.h; ++r)
+    {
+      const float* __restrict src = acc + (static_cast<size_t>(ch) * t.h + r) * t.w;
+      float* __restrict dst = &out.at(ch, t.y0 + r, t.x0);
+      for (int c = 0; c < t.w; ++c)
+        dst[c] = src[c] > 0.0f ? src[c] : 0.0f;
+    }
+}
+} // namespace
+
 void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
 {
   const PixelPSFGrid& g = I.g;
@@ -767,7 +786,10 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             for (int c = run[0]; c < run[1]; ++c)
             {
               const AxisWeight& d = depthRow[inside ? px0 + c : clampi(px0 + c, 0, W - 1)];
-              bitsOr |= (1.0f - d.t != 0.0f ? uint64_t(1) << d.i0 : 0) | (d.t != 0.0f ? uint64_t(2) << d.i0 : 0);
+              // Plane i0 weighs unless t = 1 (1 - t = 0 exactly there
+              // only), i0 + 1 unless t = 0; without branches (two per
+              // column, on NaN-aware compares, were 4% of an adaptive frame).
+              bitsOr |= (static_cast<uint64_t>(d.t != 1.0f) | static_cast<uint64_t>(d.t != 0.0f) << 1) << d.i0;
             }
             planes[run[2]] |= bitsOr;
           }
@@ -1612,10 +1634,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             }
         }
       }
-      for (int ch = 0; ch < C; ++ch)
-        for (int r = 0; r < t.h; ++r)
-          for (int c = 0; c < t.w; ++c)
-            out.at(ch, t.y0 + r, t.x0 + c) = std::max(0.0f, acc[(static_cast<size_t>(ch) * t.h + r) * t.w + c]);
+      storeTile(out, t, acc.data(), C);
     }
     else if (!fwdScatter)
     {
@@ -1812,11 +1831,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         turnColors3(src, back, dst, tilePixels, lo, hi);
         acc.swap(rgb);
       }
-      for (int ch = 0; ch < C; ++ch)
-        for (int r = 0; r < t.h; ++r)
-          for (int c = 0; c < t.w; ++c)
-            out.at(ch, t.y0 + r, t.x0 + c) =
-              std::max(0.0f, acc[(static_cast<size_t>(ch) * t.h + r) * t.w + c]);
+      storeTile(out, t, acc.data(), C);
     }
     else
     {

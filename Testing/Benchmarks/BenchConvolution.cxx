@@ -160,6 +160,7 @@ void run(benchmark::State& state, const std::string& which, BlurMethod method, B
   {
     PlanarImage out = engine.apply(s.color, s.depth);
     benchmark::DoNotOptimize(out.data.data());
+    engine.recycle(std::move(out)); // as the frame loops do (apply, render, view)
   }
   const double pixels = static_cast<double>(size) * size;
   state.counters["us_per_pixel"] = benchmark::Counter(pixels, benchmark::Counter::kIsIterationInvariantRate |

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <thread>
 
@@ -361,6 +362,55 @@ TEST(DepthDependentConvolution, SameBitsWhateverTheThreads)
       const PlanarImage many = engine.apply(color, depth, nullptr, 7);
       EXPECT_EQ(one.data, two.data) << blurMethodName(method) << " " << blurModeName(mode);
       EXPECT_EQ(one.data, many.data) << blurMethodName(method) << " " << blurModeName(mode);
+    }
+}
+
+// An output handed back (recycle) becomes a later frame's storage unzeroed:
+// every method must write every sample. Filled with NaN first, a sample left
+// unwritten shows; so does one written from the old values. Outputs of
+// another size and a region (the VTK filter's padded extents) too.
+TEST(DepthDependentConvolution, ARecycledOutputGivesTheSameBits)
+{
+  std::mt19937 rng(23);
+  Case k = randomCase(rng, 120, 90, 50, 4, 3, 3, 15, 13, 3, DepthAxis::VergenceD);
+  const PlanarImage color = randomImage(rng, 120, 90, 3);
+  const PlanarImage depth = randomDepth(rng, 120, 90);
+  PlanarImage regionColor(70, 50, 3), regionDepth(70, 50, 1);
+  for (int ch = 0; ch < 3; ++ch)
+    for (int r = 0; r < 50; ++r)
+      for (int c = 0; c < 70; ++c)
+      {
+        regionColor.at(ch, r, c) = color.at(ch, 20 + r, 30 + c);
+        if (ch == 0)
+          regionDepth.at(0, r, c) = depth.at(0, 20 + r, 30 + c);
+      }
+  for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT, BlurMethod::LowRank, BlurMethod::Adaptive })
+    for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
+    {
+      BlurOptions o;
+      o.method = method;
+      o.mode = mode;
+      o.tolerance = method == BlurMethod::Adaptive ? 0.05 : 0.0;
+      DepthDependentConvolution engine(k.grid, k.display, o);
+      const PlanarImage fresh = engine.apply(color, depth);
+      const PlanarImage freshRegion = engine.applyRegion(regionColor, regionDepth, 30, 20);
+      for (int round = 0; round < 2; ++round)
+      {
+        // Larger than a frame, then a frame's own size.
+        PlanarImage spare(round == 0 ? 130 : 120, 90, 3);
+        std::fill(spare.data.begin(), spare.data.end(), std::numeric_limits<float>::quiet_NaN());
+        engine.recycle(std::move(spare));
+        const PlanarImage again = engine.apply(color, depth);
+        EXPECT_EQ(fresh.data, again.data) << blurMethodName(method) << " " << blurModeName(mode) << " round " << round;
+        PlanarImage spareRegion(120, 90, 3);
+        std::fill(spareRegion.data.begin(), spareRegion.data.end(), std::numeric_limits<float>::quiet_NaN());
+        engine.recycle(std::move(spareRegion));
+        const PlanarImage region = engine.applyRegion(regionColor, regionDepth, 30, 20);
+        EXPECT_EQ(freshRegion.data, region.data) << blurMethodName(method) << " " << blurModeName(mode) << " region";
+        // The output just made, handed back and blurred into.
+        engine.recycle(PlanarImage(again));
+        EXPECT_EQ(fresh.data, engine.apply(color, depth).data) << blurMethodName(method) << " " << blurModeName(mode);
+      }
     }
 }
 
