@@ -195,14 +195,28 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
   StoredDeviation deviation;
   bool distort = false;
   double tPrepare = 0;
-  // Writing overlaps the next frame's work: one write in flight at a time.
-  std::future<double> pendingWrite;
   std::vector<double> tRead, tWarp, tWeights, tConvolve, tWrite, tFrame;
+  // Writing overlaps the next frame's work: one write in flight at a time.
+  // The writer gives its image back when done, for the engine to blur a
+  // later frame into (DepthDependentConvolution::recycle).
+  struct Written
+  {
+    double seconds = 0;
+    PlanarImage image;
+  };
+  std::future<Written> pendingWrite;
+  auto collectWrite = [&] {
+    Written w = pendingWrite.get(); // a failed write stops the run here
+    tWrite.push_back(w.seconds);
+    engine->recycle(std::move(w.image));
+  };
   size_t skipped = 0, done = 0;
   BlurStats stats;
   WarpStats warp;
+  std::unique_ptr<WarpPlan> warpPlan;
+  PlanarImage warpedColor, warpedDepth;
   ColorImageInfo ci;
-  PlanarImage out;
+  int outWidth = 0, outHeight = 0, outChannels = 0; // the last output's shape, for the summary
   Progress bar(std::string("apply") + (sequence ? " (" + std::to_string(frames.size()) + " frames)" : std::string()));
   for (size_t i = 0; i < frames.size(); ++i)
   {
@@ -254,11 +268,16 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
     }
     if (distort)
     {
+      // The plan (each pixel's exit tangents and footprint) depends on the
+      // lens and the geometry only: made at the first frame, it serves the
+      // sequence (it was half of every frame's warp). The warped frames go
+      // into buffers the loop keeps, the frame just read taking their place.
       const auto tw = std::chrono::steady_clock::now();
-      PlanarImage c2, d2;
-      warpToEyeDirections(color, depth, display, deviation.perChannel, display, c2, d2, &warp);
-      color = std::move(c2);
-      depth = std::move(d2);
+      if (!warpPlan)
+        warpPlan = std::make_unique<WarpPlan>(makeWarpPlan(deviation.perChannel, display, display));
+      warpToEyeDirections(*warpPlan, color, depth, warpedColor, warpedDepth, &warp);
+      std::swap(color, warpedColor);
+      std::swap(depth, warpedDepth);
       tWarp.push_back(seconds(tw));
     }
     if (!sequence)
@@ -266,14 +285,17 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
         bar.update(static_cast<size_t>(p * 1000), 1000);
         return true;
       });
-    out = engine->apply(color, depth, &stats, req.threads);
+    PlanarImage out = engine->apply(color, depth, &stats, req.threads);
+    outWidth = out.width;
+    outHeight = out.height;
+    outChannels = out.channels;
     tWeights.push_back(stats.weightsSeconds);
     tConvolve.push_back(stats.convolveSeconds);
     if (pendingWrite.valid())
-      tWrite.push_back(pendingWrite.get()); // a failed write stops the run here
+      collectWrite();
     // Each output is staged and renamed (writeImageFile): a killed run
     // leaves whole frames only, and --skip-existing resumes it.
-    pendingWrite = std::async(std::launch::async, [image = out, path = f.out, &metadata] {
+    pendingWrite = std::async(std::launch::async, [image = std::move(out), path = f.out, &metadata]() mutable {
       const auto tw = std::chrono::steady_clock::now();
       const std::filesystem::path parent = std::filesystem::path(path).parent_path();
       std::error_code made;
@@ -281,7 +303,7 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
         std::filesystem::create_directories(parent, made); // a failure is the writer's to report
       removeStaleTemporaries(path); // a killed run's half-written frame
       writeColorImage(path, image, metadata);
-      return seconds(tw);
+      return Written{ seconds(tw), std::move(image) };
     });
     tFrame.push_back(seconds(tf));
     ++done;
@@ -289,7 +311,7 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
       bar.update(i + 1, frames.size());
   }
   if (pendingWrite.valid())
-    tWrite.push_back(pendingWrite.get());
+    collectWrite();
   bar.finish();
   auto median = [](std::vector<double> v) {
     if (v.empty())
@@ -322,7 +344,7 @@ std::string runApply(const ApplyRequest& req, const std::string& commandLine)
   if (!engine) // the one frame was there already
     return "apply: " + req.out + " is already there, left alone (--skip-existing)";
   const double tWarpOne = tWarp.empty() ? 0 : tWarp[0];
-  s << "apply: " << req.out << " (" << out.width << " x " << out.height << ", " << out.channels << " ch) "
+  s << "apply: " << req.out << " (" << outWidth << " x " << outHeight << ", " << outChannels << " ch) "
     << "method " << blurMethodName(stats.method) << ", mode " << req.mode;
   if (!approximationText(stats).empty())
     s << ", " << approximationText(stats);

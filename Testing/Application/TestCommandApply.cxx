@@ -216,10 +216,10 @@ void writeSequence(const test::TempDir& dir, int frames)
   }
 }
 
-ApplyRequest sequenceRequest(const test::TempDir& dir, const std::string& method)
+ApplyRequest sequenceRequest(const test::TempDir& dir, const std::string& method, const std::string& lens = "builtin:paper")
 {
   ApplyRequest r;
-  r.lens = "builtin:paper";
+  r.lens = lens;
   r.fovH = 8;
   r.method = method;
   r.color = dir.str("frames/color_%04d.exr");
@@ -231,11 +231,17 @@ ApplyRequest sequenceRequest(const test::TempDir& dir, const std::string& method
 
 TEST(CommandApply, ASequenceEqualsPerFrameRunsBitwise)
 {
-  for (const char* method : { "fft", "direct" })
+  // The progressive lens warps through its deviation first: the sequence
+  // makes the warp's plan once and warps into the buffers it keeps, and the
+  // engine blurs into outputs the writer hands back (recycle).
+  for (const auto& [method, lens] : std::vector<std::pair<std::string, std::string>>{ { "fft", "builtin:paper" },
+         { "direct", "builtin:paper" }, { "fft", "builtin:progressive" }, { "adaptive", "builtin:progressive" } })
   {
     test::TempDir dir;
     writeSequence(dir, 4);
-    const ApplyRequest seq = sequenceRequest(dir, method);
+    ApplyRequest seq = sequenceRequest(dir, method, lens);
+    if (method == "adaptive")
+      seq.tolerance = 1e-2;
     const std::string line = runApply(seq, "x");
     EXPECT_NE(line.find("apply: 4 frames (4 blurred)"), std::string::npos) << line;
     for (int f = 1; f <= 4; ++f)
@@ -251,7 +257,27 @@ TEST(CommandApply, ASequenceEqualsPerFrameRunsBitwise)
       std::snprintf(name, sizeof name, "out/blurred_%04d.exr", f);
       const PlanarImage a = readImageFile(dir.str(name)), b = readImageFile(one.out);
       ASSERT_EQ(a.data.size(), b.data.size());
-      EXPECT_TRUE(a.data == b.data) << method << ": frame " << f << " differs from its own run";
+      if (method != "adaptive")
+        EXPECT_TRUE(a.data == b.data) << method << " " << lens << ": frame " << f << " differs from its own run";
+      else
+      {
+        // Adaptive keeps the bases earlier frames made (a frame may take
+        // one a lone run would not): each is within T of exact, so within
+        // 2 T of each other (colours at most 1 here).
+        double worst = 0;
+        for (size_t i = 0; i < a.data.size(); ++i)
+          worst = std::max(worst, static_cast<double>(std::abs(a.data[i] - b.data[i])));
+        EXPECT_LE(worst, 2 * seq.tolerance) << lens << ": frame " << f;
+      }
+      if (lens == "builtin:progressive" && f == 1)
+      {
+        // The warp ran: without it the frame differs.
+        ApplyRequest flat = one;
+        flat.distortion = false;
+        flat.out = dir.str("flat.exr");
+        runApply(flat, "x");
+        EXPECT_FALSE(readImageFile(flat.out).data == b.data) << method << ": the progressive lens did not warp";
+      }
     }
   }
 }
