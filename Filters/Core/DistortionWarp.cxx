@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <string>
 
 namespace lenssim
 {
@@ -107,6 +108,51 @@ WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, cons
         plan.footprint[i] = glm::dmat2(J[0][0], -J[0][1], -J[1][0], J[1][1]);
       }
   });
+  // The footprints' samples: counted per pixel, placed by a running sum,
+  // then filled in parallel.
+  auto sides = [](const glm::dmat2& A, int& nu, int& nv) {
+    const double fu = std::abs(A[0][0]) + std::abs(A[1][0]); // input columns per output pixel
+    const double fv = std::abs(A[0][1]) + std::abs(A[1][1]); // input rows per output pixel
+    nu = std::clamp(static_cast<int>(std::ceil(fu)), 1, 16);
+    nv = std::clamp(static_cast<int>(std::ceil(fv)), 1, 16);
+    return std::max(fu, fv);
+  };
+  plan.sampleStart.resize(n + 1);
+  std::atomic<long> maxFootprintMilli{ 0 };
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n), [&](const tbb::blocked_range<size_t>& px) {
+    double localFoot = 0;
+    for (size_t i = px.begin(); i < px.end(); ++i)
+    {
+      int nu, nv;
+      localFoot = std::max(localFoot, sides(plan.footprint[i], nu, nv));
+      plan.sampleStart[i + 1] = static_cast<uint32_t>(nu * nv);
+    }
+    atomicMax(maxFootprintMilli, static_cast<long>(localFoot * 1000));
+  });
+  plan.sampleStart[0] = 0;
+  uint64_t total = 0;
+  for (size_t i = 0; i < n; ++i)
+  {
+    total += plan.sampleStart[i + 1];
+    if (total > UINT32_MAX) // 256 samples a pixel at most: beyond 16 M pixels only
+      throw LensError("warp: " + std::to_string(out.width) + " x " + std::to_string(out.height) +
+        " pixels of minifying footprints take more colour samples than the plan holds");
+    plan.sampleStart[i + 1] = static_cast<uint32_t>(total);
+  }
+  plan.maxFootprintPx = maxFootprintMilli / 1000.0;
+  plan.sampleOffset.resize(plan.sampleStart[n]);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n), [&](const tbb::blocked_range<size_t>& px) {
+    for (size_t i = px.begin(); i < px.end(); ++i)
+    {
+      int nu, nv;
+      const glm::dmat2& A = plan.footprint[i];
+      sides(A, nu, nv);
+      glm::dvec2* o = plan.sampleOffset.data() + plan.sampleStart[i];
+      for (int b = 0; b < nv; ++b)
+        for (int a = 0; a < nu; ++a)
+          *o++ = A * glm::dvec2(kSampleAt[nu][a], kSampleAt[nv][b]);
+    }
+  });
   return plan;
 }
 
@@ -143,11 +189,9 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
   };
   std::atomic<long> outside{ 0 }, unsettled{ 0 };
   std::atomic<int> maxIt{ 0 };
-  std::atomic<long> maxFootprintMilli{ 0 };
   tbb::parallel_for(tbb::blocked_range<int>(0, out.height), [&](const tbb::blocked_range<int>& rows) {
     int localIt = 0;
     long localOutside = 0, localUnsettled = 0;
-    double localFoot = 0;
     // The depth fixed point runs a row at a time, one step for every pixel
     // still moving before the next step: a pixel's steps are a chain of a
     // lookup, a square root and two divisions, each waiting on the last,
@@ -162,8 +206,6 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
     std::vector<int> its(W), moving(W);
     std::vector<char> settledAt(W);
     std::vector<double> uc(W), vc(W);
-    std::vector<size_t> first(static_cast<size_t>(W) + 1);
-    std::vector<glm::dvec2> offsets(static_cast<size_t>(W) * 4);
     std::vector<const float*> planes(static_cast<size_t>(colour.channels));
     for (int ch = 0; ch < colour.channels; ++ch)
       planes[ch] = colour.channel(ch);
@@ -220,14 +262,12 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         left = kept;
       }
       // The colour in passes over the row, for the same reason: first each
-      // pixel's depth and footprint samples, then per channel the rays of
+      // pixel's depth, then per channel the rays of
       // the dispersed channels (a square root and divisions each, now side
       // by side), then the samples. Each value is computed as pixel by pixel,
       // in the same order, so the result is the same to the bit.
-      size_t total = 0;
       for (int c = 0; c < W; ++c)
       {
-        const size_t i = static_cast<size_t>(r) * W + c;
         const int it = its[c];
         const double u = us[c], v = vs[c];
         if (!settledAt[c])
@@ -238,29 +278,17 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         if (u < -0.5 || v < -0.5 || u > in.width - 0.5 || v > in.height - 0.5)
           ++localOutside;
         depthOut.at(0, r, c) = static_cast<float>(ds[c]);
-        // Colour over the footprint: nu x nv bilinear samples (one where the
-        // lens does not minify).
-        const glm::dmat2& A = plan.footprint[i];
-        const double fu = std::abs(A[0][0]) + std::abs(A[1][0]); // input columns per output pixel
-        const double fv = std::abs(A[0][1]) + std::abs(A[1][1]); // input rows per output pixel
-        localFoot = std::max(localFoot, std::max(fu, fv));
-        const int nu = std::clamp(static_cast<int>(std::ceil(fu)), 1, 16);
-        const int nv = std::clamp(static_cast<int>(std::ceil(fv)), 1, 16);
-        // The samples' offsets from (u, v), the same for every channel.
-        first[c] = total;
-        if (offsets.size() < total + static_cast<size_t>(nu * nv))
-          offsets.resize(2 * (total + static_cast<size_t>(nu * nv)));
-        for (int b = 0; b < nv; ++b)
-          for (int a = 0; a < nu; ++a)
-            offsets[total++] = A * glm::dvec2(kSampleAt[nu][a], kSampleAt[nv][b]);
       }
-      first[W] = total;
+      // Colour over the footprint: the plan's nu x nv bilinear samples (one
+      // where the lens does not minify), the same offsets for every channel.
+      const uint32_t* first = plan.sampleStart.data() + static_cast<size_t>(r) * W;
+      const glm::dvec2* offsets = plan.sampleOffset.data();
       // One deviation for all channels: each sample's place is found once
       // for them all; per-channel deviations sample each channel apart.
       for (int c = 0; c < W && together; ++c)
       {
         double acc[4] = { 0, 0, 0, 0 };
-        for (size_t s = first[c]; s < first[c + 1]; ++s)
+        for (uint32_t s = first[c]; s < first[c + 1]; ++s)
         {
           const Bilinear at(in.width, in.height, us[c] + offsets[s].x, vs[c] + offsets[s].y);
           for (int ch = 0; ch < together; ++ch)
@@ -286,7 +314,7 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         for (int c = 0; c < W; ++c)
         {
           double sum = 0;
-          for (size_t s = first[c]; s < first[c + 1]; ++s)
+          for (uint32_t s = first[c]; s < first[c + 1]; ++s)
             sum += Bilinear(in.width, in.height, bu[c] + offsets[s].x, bv[c] + offsets[s].y)(planes[ch]);
           row[c] = static_cast<float>(sum / static_cast<double>(first[c + 1] - first[c]));
         }
@@ -295,14 +323,13 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
     outside += localOutside;
     unsettled += localUnsettled;
     atomicMax(maxIt, localIt);
-    atomicMax(maxFootprintMilli, static_cast<long>(localFoot * 1000));
   });
   if (stats)
   {
     stats->outsideShare = static_cast<double>(outside) / static_cast<double>(n);
     stats->maxIterations = maxIt;
     stats->unsettledShare = static_cast<double>(unsettled) / static_cast<double>(n);
-    stats->maxFootprintPx = maxFootprintMilli / 1000.0;
+    stats->maxFootprintPx = plan.maxFootprintPx;
   }
 }
 
