@@ -7,7 +7,7 @@
 #include "LensGenerator.h"
 #include "ColorImage.h"
 #include "LensSource.h"
-#include "MemoryLimit.h"
+#include "BenchMain.h"
 
 #include <benchmark/benchmark.h>
 #include <fftw3.h>
@@ -226,15 +226,7 @@ BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3_no_flat, std::string("optomet
 BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3_bases_only, std::string("optometry_eps"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3, false, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(invariantFFT, optometry_invariant, std::string("optometry"))->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 
-// The allocator set up as lenssim's main does (freed frame buffers stay in
-// the process, the heap on huge pages).
 int main(int argc, char** argv)
 {
-  setUpAllocator();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv))
-    return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  return runBenchmarks(argc, argv); // BenchMain.h: the allocator as lenssim's
 }

@@ -5,7 +5,7 @@
 // one deviation, and through an --rgb lens's three).
 // Run by hand: build/Testing/Benchmarks/BenchDistortion --benchmark_repetitions=3
 #include "DistortionWarp.h"
-#include "MemoryLimit.h"
+#include "BenchMain.h"
 
 #include <benchmark/benchmark.h>
 
@@ -105,16 +105,7 @@ static void warpScene(benchmark::State& state, bool rgb)
 BENCHMARK_CAPTURE(warpScene, one_deviation, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(warpScene, rgb, true)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 
-// The allocator set up as lenssim's main does (freed buffers stay in the
-// process, the heap on huge pages): without it each plan made (the /1 rows)
-// faulted its 50 to 80 MB in afresh, a page at a time.
 int main(int argc, char** argv)
 {
-  setUpAllocator();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv))
-    return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  return runBenchmarks(argc, argv); // BenchMain.h: the allocator as lenssim's
 }

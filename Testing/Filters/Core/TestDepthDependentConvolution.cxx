@@ -343,26 +343,39 @@ TEST(DepthDependentConvolution, LowRankErrorFallsWithKAndStaysWithinItsBound)
   }
 }
 
-TEST(DepthDependentConvolution, SameBitsWhateverTheThreads)
+namespace
 {
-  std::mt19937 rng(17);
-  Case k = randomCase(rng, 120, 90, 50, 4, 3, 3, 15, 13, 3, DepthAxis::VergenceD);
-  PlanarImage color = randomImage(rng, 120, 90, 3);
-  PlanarImage depth = randomDepth(rng, 120, 90);
+// Calls f(method, mode, options) for every method in every mode; adaptive
+// with `tolerance`.
+template <typename F>
+void forEveryMethodAndMode(double tolerance, F f)
+{
   for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT, BlurMethod::LowRank, BlurMethod::Adaptive })
     for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
     {
       BlurOptions o;
       o.method = method;
       o.mode = mode;
-      o.tolerance = method == BlurMethod::Adaptive ? 0.2 : 0.0;
-      DepthDependentConvolution engine(k.grid, k.display, o);
-      const PlanarImage one = engine.apply(color, depth, nullptr, 1);
-      const PlanarImage two = engine.apply(color, depth, nullptr, 2);
-      const PlanarImage many = engine.apply(color, depth, nullptr, 7);
-      EXPECT_EQ(one.data, two.data) << blurMethodName(method) << " " << blurModeName(mode);
-      EXPECT_EQ(one.data, many.data) << blurMethodName(method) << " " << blurModeName(mode);
+      o.tolerance = method == BlurMethod::Adaptive ? tolerance : 0.0;
+      f(method, mode, o);
     }
+}
+} // namespace
+
+TEST(DepthDependentConvolution, SameBitsWhateverTheThreads)
+{
+  std::mt19937 rng(17);
+  Case k = randomCase(rng, 120, 90, 50, 4, 3, 3, 15, 13, 3, DepthAxis::VergenceD);
+  PlanarImage color = randomImage(rng, 120, 90, 3);
+  PlanarImage depth = randomDepth(rng, 120, 90);
+  forEveryMethodAndMode(0.2, [&](BlurMethod method, BlurMode mode, const BlurOptions& o) {
+    DepthDependentConvolution engine(k.grid, k.display, o);
+    const PlanarImage one = engine.apply(color, depth, nullptr, 1);
+    const PlanarImage two = engine.apply(color, depth, nullptr, 2);
+    const PlanarImage many = engine.apply(color, depth, nullptr, 7);
+    EXPECT_EQ(one.data, two.data) << blurMethodName(method) << " " << blurModeName(mode);
+    EXPECT_EQ(one.data, many.data) << blurMethodName(method) << " " << blurModeName(mode);
+  });
 }
 
 // An output handed back (recycle) becomes a later frame's storage unzeroed:
@@ -384,34 +397,28 @@ TEST(DepthDependentConvolution, ARecycledOutputGivesTheSameBits)
         if (ch == 0)
           regionDepth.at(0, r, c) = depth.at(0, 20 + r, 30 + c);
       }
-  for (BlurMethod method : { BlurMethod::Direct, BlurMethod::FFT, BlurMethod::LowRank, BlurMethod::Adaptive })
-    for (BlurMode mode : { BlurMode::Gather, BlurMode::Scatter, BlurMode::Layered })
+  forEveryMethodAndMode(0.05, [&](BlurMethod method, BlurMode mode, const BlurOptions& o) {
+    DepthDependentConvolution engine(k.grid, k.display, o);
+    const PlanarImage fresh = engine.apply(color, depth);
+    const PlanarImage freshRegion = engine.applyRegion(regionColor, regionDepth, 30, 20);
+    for (int round = 0; round < 2; ++round)
     {
-      BlurOptions o;
-      o.method = method;
-      o.mode = mode;
-      o.tolerance = method == BlurMethod::Adaptive ? 0.05 : 0.0;
-      DepthDependentConvolution engine(k.grid, k.display, o);
-      const PlanarImage fresh = engine.apply(color, depth);
-      const PlanarImage freshRegion = engine.applyRegion(regionColor, regionDepth, 30, 20);
-      for (int round = 0; round < 2; ++round)
-      {
-        // Larger than a frame, then a frame's own size.
-        PlanarImage spare(round == 0 ? 130 : 120, 90, 3);
-        std::fill(spare.data.begin(), spare.data.end(), std::numeric_limits<float>::quiet_NaN());
-        engine.recycle(std::move(spare));
-        const PlanarImage again = engine.apply(color, depth);
-        EXPECT_EQ(fresh.data, again.data) << blurMethodName(method) << " " << blurModeName(mode) << " round " << round;
-        PlanarImage spareRegion(120, 90, 3);
-        std::fill(spareRegion.data.begin(), spareRegion.data.end(), std::numeric_limits<float>::quiet_NaN());
-        engine.recycle(std::move(spareRegion));
-        const PlanarImage region = engine.applyRegion(regionColor, regionDepth, 30, 20);
-        EXPECT_EQ(freshRegion.data, region.data) << blurMethodName(method) << " " << blurModeName(mode) << " region";
-        // The output just made, handed back and blurred into.
-        engine.recycle(PlanarImage(again));
-        EXPECT_EQ(fresh.data, engine.apply(color, depth).data) << blurMethodName(method) << " " << blurModeName(mode);
-      }
+      // Larger than a frame, then a frame's own size.
+      PlanarImage spare(round == 0 ? 130 : 120, 90, 3);
+      std::fill(spare.data.begin(), spare.data.end(), std::numeric_limits<float>::quiet_NaN());
+      engine.recycle(std::move(spare));
+      const PlanarImage again = engine.apply(color, depth);
+      EXPECT_EQ(fresh.data, again.data) << blurMethodName(method) << " " << blurModeName(mode) << " round " << round;
+      PlanarImage spareRegion(120, 90, 3);
+      std::fill(spareRegion.data.begin(), spareRegion.data.end(), std::numeric_limits<float>::quiet_NaN());
+      engine.recycle(std::move(spareRegion));
+      const PlanarImage region = engine.applyRegion(regionColor, regionDepth, 30, 20);
+      EXPECT_EQ(freshRegion.data, region.data) << blurMethodName(method) << " " << blurModeName(mode) << " region";
+      // The output just made, handed back and blurred into.
+      engine.recycle(PlanarImage(again));
+      EXPECT_EQ(fresh.data, engine.apply(color, depth).data) << blurMethodName(method) << " " << blurModeName(mode);
     }
+  });
 }
 
 namespace
