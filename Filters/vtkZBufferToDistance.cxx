@@ -11,8 +11,10 @@
 #include <vtkInformationVector.h>
 #include <vtkObjectFactory.h>
 #include <vtkPointData.h>
+#include <vtkSMPTools.h>
 #include <vtkStreamingDemandDrivenPipeline.h>
 
+#include <algorithm>
 #include <cmath>
 
 vtkStandardNewMacro(vtkZBufferToDistance);
@@ -72,10 +74,24 @@ int vtkZBufferToDistance::RequestData(vtkInformation*, vtkInformationVector** in
   int dims[3];
   in->GetDimensions(dims);
   const int W = dims[0], H = dims[1];
-  lenssim::PlanarImage zb(W, H, 1);
-  for (int j = 0; j < H; ++j)
-    for (int i = 0; i < W; ++i)
-      zb.at(0, H - 1 - j, i) = static_cast<float>(zs->GetComponent(static_cast<vtkIdType>(j) * W + i, 0));
+  // Into top-down rows, in parallel, through the array's pointer where it
+  // holds floats (the render window's z-buffer does): a virtual call per
+  // sample on one thread was most of this filter.
+  lenssim::PlanarImage zb;
+  zb.reshape(W, H, 1);
+  vtkFloatArray* zf = vtkFloatArray::SafeDownCast(zs);
+  vtkSMPTools::For(0, H, [&](int j0, int j1) {
+    for (int j = j0; j < j1; ++j)
+    {
+      float* row = zb.channel(0) + static_cast<size_t>(H - 1 - j) * W;
+      const vtkIdType first = static_cast<vtkIdType>(j) * W;
+      if (zf)
+        std::copy(zf->GetPointer(first), zf->GetPointer(first) + W, row);
+      else
+        for (int i = 0; i < W; ++i)
+          row[i] = static_cast<float>(zs->GetComponent(first + i, 0));
+    }
+  });
   double range[2];
   this->Camera->GetClippingRange(range);
   this->LastClippingRange[0] = range[0];
@@ -96,9 +112,14 @@ int vtkZBufferToDistance::RequestData(vtkInformation*, vtkInformationVector** in
   vtkNew<vtkFloatArray> a;
   a->SetName("Distance");
   a->SetNumberOfTuples(static_cast<vtkIdType>(W) * H);
-  for (int j = 0; j < H; ++j)
-    for (int i = 0; i < W; ++i)
-      a->SetValue(static_cast<vtkIdType>(j) * W + i, dist.at(0, H - 1 - j, i));
+  float* const dst = a->GetPointer(0);
+  vtkSMPTools::For(0, H, [&](int j0, int j1) {
+    for (int j = j0; j < j1; ++j)
+    {
+      const float* row = dist.channel(0) + static_cast<size_t>(H - 1 - j) * W;
+      std::copy(row, row + W, dst + static_cast<vtkIdType>(j) * W);
+    }
+  });
   out->GetPointData()->SetScalars(a);
   return 1;
 }

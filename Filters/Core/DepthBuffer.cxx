@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 namespace lenssim
 {
@@ -27,18 +28,28 @@ PlanarImage zBufferToDistance(
   if (!(clip.nearM > 0 && clip.farM > clip.nearM && std::isfinite(clip.farM)))
     throw LensError("clipping range (" + std::to_string(clip.nearM) + ", " + std::to_string(clip.farM) +
       ") m: expected 0 < near < far");
-  PlanarImage out(zb.width, zb.height, 1);
+  PlanarImage out;
+  out.reshape(zb.width, zb.height, 1); // every sample written below
   const double pixel = display.pixelTangent();
-  for (int r = 0; r < zb.height; ++r)
-  {
-    const double yt = display.yTangent(r, pixel);
-    for (int c = 0; c < zb.width; ++c)
+  // Rows in parallel, each column's tangent once (the same arithmetic, so
+  // the same bits: a frame's depth was one thread's 5 ms at 1024 x 1024).
+  std::vector<double> xts(static_cast<size_t>(zb.width));
+  for (int c = 0; c < zb.width; ++c)
+    xts[c] = display.xTangent(c, pixel);
+  tbb::parallel_for(tbb::blocked_range<int>(0, zb.height), [&](const tbb::blocked_range<int>& rows) {
+    for (int r = rows.begin(); r < rows.end(); ++r)
     {
-      const double xt = display.xTangent(c, pixel);
-      const double z = zBufferToViewZ(zb.at(0, r, c), clip, parallel);
-      out.at(0, r, c) = static_cast<float>(parallel ? z : z * std::sqrt(1 + xt * xt + yt * yt));
+      const double yt = display.yTangent(r, pixel);
+      const float* in = zb.channel(0) + static_cast<size_t>(r) * zb.width;
+      float* dst = out.channel(0) + static_cast<size_t>(r) * zb.width;
+      for (int c = 0; c < zb.width; ++c)
+      {
+        const double xt = xts[c];
+        const double z = zBufferToViewZ(in[c], clip, parallel);
+        dst[c] = static_cast<float>(parallel ? z : z * std::sqrt(1 + xt * xt + yt * yt));
+      }
     }
-  }
+  });
   return out;
 }
 
