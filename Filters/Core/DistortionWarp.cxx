@@ -8,7 +8,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <string>
 
 namespace lenssim
 {
@@ -108,51 +107,23 @@ WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, cons
         plan.footprint[i] = glm::dmat2(J[0][0], -J[0][1], -J[1][0], J[1][1]);
       }
   });
-  // The footprints' samples: counted per pixel, placed by a running sum,
-  // then filled in parallel.
-  auto sides = [](const glm::dmat2& A, int& nu, int& nv) {
-    const double fu = std::abs(A[0][0]) + std::abs(A[1][0]); // input columns per output pixel
-    const double fv = std::abs(A[0][1]) + std::abs(A[1][1]); // input rows per output pixel
-    nu = std::clamp(static_cast<int>(std::ceil(fu)), 1, 16);
-    nv = std::clamp(static_cast<int>(std::ceil(fv)), 1, 16);
-    return std::max(fu, fv);
-  };
-  plan.sampleStart.resize(n + 1);
+  // The footprints' sample counts, and the largest footprint.
+  plan.samples.resize(n);
   std::atomic<long> maxFootprintMilli{ 0 };
   tbb::parallel_for(tbb::blocked_range<size_t>(0, n), [&](const tbb::blocked_range<size_t>& px) {
     double localFoot = 0;
     for (size_t i = px.begin(); i < px.end(); ++i)
     {
-      int nu, nv;
-      localFoot = std::max(localFoot, sides(plan.footprint[i], nu, nv));
-      plan.sampleStart[i + 1] = static_cast<uint32_t>(nu * nv);
+      const glm::dmat2& A = plan.footprint[i];
+      const double fu = std::abs(A[0][0]) + std::abs(A[1][0]); // input columns per output pixel
+      const double fv = std::abs(A[0][1]) + std::abs(A[1][1]); // input rows per output pixel
+      localFoot = std::max(localFoot, std::max(fu, fv));
+      plan.samples[i] = { static_cast<uint8_t>(std::clamp(static_cast<int>(std::ceil(fu)), 1, 16)),
+        static_cast<uint8_t>(std::clamp(static_cast<int>(std::ceil(fv)), 1, 16)) };
     }
     atomicMax(maxFootprintMilli, static_cast<long>(localFoot * 1000));
   });
-  plan.sampleStart[0] = 0;
-  uint64_t total = 0;
-  for (size_t i = 0; i < n; ++i)
-  {
-    total += plan.sampleStart[i + 1];
-    if (total > UINT32_MAX) // 256 samples a pixel at most: beyond 16 M pixels only
-      throw LensError("warp: " + std::to_string(out.width) + " x " + std::to_string(out.height) +
-        " pixels of minifying footprints take more colour samples than the plan holds");
-    plan.sampleStart[i + 1] = static_cast<uint32_t>(total);
-  }
   plan.maxFootprintPx = maxFootprintMilli / 1000.0;
-  plan.sampleOffset.resize(plan.sampleStart[n]);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n), [&](const tbb::blocked_range<size_t>& px) {
-    for (size_t i = px.begin(); i < px.end(); ++i)
-    {
-      int nu, nv;
-      const glm::dmat2& A = plan.footprint[i];
-      sides(A, nu, nv);
-      glm::dvec2* o = plan.sampleOffset.data() + plan.sampleStart[i];
-      for (int b = 0; b < nv; ++b)
-        for (int a = 0; a < nu; ++a)
-          *o++ = A * glm::dvec2(kSampleAt[nu][a], kSampleAt[nv][b]);
-    }
-  });
   return plan;
 }
 
@@ -262,10 +233,10 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         left = kept;
       }
       // The colour in passes over the row, for the same reason: first each
-      // pixel's depth, then per channel the rays of
-      // the dispersed channels (a square root and divisions each, now side
-      // by side), then the samples. Each value is computed as pixel by pixel,
-      // in the same order, so the result is the same to the bit.
+      // pixel's depth, then per channel the rays of the dispersed channels
+      // (a square root and divisions each, now side by side), then the
+      // samples. Each value is computed as pixel by pixel, in the same
+      // order, so the result is the same to the bit.
       for (int c = 0; c < W; ++c)
       {
         const int it = its[c];
@@ -279,22 +250,29 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
           ++localOutside;
         depthOut.at(0, r, c) = static_cast<float>(ds[c]);
       }
-      // Colour over the footprint: the plan's nu x nv bilinear samples (one
-      // where the lens does not minify), the same offsets for every channel.
-      const uint32_t* first = plan.sampleStart.data() + static_cast<size_t>(r) * W;
-      const glm::dvec2* offsets = plan.sampleOffset.data();
+      // Colour over the footprint: nu x nv bilinear samples (one where the
+      // lens does not minify), their counts from the plan, their offsets
+      // from (u, v) the same for every channel.
+      const std::array<uint8_t, 2>* sides = plan.samples.data() + static_cast<size_t>(r) * W;
+      const glm::dmat2* footprints = plan.footprint.data() + static_cast<size_t>(r) * W;
+      auto forEachSample = [&](int c, auto f) {
+        const int nu = sides[c][0], nv = sides[c][1];
+        const glm::dmat2& A = footprints[c];
+        for (int b = 0; b < nv; ++b)
+          for (int a = 0; a < nu; ++a)
+            f(A * glm::dvec2(kSampleAt[nu][a], kSampleAt[nv][b]));
+        return static_cast<double>(nu * nv);
+      };
       // One deviation for all channels: each sample's place is found once
       // for them all; per-channel deviations sample each channel apart.
       for (int c = 0; c < W && together; ++c)
       {
         double acc[4] = { 0, 0, 0, 0 };
-        for (uint32_t s = first[c]; s < first[c + 1]; ++s)
-        {
-          const Bilinear at(in.width, in.height, us[c] + offsets[s].x, vs[c] + offsets[s].y);
+        const double samples = forEachSample(c, [&](glm::dvec2 o) {
+          const Bilinear at(in.width, in.height, us[c] + o.x, vs[c] + o.y);
           for (int ch = 0; ch < together; ++ch)
             acc[ch] += at(planes[ch]);
-        }
-        const double samples = static_cast<double>(first[c + 1] - first[c]);
+        });
         for (int ch = 0; ch < together; ++ch)
           colourOut.at(ch, r, c) = static_cast<float>(acc[ch] / samples);
       }
@@ -314,9 +292,9 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         for (int c = 0; c < W; ++c)
         {
           double sum = 0;
-          for (uint32_t s = first[c]; s < first[c + 1]; ++s)
-            sum += Bilinear(in.width, in.height, bu[c] + offsets[s].x, bv[c] + offsets[s].y)(planes[ch]);
-          row[c] = static_cast<float>(sum / static_cast<double>(first[c + 1] - first[c]));
+          const double samples = forEachSample(
+            c, [&](glm::dvec2 o) { sum += Bilinear(in.width, in.height, bu[c] + o.x, bv[c] + o.y)(planes[ch]); });
+          row[c] = static_cast<float>(sum / samples);
         }
       }
     }

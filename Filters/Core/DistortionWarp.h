@@ -18,6 +18,7 @@
 #include "Distortion.h"
 #include "ImageFile.h"
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <new>
@@ -76,14 +77,12 @@ struct WarpPlan
   int channels = 0;                 // deviations: 1 (all colour channels) or one per channel
   std::vector<glm::dvec2, WrittenAfter<glm::dvec2>> exit;     // [channel][pixel] exit tangents
   std::vector<glm::dmat2, WrittenAfter<glm::dmat2>> footprint; // [pixel] input pixels per output pixel (columns: d/dcol, d/drow)
-  // The colour samples across each pixel's footprint (nu x nv of them, nu
-  // the ceiling of its width in input pixels, 16 at most): their offsets
-  // from the pixel's place in the input, footprint * ((a + 0.5) / nu - 0.5,
-  // (b + 0.5) / nv - 0.5), those of pixel i at [sampleStart[i],
-  // sampleStart[i + 1]). Made with the plan, they cost a frame nothing
-  // (they were a quarter of each frame's warp).
-  std::vector<uint32_t, WrittenAfter<uint32_t>> sampleStart; // [pixel + 1]
-  std::vector<glm::dvec2, WrittenAfter<glm::dvec2>> sampleOffset;
+  // [pixel] how many colour samples its footprint takes across and down
+  // (nu, nv: the ceiling of its width and height in input pixels, 1 to 16),
+  // found with the plan (per frame they were a fifth of the warp). The
+  // samples sit at footprint * ((a + 0.5) / nu - 0.5, (b + 0.5) / nv - 0.5)
+  // from the pixel's place in the input.
+  std::vector<std::array<uint8_t, 2>, WrittenAfter<std::array<uint8_t, 2>>> samples;
   double maxFootprintPx = 0; // the largest footprint side, in input pixels (WarpStats), to 1/1000 below
 };
 WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, const DisplayGeometry& input,
