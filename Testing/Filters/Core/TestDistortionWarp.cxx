@@ -559,6 +559,8 @@ TEST(DistortionWarp, ThePlanHoldsEveryPixelsDeviation)
   const size_t n = static_cast<size_t>(out.width) * out.height;
   ASSERT_EQ(plan.exit.size(), 3 * n);
   ASSERT_EQ(plan.footprint.size(), n);
+  ASSERT_EQ(plan.samples.size(), n);
+  double widest = 0;
   const double pOut = out.pixelTangent(), scale = pOut / in.pixelTangent();
   for (int r = 0; r < out.height; ++r)
     for (int c = 0; c < out.width; ++c)
@@ -579,5 +581,13 @@ TEST(DistortionWarp, ThePlanHoldsEveryPixelsDeviation)
       ASSERT_EQ(A[0][1], -J[0][1]) << r << " " << c;
       ASSERT_EQ(A[1][0], -J[1][0]) << r << " " << c;
       ASSERT_EQ(A[1][1], J[1][1]) << r << " " << c;
+      // The colour samples across and down: the ceiling of the footprint's
+      // sides, 1 to 16.
+      const double fu = std::abs(A[0][0]) + std::abs(A[1][0]), fv = std::abs(A[0][1]) + std::abs(A[1][1]);
+      widest = std::max(widest, std::max(fu, fv));
+      ASSERT_EQ(plan.samples[i][0], std::clamp(static_cast<int>(std::ceil(fu)), 1, 16)) << r << " " << c;
+      ASSERT_EQ(plan.samples[i][1], std::clamp(static_cast<int>(std::ceil(fv)), 1, 16)) << r << " " << c;
     }
+  EXPECT_EQ(plan.maxFootprintPx, std::floor(widest * 1000) / 1000);
+  EXPECT_GT(widest, 1.0) << "the lens must minify somewhere for the counts to be tested";
 }
