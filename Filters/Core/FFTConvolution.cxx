@@ -560,6 +560,15 @@ AxesTerms axesTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
   return best;
 }
 
+// Which of an axis weight's two nodes weigh, as bits: 1 for node i0 (unless
+// t = 1: 1 - t is 0 exactly there only), 2 for i0 + 1 (unless t = 0).
+// Without branches: two per pixel, on NaN-aware compares, were 4% of an
+// adaptive frame in the node list.
+inline unsigned weighingPair(const AxisWeight& a)
+{
+  return static_cast<unsigned>(a.t != 1.0f) | static_cast<unsigned>(a.t != 0.0f) << 1;
+}
+
 // A node's factor along one axis: 1 - t for node i0, t for i0 + 1, else 0.
 inline float nodeFactor(const AxisWeight& a, int idx)
 {
@@ -754,11 +763,10 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         // by pixel, at a fraction of the cost.
         std::vector<int> colCode(pw);
         std::vector<int> codes; // i0 * 4 + (bit 0: node i0 weighs, bit 1: i0 + 1 does)
-        auto pairBits = [](const AxisWeight& a) { return (1.0f - a.t != 0.0f ? 1 : 0) | (a.t != 0.0f ? 2 : 0); };
         for (int c = 0; c < pw; ++c)
         {
           const AxisWeight& h = fw.col[clampi(px0 + c, 0, W - 1)];
-          const int code = h.i0 * 4 + pairBits(h);
+          const int code = h.i0 * 4 + static_cast<int>(weighingPair(h));
           auto it = std::find(codes.begin(), codes.end(), code);
           colCode[c] = static_cast<int>(it - codes.begin());
           if (it == codes.end())
@@ -786,14 +794,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             for (int c = run[0]; c < run[1]; ++c)
             {
               const AxisWeight& d = depthRow[inside ? px0 + c : clampi(px0 + c, 0, W - 1)];
-              // Plane i0 weighs unless t = 1 (1 - t = 0 exactly there
-              // only), i0 + 1 unless t = 0; without branches (two per
-              // column, on NaN-aware compares, were 4% of an adaptive frame).
-              bitsOr |= (static_cast<uint64_t>(d.t != 1.0f) | static_cast<uint64_t>(d.t != 0.0f) << 1) << d.i0;
+              bitsOr |= static_cast<uint64_t>(weighingPair(d)) << d.i0;
             }
             planes[run[2]] |= bitsOr;
           }
-          const int vb = pairBits(v);
+          const int vb = static_cast<int>(weighingPair(v));
           for (size_t k = 0; k < codes.size(); ++k)
             for (int d = 0; d < 64 && planes[k] >> d; ++d)
               if (planes[k] >> d & 1)
@@ -1013,8 +1018,9 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
                 const AxisWeight& a = depthRow[c];
                 const uint64_t bit = uint64_t(1) << (c & 63);
                 // Every plane that weighs in the tile is some group's.
-                const int s0 = 1.0f - a.t != 0.0f ? slotOf[a.i0] : -1;
-                const int s1 = a.t != 0.0f ? slotOf[a.i0 + 1] : -1;
+                const unsigned pair = weighingPair(a);
+                const int s0 = pair & 1 ? slotOf[a.i0] : -1;
+                const int s1 = pair & 2 ? slotOf[a.i0 + 1] : -1;
                 if (s0 >= 0)
                   rowCols[static_cast<size_t>(s0) * words + (c >> 6)] |= bit;
                 if (s1 >= 0)
