@@ -92,7 +92,10 @@ WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, cons
   plan.footprint.resize(n);
   const double scale = out.pixelTangent() / in.pixelTangent();
   const double pOut = out.pixelTangent();
+  plan.samples.resize(n);
+  std::atomic<long> maxFootprintMilli{ 0 };
   tbb::parallel_for(tbb::blocked_range<int>(0, out.height), [&](const tbb::blocked_range<int>& rows) {
+    double localFoot = 0;
     for (int r = rows.begin(); r < rows.end(); ++r)
       for (int c = 0; c < out.width; ++c)
       {
@@ -104,23 +107,15 @@ WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, cons
         // a step of one output column is +p in x; one row down is -p in y;
         // input rows grow downward too.
         const glm::dmat2 J = ref.deviationJacobian(t) * scale;
-        plan.footprint[i] = glm::dmat2(J[0][0], -J[0][1], -J[1][0], J[1][1]);
+        const glm::dmat2 A(J[0][0], -J[0][1], -J[1][0], J[1][1]);
+        plan.footprint[i] = A;
+        // The colour samples across and down it, and the largest footprint.
+        const double fu = std::abs(A[0][0]) + std::abs(A[1][0]); // input columns per output pixel
+        const double fv = std::abs(A[0][1]) + std::abs(A[1][1]); // input rows per output pixel
+        localFoot = std::max(localFoot, std::max(fu, fv));
+        plan.samples[i] = { static_cast<uint8_t>(std::clamp(static_cast<int>(std::ceil(fu)), 1, 16)),
+          static_cast<uint8_t>(std::clamp(static_cast<int>(std::ceil(fv)), 1, 16)) };
       }
-  });
-  // The footprints' sample counts, and the largest footprint.
-  plan.samples.resize(n);
-  std::atomic<long> maxFootprintMilli{ 0 };
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n), [&](const tbb::blocked_range<size_t>& px) {
-    double localFoot = 0;
-    for (size_t i = px.begin(); i < px.end(); ++i)
-    {
-      const glm::dmat2& A = plan.footprint[i];
-      const double fu = std::abs(A[0][0]) + std::abs(A[1][0]); // input columns per output pixel
-      const double fv = std::abs(A[0][1]) + std::abs(A[1][1]); // input rows per output pixel
-      localFoot = std::max(localFoot, std::max(fu, fv));
-      plan.samples[i] = { static_cast<uint8_t>(std::clamp(static_cast<int>(std::ceil(fu)), 1, 16)),
-        static_cast<uint8_t>(std::clamp(static_cast<int>(std::ceil(fv)), 1, 16)) };
-    }
     atomicMax(maxFootprintMilli, static_cast<long>(localFoot * 1000));
   });
   plan.maxFootprintPx = maxFootprintMilli / 1000.0;
