@@ -10,6 +10,7 @@
 
 #include <fftw3.h>
 
+#include <array>
 #include <complex>
 #include <functional>
 #include <map>
@@ -407,4 +408,20 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f);
 // Lowrank: the K-term basis of each PSF channel and its coefficients
 // (FFTConvolution.cxx); returns the bound on |error| / max|colour|.
 double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank);
+
+// Adaptive's colour axes (FFTConvolution.cxx): one way to run an axis, its
+// cost in transforms and the bound on its error it gives (relative to the
+// brightest colour); K: -1 the nodes, 0 flat, else that many terms.
+struct AxisOption
+{
+  double cost = 0, bound = 0;
+  int K = -1;
+  bool keepSum = false;
+};
+// The cheapest choice of one option per axis whose bounds, weighted by
+// absA[j][c] = |A(j, c)|, stay within `budget` on every colour channel c:
+// the index of each axis's choice in its list, or an empty vector where no
+// choice fits.
+std::vector<size_t> cheapestAxesPlan(
+  const std::array<std::vector<AxisOption>, 3>& options, const double (&absA)[3][3], double budget);
 } // namespace lenssim

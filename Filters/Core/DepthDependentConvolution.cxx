@@ -411,25 +411,34 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     frame.cellHi.assign(cells * color.channels, -INFINITY);
     // Each band of kRangeCell rows of a channel fills its own cells: in
     // parallel, the same values whatever the schedule (minima and maxima).
+    // Per column over the band's rows first (a loop without a dependence
+    // from one column to the next, so vectorised: the cells' own loops,
+    // kRangeCell long, were 3% of an adaptive frame), then per cell over its
+    // columns. NaN colours are passed over as before (a compare with NaN is
+    // false).
     const int bandsY = frame.cellsY;
     parallelAll(static_cast<size_t>(color.channels) * bandsY, [&](size_t job) {
       const int ch = static_cast<int>(job) / bandsY, cy = static_cast<int>(job) % bandsY;
       float* lo = frame.cellLo.data() + (static_cast<size_t>(ch) * frame.cellsY + cy) * frame.cellsX;
       float* hi = frame.cellHi.data() + (static_cast<size_t>(ch) * frame.cellsY + cy) * frame.cellsX;
+      std::vector<float> colLo(W, INFINITY), colHi(W, -INFINITY);
+      float* __restrict l = colLo.data();
+      float* __restrict h = colHi.data();
       for (int r = cy * cs; r < std::min(H, (cy + 1) * cs); ++r)
       {
-        const float* row = color.channel(ch) + static_cast<size_t>(r) * W;
-        for (int c0 = 0; c0 < W; c0 += cs)
+        const float* __restrict row = color.channel(ch) + static_cast<size_t>(r) * W;
+        for (int c = 0; c < W; ++c)
         {
-          float l = lo[c0 / cs], h = hi[c0 / cs];
-          for (int c = c0; c < std::min(W, c0 + cs); ++c)
-          {
-            l = row[c] < l ? row[c] : l;
-            h = row[c] > h ? row[c] : h;
-          }
-          lo[c0 / cs] = l;
-          hi[c0 / cs] = h;
+          l[c] = row[c] < l[c] ? row[c] : l[c];
+          h[c] = row[c] > h[c] ? row[c] : h[c];
         }
+      }
+      for (int c = 0; c < W; ++c)
+      {
+        float& lowest = lo[c / cs];
+        float& highest = hi[c / cs];
+        lowest = l[c] < lowest ? l[c] : lowest;
+        highest = h[c] > highest ? h[c] : highest;
       }
     });
     float m = 0.0f;

@@ -16,6 +16,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -441,21 +442,26 @@ TileTerms tileTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
 // |A(j, c)| must stay within the budget on every channel.
 //
 // The principal axes of a block's colours (three channels; the block at
-// (x0, y0), w x h, clamped to the image), from every third sample of every
+// (x0, y0), w x h, clamped to the image), from every fourth sample of every
 // fourth row: the axes only steer, the bound comes from the colours' ranges
 // along them over every sample. The rows of an orthonormal 3 x 3 matrix,
-// the largest variance first.
+// the largest variance first. (Every third sample, each column clamped,
+// had cost 2% of an adaptive frame.)
 Eigen::Matrix3d principalAxes(const PlanarImage& color, int x0, int y0, int w, int h)
 {
   double sum[3] = {}, prod[3][3] = {};
   size_t count = 0;
+  std::vector<int> cols;
+  for (int c = 0; c < w; c += 4)
+    cols.push_back(clampi(x0 + c, 0, color.width - 1));
   for (int r = 0; r < h; r += 4)
   {
     const size_t row = static_cast<size_t>(clampi(y0 + r, 0, color.height - 1)) * color.width;
-    for (int c = 0; c < w; c += 3, ++count)
+    const float *c0 = color.channel(0) + row, *c1 = color.channel(1) + row, *c2 = color.channel(2) + row;
+    for (int c : cols)
     {
-      const size_t at = row + clampi(x0 + c, 0, color.width - 1);
-      const double v[3] = { color.channel(0)[at], color.channel(1)[at], color.channel(2)[at] };
+      ++count;
+      const double v[3] = { c0[c], c1[c], c2[c] };
       for (int a = 0; a < 3; ++a)
       {
         sum[a] += v[a];
@@ -497,67 +503,125 @@ struct FlatAxis
   double l1 = 0, spread = 0;
 };
 
-// The cheapest split of the budget between the axes among a few: the minor
-// axes within a share of it each, the first axis with what every channel
-// has left. `flatAxis` null: no axis may be flat.
+} // namespace
+
+// The axes' plan: every combination of the axes' options whose weighted
+// bounds fit, the cheapest. Each axis's options are kept only where they
+// bound less than every cheaper one (a dearer option that bounds no less is
+// never needed), so the lists are short; for each choice of the minor axes
+// the first axis takes the cheapest of its options that fits what they
+// leave on every channel. A fixed share of the budget for the minor axes
+// (the cheapest of 5, 10, 20 and 35%, split evenly between them) had cost
+// 21% more transforms on the optometry frame at 1024 x 1024, T = 1e-3
+// (Benchmarks.md, "The axes' plan").
+std::vector<size_t> cheapestAxesPlan(
+  const std::array<std::vector<AxisOption>, 3>& options, const double (&absA)[3][3], double budget)
+{
+  std::array<std::vector<size_t>, 3> useful; // per axis, ascending cost and descending bound
+  for (int j = 0; j < 3; ++j)
+  {
+    std::vector<size_t> order(options[j].size());
+    for (size_t i = 0; i < order.size(); ++i)
+      order[i] = i;
+    std::stable_sort(order.begin(), order.end(),
+      [&](size_t x, size_t y) { return options[j][x].cost < options[j][y].cost; });
+    for (size_t i : order)
+      if (useful[j].empty() || options[j][i].bound < options[j][useful[j].back()].bound)
+        useful[j].push_back(i);
+    if (useful[j].empty())
+      return {};
+  }
+  std::vector<size_t> best;
+  double bestCost = INFINITY;
+  const double cheapestFirst = options[0][useful[0].front()].cost;
+  for (size_t i1 : useful[1])
+    for (size_t i2 : useful[2])
+    {
+      const AxisOption &o1 = options[1][i1], &o2 = options[2][i2];
+      if (o1.cost + o2.cost + cheapestFirst >= bestCost)
+        break; // dearer still along useful[2]
+      double left = INFINITY; // what every channel leaves the first axis
+      bool fits = true;
+      for (int c = 0; c < 3; ++c)
+      {
+        const double minor = absA[1][c] * o1.bound + absA[2][c] * o2.bound;
+        if (absA[0][c] > 0)
+          left = std::min(left, (budget - minor) / absA[0][c]);
+        else
+          fits &= minor <= budget;
+      }
+      for (size_t k = 0; fits && k < useful[0].size(); ++k)
+      {
+        const AxisOption& o0 = options[0][useful[0][k]];
+        if (o0.bound <= left)
+        {
+          if (o0.cost + o1.cost + o2.cost < bestCost)
+          {
+            bestCost = o0.cost + o1.cost + o2.cost;
+            best = { useful[0][k], i1, i2 };
+          }
+          break; // the cheapest of the first axis's that fits
+        }
+      }
+    }
+  return best;
+}
+
+namespace
+{
+// A tile's plan on its colour axes (cheapestAxesPlan): per axis its options
+// (flat where `flatAxis` is given, K terms while they save a fifth of the
+// nodes' cost, the nodes), their bounds from the axis's half-range and mid.
 AxesTerms axesTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const Eigen::Matrix3d& A,
   const std::vector<double>& half, const std::vector<double>& mid, bool keepSums, double maxColour, double budget,
   double exactCost, const FlatAxis* flatAxis)
 {
   const int C = static_cast<int>(A.rows());
-  AxesTerms best;
-  best.cost = INFINITY;
-  for (double share : { 0.05, 0.1, 0.2, 0.35 })
+  if (C != 3)
+    throw LensError("internal: colour axes need three colour channels");
+  const double scale = 1.0 / std::max(maxColour, 1e-30);
+  std::array<std::vector<AxisOption>, 3> options;
+  double absA[3][3];
+  for (int j = 0; j < 3; ++j)
   {
-    AxesTerms t;
-    t.K.assign(C, -1);
-    t.keepSum.assign(C, 0);
-    std::vector<double> bound(C, 0.0);
-    auto plan = [&](int j, double b0) {
-      if (flatAxis)
-      {
-        const double e = (half[j] * flatAxis->l1 + mid[j] * flatAxis->spread) / std::max(maxColour, 1e-30);
-        if (e <= b0)
-        {
-          t.K[j] = 0;
-          bound[j] = e;
-          return;
-        }
-      }
-      const ChannelTerms c = channelTerms(b, 0, half[j], mid[j], false, keepSums, maxColour, b0);
-      if (c.K < b.n && termsSave(c.K, exactCost))
-      {
-        t.K[j] = c.K;
-        t.keepSum[j] = c.keepSum;
-        bound[j] = c.bound;
-        t.cost += 1.0 + c.K;
-      }
-      else
-        t.cost += 1.0 + exactCost;
-    };
-    for (int j = 1; j < C; ++j)
-      plan(j, share * budget / (C - 1));
-    double left = INFINITY;
-    for (int c = 0; c < C; ++c)
+    for (int c = 0; c < 3; ++c)
+      absA[j][c] = std::abs(A(j, c)) > 1e-12 ? std::abs(A(j, c)) : 0.0;
+    if (flatAxis)
+      options[j].push_back({ 0.0, (half[j] * flatAxis->l1 + mid[j] * flatAxis->spread) * scale, 0, false });
+    for (int k = 1; k < b.n && termsSave(k, exactCost); ++k)
     {
-      double minor = 0;
-      for (int j = 1; j < C; ++j)
-        minor += std::abs(A(j, c)) * bound[j];
-      if (std::abs(A(0, c)) > 1e-12)
-        left = std::min(left, (budget - minor) / std::abs(A(0, c)));
+      const double plain = (half[j] * b.l1Max[0][k - 1] + mid[j] * b.sumMax[0][k - 1]) * scale;
+      const double kept =
+        !keepSums ? plain : (half[j] * b.l1MaxKept[0][k - 1] + mid[j] * b.sumMaxKept[0][k - 1]) * scale;
+      options[j].push_back({ 1.0 + k, std::min(plain, kept), k, kept < plain });
     }
-    plan(0, std::isfinite(left) ? left : budget);
-    for (int c = 0; c < C; ++c)
-    {
-      double e = 0;
-      for (int j = 0; j < C; ++j)
-        e += std::abs(A(j, c)) * bound[j];
-      t.bound = std::max(t.bound, e);
-    }
-    if (t.cost < best.cost)
-      best = t;
+    options[j].push_back({ 1.0 + exactCost, 0.0, -1, false });
   }
-  return best;
+  AxesTerms t;
+  t.K.assign(C, -1);
+  t.keepSum.assign(C, 0);
+  const std::vector<size_t> plan = cheapestAxesPlan(options, absA, budget);
+  if (plan.empty())
+  {
+    // Nothing fits (a budget below rounding): every axis on its nodes.
+    t.cost = C * (1.0 + exactCost);
+    return t;
+  }
+  for (int j = 0; j < C; ++j)
+  {
+    const AxisOption& o = options[j][plan[j]];
+    t.K[j] = o.K;
+    t.keepSum[j] = o.keepSum;
+    t.cost += o.cost;
+  }
+  for (int c = 0; c < C; ++c)
+  {
+    double e = 0;
+    for (int j = 0; j < C; ++j)
+      e += absA[j][c] * options[j][plan[j]].bound;
+    t.bound = std::max(t.bound, e);
+  }
+  return t;
 }
 
 // Which of an axis weight's two nodes weigh, as bits: 1 for node i0 (unless
@@ -696,6 +760,13 @@ void storeTile(PlanarImage& out, const Tile& t, const float* acc, int C)
       for (int c = 0; c < t.w; ++c)
         dst[c] = src[c] > 0.0f ? src[c] : 0.0f;
     }
+}
+
+// The same clamp in place, on n samples of an output row.
+void clampRow(float* __restrict row, int n)
+{
+  for (int c = 0; c < n; ++c)
+    row[c] = row[c] > 0.0f ? row[c] : 0.0f;
 }
 } // namespace
 
@@ -1824,20 +1895,28 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       }
       if (onAxes)
       {
-        // Back from the colour axes: colour channel c = sum_j A(j, c) axis j.
+        // Back from the colour axes: colour channel c = sum_j A(j, c) axis j,
+        // row by row straight into the output, then clamped there as
+        // storeTile does (through a tile-sized buffer and storeTile it was a
+        // pass more over the tile).
         const size_t tilePixels = static_cast<size_t>(t.w) * t.h;
-        std::vector<float> rgb(3 * tilePixels);
         // (turnColors3's ranges are not needed here.)
         float back[9], lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
         for (int c = 0; c < 3; ++c)
           for (int j = 0; j < 3; ++j)
             back[3 * c + j] = axesMatrix(j, c);
-        const float* src[3] = { acc.data(), acc.data() + tilePixels, acc.data() + 2 * tilePixels };
-        float* dst[3] = { rgb.data(), rgb.data() + tilePixels, rgb.data() + 2 * tilePixels };
-        turnColors3(src, back, dst, tilePixels, lo, hi);
-        acc.swap(rgb);
+        for (int r = 0; r < t.h; ++r)
+        {
+          const size_t at = static_cast<size_t>(r) * t.w;
+          const float* src[3] = { acc.data() + at, acc.data() + tilePixels + at, acc.data() + 2 * tilePixels + at };
+          float* dst[3] = { &out.at(0, t.y0 + r, t.x0), &out.at(1, t.y0 + r, t.x0), &out.at(2, t.y0 + r, t.x0) };
+          turnColors3(src, back, dst, static_cast<size_t>(t.w), lo, hi);
+          for (int c = 0; c < 3; ++c)
+            clampRow(dst[c], t.w);
+        }
       }
-      storeTile(out, t, acc.data(), C);
+      else
+        storeTile(out, t, acc.data(), C);
     }
     else
     {

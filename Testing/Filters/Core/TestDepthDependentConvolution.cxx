@@ -1,5 +1,6 @@
 // The engine against the independent brute-force reference (ReferenceBlur.h)
 // and against closed-form cases.
+#include "ConvolutionMethods.h"
 #include "DepthDependentConvolution.h"
 #include "LensError.h"
 #include "ReferenceBlur.h"
@@ -1406,10 +1407,88 @@ TEST(DepthDependentConvolution, AdaptiveColourAxesTakeFewerTransformsOnFewHues)
   EXPECT_EQ(s3.adaptiveAxesTiles, 0u);
 }
 
+// The colour axes' plan is the cheapest combination of the axes' options
+// that fits the budget on every channel: against every combination tried,
+// on random options (flat, terms, nodes; bounds that need not fall as costs
+// rise) and random rotations, with budgets that fit nothing, some and all.
+TEST(DepthDependentConvolution, TheAxesPlanIsTheCheapestThatFits)
+{
+  std::mt19937 rng(97);
+  std::uniform_real_distribution<double> u(0, 1);
+  int found = 0, none = 0;
+  for (int trial = 0; trial < 3000; ++trial)
+  {
+    std::array<std::vector<AxisOption>, 3> options;
+    for (int j = 0; j < 3; ++j)
+    {
+      const int n = 1 + static_cast<int>(u(rng) * 8);
+      for (int i = 0; i < n; ++i)
+        options[j].push_back({ std::floor(u(rng) * 10), u(rng) < 0.1 ? 0.0 : u(rng), i, u(rng) < 0.5 });
+    }
+    // A random rotation (Gram-Schmidt on random rows); every seventh trial
+    // the identity, whose zeros leave a channel to one axis.
+    double A[3][3];
+    for (int j = 0; j < 3; ++j)
+    {
+      for (int c = 0; c < 3; ++c)
+        A[j][c] = u(rng) - 0.5;
+      for (int i = 0; i < j; ++i)
+      {
+        const double dot = A[j][0] * A[i][0] + A[j][1] * A[i][1] + A[j][2] * A[i][2];
+        for (int c = 0; c < 3; ++c)
+          A[j][c] -= dot * A[i][c];
+      }
+      const double norm = std::sqrt(A[j][0] * A[j][0] + A[j][1] * A[j][1] + A[j][2] * A[j][2]);
+      for (int c = 0; c < 3; ++c)
+        A[j][c] /= norm;
+    }
+    double absA[3][3];
+    for (int j = 0; j < 3; ++j)
+      for (int c = 0; c < 3; ++c)
+        absA[j][c] = trial % 7 == 0 ? (j == c ? 1.0 : 0.0) : std::abs(A[j][c]);
+    const double budget = u(rng) * 1.5;
+    auto fits = [&](size_t a, size_t b, size_t c) {
+      const size_t pick[3] = { a, b, c };
+      for (int ch = 0; ch < 3; ++ch)
+      {
+        double e = 0;
+        for (int j = 0; j < 3; ++j)
+          e += absA[j][ch] * options[j][pick[j]].bound;
+        if (e > budget)
+          return false;
+      }
+      return true;
+    };
+    double cheapest = INFINITY;
+    for (size_t a = 0; a < options[0].size(); ++a)
+      for (size_t b = 0; b < options[1].size(); ++b)
+        for (size_t c = 0; c < options[2].size(); ++c)
+          if (fits(a, b, c))
+            cheapest = std::min(cheapest, options[0][a].cost + options[1][b].cost + options[2][c].cost);
+    const std::vector<size_t> plan = cheapestAxesPlan(options, absA, budget);
+    if (!std::isfinite(cheapest))
+    {
+      EXPECT_TRUE(plan.empty()) << "trial " << trial;
+      ++none;
+      continue;
+    }
+    ASSERT_EQ(plan.size(), 3u) << "trial " << trial;
+    EXPECT_TRUE(fits(plan[0], plan[1], plan[2])) << "trial " << trial;
+    EXPECT_EQ(options[0][plan[0]].cost + options[1][plan[1]].cost + options[2][plan[2]].cost, cheapest)
+      << "trial " << trial;
+    ++found;
+  }
+  // Both kinds of case were met.
+  EXPECT_GT(found, 1000);
+  EXPECT_GT(none, 100);
+}
+
 // Flat colour axes: on a tile of two colours and their blends the colours
 // vary along the first principal axis only, so the other two are constant
-// and take no transform (FlatAxis); with noise of 1e-3 they are flat at T =
-// 1e-2 only. Every frame within its bound against direct, with fewer
+// and take no transform (FlatAxis); with noise of 3e-3 (a flat axis's bound
+// about 1.7e-3, beyond the whole budget at T = 1e-3, however the plan shares
+// it: at 1e-3 a minor axis may take most of it) they are flat at T = 1e-2
+// only. Every frame within its bound against direct, with fewer
 // transforms than the same tiles without flat axes (flatTiles off), and a
 // scene of three independent channels has no flat axis.
 TEST(DepthDependentConvolution, AdaptiveFlatColourAxesTakeNoTransform)
@@ -1434,7 +1513,7 @@ TEST(DepthDependentConvolution, AdaptiveFlatColourAxesTakeNoTransform)
     }
     return im;
   };
-  const PlanarImage clean = twoColours(0.0), noisy = twoColours(1e-3);
+  const PlanarImage clean = twoColours(0.0), noisy = twoColours(3e-3);
   const PlanarImage three = randomImage(rng, W, H, 3, 0, 1);
   const PlanarImage depth = surfaceDepth(*uncropped, W, H);
   const PlanarImage refClean = directBlur(uncropped, d, clean, depth);
