@@ -140,6 +140,7 @@ struct DepthDependentConvolution::Impl
   bool adaptive = false;
   double residualBudget = 0; // the tolerance less the crop bound and rounding
   bool spatialTiles = true;  // gather tiles may be convolved in space
+  double spatialTransformPointCost = 0.5; // BlurOptions::spatialTransformPointCost
   bool flatTiles = true;     // gather tiles whose colours are flat enough take no convolution
   bool boxBases = true;      // gather tiles inside one angular cell take their box's basis
   bool keptSums = true;      // gather basis tiles may keep each pixel's PSF sum (LocalBasis)

@@ -218,6 +218,7 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
     I.adaptive = true;
     I.residualBudget = options.tolerance - crop - kRoundingMargin;
     I.spatialTiles = options.spatialTiles;
+    I.spatialTransformPointCost = options.spatialTransformPointCost;
     I.flatTiles = options.flatTiles;
     I.boxBases = options.boxBases;
     I.keptSums = options.keptSums;

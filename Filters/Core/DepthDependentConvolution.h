@@ -74,6 +74,18 @@ struct BlurOptions
   // tile runs on transforms: for measuring what it saves and testing the
   // bases alone.
   bool spatialTiles = true;
+  // adaptive gather: what one point of a tile's transform costs (a whole r2c
+  // or c2r with its product and weighting, per log2 of its size) in the
+  // spatial correlation's multiply-adds: how space and transforms are
+  // weighed. Measured on the optometry frame: 2 was best when the bases
+  // were dearer; since the colour axes and their plan, apply of the still
+  // frame at T = 1e-3 (7 interleaved runs a value) ran at 512 x 512 0.0064 s
+  // at 2 (15 of 72 tiles in space), 0.0060 at 0.5 (none) and no faster below,
+  // at 256 x 256 (5 x 5 windows) 0.0021 at 2 (33 in space) and 0.0020 at 0.5
+  // (3); render's pan at 512 blurred in 0.0083 s at 2, 0.0077 at 0.5
+  // (Benchmarks.md, "The axes' plan"). The tests of the spatial tiles raise
+  // it to send tiles there.
+  double spatialTransformPointCost = 0.5;
   // adaptive gather: a tile whose colours (over its window) are flat enough
   // for the tolerance takes no convolution: each pixel gets the window's mid
   // colour times its PSF's sum (default); so may a basis tile's colour axis

@@ -639,14 +639,6 @@ inline float nodeFactor(const AxisWeight& a, int idx)
   return (a.i0 == idx ? 1.0f - a.t : 0.0f) + (a.i0 + 1 == idx ? a.t : 0.0f);
 }
 
-// What one point of a tile's transform costs (a whole r2c or c2r with its
-// product and weighting, per log2 of its size) in the spatial correlation's
-// multiply-adds. Measured on the optometry frame (BenchConvolution, 7
-// interleaved repetitions per value, 80-point tiles): at 512 x 512 (windows
-// 7-9 x 7-11) values of 4 and more ran fastest, at 1024 (13-17 x 13-19,
-// narrower tiles, so shorter runs) 2 and less, and 3 already lost 10%; 2
-// takes most of the gain at 512 and little loss at 1024 (Benchmarks.md).
-constexpr double kSpatialPerTransformPoint = 2.0;
 // A multiply-add of a basis tile's term weights in the spatial
 // correlation's vectorised multiply-adds. Set when the weights were summed a
 // pixel at a time; since they run in vectors, 0.5 to 4 ran alike on the
@@ -1012,8 +1004,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       }
       const int NRt = I.transformSide(t.h + 2 * ry), NWt = I.transformSide(t.w + 2 * rx);
       // One whole transform of the tile's size, in the units of spatialWork
-      // (multiply-adds): measured, see kSpatialPerTransformPoint.
-      const double transformWork = kSpatialPerTransformPoint * NRt * NWt * std::log2(static_cast<double>(NRt) * NWt);
+      // (multiply-adds): measured, see BlurOptions::spatialTransformPointCost.
+      const double transformWork = I.spatialTransformPointCost * NRt * NWt * std::log2(static_cast<double>(NRt) * NWt);
       const double exactCost = exactTransformCost(groups); // per channel, the split inverses
       const double exactTransforms = C * (1.0 + exactCost); // and a forward
       const double exactWork = exactTransforms * transformWork;

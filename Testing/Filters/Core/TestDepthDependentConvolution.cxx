@@ -1026,6 +1026,7 @@ TEST(DepthDependentConvolution, AdaptiveSpatialTilesAgreeWithDirect)
     const PlanarImage ref = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth);
     o.method = BlurMethod::Adaptive;
     o.tolerance = 1e-4; // random PSFs do not compress: no tile on a basis
+    o.spatialTransformPointCost = 2.0; // dearer transforms: tiles in space
     BlurStats s;
     const PlanarImage out = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth, &s);
     EXPECT_EQ(s.adaptiveBasisTiles, 0u) << "trial " << trial;
@@ -1058,6 +1059,7 @@ TEST(DepthDependentConvolution, AdaptiveSpatialTilesOnOwnWindowsHoldTheBound)
     BlurOptions o;
     o.method = BlurMethod::Adaptive;
     o.tolerance = T;
+    o.spatialTransformPointCost = 2.0; // dearer transforms: tiles in space
     BlurStats s;
     const PlanarImage out = DepthDependentConvolution(grid, d, o).apply(color, depth, &s);
     EXPECT_LE(maxDifference(out, ref) / maxAbs(color), s.adaptiveErrorBound) << "trial " << trial;
