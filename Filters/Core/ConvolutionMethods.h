@@ -145,6 +145,45 @@ struct DepthDependentConvolution::Impl
   bool boxBases = true;      // gather tiles inside one angular cell take their box's basis
   bool keptSums = true;      // gather basis tiles may keep each pixel's PSF sum (LocalBasis)
   bool colorAxes = true;     // gather basis tiles may run on their colours' principal axes
+  // Flat tiles and axes (gather): per node and PSF channel, summed-area
+  // tables of the PSF and of |PSF|, (Sw + 1) x (Sh + 1) each, so that a
+  // tile's nodes' sums over its window are four lookups each (summed
+  // sample by sample per tile they had cost 2% of an adaptive frame).
+  std::vector<double> windowSum, windowAbs;
+  void prepareWindowSums()
+  {
+    const size_t stride = static_cast<size_t>(Sw + 1) * (Sh + 1);
+    windowSum.assign(g.nodeCount() * Cp * stride, 0.0);
+    windowAbs = windowSum;
+    for (size_t node = 0; node < g.nodeCount(); ++node)
+      for (int cp = 0; cp < Cp; ++cp)
+      {
+        const float* p = g.psf(node, cp);
+        double* s = windowSum.data() + (node * Cp + cp) * stride;
+        double* a = windowAbs.data() + (node * Cp + cp) * stride;
+        for (int r = 0; r < Sh; ++r)
+          for (int c = 0; c < Sw; ++c)
+          {
+            const size_t at = static_cast<size_t>(r + 1) * (Sw + 1) + c + 1, up = at - (Sw + 1);
+            const double v = p[static_cast<size_t>(r) * Sw + c];
+            s[at] = v + s[at - 1] + s[up] - s[up - 1];
+            a[at] = std::abs(v) + a[at - 1] + a[up] - a[up - 1];
+          }
+      }
+  }
+  // The sum and the L1 norm of node's PSF (channel cp) over the window of
+  // half-widths (rx, ry) about its centre.
+  std::pair<double, double> windowSums(size_t node, int cp, int rx, int ry) const
+  {
+    const size_t stride = static_cast<size_t>(Sw + 1) * (Sh + 1);
+    const size_t x0 = static_cast<size_t>(Rx - rx), x1 = static_cast<size_t>(Rx + rx + 1);
+    const size_t y0 = static_cast<size_t>(Ry - ry), y1 = static_cast<size_t>(Ry + ry + 1);
+    auto box = [&](const double* t) {
+      return t[y1 * (Sw + 1) + x1] - t[y0 * (Sw + 1) + x1] - t[y1 * (Sw + 1) + x0] + t[y0 * (Sw + 1) + x0];
+    };
+    const size_t at = (node * Cp + cp) * stride;
+    return { box(windowSum.data() + at), box(windowAbs.data() + at) };
+  }
   // The SVD basis of a tile's n nodes over its window, made once per node
   // set and window; how many terms a tile takes is chosen per frame from its
   // colours (tileTerms in FFTConvolution.cxx).

@@ -223,6 +223,8 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
     I.boxBases = options.boxBases;
     I.keptSums = options.keptSums;
     I.colorAxes = options.colorAxes;
+    if (I.flatTiles)
+      I.prepareWindowSums();
     if (I.residualBudget < 0)
     {
       std::ostringstream m;
