@@ -902,10 +902,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> local;
     TileTerms terms;
     // Adaptive gather: the tile on its colour axes (axesTerms), its block's
-    // colours along them in axisBlock (3 planes of the block, every sample
-    // written before it is read: not zeroed first).
+    // colours along them in axisReal, per axis the forward transform's input
+    // (the block, zero-padded to the transform: turned straight into it, a
+    // copy less per axis).
     bool onAxes = false;
-    std::unique_ptr<float[]> axisBlock;
+    std::array<std::unique_ptr<FFTWBuffer<float>>, 3> axisReal;
     AxesTerms axes;
     double axisMid[3] = { 0, 0, 0 }; // per axis, the middle of its colours over the block (flat axes)
     Eigen::Matrix3f axesMatrix;
@@ -1221,9 +1222,9 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           // The tile on its colour axes (principalAxes): the block's colours
           // along them, and the terms each axis takes.
           const int bw0 = t.w + 2 * rx, bh0 = t.h + 2 * ry;
-          const size_t np = static_cast<size_t>(bw0) * bh0;
           const Eigen::Matrix3d A = principalAxes(color, t.x0 - rx, t.y0 - ry, bw0, bh0);
-          axisBlock.reset(new float[3 * np]);
+          for (auto& plane : axisReal)
+            plane = std::make_unique<FFTWBuffer<float>>(static_cast<size_t>(NRt) * NWt);
           float m[9], lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
           for (int j = 0; j < 3; ++j)
             for (int ch = 0; ch < 3; ++ch)
@@ -1246,9 +1247,14 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             }
             float* dst[3];
             for (int j = 0; j < 3; ++j)
-              dst[j] = axisBlock.get() + static_cast<size_t>(j) * np + static_cast<size_t>(r) * bw0;
+              dst[j] = axisReal[j]->p + static_cast<size_t>(r) * NWt;
             turnColors3(src, m, dst, static_cast<size_t>(bw0), lo, hi);
+            for (int j = 0; j < 3; ++j)
+              std::fill(dst[j] + bw0, dst[j] + NWt, 0.0f);
           }
+          for (int j = 0; j < 3; ++j)
+            std::fill(axisReal[j]->p + static_cast<size_t>(bh0) * NWt, axisReal[j]->p + static_cast<size_t>(NRt) * NWt,
+              0.0f);
           std::vector<double> half(3), mid(3);
           for (int j = 0; j < 3; ++j)
           {
@@ -1359,6 +1365,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     // is exact on the tile when the transform is at least bw wide.
     // Unpruned models everything: the common support on the engine's
     // transform in every tile.
+    // (The colour axes were turned into transforms of this shape: NRt, NWt.)
     const int NR = f.prune ? I.transformSide(bh) : N, NW = f.prune ? I.transformSide(bw) : N;
     tileShape[ti] = { 2 * rx + 1, 2 * ry + 1, NR, NW };
     const size_t NN = static_cast<size_t>(NR) * NW, NC = static_cast<size_t>(NR) * (NW / 2 + 1);
@@ -1706,19 +1713,21 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           F.emplace_back();
           continue;
         }
+        F.push_back(std::make_unique<FFTWBuffer<fftwf_complex>>(NC));
+        if (onAxes)
+        {
+          // Turned into the transform's shape for the plan.
+          fftwf_execute_dft_r2c(plans.forward, axisReal[ch]->p, F.back()->p);
+          continue;
+        }
         Channel src{ color.channel(std::min(ch, color.channels - 1)), W, H };
-        const float* axisPlane = !onAxes ? nullptr : axisBlock.get() + static_cast<size_t>(ch) * bw * bh;
         for (int r = 0; r < bh; ++r)
         {
           float* row = real.p + static_cast<size_t>(r) * NW;
-          if (axisPlane)
-            std::copy(axisPlane + static_cast<size_t>(r) * bw, axisPlane + static_cast<size_t>(r + 1) * bw, row);
-          else
-            src.copyRow(t.y0 - ry + r, t.x0 - rx, bw, row);
+          src.copyRow(t.y0 - ry + r, t.x0 - rx, bw, row);
           std::fill(row + bw, row + NW, 0.0f);
         }
         std::fill(real.p + static_cast<size_t>(bh) * NW, real.p + NN, 0.0f);
-        F.push_back(std::make_unique<FFTWBuffer<fftwf_complex>>(NC));
         fftwf_execute_dft_r2c(plans.forward, real.p, F.back()->p);
       }
       std::vector<float> acc(static_cast<size_t>(C) * t.w * t.h, 0.0f);
