@@ -33,11 +33,6 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
   fw.col.resize(W);
   fw.row.resize(H);
   fw.depth.resize(static_cast<size_t>(W) * H);
-  if (g.depths.size() <= 64)
-    fw.depthPairs.resize(static_cast<size_t>(W) * H);
-  else
-    fw.depthPairs.clear();
-  uint8_t* const pairs = fw.depthPairs.empty() ? nullptr : fw.depthPairs.data();
   std::vector<char> colClamped(W), rowClamped(H);
   for (int c = 0; c < W; ++c)
   {
@@ -111,8 +106,6 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
         depthClamped += a.clamped;
         planeBits |= (uint64_t(1) << (a.i0 & 63)) | (a.t > 0 ? uint64_t(2) << (a.i0 & 63) : 0);
         out[c] = a;
-        if (pairs)
-          pairs[static_cast<size_t>(r) * W + c] = static_cast<uint8_t>(a.i0 * 4 + static_cast<int>(weighingPair(a)));
         if (bands)
           fw.band[static_cast<size_t>(r) * W + c] =
             static_cast<uint8_t>(std::upper_bound(g.depths.begin(), g.depths.end(), z) - g.depths.begin());

@@ -22,15 +22,6 @@ struct AxisWeight
   float t = 0.0f; // weight of node i0 + 1; 1 - t for node i0
   bool clamped = false;
 };
-// Which of an axis weight's two nodes weigh, as bits: 1 for node i0 (unless
-// t = 1: 1 - t is 0 exactly there only), 2 for i0 + 1 (unless t = 0).
-// Without branches: two per pixel, on NaN-aware compares, were 4% of an
-// adaptive frame in the node list.
-inline unsigned weighingPair(const AxisWeight& a)
-{
-  return static_cast<unsigned>(a.t != 1.0f) | static_cast<unsigned>(a.t != 0.0f) << 1;
-}
-
 // Inline: the weights call it for every pixel's depth.
 inline AxisWeight axisWeight(const std::vector<double>& nodes, double x)
 {
@@ -86,11 +77,6 @@ struct FrameWeights
 {
   int W = 0, H = 0, nh = 1, nv = 1;
   std::vector<AxisWeight> col, row, depth;
-  // Per pixel where the grid has at most 64 depth planes: its depth's i0 * 4
-  // + weighingPair, a byte a pixel for the tiles' node lists (which read the
-  // 12-byte weights before: a twelfth of an adaptive frame at 1024); empty
-  // beyond 64 planes.
-  std::vector<uint8_t> depthPairs;
   std::vector<uint8_t> band; // layered: depth band per pixel
 
   void expand(int c, int r, NodeWeights& out) const

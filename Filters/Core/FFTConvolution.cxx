@@ -625,6 +625,15 @@ AxesTerms axesTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
 }
 
 
+// Which of an axis weight's two nodes weigh, as bits: 1 for node i0 (unless
+// t = 1: 1 - t is 0 exactly there only), 2 for i0 + 1 (unless t = 0).
+// Without branches: two per pixel, on NaN-aware compares, were 4% of an
+// adaptive frame in the node list.
+inline unsigned weighingPair(const AxisWeight& a)
+{
+  return static_cast<unsigned>(a.t != 1.0f) | static_cast<unsigned>(a.t != 0.0f) << 1;
+}
+
 // A node's factor along one axis: 1 - t for node i0, t for i0 + 1, else 0.
 inline float nodeFactor(const AxisWeight& a, int idx)
 {
@@ -837,22 +846,20 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           else
             codeRuns.back()[1] = c + 1;
         const bool inside = px0 >= 0 && px0 + pw <= W; // no clamping along the row
-        // A pixel's depth pair (FrameWeights::depthPairs, i0 * 4 + pair) as
-        // its planes' bits.
-        uint64_t pairBits[256];
-        for (int code = 0; code < 256; ++code)
-          pairBits[code] = static_cast<uint64_t>(code & 3) << (code >> 2);
         for (int r = 0; r < ph; ++r)
         {
           const int cr = clampi(py0 + r, 0, H - 1);
           const AxisWeight& v = fw.row[cr];
-          const uint8_t* pairRow = fw.depthPairs.data() + static_cast<size_t>(cr) * W;
+          const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(cr) * W;
           std::fill(planes.begin(), planes.end(), 0);
           for (const auto& run : codeRuns)
           {
             uint64_t bitsOr = 0;
             for (int c = run[0]; c < run[1]; ++c)
-              bitsOr |= pairBits[pairRow[inside ? px0 + c : clampi(px0 + c, 0, W - 1)]];
+            {
+              const AxisWeight& d = depthRow[inside ? px0 + c : clampi(px0 + c, 0, W - 1)];
+              bitsOr |= static_cast<uint64_t>(weighingPair(d)) << d.i0;
+            }
             planes[run[2]] |= bitsOr;
           }
           const int vb = static_cast<int>(weighingPair(v));
