@@ -603,7 +603,8 @@ AxesTerms axesTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
   const std::vector<size_t> plan = cheapestAxesPlan(options, absA, budget);
   if (plan.empty())
   {
-    // Nothing fits (a budget below rounding): every axis on its nodes.
+    // Nothing fits (only a negative budget could do that: the nodes bound
+    // 0): every axis on its nodes.
     t.cost = C * (1.0 + exactCost);
     return t;
   }
