@@ -1500,16 +1500,33 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           // vectors; a pixel at a time with short loops over the maps cost
           // more than the basis saved).
           const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(cr) * W;
-          for (int c = 0; c < ew; ++c)
+          // (A gather tile lies inside the region: its columns need no clamp.)
+          bool oneDepthCell = true;
+          if (ex0 >= 0 && ex0 + ew <= W)
           {
-            const AxisWeight& dw = depthRow[clampi(ex0 + c, 0, W - 1)];
-            cellOf[c] = dw.i0;
-            depthT[c] = dw.t;
+            const AxisWeight* src = depthRow + ex0;
+            const int first = src[0].i0;
+            for (int c = 0; c < ew; ++c)
+            {
+              cellOf[c] = src[c].i0;
+              depthT[c] = src[c].t;
+              oneDepthCell &= src[c].i0 == first;
+            }
           }
+          else
+            for (int c = 0; c < ew; ++c)
+            {
+              const AxisWeight& dw = depthRow[clampi(ex0 + c, 0, W - 1)];
+              cellOf[c] = dw.i0;
+              depthT[c] = dw.t;
+              oneDepthCell &= dw.i0 == cellOf[0];
+            }
           for (int c = 0; c < ew;)
           {
             const int d = cellOf[c];
             int end = c + 1;
+            if (oneDepthCell)
+              end = ew; // most rows: one stretch, not scanned for its end
             while (end < ew && cellOf[end] == d)
               ++end;
             const float* A0 = mixed.data() + static_cast<size_t>(d) * 2 * KC;
@@ -1519,9 +1536,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             for (size_t i = 0; i < KC; ++i)
             {
               const float a0 = A0[i], da = A1[i] - A0[i], db = B0[i] - A0[i], dd = (B1[i] - B0[i]) - da;
-              float* dst = lowMaps + i * npix + static_cast<size_t>(r) * ew;
-              for (int x = c; x < end; ++x)
-                dst[x] = a0 + colT[x] * da + depthT[x] * (db + colT[x] * dd);
+              bilinearRow(lowMaps + i * npix + static_cast<size_t>(r) * ew + c, colT.data() + c, depthT.data() + c,
+                static_cast<size_t>(end - c), a0, da, db, dd);
             }
             c = end;
           }

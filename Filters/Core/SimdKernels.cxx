@@ -34,6 +34,12 @@ void multiplyAddScalar(float* d, const float* w, const float* s, size_t n)
     d[i] += w[i] * s[i];
 }
 
+void bilinearRowScalar(float* d, const float* u, const float* v, size_t n, float a0, float da, float db, float dd)
+{
+  for (size_t i = 0; i < n; ++i)
+    d[i] = a0 + u[i] * da + v[i] * (db + u[i] * dd);
+}
+
 void scaleAddScalar(float* d, float v, const float* s, size_t n)
 {
   for (size_t i = 0; i < n; ++i)
@@ -184,6 +190,19 @@ __attribute__((target("avx2,fma"))) void multiplyAddAVX2(float* d, const float* 
   for (; i + 8 <= n; i += 8)
     _mm256_storeu_ps(d + i, _mm256_fmadd_ps(_mm256_loadu_ps(w + i), _mm256_loadu_ps(s + i), _mm256_loadu_ps(d + i)));
   multiplyAddScalar(d + i, w + i, s + i, n - i);
+}
+
+__attribute__((target("avx2,fma"))) void bilinearRowAVX2(
+  float* d, const float* u, const float* v, size_t n, float a0, float da, float db, float dd)
+{
+  const __m256 A = _mm256_set1_ps(a0), DA = _mm256_set1_ps(da), DB = _mm256_set1_ps(db), DD = _mm256_set1_ps(dd);
+  size_t i = 0;
+  for (; i + 8 <= n; i += 8)
+  {
+    const __m256 x = _mm256_loadu_ps(u + i);
+    _mm256_storeu_ps(d + i, _mm256_fmadd_ps(_mm256_loadu_ps(v + i), _mm256_fmadd_ps(x, DD, DB), _mm256_fmadd_ps(x, DA, A)));
+  }
+  bilinearRowScalar(d + i, u + i, v + i, n - i, a0, da, db, dd);
 }
 
 __attribute__((target("avx2,fma"))) void scaleAddAVX2(float* d, float v, const float* s, size_t n)
@@ -381,6 +400,19 @@ __attribute__((target("avx512f"))) void multiplyAddAVX512(float* d, const float*
   multiplyAddScalar(d + i, w + i, s + i, n - i);
 }
 
+__attribute__((target("avx512f"))) void bilinearRowAVX512(
+  float* d, const float* u, const float* v, size_t n, float a0, float da, float db, float dd)
+{
+  const __m512 A = _mm512_set1_ps(a0), DA = _mm512_set1_ps(da), DB = _mm512_set1_ps(db), DD = _mm512_set1_ps(dd);
+  size_t i = 0;
+  for (; i + 16 <= n; i += 16)
+  {
+    const __m512 x = _mm512_loadu_ps(u + i);
+    _mm512_storeu_ps(d + i, _mm512_fmadd_ps(_mm512_loadu_ps(v + i), _mm512_fmadd_ps(x, DD, DB), _mm512_fmadd_ps(x, DA, A)));
+  }
+  bilinearRowScalar(d + i, u + i, v + i, n - i, a0, da, db, dd);
+}
+
 __attribute__((target("avx512f"))) void scaleAddAVX512(float* d, float v, const float* s, size_t n)
 {
   const __m512 vv = _mm512_set1_ps(v);
@@ -489,6 +521,22 @@ void complexMultiply(const float* a, const float* b, float* d, size_t n, bool ac
   }
 #endif
   complexMultiplyScalar(a, b, d, n, accumulate);
+}
+
+void bilinearRow(float* d, const float* u, const float* v, size_t n, float a0, float da, float db, float dd)
+{
+#ifdef LENSSIM_X86
+  switch (simdPath())
+  {
+    case SimdPath::AVX512:
+      return bilinearRowAVX512(d, u, v, n, a0, da, db, dd);
+    case SimdPath::AVX2:
+      return bilinearRowAVX2(d, u, v, n, a0, da, db, dd);
+    case SimdPath::Scalar:
+      break;
+  }
+#endif
+  bilinearRowScalar(d, u, v, n, a0, da, db, dd);
 }
 
 void multiplyAdd(float* d, const float* w, const float* s, size_t n)

@@ -36,6 +36,11 @@ void complexMultiply(const float* a, const float* b, float* d, size_t n, bool ac
 void multiplyAdd(float* d, const float* w, const float* s, size_t n);
 // d[i] += v * s[i] for i < n (one weight for the whole run).
 void scaleAdd(float* d, float v, const float* s, size_t n);
+// d[i] = a0 + u[i] da + v[i] (db + u[i] dd) for i < n: a function
+// bilinear in (u, v) along a row (adaptive's term weights, u = t_h and v =
+// t_d, in vectors: compiled for the baseline in the tile loop they were a
+// tenth of an adaptive frame at 512).
+void bilinearRow(float* d, const float* u, const float* v, size_t n, float a0, float da, float db, float dd);
 // d[x] += w[x] * sum_{i < kh, j < kw} k[i kw + j] rows[i][x + j] for x < n:
 // a 2D correlation of one kernel with kh source rows, weighted per output
 // pixel (adaptive's spatial tiles). Each rows[i] must hold n + kw - 1 values.

@@ -95,6 +95,28 @@ TEST(SimdKernels, MultiplyAddAgreesWithScalar)
   }
 }
 
+TEST(SimdKernels, BilinearRowAgreesWithADoubleSum)
+{
+  RestorePath restore;
+  for (size_t n = 0; n <= 70; ++n)
+  {
+    const auto u = randoms(n, 27 + static_cast<unsigned>(n)), v = randoms(n, 270 + static_cast<unsigned>(n));
+    const float a0 = 0.3f, da = -0.7f + 0.01f * static_cast<float>(n), db = 0.45f, dd = -0.2f;
+    for (SimdPath p : supportedPaths())
+    {
+      setSimdPath(p);
+      std::vector<float> got(n + 1, -7.0f); // one past the end, left alone
+      bilinearRow(got.data(), u.data(), v.data(), n, a0, da, db, dd);
+      for (size_t i = 0; i < n; ++i)
+      {
+        const double want = double(a0) + double(u[i]) * da + double(v[i]) * (double(db) + double(u[i]) * dd);
+        ASSERT_NEAR(got[i], want, 4e-6 * (1 + std::abs(want))) << simdPathName(p) << " n=" << n << " i=" << i;
+      }
+      EXPECT_EQ(got[n], -7.0f) << simdPathName(p) << " n=" << n;
+    }
+  }
+}
+
 TEST(SimdKernels, ScaleAddAgreesWithScalar)
 {
   RestorePath restore;
