@@ -630,6 +630,8 @@ AxesTerms axesTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
 // t = 1: 1 - t is 0 exactly there only), 2 for i0 + 1 (unless t = 0).
 // Without branches: two per pixel, on NaN-aware compares, were 4% of an
 // adaptive frame in the node list.
+static_assert(sizeof(AxisWeight) % sizeof(int32_t) == 0 && offsetof(AxisWeight, t) == sizeof(int32_t),
+  "weighingPlaneBits reads AxisWeight's i0 and t as a strided array of 32-bit words");
 inline unsigned weighingPair(const AxisWeight& a)
 {
   return static_cast<unsigned>(a.t != 1.0f) | static_cast<unsigned>(a.t != 0.0f) << 1;
@@ -856,11 +858,19 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           for (const auto& run : codeRuns)
           {
             uint64_t bitsOr = 0;
-            for (int c = run[0]; c < run[1]; ++c)
+            if (inside)
             {
-              const AxisWeight& d = depthRow[inside ? px0 + c : clampi(px0 + c, 0, W - 1)];
-              bitsOr |= static_cast<uint64_t>(weighingPair(d)) << d.i0;
+              // weighingPair's bits, in vectors (weighingPlaneBits).
+              const AxisWeight* w = depthRow + px0 + run[0];
+              bitsOr = weighingPlaneBits(&w->i0, &w->t, sizeof(AxisWeight) / sizeof(int32_t),
+                static_cast<size_t>(run[1] - run[0]));
             }
+            else
+              for (int c = run[0]; c < run[1]; ++c)
+              {
+                const AxisWeight& d = depthRow[clampi(px0 + c, 0, W - 1)];
+                bitsOr |= static_cast<uint64_t>(weighingPair(d)) << d.i0;
+              }
             planes[run[2]] |= bitsOr;
           }
           const int vb = static_cast<int>(weighingPair(v));

@@ -34,6 +34,18 @@ void multiplyAddScalar(float* d, const float* w, const float* s, size_t n)
     d[i] += w[i] * s[i];
 }
 
+uint64_t weighingPlaneBitsScalar(const int32_t* i0, const float* t, size_t stride, size_t n)
+{
+  uint64_t bits = 0;
+  for (size_t i = 0; i < n; ++i)
+  {
+    const float v = t[i * stride];
+    bits |= static_cast<uint64_t>(static_cast<unsigned>(v != 1.0f) | static_cast<unsigned>(v != 0.0f) << 1)
+      << i0[i * stride];
+  }
+  return bits;
+}
+
 void bilinearRowScalar(float* d, const float* u, const float* v, size_t n, float a0, float da, float db, float dd)
 {
   for (size_t i = 0; i < n; ++i)
@@ -190,6 +202,35 @@ __attribute__((target("avx2,fma"))) void multiplyAddAVX2(float* d, const float* 
   for (; i + 8 <= n; i += 8)
     _mm256_storeu_ps(d + i, _mm256_fmadd_ps(_mm256_loadu_ps(w + i), _mm256_loadu_ps(s + i), _mm256_loadu_ps(d + i)));
   multiplyAddScalar(d + i, w + i, s + i, n - i);
+}
+
+// Eight elements at a time through gathers, their bits shifted in 64-bit
+// lanes.
+__attribute__((target("avx2,fma"))) uint64_t weighingPlaneBitsAVX2(
+  const int32_t* i0, const float* t, size_t stride, size_t n)
+{
+  const int s = static_cast<int>(stride);
+  const __m256i idx = _mm256_setr_epi32(0, s, 2 * s, 3 * s, 4 * s, 5 * s, 6 * s, 7 * s);
+  const __m256 one = _mm256_set1_ps(1.0f), zero = _mm256_setzero_ps();
+  const __m256i bit0 = _mm256_set1_epi32(1), bit1 = _mm256_set1_epi32(2);
+  __m256i acc = _mm256_setzero_si256();
+  size_t i = 0;
+  for (; i + 8 <= n; i += 8)
+  {
+    const __m256i vi = _mm256_i32gather_epi32(reinterpret_cast<const int*>(i0 + i * stride), idx, 4);
+    const __m256 vt = _mm256_i32gather_ps(t + i * stride, idx, 4);
+    const __m256i pair = _mm256_or_si256(
+      _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(vt, one, _CMP_NEQ_UQ)), bit0),
+      _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(vt, zero, _CMP_NEQ_UQ)), bit1));
+    acc = _mm256_or_si256(acc, _mm256_sllv_epi64(_mm256_cvtepu32_epi64(_mm256_castsi256_si128(pair)),
+                                 _mm256_cvtepu32_epi64(_mm256_castsi256_si128(vi))));
+    acc = _mm256_or_si256(acc, _mm256_sllv_epi64(_mm256_cvtepu32_epi64(_mm256_extracti128_si256(pair, 1)),
+                                 _mm256_cvtepu32_epi64(_mm256_extracti128_si256(vi, 1))));
+  }
+  alignas(32) uint64_t lanes[4];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(lanes), acc);
+  return lanes[0] | lanes[1] | lanes[2] | lanes[3] |
+    weighingPlaneBitsScalar(i0 + i * stride, t + i * stride, stride, n - i);
 }
 
 __attribute__((target("avx2,fma"))) void bilinearRowAVX2(
@@ -521,6 +562,16 @@ void complexMultiply(const float* a, const float* b, float* d, size_t n, bool ac
   }
 #endif
   complexMultiplyScalar(a, b, d, n, accumulate);
+}
+
+uint64_t weighingPlaneBits(const int32_t* i0, const float* t, size_t stride, size_t n)
+{
+#ifdef LENSSIM_X86
+  // AVX-512 takes the AVX2 path here: the gathers, not the width, set the pace.
+  if (simdPath() != SimdPath::Scalar)
+    return weighingPlaneBitsAVX2(i0, t, stride, n);
+#endif
+  return weighingPlaneBitsScalar(i0, t, stride, n);
 }
 
 void bilinearRow(float* d, const float* u, const float* v, size_t n, float a0, float da, float db, float dd)

@@ -7,6 +7,7 @@
 // between paths by float rounding only (FMA rounds once where the scalar
 // path rounds twice); on one path they are the same bit for bit.
 #include <cstddef>
+#include <cstdint>
 #include <string>
 
 namespace lenssim
@@ -36,6 +37,13 @@ void complexMultiply(const float* a, const float* b, float* d, size_t n, bool ac
 void multiplyAdd(float* d, const float* w, const float* s, size_t n);
 // d[i] += v * s[i] for i < n (one weight for the whole run).
 void scaleAdd(float* d, float v, const float* s, size_t n);
+// The OR over i < n of pair(t[i]) << i0[i], where pair(t) = (t != 1) | (t
+// != 0) << 1 (NaN counting as different from both) and the i-th element's
+// i0 and t lie `stride` 32-bit words after the previous one's (an array of
+// structs): the depth planes that weigh at n pixels, as bits. Every i0 must
+// be in [0, 63]. (The tile loop's node list: a twentieth of an adaptive
+// frame at 1024 compiled for the baseline, a pixel at a time.)
+uint64_t weighingPlaneBits(const int32_t* i0, const float* t, size_t stride, size_t n);
 // d[i] = a0 + u[i] da + v[i] (db + u[i] dd) for i < n: a function
 // bilinear in (u, v) along a row (adaptive's term weights, u = t_h and v =
 // t_d, in vectors: compiled for the baseline in the tile loop they were a

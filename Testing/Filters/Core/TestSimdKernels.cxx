@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -93,6 +95,50 @@ TEST(SimdKernels, MultiplyAddAgreesWithScalar)
         ASSERT_NEAR(got[i], want[i], 4e-6f * (1 + std::abs(want[i]))) << simdPathName(p) << " n=" << n;
     }
   }
+}
+
+// The planes that weigh, as bits, from an array of structs (stride 3
+// words, as AxisWeight; and 2 and 1): t at 0, 1, NaN and between, i0 over
+// [0, 63] and runs of one i0, every remainder; against the bits set one
+// element at a time, bit for bit.
+TEST(SimdKernels, WeighingPlaneBitsAgreeWithOneAtATime)
+{
+  RestorePath restore;
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> plane(0, 63), kind(0, 4);
+  std::uniform_real_distribution<float> u(0, 1);
+  for (size_t stride : { 3, 2, 1 })
+    for (size_t n = 0; n <= 70; ++n)
+      for (int trial = 0; trial < 4; ++trial)
+      {
+        std::vector<int32_t> words(stride * n + 1, 0);
+        const int run = plane(rng);
+        for (size_t i = 0; i < n; ++i)
+        {
+          const int k = kind(rng);
+          const float t = k == 0 ? 0.0f : k == 1 ? 1.0f : k == 2 ? NAN : u(rng);
+          words[i * stride] = trial % 2 ? run : plane(rng);
+          if (stride > 1)
+            std::memcpy(&words[i * stride + 1], &t, sizeof(float));
+        }
+        // Stride 1: the i0 in words, the t in an array of their own.
+        std::vector<float> ts(n);
+        for (size_t i = 0; i < n; ++i)
+          ts[i] = kind(rng) == 0 ? 0.0f : u(rng);
+        const float* t = stride > 1 ? reinterpret_cast<const float*>(words.data() + 1) : ts.data();
+        uint64_t want = 0;
+        for (size_t i = 0; i < n; ++i)
+        {
+          const float v = t[i * stride];
+          want |= static_cast<uint64_t>((v != 1.0f ? 1u : 0u) | (v != 0.0f ? 2u : 0u)) << words[i * stride];
+        }
+        for (SimdPath p : supportedPaths())
+        {
+          setSimdPath(p);
+          EXPECT_EQ(weighingPlaneBits(words.data(), t, stride, n), want)
+            << simdPathName(p) << " stride " << stride << " n " << n << " trial " << trial;
+        }
+      }
 }
 
 TEST(SimdKernels, BilinearRowAgreesWithADoubleSum)
