@@ -263,6 +263,8 @@ double DepthDependentConvolution::estimateBytes(int channels, int threads) const
     // weight maps of a tile and its results.
     const double nk = I.lowRank ? I.K * I.Cp : 16.0;
     bytes += T * (4.0 * NN + 8.0 * NC * (2 * C + I.Cp) + 4.0 * NN * (nk + 2 * C + 2));
+    // Adaptive's window-sum tables (flat tiles), made once.
+    bytes += 8.0 * (I.windowSum.size() + I.windowAbs.size());
   }
   return bytes;
 }

@@ -374,19 +374,29 @@ struct ChannelTerms
   bool keepSum = false;
   double bound = 0;
 };
+// The bound of k terms of basis b (PSF channel cp) for colours of
+// half-range `half` and |mid| `mid`, relative to the brightest colour
+// (`scale` = 1 / maxColour): the smaller of the plain projections' and, in
+// gather with keepSums, the kept sums'; keepSum says which.
+ChannelTerms termsBound(const DepthDependentConvolution::Impl::LocalBasis& b, int cp, int k, double half, double mid,
+  bool scatter, bool keepSums, double scale)
+{
+  const double plain =
+    scatter ? b.l1Sum[cp][k - 1] : (half * b.l1Max[cp][k - 1] + mid * b.sumMax[cp][k - 1]) * scale;
+  const double kept =
+    scatter || !keepSums ? plain : (half * b.l1MaxKept[cp][k - 1] + mid * b.sumMaxKept[cp][k - 1]) * scale;
+  return { k, kept < plain, std::min(plain, kept) };
+}
+
 ChannelTerms channelTerms(const DepthDependentConvolution::Impl::LocalBasis& b, int cp, double half, double mid,
   bool scatter, bool keepSums, double maxColour, double budget)
 {
   const double scale = 1.0 / std::max(maxColour, 1e-30);
   for (int k = 1; k < b.n; ++k)
   {
-    const double plain =
-      scatter ? b.l1Sum[cp][k - 1] : (half * b.l1Max[cp][k - 1] + mid * b.sumMax[cp][k - 1]) * scale;
-    const double kept =
-      scatter || !keepSums ? plain : (half * b.l1MaxKept[cp][k - 1] + mid * b.sumMaxKept[cp][k - 1]) * scale;
-    const double e = std::min(plain, kept);
-    if (e <= budget)
-      return { k, kept < plain, e };
+    const ChannelTerms c = termsBound(b, cp, k, half, mid, scatter, keepSums, scale);
+    if (c.bound <= budget)
+      return c;
   }
   return { b.n, false, 0.0 }; // with all n terms: rounding only
 }
@@ -590,10 +600,8 @@ AxesTerms axesTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
       options[j].push_back({ 0.0, (half[j] * flatAxis->l1 + mid[j] * flatAxis->spread) * scale, 0, false });
     for (int k = 1; k < b.n && termsSave(k, exactCost); ++k)
     {
-      const double plain = (half[j] * b.l1Max[0][k - 1] + mid[j] * b.sumMax[0][k - 1]) * scale;
-      const double kept =
-        !keepSums ? plain : (half[j] * b.l1MaxKept[0][k - 1] + mid[j] * b.sumMaxKept[0][k - 1]) * scale;
-      options[j].push_back({ 1.0 + k, std::min(plain, kept), k, kept < plain });
+      const ChannelTerms c = termsBound(b, 0, k, half[j], mid[j], false, keepSums, scale);
+      options[j].push_back({ 1.0 + k, c.bound, k, c.keepSum });
     }
     options[j].push_back({ 1.0 + exactCost, 0.0, -1, false });
   }
