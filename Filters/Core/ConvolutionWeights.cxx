@@ -36,13 +36,15 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
   std::vector<char> colClamped(W), rowClamped(H);
   for (int c = 0; c < W; ++c)
   {
-    fw.col[c] = axisWeight(g.hAnglesDeg, std::atan(display.xTangent(ox + c)) * 180 / M_PI);
-    colClamped[c] = fw.col[c].clamped;
+    bool clamped = false;
+    fw.col[c] = axisWeight(g.hAnglesDeg, std::atan(display.xTangent(ox + c)) * 180 / M_PI, &clamped);
+    colClamped[c] = clamped;
   }
   for (int r = 0; r < H; ++r)
   {
-    fw.row[r] = axisWeight(g.vAnglesDeg, std::atan(display.yTangent(oy + r)) * 180 / M_PI);
-    rowClamped[r] = fw.row[r].clamped;
+    bool clamped = false;
+    fw.row[r] = axisWeight(g.vAnglesDeg, std::atan(display.yTangent(oy + r)) * 180 / M_PI, &clamped);
+    rowClamped[r] = clamped;
   }
   // Per pixel: its depth's weights, in blocks of rows that may run in
   // parallel; the counts and the planes used are summed per block (integers
@@ -81,14 +83,15 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
         const float d = depthRow[c];
         const double z = vergence ? (std::isinf(d) ? 0.0 : 1.0 / static_cast<double>(d)) : d;
         AxisWeight a;
+        bool clamped = false;
         if (n == 1)
-          a.clamped = z != nodes[0];
+          clamped = z != nodes[0];
         else if (!(z > nodes[0])) // below, at the first node, or NaN
-          a.clamped = z < nodes[0];
+          clamped = z < nodes[0];
         else if (z >= nodes[n - 1])
         {
           a.i0 = n - 1;
-          a.clamped = z > nodes[n - 1];
+          clamped = z > nodes[n - 1];
         }
         else
         {
@@ -103,7 +106,7 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
             a.t = 0.0f;
           }
         }
-        depthClamped += a.clamped;
+        depthClamped += clamped;
         planeBits |= (uint64_t(1) << (a.i0 & 63)) | (a.t > 0 ? uint64_t(2) << (a.i0 & 63) : 0);
         out[c] = a;
         if (bands)

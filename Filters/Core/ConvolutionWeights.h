@@ -16,41 +16,47 @@
 namespace lenssim
 {
 // Clamped trilinear weights of pixels in the grid (brief section 1).
+// Eight bytes: the weights stage writes one per pixel (8 MB at 1024 x 1024)
+// and every method reads them back in several passes. Whether a coordinate
+// lay outside the nodes is returned beside it (axisWeight's `clamped`) and
+// counted by the weights stage, not stored per pixel: a flag here made it
+// 12 bytes, a third more memory moved by every pass, for a value only the
+// counts need.
 struct AxisWeight
 {
   int i0 = 0;     // node index
   float t = 0.0f; // weight of node i0 + 1; 1 - t for node i0
-  bool clamped = false;
 };
-// Inline: the weights call it for every pixel's depth.
-inline AxisWeight axisWeight(const std::vector<double>& nodes, double x)
+// Inline: the weights call it for every pixel's depth. `clamped`, if given,
+// is set to whether x lies outside the nodes (beyond the first or the last;
+// off the node, for one node; NaN is not clamped).
+inline AxisWeight axisWeight(const std::vector<double>& nodes, double x, bool* clamped = nullptr)
 {
   AxisWeight a;
+  bool outside = false;
   const int n = static_cast<int>(nodes.size());
   if (n == 1)
-  {
-    a.clamped = x != nodes[0];
-    return a;
-  }
-  if (!(x > nodes.front())) // below, at the first node, or NaN
-  {
-    a.clamped = x < nodes.front();
-    return a;
-  }
-  if (x >= nodes.back())
+    outside = x != nodes[0];
+  else if (!(x > nodes.front())) // below, at the first node, or NaN
+    outside = x < nodes.front();
+  else if (x >= nodes.back())
   {
     a.i0 = n - 1;
-    a.clamped = x > nodes.back();
-    return a;
+    outside = x > nodes.back();
   }
-  const int i = static_cast<int>(std::upper_bound(nodes.begin(), nodes.end(), x) - nodes.begin()) - 1;
-  a.i0 = i;
-  a.t = static_cast<float>((x - nodes[i]) / (nodes[i + 1] - nodes[i]));
-  if (a.t >= 1.0f) // rounding right below the next node
+  else
   {
-    a.i0 = i + 1;
-    a.t = 0.0f;
+    const int i = static_cast<int>(std::upper_bound(nodes.begin(), nodes.end(), x) - nodes.begin()) - 1;
+    a.i0 = i;
+    a.t = static_cast<float>((x - nodes[i]) / (nodes[i + 1] - nodes[i]));
+    if (a.t >= 1.0f) // rounding right below the next node
+    {
+      a.i0 = i + 1;
+      a.t = 0.0f;
+    }
   }
+  if (clamped)
+    *clamped = outside;
   return a;
 }
 // A pixel's depth coordinate on the grid's depth axis: metres, or diopters
@@ -133,7 +139,7 @@ FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, con
   bool bands, const RowBlocksFor& parallel = {});
 // The same into `fw`, reusing its arrays: a frame of the size of the last
 // one writes them in place instead of allocating and zeroing them first (the
-// per-pixel depth weights are 12 MB at 1024 x 1024).
+// per-pixel depth weights are 8 MB at 1024 x 1024).
 void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry& display, const PlanarImage& depth,
   int ox, int oy, bool bands, const RowBlocksFor& parallel = {});
 inline FrameWeights frameWeights(const PixelPSFGrid& g, const DisplayGeometry& display, const PlanarImage& depth,

@@ -18,22 +18,30 @@ using namespace lenssim;
 TEST(ConvolutionWeights, AxisWeightsInterpolateAndClamp)
 {
   const std::vector<double> nodes{ -10, 0, 20 };
-  AxisWeight a = axisWeight(nodes, 5);
+  bool clamped = true;
+  AxisWeight a = axisWeight(nodes, 5, &clamped);
   EXPECT_EQ(a.i0, 1);
   EXPECT_FLOAT_EQ(a.t, 0.25f);
-  EXPECT_FALSE(a.clamped);
-  a = axisWeight(nodes, -30);
+  EXPECT_FALSE(clamped);
+  a = axisWeight(nodes, -30, &clamped);
   EXPECT_EQ(a.i0, 0);
   EXPECT_EQ(a.t, 0.0f);
-  EXPECT_TRUE(a.clamped);
-  a = axisWeight(nodes, 25); // beyond the last: all on it
+  EXPECT_TRUE(clamped);
+  a = axisWeight(nodes, 25, &clamped); // beyond the last: all on it
   EXPECT_EQ(a.i0, 2);
   EXPECT_EQ(a.t, 0.0f);
-  EXPECT_TRUE(a.clamped);
-  a = axisWeight({ 3.0 }, 3.0); // one node: weight one, clamped only off it
+  EXPECT_TRUE(clamped);
+  a = axisWeight(nodes, NAN, &clamped); // NaN: on the first node, not counted as clamped
   EXPECT_EQ(a.i0, 0);
-  EXPECT_FALSE(a.clamped);
-  EXPECT_TRUE(axisWeight({ 3.0 }, 4.0).clamped);
+  EXPECT_EQ(a.t, 0.0f);
+  EXPECT_FALSE(clamped);
+  a = axisWeight({ 3.0 }, 3.0, &clamped); // one node: weight one, clamped only off it
+  EXPECT_EQ(a.i0, 0);
+  EXPECT_FALSE(clamped);
+  axisWeight({ 3.0 }, 4.0, &clamped);
+  EXPECT_TRUE(clamped);
+  // Eight bytes a pixel: every pass over the frame's depth weights reads them.
+  static_assert(sizeof(AxisWeight) == 8, "AxisWeight is read per pixel by every method");
   EXPECT_DOUBLE_EQ(depthCoordinate(DepthAxis::VergenceD, 0.5f), 2.0);
   EXPECT_DOUBLE_EQ(depthCoordinate(DepthAxis::VergenceD, INFINITY), 0.0);
 }
@@ -121,7 +129,6 @@ TEST(ConvolutionWeights, WeightsIntoReusedArraysEqualFreshOnes)
     {
       ASSERT_EQ(a.depth[i].i0, b.depth[i].i0) << i;
       ASSERT_EQ(a.depth[i].t, b.depth[i].t) << i;
-      ASSERT_EQ(a.depth[i].clamped, b.depth[i].clamped) << i;
     }
     EXPECT_EQ(a.band, b.band);
     EXPECT_EQ(a.planeUsed, b.planeUsed);
@@ -185,16 +192,16 @@ TEST(ConvolutionWeights, FrameDepthWeightsAreAxisWeightsBitwise)
       for (int i = 0; i < W * H; ++i)
       {
         const double z = depthCoordinate(axis, depth.data[i]);
-        const AxisWeight a = axisWeight(depths, z);
+        bool aClamped = false;
+        const AxisWeight a = axisWeight(depths, z, &aClamped);
         const AxisWeight& b = fw.depth[i];
         ASSERT_EQ(a.i0, b.i0) << "n " << n << ", depth " << depth.data[i];
         ASSERT_EQ(std::memcmp(&a.t, &b.t, sizeof a.t), 0) << "n " << n << ", depth " << depth.data[i];
-        ASSERT_EQ(a.clamped, b.clamped) << "n " << n << ", depth " << depth.data[i];
         ASSERT_EQ(fw.band[i], std::upper_bound(depths.begin(), depths.end(), z) - depths.begin());
         used[a.i0] = 1;
         if (a.t > 0)
           used[a.i0 + 1] = 1;
-        clamped += a.clamped;
+        clamped += aClamped;
       }
       EXPECT_EQ(fw.planeUsed, used) << "n " << n;
       EXPECT_EQ(fw.depthClamped, clamped) << "n " << n;

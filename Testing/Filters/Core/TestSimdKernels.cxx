@@ -97,8 +97,8 @@ TEST(SimdKernels, MultiplyAddAgreesWithScalar)
   }
 }
 
-// The planes that weigh, as bits, from an array of structs (stride 3
-// words, as AxisWeight; and 2 and 1): t at 0, 1, NaN and between, i0 over
+// The planes that weigh, as bits, from an array of structs (stride 2
+// words, as AxisWeight; and 3 and 1): t at 0, 1, NaN and between, i0 over
 // [0, 63] and runs of one i0, every remainder; against the bits set one
 // element at a time, bit for bit.
 TEST(SimdKernels, WeighingPlaneBitsAgreeWithOneAtATime)
