@@ -380,12 +380,16 @@ struct DepthDependentConvolution::Impl
   }
 
   // The transform side for a block of n pixels: the smallest of a ladder of
-  // fast sizes (each step at most a third larger, so few plans are made),
-  // never beyond the engine's transform size N.
+  // fast sizes (factors 2, 3, 5 and 7; each step at most a fifth larger, so
+  // few plans are made), never beyond the engine's transform size N. The
+  // steps 56, 72, 120, 144, 240 and 288 came with the exact engine's larger
+  // tiles: a block of 130 px took 160 points a side, 144 now (exact fft 1.5
+  // to 3.5% faster on the optometry frame and the disk grids, adaptive the
+  // same; Benchmarks.md, fifteenth part).
   int transformSide(int n) const
   {
-    for (int m : { 8, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 112, 128, 160, 192, 224, 256, 320, 384, 448, 512, 640,
-           768, 896, 1024, 1280, 1536, 1792, 2048 })
+    for (int m : { 8, 12, 16, 20, 24, 32, 40, 48, 56, 64, 72, 80, 96, 112, 120, 128, 144, 160, 192, 224, 240, 256,
+           288, 320, 384, 448, 512, 640, 768, 896, 1024, 1280, 1536, 1792, 2048 })
       if (m >= n)
         return std::min(m, N);
     return std::min(fftFriendlySize(n), N);

@@ -158,21 +158,46 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
   Impl& I = *mImpl;
   const double pixels = static_cast<double>(display.width) * display.height;
 
-  // The transform size: the cheapest of a few candidates by a cost model
-  // (FFT ~ N^2 log N per transform, about (C + C n) transforms per tile with
-  // n nodes in a tile: 8 at most in gather).
+  // The transform size N (the largest tile's transform): the cheapest of a
+  // few candidates by a cost model, FFT ~ N^2 log N per transform and about
+  // (C + C n) transforms per tile with n nodes in it (8 at most in gather):
+  // 9 N^2 log2 N per tile.
+  //
+  // Tiles never span an angular cell (planTiles), so a larger N only merges
+  // the pieces of a cell: the same nodes on fewer tiles, each with one
+  // apron instead of several. Exact and lowrank count each tile at its own
+  // transform (the tile and the common support, on transformSide's sizes):
+  // on the progressive lens at 1024 x 1024 that takes N = 144 (tiles of one
+  // cell) instead of 80 (cells in halves and quarters, 400 tiles instead of
+  // 132), and exact fft's convolution ran 11% faster (Benchmarks.md,
+  // fifteenth part). Adaptive keeps every tile at N, its former model: its
+  // terms and flat tiles follow a tile's colour range, which grows with the
+  // tile, and the larger tiles ran it 2% (N = 144) to 25% (160) slower.
   int bestN = options.fftSize;
   double bestCost = std::numeric_limits<double>::infinity();
   const int Smax = std::max(I.Sw, I.Sh);
+  const bool tilesAtN = options.method == BlurMethod::Adaptive ||
+    (options.method == BlurMethod::Auto && options.tolerance > 0);
+  auto tilesCost = [&](int n) {
+    if (tilesAtN)
+      return I.tiles.size() * 9.0 * n * n * std::log2(static_cast<double>(n));
+    double cost = 0;
+    for (const Tile& t : I.tiles)
+    {
+      const double rows = I.transformSide(t.h + I.Sh - 1), cols = I.transformSide(t.w + I.Sw - 1);
+      cost += 9.0 * rows * cols * 0.5 * std::log2(rows * cols); // N^2 log2 N at rows = cols = N
+    }
+    return cost;
+  };
   if (bestN == 0)
   {
-    for (int n : { 32, 48, 64, 80, 96, 128, 160, 192, 256, 320, 384, 512, 640, 768, 1024 })
+    for (int n : { 32, 48, 64, 80, 96, 112, 128, 144, 160, 192, 224, 256, 320, 384, 512, 640, 768, 1024 })
     {
       if (n < Smax + 8)
         continue;
       I.N = n;
       I.tiles = I.planTiles(n - I.Sw + 1, n - I.Sh + 1, 0, 0, display.width, display.height);
-      const double cost = I.tiles.size() * 9.0 * n * n * std::log2(static_cast<double>(n));
+      const double cost = tilesCost(n);
       if (cost < bestCost)
       {
         bestCost = cost;
@@ -189,7 +214,7 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
   }
   I.N = bestN;
   I.tiles = I.planTiles(I.N - I.Sw + 1, I.N - I.Sh + 1, 0, 0, display.width, display.height);
-  bestCost = I.tiles.size() * 9.0 * I.N * I.N * std::log2(static_cast<double>(I.N));
+  bestCost = tilesCost(I.N);
 
   mMethod = options.method;
   if (options.tolerance != 0 && !(options.tolerance > 0 && std::isfinite(options.tolerance)))

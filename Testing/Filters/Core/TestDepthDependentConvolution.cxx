@@ -822,9 +822,6 @@ TEST(DepthDependentConvolution, AdaptiveOnRandomPSFsHoldsItsBound)
       exact.method = BlurMethod::Direct;
       exact.mode = mode;
       const PlanarImage ref = DepthDependentConvolution(k.grid, k.display, exact).apply(color, depth);
-      BlurOptions fftOptions = exact;
-      fftOptions.method = BlurMethod::FFT;
-      const PlanarImage viaFFT = DepthDependentConvolution(k.grid, k.display, fftOptions).apply(color, depth);
       for (double T : { 1e-4, 0.05, 0.3 })
       {
         BlurOptions o;
@@ -833,6 +830,13 @@ TEST(DepthDependentConvolution, AdaptiveOnRandomPSFsHoldsItsBound)
         o.tolerance = T;
         BlurStats s;
         const PlanarImage out = DepthDependentConvolution(k.grid, k.display, o).apply(color, depth, &s);
+        // fft on adaptive's tiles: each method picks its own transform size
+        // (DepthDependentConvolution's constructor), so the tiles are
+        // compared at the same one.
+        BlurOptions fftOptions = exact;
+        fftOptions.method = BlurMethod::FFT;
+        fftOptions.fftSize = s.fftSize;
+        const PlanarImage viaFFT = DepthDependentConvolution(k.grid, k.display, fftOptions).apply(color, depth);
         EXPECT_LE(maxDifference(out, ref) / maxAbs(color), s.adaptiveErrorBound) << blurModeName(mode) << " T " << T;
         EXPECT_LE(s.adaptiveErrorBound, T);
         if (s.adaptiveBasisTiles == 0 && s.adaptiveSpatialTiles == 0)
