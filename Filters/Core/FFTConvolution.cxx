@@ -766,12 +766,6 @@ void storeTile(PlanarImage& out, const Tile& t, const float* acc, int C)
     }
 }
 
-// The same clamp in place, on n samples of an output row.
-void clampRow(float* __restrict row, int n)
-{
-  for (int c = 0; c < n; ++c)
-    row[c] = row[c] > 0.0f ? row[c] : 0.0f;
-}
 } // namespace
 
 void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
@@ -1925,12 +1919,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       if (onAxes)
       {
         // Back from the colour axes: colour channel c = sum_j A(j, c) axis j,
-        // row by row straight into the output, then clamped there as
-        // storeTile does (through a tile-sized buffer and storeTile it was a
-        // pass more over the tile).
+        // row by row straight into the output, clamped as storeTile does
+        // (through a tile-sized buffer and storeTile it was a pass more over
+        // the tile; a clamping pass after the turn read each row again).
         const size_t tilePixels = static_cast<size_t>(t.w) * t.h;
-        // (turnColors3's ranges are not needed here.)
-        float back[9], lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
+        float back[9];
         for (int c = 0; c < 3; ++c)
           for (int j = 0; j < 3; ++j)
             back[3 * c + j] = axesMatrix(j, c);
@@ -1939,9 +1932,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           const size_t at = static_cast<size_t>(r) * t.w;
           const float* src[3] = { acc.data() + at, acc.data() + tilePixels + at, acc.data() + 2 * tilePixels + at };
           float* dst[3] = { &out.at(0, t.y0 + r, t.x0), &out.at(1, t.y0 + r, t.x0), &out.at(2, t.y0 + r, t.x0) };
-          turnColors3(src, back, dst, static_cast<size_t>(t.w), lo, hi);
-          for (int c = 0; c < 3; ++c)
-            clampRow(dst[c], t.w);
+          turnColors3Clamped(src, back, dst, static_cast<size_t>(t.w));
         }
       }
       else

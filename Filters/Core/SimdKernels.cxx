@@ -94,6 +94,21 @@ void turnColors3Scalar(const float* const* src, const float* m, float* const* ds
   }
 }
 
+// The same turn clamped at 0, without ranges (the way back from the axes):
+// each value as turnColors3's own path makes it, then v > 0 ? v : 0.
+void turnColors3ClampedScalar(const float* const* src, const float* m, float* const* dst, size_t n)
+{
+  for (int j = 0; j < 3; ++j)
+  {
+    const float m0 = m[3 * j], m1 = m[3 * j + 1], m2 = m[3 * j + 2];
+    for (size_t i = 0; i < n; ++i)
+    {
+      const float v = m0 * src[0][i] + m1 * src[1][i] + m2 * src[2][i];
+      dst[j][i] = v > 0.0f ? v : 0.0f;
+    }
+  }
+}
+
 #ifdef LENSSIM_X86
 // min_ps / max_ps(v, x) return x where v is NaN, as the scalar comparisons do.
 __attribute__((target("avx2,fma"))) void turnColors3AVX2(
@@ -135,6 +150,53 @@ __attribute__((target("avx2,fma"))) void turnColors3AVX2(
   const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
   float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
   turnColors3Scalar(rest, m, restDst, n - i, lo, hi);
+}
+
+// max_ps(v, 0) is 0 where v is NaN or not above 0, as v > 0 ? v : 0.
+__attribute__((target("avx2,fma"))) void turnColors3ClampedAVX2(
+  const float* const* src, const float* m, float* const* dst, size_t n)
+{
+  __m256 mv[9];
+  for (int k = 0; k < 9; ++k)
+    mv[k] = _mm256_set1_ps(m[k]);
+  const __m256 zero = _mm256_setzero_ps();
+  size_t i = 0;
+  for (; i + 8 <= n; i += 8)
+  {
+    const __m256 a = _mm256_loadu_ps(src[0] + i), b = _mm256_loadu_ps(src[1] + i), c = _mm256_loadu_ps(src[2] + i);
+    for (int j = 0; j < 3; ++j)
+    {
+      const __m256 v =
+        _mm256_fmadd_ps(mv[3 * j + 2], c, _mm256_fmadd_ps(mv[3 * j + 1], b, _mm256_mul_ps(mv[3 * j], a)));
+      _mm256_storeu_ps(dst[j] + i, _mm256_max_ps(v, zero));
+    }
+  }
+  const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
+  float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
+  turnColors3ClampedScalar(rest, m, restDst, n - i);
+}
+
+__attribute__((target("avx512f"))) void turnColors3ClampedAVX512(
+  const float* const* src, const float* m, float* const* dst, size_t n)
+{
+  __m512 mv[9];
+  for (int k = 0; k < 9; ++k)
+    mv[k] = _mm512_set1_ps(m[k]);
+  const __m512 zero = _mm512_setzero_ps();
+  size_t i = 0;
+  for (; i + 16 <= n; i += 16)
+  {
+    const __m512 a = _mm512_loadu_ps(src[0] + i), b = _mm512_loadu_ps(src[1] + i), c = _mm512_loadu_ps(src[2] + i);
+    for (int j = 0; j < 3; ++j)
+    {
+      const __m512 v =
+        _mm512_fmadd_ps(mv[3 * j + 2], c, _mm512_fmadd_ps(mv[3 * j + 1], b, _mm512_mul_ps(mv[3 * j], a)));
+      _mm512_storeu_ps(dst[j] + i, _mm512_max_ps(v, zero));
+    }
+  }
+  const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
+  float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
+  turnColors3ClampedScalar(rest, m, restDst, n - i);
 }
 
 __attribute__((target("avx512f"))) void turnColors3AVX512(
@@ -204,8 +266,23 @@ __attribute__((target("avx2,fma"))) void multiplyAddAVX2(float* d, const float* 
   multiplyAddScalar(d + i, w + i, s + i, n - i);
 }
 
+// Four (i0, t) pairs next to each other, one a 64-bit lane with t in its
+// upper half: each lane's pair(t), moved down 32, shifted by its i0.
+__attribute__((target("avx2,fma"))) inline __m256i weighingPairBitsAVX2(const int32_t* p)
+{
+  const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+  const __m256 vf = _mm256_castsi256_ps(v); // the lower halves' compares are not used
+  const __m256i pair = _mm256_or_si256(
+    _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(vf, _mm256_set1_ps(1.0f), _CMP_NEQ_UQ)), _mm256_set1_epi32(1)),
+    _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(vf, _mm256_setzero_ps(), _CMP_NEQ_UQ)), _mm256_set1_epi32(2)));
+  return _mm256_sllv_epi64(_mm256_srli_epi64(pair, 32), _mm256_and_si256(v, _mm256_set1_epi64x(0xffffffff)));
+}
+
 // Eight elements at a time through gathers, their bits shifted in 64-bit
-// lanes.
+// lanes. Pairs (i0, t) next to each other (AxisWeight's layout) take no
+// gathers: each 64-bit lane holds one, t in its upper half, so its bits
+// move down 32 and shift by the lower half, four pairs a load (the node
+// list at 1024 x 1024: gathers were most of its time).
 __attribute__((target("avx2,fma"))) uint64_t weighingPlaneBitsAVX2(
   const int32_t* i0, const float* t, size_t stride, size_t n)
 {
@@ -215,17 +292,35 @@ __attribute__((target("avx2,fma"))) uint64_t weighingPlaneBitsAVX2(
   const __m256i bit0 = _mm256_set1_epi32(1), bit1 = _mm256_set1_epi32(2);
   __m256i acc = _mm256_setzero_si256();
   size_t i = 0;
-  for (; i + 8 <= n; i += 8)
+  if (stride == 2 && static_cast<const void*>(t) == static_cast<const void*>(i0 + 1))
   {
-    const __m256i vi = _mm256_i32gather_epi32(reinterpret_cast<const int*>(i0 + i * stride), idx, 4);
-    const __m256 vt = _mm256_i32gather_ps(t + i * stride, idx, 4);
-    const __m256i pair = _mm256_or_si256(
-      _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(vt, one, _CMP_NEQ_UQ)), bit0),
-      _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(vt, zero, _CMP_NEQ_UQ)), bit1));
-    acc = _mm256_or_si256(acc, _mm256_sllv_epi64(_mm256_cvtepu32_epi64(_mm256_castsi256_si128(pair)),
-                                 _mm256_cvtepu32_epi64(_mm256_castsi256_si128(vi))));
-    acc = _mm256_or_si256(acc, _mm256_sllv_epi64(_mm256_cvtepu32_epi64(_mm256_extracti128_si256(pair, 1)),
-                                 _mm256_cvtepu32_epi64(_mm256_extracti128_si256(vi, 1))));
+    __m256i acc2 = _mm256_setzero_si256();
+    for (; i + 8 <= n; i += 8)
+    {
+      acc = _mm256_or_si256(acc, weighingPairBitsAVX2(i0 + 2 * i));
+      acc2 = _mm256_or_si256(acc2, weighingPairBitsAVX2(i0 + 2 * i + 8));
+    }
+    if (i + 4 <= n)
+    {
+      acc = _mm256_or_si256(acc, weighingPairBitsAVX2(i0 + 2 * i));
+      i += 4;
+    }
+    acc = _mm256_or_si256(acc, acc2);
+  }
+  else
+  {
+    for (; i + 8 <= n; i += 8)
+    {
+      const __m256i vi = _mm256_i32gather_epi32(reinterpret_cast<const int*>(i0 + i * stride), idx, 4);
+      const __m256 vt = _mm256_i32gather_ps(t + i * stride, idx, 4);
+      const __m256i pair = _mm256_or_si256(
+        _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(vt, one, _CMP_NEQ_UQ)), bit0),
+        _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(vt, zero, _CMP_NEQ_UQ)), bit1));
+      acc = _mm256_or_si256(acc, _mm256_sllv_epi64(_mm256_cvtepu32_epi64(_mm256_castsi256_si128(pair)),
+                                   _mm256_cvtepu32_epi64(_mm256_castsi256_si128(vi))));
+      acc = _mm256_or_si256(acc, _mm256_sllv_epi64(_mm256_cvtepu32_epi64(_mm256_extracti128_si256(pair, 1)),
+                                   _mm256_cvtepu32_epi64(_mm256_extracti128_si256(vi, 1))));
+    }
   }
   alignas(32) uint64_t lanes[4];
   _mm256_store_si256(reinterpret_cast<__m256i*>(lanes), acc);
@@ -636,6 +731,22 @@ void scaleAdd(float* d, float v, const float* s, size_t n)
   }
 #endif
   scaleAddScalar(d, v, s, n);
+}
+
+void turnColors3Clamped(const float* const* src, const float* m, float* const* dst, size_t n)
+{
+#ifdef LENSSIM_X86
+  switch (simdPath())
+  {
+    case SimdPath::AVX512:
+      return turnColors3ClampedAVX512(src, m, dst, n);
+    case SimdPath::AVX2:
+      return turnColors3ClampedAVX2(src, m, dst, n);
+    case SimdPath::Scalar:
+      break;
+  }
+#endif
+  turnColors3ClampedScalar(src, m, dst, n);
 }
 
 void turnColors3(const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)

@@ -58,4 +58,9 @@ void weightedCorrelateAdd(float* d, const float* w, const float* k, int kw, int 
 // and lo[j], hi[j] lowered and raised to the least and greatest dst[j][i]
 // (adaptive's colour axes).
 void turnColors3(const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi);
+// The same turn clamped at 0 (dst[j][i] = v > 0 ? v : 0, v as turnColors3
+// makes it on the same path), without the ranges: the way back from the
+// axes, straight into the output (a clamping pass after it read every row
+// again).
+void turnColors3Clamped(const float* const* src, const float* m, float* const* dst, size_t n);
 } // namespace lenssim

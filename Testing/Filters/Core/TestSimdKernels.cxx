@@ -7,10 +7,9 @@
 
 #include <gtest/gtest.h>
 
-#include <cstring>
-
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <vector>
 
@@ -267,6 +266,51 @@ TEST(SimdKernels, TurnColorsAgreesWithADoubleProductAndKeepsItsRanges)
         EXPECT_EQ(lo[j], wantLo) << simdPathName(p) << " n=" << n << " axis " << j;
         EXPECT_EQ(hi[j], wantHi) << simdPathName(p) << " n=" << n << " axis " << j;
       }
+    }
+  }
+}
+
+// The way back from the axes: on every path, bit for bit what turnColors3
+// writes on the same path, then clamped at 0 (negatives, -0, NaN and +-inf
+// among the inputs; every remainder loop).
+TEST(SimdKernels, TurnColorsClampedIsTurnColorsThenClamped)
+{
+  RestorePath restore;
+  const auto m = randoms(9, 7);
+  for (size_t n : { 0, 1, 7, 8, 9, 15, 16, 17, 31, 33, 64, 79, 100 })
+  {
+    const unsigned seed = 950 + static_cast<unsigned>(n);
+    std::vector<std::vector<float>> planes = { randoms(n, seed), randoms(n, seed + 1), randoms(n, seed + 2) };
+    for (size_t i = 0; i < n; ++i)
+    {
+      if (i % 11 == 3)
+        planes[i % 3][i] = NAN;
+      if (i % 13 == 5)
+        planes[1][i] = i % 2 ? INFINITY : -INFINITY;
+      if (i % 7 == 2)
+        planes[0][i] = planes[1][i] = planes[2][i] = -0.0f;
+    }
+    const float* src[3] = { planes[0].data(), planes[1].data(), planes[2].data() };
+    for (SimdPath p : supportedPaths())
+    {
+      setSimdPath(p);
+      std::vector<std::vector<float>> want(3, std::vector<float>(n)), got(3, std::vector<float>(n, 7.0f));
+      float* w[3] = { want[0].data(), want[1].data(), want[2].data() };
+      float* g[3] = { got[0].data(), got[1].data(), got[2].data() };
+      float lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
+      turnColors3(src, m.data(), w, n, lo, hi);
+      turnColors3Clamped(src, m.data(), g, n);
+      size_t negatives = 0;
+      for (int j = 0; j < 3; ++j)
+        for (size_t i = 0; i < n; ++i)
+        {
+          negatives += !(want[j][i] > 0.0f);
+          const float clamped = want[j][i] > 0.0f ? want[j][i] : 0.0f;
+          ASSERT_EQ(std::memcmp(&got[j][i], &clamped, sizeof(float)), 0)
+            << simdPathName(p) << " n=" << n << " axis " << j << " i=" << i << ": " << got[j][i] << " vs " << clamped;
+        }
+      if (n >= 16)
+        EXPECT_GT(negatives, 0u) << "n=" << n; // the clamp is exercised
     }
   }
 }
