@@ -110,6 +110,15 @@ void turnColors3ClampedScalar(const float* const* src, const float* m, float* co
 }
 
 #ifdef LENSSIM_X86
+// A kernel that hands its tail to a scalar function clears the vector
+// registers' upper halves first (vzeroupper): GCC inserts it before a return
+// but did not before those calls, and the dirty state then slowed every
+// SSE instruction after it on that thread, outside the engine too. On this
+// machine the way back from the colour axes left it so: the next frame's
+// depth and warp stages of `render --frames` ran 0.0007 -> 0.0009 and 0.0082
+// -> 0.0115 s at 512 x 512 (Benchmarks.md, fifteenth part); with it, as
+// before, and the blur 5% faster.
+
 // min_ps / max_ps(v, x) return x where v is NaN, as the scalar comparisons do.
 __attribute__((target("avx2,fma"))) void turnColors3AVX2(
   const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
@@ -147,6 +156,7 @@ __attribute__((target("avx2,fma"))) void turnColors3AVX2(
       hi[j] = hs[k] > hi[j] ? hs[k] : hi[j];
     }
   }
+  _mm256_zeroupper(); // before the scalar tail: see above
   const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
   float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
   turnColors3Scalar(rest, m, restDst, n - i, lo, hi);
@@ -171,6 +181,7 @@ __attribute__((target("avx2,fma"))) void turnColors3ClampedAVX2(
       _mm256_storeu_ps(dst[j] + i, _mm256_max_ps(v, zero));
     }
   }
+  _mm256_zeroupper(); // before the scalar tail: see above
   const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
   float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
   turnColors3ClampedScalar(rest, m, restDst, n - i);
@@ -194,6 +205,7 @@ __attribute__((target("avx512f"))) void turnColors3ClampedAVX512(
       _mm512_storeu_ps(dst[j] + i, _mm512_max_ps(v, zero));
     }
   }
+  _mm256_zeroupper(); // before the scalar tail: see above
   const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
   float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
   turnColors3ClampedScalar(rest, m, restDst, n - i);
@@ -235,6 +247,7 @@ __attribute__((target("avx512f"))) void turnColors3AVX512(
       hi[j] = hs[k] > hi[j] ? hs[k] : hi[j];
     }
   }
+  _mm256_zeroupper(); // before the scalar tail: see above
   const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
   float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
   turnColors3Scalar(rest, m, restDst, n - i, lo, hi);
@@ -662,7 +675,8 @@ void complexMultiply(const float* a, const float* b, float* d, size_t n, bool ac
 uint64_t weighingPlaneBits(const int32_t* i0, const float* t, size_t stride, size_t n)
 {
 #ifdef LENSSIM_X86
-  // AVX-512 takes the AVX2 path here: the gathers, not the width, set the pace.
+  // AVX-512 takes the AVX2 path here: memory, not the width, sets the pace
+  // (the gathers did before the pairs' path).
   if (simdPath() != SimdPath::Scalar)
     return weighingPlaneBitsAVX2(i0, t, stride, n);
 #endif
