@@ -384,8 +384,8 @@ struct DepthDependentConvolution::Impl
   // few plans are made), never beyond the engine's transform size N. The
   // steps 56, 72, 120, 144, 240 and 288 came with the exact engine's larger
   // tiles: a block of 130 px took 160 points a side, 144 now (exact fft 1.5
-  // to 3.5% faster on the optometry frame and the disk grids, adaptive the
-  // same; Benchmarks.md, fifteenth part).
+  // to 4% faster on the optometry frame, the 9 x 9 x 8 disk grid and the
+  // paper lens, adaptive the same; Benchmarks.md, fifteenth part).
   int transformSide(int n) const
   {
     for (int m : { 8, 12, 16, 20, 24, 32, 40, 48, 56, 64, 72, 80, 96, 112, 120, 128, 144, 160, 192, 224, 240, 256,

@@ -172,7 +172,8 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
   // 132), and exact fft's convolution ran 11% faster (Benchmarks.md,
   // fifteenth part). Adaptive keeps every tile at N, its former model: its
   // terms and flat tiles follow a tile's colour range, which grows with the
-  // tile, and the larger tiles ran it 2% (N = 144) to 25% (160) slower.
+  // tile, and the larger tiles ran it no faster (N = 144: within 2% either
+  // way) or 25% slower (160).
   int bestN = options.fftSize;
   double bestCost = std::numeric_limits<double>::infinity();
   const int Smax = std::max(I.Sw, I.Sh);
