@@ -76,35 +76,31 @@ void weightedCorrelateAddScalar(
   }
 }
 
+// The turn by m, keeping each axis's range (into the axes) or clamped at 0
+// without ranges (Clamp: the way back, v > 0 ? v : 0; lo and hi unused).
+template <bool Clamp>
 void turnColors3Scalar(const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
 {
   for (int j = 0; j < 3; ++j)
   {
     const float m0 = m[3 * j], m1 = m[3 * j + 1], m2 = m[3 * j + 2];
-    float l = lo[j], h = hi[j];
+    float l = Clamp ? 0.0f : lo[j], h = Clamp ? 0.0f : hi[j];
     for (size_t i = 0; i < n; ++i)
     {
       const float v = m0 * src[0][i] + m1 * src[1][i] + m2 * src[2][i];
-      dst[j][i] = v;
-      l = v < l ? v : l;
-      h = v > h ? v : h;
+      if constexpr (Clamp)
+        dst[j][i] = v > 0.0f ? v : 0.0f;
+      else
+      {
+        dst[j][i] = v;
+        l = v < l ? v : l;
+        h = v > h ? v : h;
+      }
     }
-    lo[j] = l;
-    hi[j] = h;
-  }
-}
-
-// The same turn clamped at 0, without ranges (the way back from the axes):
-// each value as turnColors3's own path makes it, then v > 0 ? v : 0.
-void turnColors3ClampedScalar(const float* const* src, const float* m, float* const* dst, size_t n)
-{
-  for (int j = 0; j < 3; ++j)
-  {
-    const float m0 = m[3 * j], m1 = m[3 * j + 1], m2 = m[3 * j + 2];
-    for (size_t i = 0; i < n; ++i)
+    if constexpr (!Clamp)
     {
-      const float v = m0 * src[0][i] + m1 * src[1][i] + m2 * src[2][i];
-      dst[j][i] = v > 0.0f ? v : 0.0f;
+      lo[j] = l;
+      hi[j] = h;
     }
   }
 }
@@ -119,18 +115,21 @@ void turnColors3ClampedScalar(const float* const* src, const float* m, float* co
 // -> 0.0115 s at 512 x 512 (Benchmarks.md, fifteenth part); with it, as
 // before, and the blur 5% faster.
 
-// min_ps / max_ps(v, x) return x where v is NaN, as the scalar comparisons do.
+// min_ps / max_ps(v, x) return x where v is NaN, as the scalar comparisons
+// do; max_ps(v, 0) is 0 where v is NaN or not above 0, as v > 0 ? v : 0.
+template <bool Clamp>
 __attribute__((target("avx2,fma"))) void turnColors3AVX2(
   const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
 {
   __m256 mv[9];
   for (int k = 0; k < 9; ++k)
     mv[k] = _mm256_set1_ps(m[k]);
+  const __m256 zero = _mm256_setzero_ps();
   __m256 l[3], h[3];
   for (int j = 0; j < 3; ++j)
   {
-    l[j] = _mm256_set1_ps(lo[j]);
-    h[j] = _mm256_set1_ps(hi[j]);
+    l[j] = Clamp ? zero : _mm256_set1_ps(lo[j]);
+    h[j] = Clamp ? zero : _mm256_set1_ps(hi[j]);
   }
   size_t i = 0;
   for (; i + 8 <= n; i += 8)
@@ -140,12 +139,17 @@ __attribute__((target("avx2,fma"))) void turnColors3AVX2(
     {
       const __m256 v =
         _mm256_fmadd_ps(mv[3 * j + 2], c, _mm256_fmadd_ps(mv[3 * j + 1], b, _mm256_mul_ps(mv[3 * j], a)));
-      _mm256_storeu_ps(dst[j] + i, v);
-      l[j] = _mm256_min_ps(v, l[j]);
-      h[j] = _mm256_max_ps(v, h[j]);
+      if constexpr (Clamp)
+        _mm256_storeu_ps(dst[j] + i, _mm256_max_ps(v, zero));
+      else
+      {
+        _mm256_storeu_ps(dst[j] + i, v);
+        l[j] = _mm256_min_ps(v, l[j]);
+        h[j] = _mm256_max_ps(v, h[j]);
+      }
     }
   }
-  for (int j = 0; j < 3; ++j)
+  for (int j = 0; !Clamp && j < 3; ++j)
   {
     alignas(32) float ls[8], hs[8];
     _mm256_store_ps(ls, l[j]);
@@ -159,69 +163,22 @@ __attribute__((target("avx2,fma"))) void turnColors3AVX2(
   _mm256_zeroupper(); // before the scalar tail: see above
   const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
   float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
-  turnColors3Scalar(rest, m, restDst, n - i, lo, hi);
+  turnColors3Scalar<Clamp>(rest, m, restDst, n - i, lo, hi);
 }
 
-// max_ps(v, 0) is 0 where v is NaN or not above 0, as v > 0 ? v : 0.
-__attribute__((target("avx2,fma"))) void turnColors3ClampedAVX2(
-  const float* const* src, const float* m, float* const* dst, size_t n)
-{
-  __m256 mv[9];
-  for (int k = 0; k < 9; ++k)
-    mv[k] = _mm256_set1_ps(m[k]);
-  const __m256 zero = _mm256_setzero_ps();
-  size_t i = 0;
-  for (; i + 8 <= n; i += 8)
-  {
-    const __m256 a = _mm256_loadu_ps(src[0] + i), b = _mm256_loadu_ps(src[1] + i), c = _mm256_loadu_ps(src[2] + i);
-    for (int j = 0; j < 3; ++j)
-    {
-      const __m256 v =
-        _mm256_fmadd_ps(mv[3 * j + 2], c, _mm256_fmadd_ps(mv[3 * j + 1], b, _mm256_mul_ps(mv[3 * j], a)));
-      _mm256_storeu_ps(dst[j] + i, _mm256_max_ps(v, zero));
-    }
-  }
-  _mm256_zeroupper(); // before the scalar tail: see above
-  const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
-  float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
-  turnColors3ClampedScalar(rest, m, restDst, n - i);
-}
-
-__attribute__((target("avx512f"))) void turnColors3ClampedAVX512(
-  const float* const* src, const float* m, float* const* dst, size_t n)
-{
-  __m512 mv[9];
-  for (int k = 0; k < 9; ++k)
-    mv[k] = _mm512_set1_ps(m[k]);
-  const __m512 zero = _mm512_setzero_ps();
-  size_t i = 0;
-  for (; i + 16 <= n; i += 16)
-  {
-    const __m512 a = _mm512_loadu_ps(src[0] + i), b = _mm512_loadu_ps(src[1] + i), c = _mm512_loadu_ps(src[2] + i);
-    for (int j = 0; j < 3; ++j)
-    {
-      const __m512 v =
-        _mm512_fmadd_ps(mv[3 * j + 2], c, _mm512_fmadd_ps(mv[3 * j + 1], b, _mm512_mul_ps(mv[3 * j], a)));
-      _mm512_storeu_ps(dst[j] + i, _mm512_max_ps(v, zero));
-    }
-  }
-  _mm256_zeroupper(); // before the scalar tail: see above
-  const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
-  float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
-  turnColors3ClampedScalar(rest, m, restDst, n - i);
-}
-
+template <bool Clamp>
 __attribute__((target("avx512f"))) void turnColors3AVX512(
   const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
 {
   __m512 mv[9];
   for (int k = 0; k < 9; ++k)
     mv[k] = _mm512_set1_ps(m[k]);
+  const __m512 zero = _mm512_setzero_ps();
   __m512 l[3], h[3];
   for (int j = 0; j < 3; ++j)
   {
-    l[j] = _mm512_set1_ps(lo[j]);
-    h[j] = _mm512_set1_ps(hi[j]);
+    l[j] = Clamp ? zero : _mm512_set1_ps(lo[j]);
+    h[j] = Clamp ? zero : _mm512_set1_ps(hi[j]);
   }
   size_t i = 0;
   for (; i + 16 <= n; i += 16)
@@ -231,12 +188,17 @@ __attribute__((target("avx512f"))) void turnColors3AVX512(
     {
       const __m512 v =
         _mm512_fmadd_ps(mv[3 * j + 2], c, _mm512_fmadd_ps(mv[3 * j + 1], b, _mm512_mul_ps(mv[3 * j], a)));
-      _mm512_storeu_ps(dst[j] + i, v);
-      l[j] = _mm512_min_ps(v, l[j]);
-      h[j] = _mm512_max_ps(v, h[j]);
+      if constexpr (Clamp)
+        _mm512_storeu_ps(dst[j] + i, _mm512_max_ps(v, zero));
+      else
+      {
+        _mm512_storeu_ps(dst[j] + i, v);
+        l[j] = _mm512_min_ps(v, l[j]);
+        h[j] = _mm512_max_ps(v, h[j]);
+      }
     }
   }
-  for (int j = 0; j < 3; ++j)
+  for (int j = 0; !Clamp && j < 3; ++j)
   {
     alignas(64) float ls[16], hs[16];
     _mm512_store_ps(ls, l[j]);
@@ -250,7 +212,7 @@ __attribute__((target("avx512f"))) void turnColors3AVX512(
   _mm256_zeroupper(); // before the scalar tail: see above
   const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
   float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
-  turnColors3Scalar(rest, m, restDst, n - i, lo, hi);
+  turnColors3Scalar<Clamp>(rest, m, restDst, n - i, lo, hi);
 }
 
 // Interleaved complex products, four (AVX2) or eight (AVX-512) at a time:
@@ -753,14 +715,14 @@ void turnColors3Clamped(const float* const* src, const float* m, float* const* d
   switch (simdPath())
   {
     case SimdPath::AVX512:
-      return turnColors3ClampedAVX512(src, m, dst, n);
+      return turnColors3AVX512<true>(src, m, dst, n, nullptr, nullptr);
     case SimdPath::AVX2:
-      return turnColors3ClampedAVX2(src, m, dst, n);
+      return turnColors3AVX2<true>(src, m, dst, n, nullptr, nullptr);
     case SimdPath::Scalar:
       break;
   }
 #endif
-  turnColors3ClampedScalar(src, m, dst, n);
+  turnColors3Scalar<true>(src, m, dst, n, nullptr, nullptr);
 }
 
 void turnColors3(const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
@@ -769,13 +731,13 @@ void turnColors3(const float* const* src, const float* m, float* const* dst, siz
   switch (simdPath())
   {
     case SimdPath::AVX512:
-      return turnColors3AVX512(src, m, dst, n, lo, hi);
+      return turnColors3AVX512<false>(src, m, dst, n, lo, hi);
     case SimdPath::AVX2:
-      return turnColors3AVX2(src, m, dst, n, lo, hi);
+      return turnColors3AVX2<false>(src, m, dst, n, lo, hi);
     case SimdPath::Scalar:
       break;
   }
 #endif
-  turnColors3Scalar(src, m, dst, n, lo, hi);
+  turnColors3Scalar<false>(src, m, dst, n, lo, hi);
 }
 } // namespace lenssim

@@ -231,6 +231,18 @@ TEST(SimdKernels, WeightedCorrelateAddAgreesWithADoubleSum)
     }
 }
 
+// Lengths through each remainder loop of the colour turns (16 and 8 lanes),
+// and three random colour planes of n samples.
+namespace
+{
+constexpr size_t kTurnLengths[] = { 0, 1, 7, 8, 9, 15, 16, 17, 31, 33, 64, 79, 100 };
+std::vector<std::vector<float>> threePlanes(size_t n, unsigned seed)
+{
+  seed += static_cast<unsigned>(n);
+  return { randoms(n, seed), randoms(n, seed + 1), randoms(n, seed + 2) };
+}
+} // namespace
+
 // Colours turned by a matrix, against a double-precision product written out
 // here, on every path, with lengths through each remainder loop (16 and 8
 // lanes); the ranges must be those of the values the path itself wrote, and
@@ -239,10 +251,9 @@ TEST(SimdKernels, TurnColorsAgreesWithADoubleProductAndKeepsItsRanges)
 {
   RestorePath restore;
   const auto m = randoms(9, 5);
-  for (size_t n : { 0, 1, 7, 8, 9, 15, 16, 17, 31, 33, 64, 79, 100 })
+  for (size_t n : kTurnLengths)
   {
-    const unsigned seed = 900 + static_cast<unsigned>(n);
-    std::vector<std::vector<float>> planes = { randoms(n, seed), randoms(n, seed + 1), randoms(n, seed + 2) };
+    std::vector<std::vector<float>> planes = threePlanes(n, 900);
     const float* src[3] = { planes[0].data(), planes[1].data(), planes[2].data() };
     for (SimdPath p : supportedPaths())
     {
@@ -277,10 +288,9 @@ TEST(SimdKernels, TurnColorsClampedIsTurnColorsThenClamped)
 {
   RestorePath restore;
   const auto m = randoms(9, 7);
-  for (size_t n : { 0, 1, 7, 8, 9, 15, 16, 17, 31, 33, 64, 79, 100 })
+  for (size_t n : kTurnLengths)
   {
-    const unsigned seed = 950 + static_cast<unsigned>(n);
-    std::vector<std::vector<float>> planes = { randoms(n, seed), randoms(n, seed + 1), randoms(n, seed + 2) };
+    std::vector<std::vector<float>> planes = threePlanes(n, 950);
     for (size_t i = 0; i < n; ++i)
     {
       if (i % 11 == 3)
