@@ -174,13 +174,18 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
   // terms and flat tiles follow a tile's colour range, which grows with the
   // tile, and the larger tiles ran it no faster (N = 144: within 2% either
   // way) or 25% slower (160).
+  // A tolerance makes auto adaptive; auto's choice between direct and fft
+  // needs the cost below.
+  mMethod = options.method;
+  if (options.tolerance != 0 && !(options.tolerance > 0 && std::isfinite(options.tolerance)))
+    throw LensError("--tolerance " + std::to_string(options.tolerance) + ": expected a number > 0");
+  if (mMethod == BlurMethod::Auto && options.tolerance > 0)
+    mMethod = BlurMethod::Adaptive;
   int bestN = options.fftSize;
   double bestCost = std::numeric_limits<double>::infinity();
   const int Smax = std::max(I.Sw, I.Sh);
-  const bool tilesAtN = options.method == BlurMethod::Adaptive ||
-    (options.method == BlurMethod::Auto && options.tolerance > 0);
   auto tilesCost = [&](int n) {
-    if (tilesAtN)
+    if (mMethod == BlurMethod::Adaptive)
       return I.tiles.size() * 9.0 * n * n * std::log2(static_cast<double>(n));
     double cost = 0;
     for (const Tile& t : I.tiles)
@@ -217,11 +222,6 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
   I.tiles = I.planTiles(I.N - I.Sw + 1, I.N - I.Sh + 1, 0, 0, display.width, display.height);
   bestCost = tilesCost(I.N);
 
-  mMethod = options.method;
-  if (options.tolerance != 0 && !(options.tolerance > 0 && std::isfinite(options.tolerance)))
-    throw LensError("--tolerance " + std::to_string(options.tolerance) + ": expected a number > 0");
-  if (mMethod == BlurMethod::Auto && options.tolerance > 0)
-    mMethod = BlurMethod::Adaptive;
   if (mMethod == BlurMethod::Auto)
   {
     // Direct costs about (weights + channels) multiply-adds per PSF sample
