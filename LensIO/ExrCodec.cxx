@@ -24,6 +24,7 @@ constexpr uint32_t kVersion = 2;
 // Version flags (the specification's bits 9 to 12): long names are fine,
 // tiles, deep data and several parts are OpenEXR's to read.
 constexpr uint32_t kLongNames = 0x400;
+constexpr uint32_t kMultipart = 0x1000;
 
 uint32_t le32(const unsigned char* p)
 {
@@ -210,6 +211,39 @@ std::vector<unsigned char> attribute(const std::string& name, const char* type, 
 // at any level, and a sequence with EXR outputs waits on the write.
 constexpr int kExrDeflateLevel = 1;
 } // namespace
+
+bool exrAttributeBeyondEnd(const unsigned char* data, size_t size, ExrAttributeSize& found)
+{
+  if (size < 8 || le32(data) != kMagic)
+    return false;
+  const bool multipart = (le32(data + 4) & kMultipart) != 0;
+  const unsigned char* p = data + 8;
+  const unsigned char* end = data + size;
+  // One header (every part's, in a multipart file, where an empty header
+  // ends the list): attributes up to a 0 byte. A name longer than the
+  // specification's 255 stops the walk: OpenEXR rejects it.
+  while (p < end && *p != 0)
+  {
+    while (p < end && *p != 0)
+    {
+      std::string name, type;
+      if (!readName(p, end, 255, name) || !readName(p, end, 255, type) || end - p < 4)
+        return false;
+      const int32_t bytes = le32s(p);
+      p += 4;
+      if (bytes < 0 || end - p < bytes)
+      {
+        found = { name, bytes, static_cast<size_t>(end - p) };
+        return true;
+      }
+      p += bytes;
+    }
+    if (p == end || !multipart)
+      return false;
+    ++p; // the header's closing 0
+  }
+  return false;
+}
 
 bool scanExr(const unsigned char* data, size_t size, ExrLayout& layout)
 {

@@ -7,7 +7,7 @@
 // libdeflate (Benchmarks.md, "OpenEXR through libdeflate"). Reading: every
 // other file, and any this finds damaged, goes to OpenEXR (ImageFormats.cxx),
 // which then reads it or says what is wrong: the fast path never names an
-// error itself. Writing: float channels with no, zips or zip compression
+// error itself (but see exrAttributeBeyondEnd, which readExr asks first). Writing: float channels with no, zips or zip compression
 // come here, the other compressions go to OpenEXR. Internal to LensIO.
 // Plain C++; the samples are little-endian, as on every host lenssim builds
 // for (x86-64, AArch64).
@@ -46,6 +46,21 @@ struct ExrLayout
   // The chunks' offsets into the file, in increasing y.
   std::vector<uint64_t> chunks;
 };
+
+// A header attribute (of any part) whose size is negative or runs past the
+// file's end: the file is damaged or cut short. OpenEXR 3.1 allocates and
+// fills what such a size states, up to 2 GB, before it finds the file
+// short (a 625-byte file from the image fuzzer took over 10 s under the
+// sanitizers), so readExr names it first. False where the walk finds no
+// such attribute or stops (a name without its end, a short size field):
+// the rest is OpenEXR's to read or reject.
+struct ExrAttributeSize
+{
+  std::string name;
+  int32_t stated = 0; // bytes, as the file states them
+  size_t left = 0;    // bytes of the file after the size field
+};
+bool exrAttributeBeyondEnd(const unsigned char* data, size_t size, ExrAttributeSize& found);
 
 // Parses the header and the chunk offsets of a whole file in memory. True
 // when the file is one decodeExr reads: version 2, one part, scan lines,

@@ -411,12 +411,20 @@ void describeExr(const std::vector<ExrChan>& chans, ImageFileInfo* info)
 }
 
 // Through ExrCodec.h, whole in memory; false (nothing read) for a file it
-// leaves to OpenEXR. Throws only checkImageHeader's errors.
+// leaves to OpenEXR. Throws checkImageHeader's errors and names an attribute
+// that runs past the end (exrAttributeBeyondEnd).
 bool readExrFast(const std::string& path, ImageFileInfo* info, PlanarImage& img)
 {
   std::vector<unsigned char> bytes;
   ExrLayout layout;
-  if (!readWholeFile(path, bytes) || !scanExr(bytes.data(), bytes.size(), layout))
+  if (!readWholeFile(path, bytes))
+    return false;
+  // Named here, not left to OpenEXR: it would allocate what the size states.
+  ExrAttributeSize bad;
+  if (exrAttributeBeyondEnd(bytes.data(), bytes.size(), bad))
+    throw LensError(path + ": OpenEXR header attribute '" + bad.name + "' states " + std::to_string(bad.stated) +
+      " bytes, but " + std::to_string(bad.left) + " are left in the file: the file is damaged or cut short");
+  if (!scanExr(bytes.data(), bytes.size(), layout))
     return false;
   std::vector<ExrChan> chans;
   for (const auto& c : layout.channels)

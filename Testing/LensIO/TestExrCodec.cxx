@@ -21,6 +21,7 @@
 #include <ImfTiledOutputFile.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstring>
 #include <fstream>
@@ -283,6 +284,78 @@ TEST(ExrCodec, DeclinesWhatItLeavesToOpenExr)
   bytes = { 'v', '/', '1', 1, 2, 0, 0, 0 };
   EXPECT_FALSE(scanExr(bytes.data(), bytes.size(), layout));
   EXPECT_FALSE(scanExr(bytes.data(), 0, layout));
+}
+
+// A header attribute whose size runs past the file's end (or is negative),
+// in a one-part file and in a later part of a multipart one, is found with
+// its name and sizes; intact files, and every cut of one, give either
+// nothing or an attribute that truly overruns the cut.
+TEST(ExrCodec, AnAttributeRunningPastTheEndIsFound)
+{
+  test::TempDir dir;
+  std::mt19937 rng(3);
+  writeWithOpenExr(dir.str("ok.exr"), 8, 8, 0, 0, Imf::ZIP_COMPRESSION, Imf::INCREASING_Y, rng);
+  const Bytes ok = fileBytes(dir.str("ok.exr"));
+  ExrAttributeSize found;
+  EXPECT_FALSE(exrAttributeBeyondEnd(ok.data(), ok.size(), found));
+  // The first attribute: its name, its type, then its size.
+  const size_t nameEnd = std::find(ok.begin() + 8, ok.end(), 0) - ok.begin();
+  const size_t typeEnd = std::find(ok.begin() + static_cast<ptrdiff_t>(nameEnd) + 1, ok.end(), 0) - ok.begin();
+  const std::string firstName(ok.begin() + 8, ok.begin() + static_cast<ptrdiff_t>(nameEnd));
+  const size_t sizeAt = typeEnd + 1;
+  for (int32_t stated : { int32_t(0x73736513), int32_t(ok.size()), int32_t(-1) })
+  {
+    Bytes bad = ok;
+    std::memcpy(bad.data() + sizeAt, &stated, 4);
+    found = {};
+    ASSERT_TRUE(exrAttributeBeyondEnd(bad.data(), bad.size(), found)) << stated;
+    EXPECT_EQ(found.name, firstName);
+    EXPECT_EQ(found.stated, stated);
+    EXPECT_EQ(found.left, ok.size() - sizeAt - 4);
+  }
+  int overruns = 0;
+  for (size_t keep = 0; keep < ok.size(); ++keep)
+    if (exrAttributeBeyondEnd(ok.data(), keep, found))
+    {
+      ++overruns;
+      EXPECT_TRUE(found.stated < 0 || static_cast<size_t>(found.stated) > found.left) << keep;
+    }
+  EXPECT_GT(overruns, 0); // cuts inside an attribute's value
+  // Two parts: the second header's name attribute made too long.
+  std::vector<float> px(64, 0.5f);
+  {
+    std::vector<Imf::Header> headers(2, Imf::Header(8, 8));
+    for (int i = 0; i < 2; ++i)
+    {
+      headers[i].setName("part" + std::to_string(i));
+      headers[i].setType(Imf::SCANLINEIMAGE);
+      headers[i].channels().insert("Y", Imf::Channel(Imf::FLOAT));
+    }
+    Imf::MultiPartOutputFile file(dir.str("m.exr").c_str(), headers.data(), 2);
+    for (int i = 0; i < 2; ++i)
+    {
+      Imf::OutputPart part(file, i);
+      Imf::FrameBuffer fb;
+      fb.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(px.data()), 4, 32));
+      part.setFrameBuffer(fb);
+      part.writePixels(8);
+    }
+  }
+  Bytes multi = fileBytes(dir.str("m.exr"));
+  EXPECT_FALSE(exrAttributeBeyondEnd(multi.data(), multi.size(), found));
+  const std::string key("name\0string\0", 12);
+  const auto first = std::search(multi.begin(), multi.end(), key.begin(), key.end());
+  ASSERT_NE(first, multi.end());
+  const auto second = std::search(first + 1, multi.end(), key.begin(), key.end());
+  ASSERT_NE(second, multi.end());
+  const int32_t stated = 1 << 30;
+  std::memcpy(&*(second + 12), &stated, 4);
+  ASSERT_TRUE(exrAttributeBeyondEnd(multi.data(), multi.size(), found));
+  EXPECT_EQ(found.name, "name");
+  EXPECT_EQ(found.stated, stated);
+  // Not OpenEXR: nothing.
+  const Bytes png = { 0x89, 'P', 'N', 'G', 13, 10, 26, 10 };
+  EXPECT_FALSE(exrAttributeBeyondEnd(png.data(), png.size(), found));
 }
 
 TEST(ExrCodec, DamageMakesItDeclineOrReadWhatOpenExrReads)

@@ -14,6 +14,7 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -257,6 +258,30 @@ TEST(ImageFormats, DamagedFilesAreErrorsNamingTheFile)
       {
         EXPECT_NE(std::string(e.what()).find(cut), std::string::npos) << e.what();
       }
+    }
+  }
+  // A header attribute whose size runs past the end: named at once, with
+  // the attribute (OpenEXR would first allocate and fill what it states,
+  // here 1.9 GB).
+  {
+    std::ifstream in(dir.str("ok.exr"), std::ios::binary);
+    std::string b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t nameEnd = b.find('\0', 8), typeEnd = b.find('\0', nameEnd + 1);
+    const int32_t stated = 0x73736513;
+    std::memcpy(&b[typeEnd + 1], &stated, 4);
+    const std::string huge = dir.str("huge-attribute.exr");
+    std::ofstream(huge, std::ios::binary).write(b.data(), static_cast<std::streamsize>(b.size()));
+    try
+    {
+      readImageFile(huge);
+      ADD_FAILURE() << huge << " read";
+    }
+    catch (const LensError& e)
+    {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(huge), std::string::npos) << what;
+      EXPECT_NE(what.find("'" + b.substr(8, nameEnd - 8) + "'"), std::string::npos) << what;
+      EXPECT_NE(what.find(std::to_string(stated)), std::string::npos) << what;
     }
   }
   // A zip block's checksum changed: lenssim's reader declines it, OpenEXR
