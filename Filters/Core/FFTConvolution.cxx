@@ -452,34 +452,30 @@ TileTerms tileTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
 // |A(j, c)| must stay within the budget on every channel.
 //
 // The principal axes of a block's colours (three channels; the block at
-// (x0, y0), w x h, clamped to the image), from every fourth sample of every
-// fourth row: the axes only steer, the bound comes from the colours' ranges
-// along them over every sample. The rows of an orthonormal 3 x 3 matrix,
-// the largest variance first. (Every third sample, each column clamped,
-// had cost 2% of an adaptive frame.)
+// (x0, y0), w x h, clamped to the image), from every fourth row: the axes
+// only steer, the bound comes from the colours' ranges along them over every
+// sample. The rows of an orthonormal 3 x 3 matrix, the largest variance
+// first. (Every third sample, each column clamped, had cost 2% of an
+// adaptive frame; every fourth sample of those rows, in double one at a
+// time, 0.8 ms of a frame at 1024 x 1024 on one thread: the whole rows, in
+// vectors, read the same cache lines.)
 Eigen::Matrix3d principalAxes(const PlanarImage& color, int x0, int y0, int w, int h)
 {
-  double sum[3] = {}, prod[3][3] = {};
-  size_t count = 0;
-  std::vector<int> cols;
-  for (int c = 0; c < w; c += 4)
-    cols.push_back(clampi(x0 + c, 0, color.width - 1));
-  for (int r = 0; r < h; r += 4)
+  // Every fourth row of the block, whole (colorMoments3: its part inside
+  // the image, each pixel once).
+  const int c0 = std::max(0, x0), c1 = std::min(color.width, x0 + w);
+  std::vector<const float*> rows;
+  for (int r = 0; r < h && c1 > c0; r += 4)
   {
-    const size_t row = static_cast<size_t>(clampi(y0 + r, 0, color.height - 1)) * color.width;
-    const float *c0 = color.channel(0) + row, *c1 = color.channel(1) + row, *c2 = color.channel(2) + row;
-    for (int c : cols)
-    {
-      ++count;
-      const double v[3] = { c0[c], c1[c], c2[c] };
-      for (int a = 0; a < 3; ++a)
-      {
-        sum[a] += v[a];
-        for (int b = a; b < 3; ++b)
-          prod[a][b] += v[a] * v[b];
-      }
-    }
+    const size_t row = static_cast<size_t>(clampi(y0 + r, 0, color.height - 1)) * color.width + c0;
+    for (int ch = 0; ch < 3; ++ch)
+      rows.push_back(color.channel(ch) + row);
   }
+  double m[9] = {};
+  colorMoments3(rows.data(), rows.size() / 3, static_cast<size_t>(std::max(0, c1 - c0)), m);
+  const double count = std::max<double>(1.0, static_cast<double>(rows.size() / 3) * std::max(0, c1 - c0));
+  const double sum[3] = { m[0], m[1], m[2] };
+  const double prod[3][3] = { { m[3], m[4], m[5] }, { m[4], m[6], m[7] }, { m[5], m[7], m[8] } };
   Eigen::Matrix3d cov;
   for (int a = 0; a < 3; ++a)
     for (int b = a; b < 3; ++b)
@@ -706,18 +702,32 @@ bool tileRanges(const FrameWeights& fw, const Tile& t, int W, TileRanges& b)
   const int nd = static_cast<int>(fw.planeUsed.size());
   b.c0.assign(nd, 1.0f);
   b.c1.assign(nd, -1.0f);
+  std::vector<int32_t> cells(t.w);
+  std::vector<float> ts(t.w);
   for (int r = 0; r < t.h; ++r)
   {
-    // Along a row the depth cell changes only at objects' edges.
+    // Along a row the depth cell changes only at objects' edges: most rows
+    // lie in one, and take its range in vectors (splitWeights; one pixel at
+    // a time this was a thirtieth of adaptive's work outside FFTW).
     const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
+    float l = INFINITY, u = -INFINITY;
+    if (splitWeights(&depthRow->i0, &depthRow->t, sizeof(AxisWeight) / sizeof(int32_t), static_cast<size_t>(t.w),
+          cells.data(), ts.data(), &l, &u))
+    {
+      const int d = cells[0];
+      b.c0[d] = std::min(b.c0[d], l);
+      b.c1[d] = std::max(b.c1[d], u);
+      continue;
+    }
     for (int c = 0; c < t.w;)
     {
-      const int d = depthRow[c].i0;
-      float l = depthRow[c].t, u = l;
-      for (++c; c < t.w && depthRow[c].i0 == d; ++c)
+      const int d = cells[c];
+      l = ts[c];
+      u = l;
+      for (++c; c < t.w && cells[c] == d; ++c)
       {
-        l = std::min(l, depthRow[c].t);
-        u = std::max(u, depthRow[c].t);
+        l = std::min(l, ts[c]);
+        u = std::max(u, ts[c]);
       }
       b.c0[d] = std::min(b.c0[d], l);
       b.c1[d] = std::max(b.c1[d], u);
@@ -1249,29 +1259,29 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           for (int j = 0; j < 3; ++j)
             for (int ch = 0; ch < 3; ++ch)
               m[3 * j + ch] = static_cast<float>(A(j, ch));
-          std::vector<float> clampedRows(static_cast<size_t>(3) * bw0);
+          // The block's rows (clamped to the image), turned in one call.
+          const bool inside = t.x0 - rx >= 0 && t.x0 - rx + bw0 <= W;
+          std::vector<float> clampedRows(inside ? 0 : static_cast<size_t>(3) * bh0 * bw0);
+          std::vector<const float*> src(static_cast<size_t>(3) * bh0);
           for (int r = 0; r < bh0; ++r)
           {
             const int sr = clampi(t.y0 - ry + r, 0, H - 1);
-            const float* src[3];
             for (int ch = 0; ch < 3; ++ch)
             {
-              if (t.x0 - rx >= 0 && t.x0 - rx + bw0 <= W)
-                src[ch] = color.channel(ch) + static_cast<size_t>(sr) * W + (t.x0 - rx);
+              const size_t k = static_cast<size_t>(3) * r + ch;
+              if (inside)
+                src[k] = color.channel(ch) + static_cast<size_t>(sr) * W + (t.x0 - rx);
               else
               {
-                float* row = clampedRows.data() + static_cast<size_t>(ch) * bw0;
+                float* row = clampedRows.data() + k * bw0;
                 Channel{ color.channel(ch), W, H }.copyRow(sr, t.x0 - rx, bw0, row);
-                src[ch] = row;
+                src[k] = row;
               }
             }
-            float* dst[3];
-            for (int j = 0; j < 3; ++j)
-              dst[j] = axisReal[j]->p + static_cast<size_t>(r) * NWt;
-            turnColors3(src, m, dst, static_cast<size_t>(bw0), lo, hi);
-            for (int j = 0; j < 3; ++j)
-              std::fill(dst[j] + bw0, dst[j] + NWt, 0.0f);
           }
+          float* dst[3] = { axisReal[0]->p, axisReal[1]->p, axisReal[2]->p };
+          turnColors3(src.data(), static_cast<size_t>(bh0), m, dst, static_cast<size_t>(NWt), static_cast<size_t>(bw0),
+            static_cast<size_t>(NWt), lo, hi);
           for (int j = 0; j < 3; ++j)
             std::fill(axisReal[j]->p + static_cast<size_t>(bh0) * NWt, axisReal[j]->p + static_cast<size_t>(NRt) * NWt,
               0.0f);
@@ -1489,7 +1499,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           planeInTile[n / (fw.nh * fw.nv)] = 1;
         // Per column of the block: t_h; per column of a row: the depth cell and t_d.
         std::vector<float> colT(ew), depthT(ew);
-        std::vector<int> cellOf(ew);
+        std::vector<int32_t> cellOf(ew);
         for (int c = 0; c < ew; ++c)
           colT[c] = fw.col[clampi(ex0 + c, 0, W - 1)].t;
         for (int r = 0; r < eh; ++r)
@@ -1517,13 +1527,9 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           if (ex0 >= 0 && ex0 + ew <= W)
           {
             const AxisWeight* src = depthRow + ex0;
-            const int first = src[0].i0;
-            for (int c = 0; c < ew; ++c)
-            {
-              cellOf[c] = src[c].i0;
-              depthT[c] = src[c].t;
-              oneDepthCell &= src[c].i0 == first;
-            }
+            float lo = INFINITY, hi = -INFINITY; // not needed here
+            oneDepthCell = splitWeights(&src->i0, &src->t, sizeof(AxisWeight) / sizeof(int32_t), static_cast<size_t>(ew),
+              cellOf.data(), depthT.data(), &lo, &hi);
           }
           else
             for (int c = 0; c < ew; ++c)
@@ -1861,14 +1867,9 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             for (int r = 0; r < t.h; ++r)
             {
               const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(t.y0 + r) * W + t.x0;
-              float* dst = groupMap.data() + static_cast<size_t>(r) * t.w;
-              bool any = false;
-              for (int c = 0; c < t.w; ++c)
-              {
-                dst[c] = colFactor[c] * nodeFactor(depthRow[c], dc);
-                any |= dst[c] != 0.0f;
-              }
-              groupRow[r] = any;
+              // colFactor[c] * nodeFactor(depthRow[c], dc), in vectors.
+              groupRow[r] = factorRow(groupMap.data() + static_cast<size_t>(r) * t.w, colFactor.data(), &depthRow->i0,
+                &depthRow->t, sizeof(AxisWeight) / sizeof(int32_t), static_cast<size_t>(t.w), dc);
             }
           }
           // A row where the group weighs nothing (its depth plane is not
@@ -1927,13 +1928,13 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         for (int c = 0; c < 3; ++c)
           for (int j = 0; j < 3; ++j)
             back[3 * c + j] = axesMatrix(j, c);
+        std::vector<const float*> src(static_cast<size_t>(3) * t.h);
         for (int r = 0; r < t.h; ++r)
-        {
-          const size_t at = static_cast<size_t>(r) * t.w;
-          const float* src[3] = { acc.data() + at, acc.data() + tilePixels + at, acc.data() + 2 * tilePixels + at };
-          float* dst[3] = { &out.at(0, t.y0 + r, t.x0), &out.at(1, t.y0 + r, t.x0), &out.at(2, t.y0 + r, t.x0) };
-          turnColors3Clamped(src, back, dst, static_cast<size_t>(t.w));
-        }
+          for (int j = 0; j < 3; ++j)
+            src[static_cast<size_t>(3) * r + j] = acc.data() + j * tilePixels + static_cast<size_t>(r) * t.w;
+        float* dst[3] = { &out.at(0, t.y0, t.x0), &out.at(1, t.y0, t.x0), &out.at(2, t.y0, t.x0) };
+        turnColors3Clamped(src.data(), static_cast<size_t>(t.h), back, dst, static_cast<size_t>(out.width),
+          static_cast<size_t>(t.w));
       }
       else
         storeTile(out, t, acc.data(), C);

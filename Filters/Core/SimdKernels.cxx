@@ -2,6 +2,7 @@
 
 #include "LensError.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <vector>
@@ -76,26 +77,35 @@ void weightedCorrelateAddScalar(
   }
 }
 
-// The turn by m, keeping each axis's range (into the axes) or clamped at 0
-// without ranges (Clamp: the way back, v > 0 ? v : 0; lo and hi unused).
+// The turn by m, a block of rows at a time, keeping each axis's range (into
+// the axes; each row padded with +0 to padTo) or clamped at 0 without
+// ranges (Clamp: the way back, v > 0 ? v : 0; lo, hi and padTo unused).
 template <bool Clamp>
-void turnColors3Scalar(const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
+void turnColors3Scalar(const float* const* src, size_t rows, const float* m, float* const* dst, size_t dstStride,
+  size_t n, size_t padTo, float* lo, float* hi)
 {
   for (int j = 0; j < 3; ++j)
   {
     const float m0 = m[3 * j], m1 = m[3 * j + 1], m2 = m[3 * j + 2];
     float l = Clamp ? 0.0f : lo[j], h = Clamp ? 0.0f : hi[j];
-    for (size_t i = 0; i < n; ++i)
+    for (size_t r = 0; r < rows; ++r)
     {
-      const float v = m0 * src[0][i] + m1 * src[1][i] + m2 * src[2][i];
-      if constexpr (Clamp)
-        dst[j][i] = v > 0.0f ? v : 0.0f;
-      else
+      const float *s0 = src[3 * r], *s1 = src[3 * r + 1], *s2 = src[3 * r + 2];
+      float* d = dst[j] + r * dstStride;
+      for (size_t i = 0; i < n; ++i)
       {
-        dst[j][i] = v;
-        l = v < l ? v : l;
-        h = v > h ? v : h;
+        const float v = m0 * s0[i] + m1 * s1[i] + m2 * s2[i];
+        if constexpr (Clamp)
+          d[i] = v > 0.0f ? v : 0.0f;
+        else
+        {
+          d[i] = v;
+          l = v < l ? v : l;
+          h = v > h ? v : h;
+        }
       }
+      for (size_t i = n; !Clamp && i < padTo; ++i)
+        d[i] = 0.0f;
     }
     if constexpr (!Clamp)
     {
@@ -103,6 +113,65 @@ void turnColors3Scalar(const float* const* src, const float* m, float* const* ds
       hi[j] = h;
     }
   }
+}
+
+// A block's colour moments, each row summed in float and added in double.
+void colorMoments3Scalar(const float* const* rows, size_t nrows, size_t n, double* m)
+{
+  for (size_t r = 0; r < nrows; ++r)
+  {
+    const float *a = rows[3 * r], *b = rows[3 * r + 1], *c = rows[3 * r + 2];
+    float s[9] = {};
+    for (size_t i = 0; i < n; ++i)
+    {
+      s[0] += a[i];
+      s[1] += b[i];
+      s[2] += c[i];
+      s[3] += a[i] * a[i];
+      s[4] += a[i] * b[i];
+      s[5] += a[i] * c[i];
+      s[6] += b[i] * b[i];
+      s[7] += b[i] * c[i];
+      s[8] += c[i] * c[i];
+    }
+    for (int k = 0; k < 9; ++k)
+      m[k] += s[k];
+  }
+}
+
+// A node's factor along one axis at one pixel, as the tile loop's
+// nodeFactor: 1 - t for node i0, t for i0 + 1, else 0.
+inline float axisFactor(int32_t i0, float t, int32_t idx)
+{
+  return (i0 == idx ? 1.0f - t : 0.0f) + (i0 + 1 == idx ? t : 0.0f);
+}
+
+bool factorRowScalar(float* d, const float* f, const int32_t* i0, const float* t, size_t stride, size_t n, int32_t idx)
+{
+  bool any = false;
+  for (size_t i = 0; i < n; ++i)
+  {
+    d[i] = f[i] * axisFactor(i0[i * stride], t[i * stride], idx);
+    any |= d[i] != 0.0f;
+  }
+  return any;
+}
+
+bool splitWeightsScalar(const int32_t* i0, const float* t, size_t stride, size_t n, int32_t* i0Out, float* tOut,
+  float* lo, float* hi)
+{
+  bool same = true;
+  for (size_t i = 0; i < n; ++i)
+  {
+    const int32_t k = i0[i * stride];
+    const float v = t[i * stride];
+    i0Out[i] = k;
+    tOut[i] = v;
+    same &= k == i0[0];
+    *lo = v < *lo ? v : *lo;
+    *hi = v > *hi ? v : *hi;
+  }
+  return same;
 }
 
 #ifdef LENSSIM_X86
@@ -117,9 +186,21 @@ void turnColors3Scalar(const float* const* src, const float* m, float* const* ds
 
 // min_ps / max_ps(v, x) return x where v is NaN, as the scalar comparisons
 // do; max_ps(v, 0) is 0 where v is NaN or not above 0, as v > 0 ? v : 0.
+// A row's last pixels take one masked vector (lanes past n load 0 and
+// leave the ranges alone), and the ranges are reduced once per block: per
+// row, the reduction, the scalar tail and the call had cost more than the
+// row's vectors (the turns were a fifth of adaptive's work outside FFTW).
+
+// The first k of 8 lanes (k <= 8), as a maskload/maskstore mask.
+alignas(32) constexpr int32_t kLanes8[16] = { -1, -1, -1, -1, -1, -1, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0 };
+__attribute__((target("avx2,fma"))) inline __m256i firstLanes8(size_t k)
+{
+  return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kLanes8 + 8 - k));
+}
+
 template <bool Clamp>
-__attribute__((target("avx2,fma"))) void turnColors3AVX2(
-  const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
+__attribute__((target("avx2,fma"))) void turnColors3AVX2(const float* const* src, size_t rows, const float* m,
+  float* const* dst, size_t dstStride, size_t n, size_t padTo, float* lo, float* hi)
 {
   __m256 mv[9];
   for (int k = 0; k < 9; ++k)
@@ -131,22 +212,62 @@ __attribute__((target("avx2,fma"))) void turnColors3AVX2(
     l[j] = Clamp ? zero : _mm256_set1_ps(lo[j]);
     h[j] = Clamp ? zero : _mm256_set1_ps(hi[j]);
   }
-  size_t i = 0;
-  for (; i + 8 <= n; i += 8)
+  const size_t full = n / 8 * 8, rem = n - full;
+  const __m256i tail = firstLanes8(rem);
+  const __m256 tailPs = _mm256_castsi256_ps(tail);
+  for (size_t r = 0; r < rows; ++r)
   {
-    const __m256 a = _mm256_loadu_ps(src[0] + i), b = _mm256_loadu_ps(src[1] + i), c = _mm256_loadu_ps(src[2] + i);
-    for (int j = 0; j < 3; ++j)
+    const float *s0 = src[3 * r], *s1 = src[3 * r + 1], *s2 = src[3 * r + 2];
+    float* d[3] = { dst[0] + r * dstStride, dst[1] + r * dstStride, dst[2] + r * dstStride };
+    for (size_t i = 0; i < full; i += 8)
     {
-      const __m256 v =
-        _mm256_fmadd_ps(mv[3 * j + 2], c, _mm256_fmadd_ps(mv[3 * j + 1], b, _mm256_mul_ps(mv[3 * j], a)));
-      if constexpr (Clamp)
-        _mm256_storeu_ps(dst[j] + i, _mm256_max_ps(v, zero));
-      else
+      const __m256 a = _mm256_loadu_ps(s0 + i), b = _mm256_loadu_ps(s1 + i), c = _mm256_loadu_ps(s2 + i);
+      for (int j = 0; j < 3; ++j)
       {
-        _mm256_storeu_ps(dst[j] + i, v);
-        l[j] = _mm256_min_ps(v, l[j]);
-        h[j] = _mm256_max_ps(v, h[j]);
+        const __m256 v =
+          _mm256_fmadd_ps(mv[3 * j + 2], c, _mm256_fmadd_ps(mv[3 * j + 1], b, _mm256_mul_ps(mv[3 * j], a)));
+        if constexpr (Clamp)
+          _mm256_storeu_ps(d[j] + i, _mm256_max_ps(v, zero));
+        else
+        {
+          _mm256_storeu_ps(d[j] + i, v);
+          l[j] = _mm256_min_ps(v, l[j]);
+          h[j] = _mm256_max_ps(v, h[j]);
+        }
       }
+    }
+    size_t z = full; // the first pixel not yet written
+    if (rem)
+    {
+      const __m256 a = _mm256_maskload_ps(s0 + full, tail), b = _mm256_maskload_ps(s1 + full, tail),
+                   c = _mm256_maskload_ps(s2 + full, tail);
+      // Into the axes the vector also writes the padding's first zeros (and
+      // with the mask: +0, whatever the product of the lanes' zeros).
+      const size_t written = Clamp ? rem : std::min<size_t>(8, padTo - full);
+      const __m256i store = firstLanes8(written);
+      for (int j = 0; j < 3; ++j)
+      {
+        const __m256 v =
+          _mm256_fmadd_ps(mv[3 * j + 2], c, _mm256_fmadd_ps(mv[3 * j + 1], b, _mm256_mul_ps(mv[3 * j], a)));
+        if constexpr (Clamp)
+          _mm256_maskstore_ps(d[j] + full, store, _mm256_max_ps(v, zero));
+        else
+        {
+          _mm256_maskstore_ps(d[j] + full, store, _mm256_and_ps(v, tailPs));
+          l[j] = _mm256_blendv_ps(l[j], _mm256_min_ps(v, l[j]), tailPs);
+          h[j] = _mm256_blendv_ps(h[j], _mm256_max_ps(v, h[j]), tailPs);
+        }
+      }
+      z = full + written;
+    }
+    if constexpr (!Clamp)
+    {
+      for (; z + 8 <= padTo; z += 8)
+        for (int j = 0; j < 3; ++j)
+          _mm256_storeu_ps(d[j] + z, zero);
+      if (z < padTo)
+        for (int j = 0; j < 3; ++j)
+          _mm256_maskstore_ps(d[j] + z, firstLanes8(padTo - z), zero);
     }
   }
   for (int j = 0; !Clamp && j < 3; ++j)
@@ -160,15 +281,11 @@ __attribute__((target("avx2,fma"))) void turnColors3AVX2(
       hi[j] = hs[k] > hi[j] ? hs[k] : hi[j];
     }
   }
-  _mm256_zeroupper(); // before the scalar tail: see above
-  const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
-  float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
-  turnColors3Scalar<Clamp>(rest, m, restDst, n - i, lo, hi);
 }
 
 template <bool Clamp>
-__attribute__((target("avx512f"))) void turnColors3AVX512(
-  const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
+__attribute__((target("avx512f"))) void turnColors3AVX512(const float* const* src, size_t rows, const float* m,
+  float* const* dst, size_t dstStride, size_t n, size_t padTo, float* lo, float* hi)
 {
   __m512 mv[9];
   for (int k = 0; k < 9; ++k)
@@ -180,22 +297,60 @@ __attribute__((target("avx512f"))) void turnColors3AVX512(
     l[j] = Clamp ? zero : _mm512_set1_ps(lo[j]);
     h[j] = Clamp ? zero : _mm512_set1_ps(hi[j]);
   }
-  size_t i = 0;
-  for (; i + 16 <= n; i += 16)
+  auto firstLanes = [](size_t k) { return static_cast<__mmask16>(k >= 16 ? 0xFFFFu : (1u << k) - 1u); };
+  const size_t full = n / 16 * 16, rem = n - full;
+  const __mmask16 tail = firstLanes(rem);
+  for (size_t r = 0; r < rows; ++r)
   {
-    const __m512 a = _mm512_loadu_ps(src[0] + i), b = _mm512_loadu_ps(src[1] + i), c = _mm512_loadu_ps(src[2] + i);
-    for (int j = 0; j < 3; ++j)
+    const float *s0 = src[3 * r], *s1 = src[3 * r + 1], *s2 = src[3 * r + 2];
+    float* d[3] = { dst[0] + r * dstStride, dst[1] + r * dstStride, dst[2] + r * dstStride };
+    for (size_t i = 0; i < full; i += 16)
     {
-      const __m512 v =
-        _mm512_fmadd_ps(mv[3 * j + 2], c, _mm512_fmadd_ps(mv[3 * j + 1], b, _mm512_mul_ps(mv[3 * j], a)));
-      if constexpr (Clamp)
-        _mm512_storeu_ps(dst[j] + i, _mm512_max_ps(v, zero));
-      else
+      const __m512 a = _mm512_loadu_ps(s0 + i), b = _mm512_loadu_ps(s1 + i), c = _mm512_loadu_ps(s2 + i);
+      for (int j = 0; j < 3; ++j)
       {
-        _mm512_storeu_ps(dst[j] + i, v);
-        l[j] = _mm512_min_ps(v, l[j]);
-        h[j] = _mm512_max_ps(v, h[j]);
+        const __m512 v =
+          _mm512_fmadd_ps(mv[3 * j + 2], c, _mm512_fmadd_ps(mv[3 * j + 1], b, _mm512_mul_ps(mv[3 * j], a)));
+        if constexpr (Clamp)
+          _mm512_storeu_ps(d[j] + i, _mm512_max_ps(v, zero));
+        else
+        {
+          _mm512_storeu_ps(d[j] + i, v);
+          l[j] = _mm512_min_ps(v, l[j]);
+          h[j] = _mm512_max_ps(v, h[j]);
+        }
       }
+    }
+    size_t z = full;
+    if (rem)
+    {
+      const __m512 a = _mm512_maskz_loadu_ps(tail, s0 + full), b = _mm512_maskz_loadu_ps(tail, s1 + full),
+                   c = _mm512_maskz_loadu_ps(tail, s2 + full);
+      const size_t written = Clamp ? rem : std::min<size_t>(16, padTo - full);
+      const __mmask16 store = firstLanes(written);
+      for (int j = 0; j < 3; ++j)
+      {
+        const __m512 v =
+          _mm512_fmadd_ps(mv[3 * j + 2], c, _mm512_fmadd_ps(mv[3 * j + 1], b, _mm512_mul_ps(mv[3 * j], a)));
+        if constexpr (Clamp)
+          _mm512_mask_storeu_ps(d[j] + full, store, _mm512_max_ps(v, zero));
+        else
+        {
+          _mm512_mask_storeu_ps(d[j] + full, store, _mm512_maskz_mov_ps(tail, v));
+          l[j] = _mm512_mask_min_ps(l[j], tail, v, l[j]);
+          h[j] = _mm512_mask_max_ps(h[j], tail, v, h[j]);
+        }
+      }
+      z = full + written;
+    }
+    if constexpr (!Clamp)
+    {
+      for (; z + 16 <= padTo; z += 16)
+        for (int j = 0; j < 3; ++j)
+          _mm512_storeu_ps(d[j] + z, zero);
+      if (z < padTo)
+        for (int j = 0; j < 3; ++j)
+          _mm512_mask_storeu_ps(d[j] + z, firstLanes(padTo - z), zero);
     }
   }
   for (int j = 0; !Clamp && j < 3; ++j)
@@ -209,10 +364,143 @@ __attribute__((target("avx512f"))) void turnColors3AVX512(
       hi[j] = hs[k] > hi[j] ? hs[k] : hi[j];
     }
   }
-  _mm256_zeroupper(); // before the scalar tail: see above
-  const float* rest[3] = { src[0] + i, src[1] + i, src[2] + i };
-  float* restDst[3] = { dst[0] + i, dst[1] + i, dst[2] + i };
-  turnColors3Scalar<Clamp>(rest, m, restDst, n - i, lo, hi);
+}
+
+// The moments eight pixels at a time, the row's last ones in one masked
+// vector (its lanes past n load 0 and add nothing); each row's float sums
+// are added in double.
+__attribute__((target("avx2,fma"))) inline void addMoments8(__m256* s, __m256 x, __m256 y, __m256 z)
+{
+  s[0] = _mm256_add_ps(s[0], x);
+  s[1] = _mm256_add_ps(s[1], y);
+  s[2] = _mm256_add_ps(s[2], z);
+  s[3] = _mm256_fmadd_ps(x, x, s[3]);
+  s[4] = _mm256_fmadd_ps(x, y, s[4]);
+  s[5] = _mm256_fmadd_ps(x, z, s[5]);
+  s[6] = _mm256_fmadd_ps(y, y, s[6]);
+  s[7] = _mm256_fmadd_ps(y, z, s[7]);
+  s[8] = _mm256_fmadd_ps(z, z, s[8]);
+}
+__attribute__((target("avx2,fma"))) void colorMoments3AVX2(const float* const* rows, size_t nrows, size_t n, double* m)
+{
+  const size_t full = n / 8 * 8, rem = n - full;
+  const __m256i tail = firstLanes8(rem);
+  __m256d total[9][2];
+  for (auto& t : total)
+    t[0] = t[1] = _mm256_setzero_pd();
+  for (size_t r = 0; r < nrows; ++r)
+  {
+    const float *a = rows[3 * r], *b = rows[3 * r + 1], *c = rows[3 * r + 2];
+    __m256 s[9];
+    for (auto& v : s)
+      v = _mm256_setzero_ps();
+    for (size_t i = 0; i < full; i += 8)
+      addMoments8(s, _mm256_loadu_ps(a + i), _mm256_loadu_ps(b + i), _mm256_loadu_ps(c + i));
+    if (rem)
+      addMoments8(
+        s, _mm256_maskload_ps(a + full, tail), _mm256_maskload_ps(b + full, tail), _mm256_maskload_ps(c + full, tail));
+    for (int k = 0; k < 9; ++k)
+    {
+      total[k][0] = _mm256_add_pd(total[k][0], _mm256_cvtps_pd(_mm256_castps256_ps128(s[k])));
+      total[k][1] = _mm256_add_pd(total[k][1], _mm256_cvtps_pd(_mm256_extractf128_ps(s[k], 1)));
+    }
+  }
+  for (int k = 0; k < 9; ++k)
+  {
+    alignas(32) double lanes[4];
+    _mm256_store_pd(lanes, _mm256_add_pd(total[k][0], total[k][1]));
+    m[k] += (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+  }
+}
+
+// Eight (i0, t) pairs of an array of structs (stride 2, t right after i0)
+// split into their i0 and their t, in order: two loads, two shuffles within
+// the 128-bit halves, then the 64-bit quarters put back in order.
+__attribute__((target("avx2,fma"))) inline void splitPairs8(const int32_t* p, __m256i& i0, __m256& t)
+{
+  const __m256 a = _mm256_castsi256_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
+  const __m256 b = _mm256_castsi256_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 8)));
+  // [p0 p1 p4 p5 | p2 p3 p6 p7] -> [p0 .. p7]
+  const __m256 is = _mm256_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)), ts = _mm256_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1));
+  i0 = _mm256_castpd_si256(_mm256_permute4x64_pd(_mm256_castps_pd(is), _MM_SHUFFLE(3, 1, 2, 0)));
+  t = _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(ts), _MM_SHUFFLE(3, 1, 2, 0)));
+}
+
+__attribute__((target("avx2,fma"))) bool factorRowAVX2(
+  float* d, const float* f, const int32_t* i0, const float* t, size_t stride, size_t n, int32_t idx)
+{
+  size_t i = 0;
+  bool any = false;
+  if (stride == 2 && static_cast<const void*>(t) == static_cast<const void*>(i0 + 1))
+  {
+    const __m256i at = _mm256_set1_epi32(idx), below = _mm256_set1_epi32(idx - 1);
+    const __m256 one = _mm256_set1_ps(1.0f), zero = _mm256_setzero_ps();
+    __m256 nonzero = _mm256_setzero_ps();
+    for (; i + 8 <= n; i += 8)
+    {
+      __m256i vi;
+      __m256 vt;
+      splitPairs8(i0 + 2 * i, vi, vt);
+      // The same two terms, each 0 where its node is not idx, summed: the
+      // same bits as one pixel at a time.
+      const __m256 first = _mm256_and_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(vi, at)), _mm256_sub_ps(one, vt));
+      const __m256 second = _mm256_and_ps(_mm256_castsi256_ps(_mm256_cmpeq_epi32(vi, below)), vt);
+      const __m256 v = _mm256_mul_ps(_mm256_loadu_ps(f + i), _mm256_add_ps(first, second));
+      _mm256_storeu_ps(d + i, v);
+      nonzero = _mm256_or_ps(nonzero, _mm256_cmp_ps(v, zero, _CMP_NEQ_UQ));
+    }
+    any = _mm256_movemask_ps(nonzero) != 0;
+  }
+  for (; i < n; ++i)
+  {
+    d[i] = f[i] * axisFactor(i0[i * stride], t[i * stride], idx);
+    any |= d[i] != 0.0f;
+  }
+  return any;
+}
+
+__attribute__((target("avx2,fma"))) bool splitWeightsAVX2(const int32_t* i0, const float* t, size_t stride, size_t n,
+  int32_t* i0Out, float* tOut, float* lo, float* hi)
+{
+  size_t i = 0;
+  bool same = true;
+  if (stride == 2 && static_cast<const void*>(t) == static_cast<const void*>(i0 + 1) && n >= 8)
+  {
+    const __m256i first = _mm256_set1_epi32(i0[0]);
+    __m256i differ = _mm256_setzero_si256();
+    __m256 l = _mm256_set1_ps(*lo), h = _mm256_set1_ps(*hi);
+    for (; i + 8 <= n; i += 8)
+    {
+      __m256i vi;
+      __m256 vt;
+      splitPairs8(i0 + 2 * i, vi, vt);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(i0Out + i), vi);
+      _mm256_storeu_ps(tOut + i, vt);
+      differ = _mm256_or_si256(differ, _mm256_xor_si256(vi, first));
+      l = _mm256_min_ps(vt, l);
+      h = _mm256_max_ps(vt, h);
+    }
+    same = _mm256_testz_si256(differ, differ) != 0;
+    alignas(32) float ls[8], hs[8];
+    _mm256_store_ps(ls, l);
+    _mm256_store_ps(hs, h);
+    for (int k = 0; k < 8; ++k)
+    {
+      *lo = ls[k] < *lo ? ls[k] : *lo;
+      *hi = hs[k] > *hi ? hs[k] : *hi;
+    }
+  }
+  for (; i < n; ++i)
+  {
+    const int32_t k = i0[i * stride];
+    const float v = t[i * stride];
+    i0Out[i] = k;
+    tOut[i] = v;
+    same &= k == i0[0];
+    *lo = v < *lo ? v : *lo;
+    *hi = v > *hi ? v : *hi;
+  }
+  return same;
 }
 
 // Interleaved complex products, four (AVX2) or eight (AVX-512) at a time:
@@ -709,35 +997,69 @@ void scaleAdd(float* d, float v, const float* s, size_t n)
   scaleAddScalar(d, v, s, n);
 }
 
-void turnColors3Clamped(const float* const* src, const float* m, float* const* dst, size_t n)
+void turnColors3Clamped(
+  const float* const* src, size_t rows, const float* m, float* const* dst, size_t dstStride, size_t n)
 {
 #ifdef LENSSIM_X86
   switch (simdPath())
   {
     case SimdPath::AVX512:
-      return turnColors3AVX512<true>(src, m, dst, n, nullptr, nullptr);
+      return turnColors3AVX512<true>(src, rows, m, dst, dstStride, n, n, nullptr, nullptr);
     case SimdPath::AVX2:
-      return turnColors3AVX2<true>(src, m, dst, n, nullptr, nullptr);
+      return turnColors3AVX2<true>(src, rows, m, dst, dstStride, n, n, nullptr, nullptr);
     case SimdPath::Scalar:
       break;
   }
 #endif
-  turnColors3Scalar<true>(src, m, dst, n, nullptr, nullptr);
+  turnColors3Scalar<true>(src, rows, m, dst, dstStride, n, n, nullptr, nullptr);
 }
 
-void turnColors3(const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi)
+void turnColors3(const float* const* src, size_t rows, const float* m, float* const* dst, size_t dstStride, size_t n,
+  size_t padTo, float* lo, float* hi)
 {
+  if (padTo < n)
+    throw LensError("internal: a colour turn's rows padded to fewer samples than they hold");
 #ifdef LENSSIM_X86
   switch (simdPath())
   {
     case SimdPath::AVX512:
-      return turnColors3AVX512<false>(src, m, dst, n, lo, hi);
+      return turnColors3AVX512<false>(src, rows, m, dst, dstStride, n, padTo, lo, hi);
     case SimdPath::AVX2:
-      return turnColors3AVX2<false>(src, m, dst, n, lo, hi);
+      return turnColors3AVX2<false>(src, rows, m, dst, dstStride, n, padTo, lo, hi);
     case SimdPath::Scalar:
       break;
   }
 #endif
-  turnColors3Scalar<false>(src, m, dst, n, lo, hi);
+  turnColors3Scalar<false>(src, rows, m, dst, dstStride, n, padTo, lo, hi);
+}
+bool factorRow(float* d, const float* f, const int32_t* i0, const float* t, size_t stride, size_t n, int32_t idx)
+{
+#ifdef LENSSIM_X86
+  // AVX-512 takes the AVX2 path, as weighingPlaneBits does.
+  if (simdPath() != SimdPath::Scalar)
+    return factorRowAVX2(d, f, i0, t, stride, n, idx);
+#endif
+  return factorRowScalar(d, f, i0, t, stride, n, idx);
+}
+
+bool splitWeights(const int32_t* i0, const float* t, size_t stride, size_t n, int32_t* i0Out, float* tOut, float* lo,
+  float* hi)
+{
+#ifdef LENSSIM_X86
+  if (simdPath() != SimdPath::Scalar)
+    return splitWeightsAVX2(i0, t, stride, n, i0Out, tOut, lo, hi);
+#endif
+  return splitWeightsScalar(i0, t, stride, n, i0Out, tOut, lo, hi);
+}
+
+void colorMoments3(const float* const* rows, size_t nrows, size_t n, double* m)
+{
+#ifdef LENSSIM_X86
+  // AVX-512 takes the AVX2 path: memory, not the width, sets the pace (the
+  // block's rows come from the frame, a few cache lines each).
+  if (simdPath() != SimdPath::Scalar)
+    return colorMoments3AVX2(rows, nrows, n, m);
+#endif
+  colorMoments3Scalar(rows, nrows, n, m);
 }
 } // namespace lenssim

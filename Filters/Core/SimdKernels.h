@@ -53,14 +53,36 @@ void bilinearRow(float* d, const float* u, const float* v, size_t n, float a0, f
 // a 2D correlation of one kernel with kh source rows, weighted per output
 // pixel (adaptive's spatial tiles). Each rows[i] must hold n + kw - 1 values.
 void weightedCorrelateAdd(float* d, const float* w, const float* k, int kw, int kh, const float* const* rows, size_t n);
-// Three colour planes turned by the 3 x 3 matrix m (row-major): dst[j][i] =
-// m[3 j] src[0][i] + m[3 j + 1] src[1][i] + m[3 j + 2] src[2][i] for i < n,
-// and lo[j], hi[j] lowered and raised to the least and greatest dst[j][i]
+// Three colour planes turned by the 3 x 3 matrix m (row-major), a block of
+// `rows` rows of n pixels at a time: src[3 r + c] is row r of colour plane
+// c, and row r of axis j is written at dst[j] + r dstStride: dst_j[i] =
+// m[3 j] src_0[i] + m[3 j + 1] src_1[i] + m[3 j + 2] src_2[i] for i < n,
+// then +0 up to padTo (>= n: a transform's zero padding). lo[j], hi[j] are
+// lowered and raised to the least and greatest value written on axis j
 // (adaptive's colour axes).
-void turnColors3(const float* const* src, const float* m, float* const* dst, size_t n, float* lo, float* hi);
-// The same turn clamped at 0 (dst[j][i] = v > 0 ? v : 0, v as turnColors3
-// makes it on the same path), without the ranges: the way back from the
-// axes, straight into the output (a clamping pass after it read every row
+void turnColors3(const float* const* src, size_t rows, const float* m, float* const* dst, size_t dstStride, size_t n,
+  size_t padTo, float* lo, float* hi);
+// The same turn clamped at 0 (v > 0 ? v : 0, v as turnColors3 makes it on
+// the same path), without the ranges or padding: the way back from the axes,
+// straight into the output rows (a clamping pass after it read every row
 // again).
-void turnColors3Clamped(const float* const* src, const float* m, float* const* dst, size_t n);
+void turnColors3Clamped(
+  const float* const* src, size_t rows, const float* m, float* const* dst, size_t dstStride, size_t n);
+// Along a row of n pixels whose depth weights (i0, t) lie `stride` 32-bit
+// words apart (an array of structs, as weighingPlaneBits reads them): d[i] =
+// f[i] times node idx's factor at pixel i (1 - t for node i0, t for i0 + 1,
+// else 0), bit for bit as a pixel at a time; whether any d[i] is not 0 (the
+// exact tiles' group weights: col_h(x) depth_d(x, y)).
+bool factorRow(float* d, const float* f, const int32_t* i0, const float* t, size_t stride, size_t n, int32_t idx);
+// The same row's weights split into i0Out[i] and tOut[i] (arrays of their
+// own, for the loops in vectors after it), lo and hi lowered and raised to
+// the least and greatest t, and whether every i0 is i0[0] (the row lies in
+// one depth cell). No t may be NaN (the depths are checked before).
+bool splitWeights(const int32_t* i0, const float* t, size_t stride, size_t n, int32_t* i0Out, float* tOut, float* lo,
+  float* hi);
+// Adds a block's colour moments to m[9]: the sums of a, b, c, then of aa,
+// ab, ac, bb, bc, cc over the block's pixels, where rows[3 r + k] is row r
+// (n pixels) of colour plane k (adaptive's principal axes). Each row is
+// summed in float, then added in double.
+void colorMoments3(const float* const* rows, size_t nrows, size_t n, double* m);
 } // namespace lenssim

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <string>
 #include <random>
 #include <vector>
 
@@ -140,6 +141,128 @@ TEST(SimdKernels, WeighingPlaneBitsAgreeWithOneAtATime)
       }
 }
 
+// Depth weights as the tile loop stores them: (i0, t) pairs `stride` words
+// apart (stride 2: t right after i0, the pairs' path; 3 and 1 the general
+// one), i0 among a few nodes around `around` (all `around` with `same`), t
+// 0, 1 or between; NaN t with `nan`.
+namespace
+{
+struct WeightRow
+{
+  std::vector<int32_t> words;
+  std::vector<float> ts; // stride 1: the t in an array of their own
+  const int32_t* i0() const { return words.data(); }
+  const float* t(size_t stride) const
+  {
+    return stride > 1 ? reinterpret_cast<const float*>(words.data() + 1) : ts.data();
+  }
+};
+WeightRow weightRow(std::mt19937& rng, size_t stride, size_t n, int around, bool same, bool nan)
+{
+  std::uniform_int_distribution<int> node(around - 2, around + 2), kind(0, nan ? 4 : 3);
+  std::uniform_real_distribution<float> u(0, 1);
+  WeightRow w;
+  w.words.assign(stride * n + 1, 0);
+  w.ts.assign(n, 0.0f);
+  for (size_t i = 0; i < n; ++i)
+  {
+    const int k = kind(rng);
+    const float t = k == 0 ? 0.0f : k == 1 ? 1.0f : k == 4 ? NAN : u(rng);
+    w.words[i * stride] = same ? around : node(rng);
+    if (stride > 1)
+      std::memcpy(&w.words[i * stride + 1], &t, sizeof(float));
+    w.ts[i] = t;
+  }
+  return w;
+}
+} // namespace
+
+// A row's factors of one node (the exact tiles' group weights), on every
+// path, bit for bit against nodeFactor's formula one pixel at a time, with
+// whether any is not 0: every remainder, NaN t, and rows where the node
+// weighs nowhere.
+TEST(SimdKernels, FactorRowIsNodeFactorOneAtATime)
+{
+  RestorePath restore;
+  std::mt19937 rng(11);
+  for (size_t stride : { 3, 2, 1 })
+    for (size_t n = 0; n <= 40; ++n)
+      for (int trial = 0; trial < 6; ++trial)
+      {
+        const int idx = 10;
+        // Trials 4 and 5: the nodes 20 and more away, so idx weighs nowhere.
+        const WeightRow w = weightRow(rng, stride, n, trial >= 4 ? 30 : idx, false, trial % 2 == 1);
+        const std::vector<float> f = randoms(n, 40 + static_cast<unsigned>(n));
+        std::vector<float> want(n);
+        bool wantAny = false;
+        for (size_t i = 0; i < n; ++i)
+        {
+          const int32_t k = w.i0()[i * stride];
+          const float t = w.t(stride)[i * stride];
+          want[i] = f[i] * ((k == idx ? 1.0f - t : 0.0f) + (k + 1 == idx ? t : 0.0f));
+          wantAny |= want[i] != 0.0f;
+        }
+        if (trial >= 4)
+          ASSERT_FALSE(wantAny);
+        for (SimdPath p : supportedPaths())
+        {
+          setSimdPath(p);
+          std::vector<float> got(n + 1, 7.0f);
+          const bool any = factorRow(got.data(), f.data(), w.i0(), w.t(stride), stride, n, idx);
+          EXPECT_EQ(any, wantAny) << simdPathName(p) << " stride " << stride << " n " << n << " trial " << trial;
+          EXPECT_EQ(got[n], 7.0f) << "wrote past the row";
+          for (size_t i = 0; i < n; ++i)
+            ASSERT_EQ(std::memcmp(&got[i], &want[i], sizeof(float)), 0)
+              << simdPathName(p) << " stride " << stride << " n " << n << " trial " << trial << " i " << i << ": "
+              << got[i] << " vs " << want[i];
+        }
+      }
+}
+
+// A row's weights split into arrays of their own, on every path: the same
+// i0 and t, the t's range extending the one passed in, and whether the row
+// lies in one depth cell (rows all in one cell, and rows with one pixel in
+// another, at every place: in a vector or in the remainder).
+TEST(SimdKernels, SplitWeightsKeepEveryPairAndFindOneCell)
+{
+  RestorePath restore;
+  std::mt19937 rng(13);
+  for (size_t stride : { 3, 2, 1 })
+    for (size_t n = 1; n <= 40; ++n)
+      for (size_t odd = 0; odd <= n; ++odd) // odd == n: every pixel in one cell
+      {
+        WeightRow w = weightRow(rng, stride, n, 5, true, false);
+        if (odd < n)
+          w.words[odd * stride] = odd % 2 ? 6 : 4;
+        float wantLo = 0.25f, wantHi = 0.75f; // passed in
+        for (size_t i = 0; i < n; ++i)
+        {
+          wantLo = std::min(wantLo, w.t(stride)[i * stride]);
+          wantHi = std::max(wantHi, w.t(stride)[i * stride]);
+        }
+        for (SimdPath p : supportedPaths())
+        {
+          setSimdPath(p);
+          std::vector<int32_t> cells(n + 1, -7);
+          std::vector<float> ts(n + 1, -7.0f);
+          float lo = 0.25f, hi = 0.75f;
+          const bool same = splitWeights(w.i0(), w.t(stride), stride, n, cells.data(), ts.data(), &lo, &hi);
+          const std::string where =
+            std::string(simdPathName(p)) + " stride " + std::to_string(stride) + " n " + std::to_string(n) + " odd " + std::to_string(odd);
+          EXPECT_EQ(same, odd == n || n == 1) << where; // one pixel is always one cell
+          EXPECT_EQ(lo, wantLo) << where;
+          EXPECT_EQ(hi, wantHi) << where;
+          EXPECT_EQ(cells[n], -7) << where << ": wrote past the row";
+          EXPECT_EQ(ts[n], -7.0f) << where << ": wrote past the row";
+          for (size_t i = 0; i < n; ++i)
+          {
+            ASSERT_EQ(cells[i], w.i0()[i * stride]) << where << " i " << i;
+            ASSERT_EQ(ts[i], w.t(stride)[i * stride]) << where << " i " << i;
+          }
+        }
+      }
+}
+
 TEST(SimdKernels, BilinearRowAgreesWithADoubleSum)
 {
   RestorePath restore;
@@ -232,58 +355,97 @@ TEST(SimdKernels, WeightedCorrelateAddAgreesWithADoubleSum)
 }
 
 // Lengths through each remainder loop of the colour turns (16 and 8 lanes),
-// and three random colour planes of n samples.
+// and three random colour planes of `rows` rows of n samples, stored with a
+// row stride of n + 3 (so a row's end is not the next row's start).
 namespace
 {
 constexpr size_t kTurnLengths[] = { 0, 1, 7, 8, 9, 15, 16, 17, 31, 33, 64, 79, 100 };
+constexpr size_t kTurnRows = 3;
 std::vector<std::vector<float>> threePlanes(size_t n, unsigned seed)
 {
   seed += static_cast<unsigned>(n);
-  return { randoms(n, seed), randoms(n, seed + 1), randoms(n, seed + 2) };
+  const size_t size = kTurnRows * (n + 3);
+  return { randoms(size, seed), randoms(size, seed + 1), randoms(size, seed + 2) };
+}
+// The turns' source rows: src[3 r + c] is row r of plane c.
+std::vector<const float*> turnRows(const std::vector<std::vector<float>>& planes, size_t n)
+{
+  std::vector<const float*> src;
+  for (size_t r = 0; r < kTurnRows; ++r)
+    for (int c = 0; c < 3; ++c)
+      src.push_back(planes[c].data() + r * (n + 3));
+  return src;
 }
 } // namespace
 
-// Colours turned by a matrix, against a double-precision product written out
-// here, on every path, with lengths through each remainder loop (16 and 8
-// lanes); the ranges must be those of the values the path itself wrote, and
-// must extend the ranges passed in, not replace them.
+// Colours turned by a matrix, a block of rows at a time, against a
+// double-precision product written out here, on every path, with lengths
+// through each remainder loop (16 and 8 lanes) and padding of every length
+// up to 21 past them (+0, and nothing written past it: the destination's
+// stride leaves a sentinel there). The ranges must be those of the values the
+// path itself wrote, over every row, and must extend the ranges passed in,
+// not replace them. With positive colours and matrix every value is above
+// 2.4, so a lane past a row's end (its colours loaded as 0) that reached the
+// ranges would show.
 TEST(SimdKernels, TurnColorsAgreesWithADoubleProductAndKeepsItsRanges)
 {
   RestorePath restore;
-  const auto m = randoms(9, 5);
+  for (bool positive : { false, true })
   for (size_t n : kTurnLengths)
-  {
-    std::vector<std::vector<float>> planes = threePlanes(n, 900);
-    const float* src[3] = { planes[0].data(), planes[1].data(), planes[2].data() };
-    for (SimdPath p : supportedPaths())
+    for (size_t pad : { size_t(0), size_t(1), size_t(5), size_t(8), size_t(17), size_t(21) })
     {
-      setSimdPath(p);
-      std::vector<std::vector<float>> out(3, std::vector<float>(n, NAN));
-      float* dst[3] = { out[0].data(), out[1].data(), out[2].data() };
-      // Ranges passed in: one that the values will pass, one they cannot.
-      float lo[3] = { 0.0f, -100.0f, 0.5f }, hi[3] = { 0.0f, 100.0f, 0.5f };
-      turnColors3(src, m.data(), dst, n, lo, hi);
-      for (int j = 0; j < 3; ++j)
+      std::vector<float> m = randoms(9, 5);
+      const size_t padTo = n + pad, stride = padTo + 2;
+      std::vector<std::vector<float>> planes = threePlanes(n, 900);
+      if (positive)
       {
-        float wantLo = j == 1 ? -100.0f : j == 0 ? 0.0f : 0.5f, wantHi = j == 1 ? 100.0f : j == 0 ? 0.0f : 0.5f;
-        for (size_t i = 0; i < n; ++i)
+        for (float& v : m)
+          v = std::abs(v) + 0.2f;
+        for (auto& plane : planes)
+          for (float& v : plane)
+            v = std::abs(v) + 4.0f;
+      }
+      const std::vector<const float*> src = turnRows(planes, n);
+      for (SimdPath p : supportedPaths())
+      {
+        setSimdPath(p);
+        std::vector<std::vector<float>> out(3, std::vector<float>(kTurnRows * stride, NAN));
+        float* dst[3] = { out[0].data(), out[1].data(), out[2].data() };
+        // Ranges passed in: one that the values will pass, one they cannot.
+        float lo[3] = { 0.0f, -100.0f, 0.5f }, hi[3] = { 0.0f, 100.0f, 0.5f };
+        turnColors3(src.data(), kTurnRows, m.data(), dst, stride, n, padTo, lo, hi);
+        const std::string where = std::string(simdPathName(p)) + " n=" + std::to_string(n) +
+          " pad=" + std::to_string(pad) + (positive ? " positive" : "");
+        for (int j = 0; j < 3; ++j)
         {
-          const double want =
-            double(m[3 * j]) * planes[0][i] + double(m[3 * j + 1]) * planes[1][i] + double(m[3 * j + 2]) * planes[2][i];
-          ASSERT_NEAR(out[j][i], want, 1e-5) << simdPathName(p) << " n=" << n << " axis " << j << " i=" << i;
-          wantLo = std::min(wantLo, out[j][i]);
-          wantHi = std::max(wantHi, out[j][i]);
+          float wantLo = j == 1 ? -100.0f : j == 0 ? 0.0f : 0.5f, wantHi = j == 1 ? 100.0f : j == 0 ? 0.0f : 0.5f;
+          for (size_t r = 0; r < kTurnRows; ++r)
+          {
+            const float* row = out[j].data() + r * stride;
+            for (size_t i = 0; i < n; ++i)
+            {
+              const double want = double(m[3 * j]) * src[3 * r][i] + double(m[3 * j + 1]) * src[3 * r + 1][i] +
+                double(m[3 * j + 2]) * src[3 * r + 2][i];
+              ASSERT_NEAR(row[i], want, 1e-5) << where << " axis " << j << " row " << r << " i=" << i;
+              wantLo = std::min(wantLo, row[i]);
+              wantHi = std::max(wantHi, row[i]);
+            }
+            for (size_t i = n; i < padTo; ++i)
+              ASSERT_TRUE(row[i] == 0.0f && !std::signbit(row[i])) << where << " axis " << j << " padding " << i;
+            for (size_t i = padTo; i < stride; ++i)
+              ASSERT_TRUE(std::isnan(row[i])) << where << " axis " << j << ": wrote past the padding at " << i;
+          }
+          EXPECT_EQ(lo[j], wantLo) << where << " axis " << j;
+          EXPECT_EQ(hi[j], wantHi) << where << " axis " << j;
         }
-        EXPECT_EQ(lo[j], wantLo) << simdPathName(p) << " n=" << n << " axis " << j;
-        EXPECT_EQ(hi[j], wantHi) << simdPathName(p) << " n=" << n << " axis " << j;
       }
     }
-  }
 }
 
 // The way back from the axes: on every path, bit for bit what turnColors3
 // writes on the same path, then clamped at 0 (negatives, -0, NaN and +-inf
-// among the inputs; every remainder loop).
+// among the inputs; every remainder loop; nothing written between a row's
+// end and the next row).
 TEST(SimdKernels, TurnColorsClampedIsTurnColorsThenClamped)
 {
   RestorePath restore;
@@ -291,7 +453,7 @@ TEST(SimdKernels, TurnColorsClampedIsTurnColorsThenClamped)
   for (size_t n : kTurnLengths)
   {
     std::vector<std::vector<float>> planes = threePlanes(n, 950);
-    for (size_t i = 0; i < n; ++i)
+    for (size_t i = 0; i < planes[0].size(); ++i)
     {
       if (i % 11 == 3)
         planes[i % 3][i] = NAN;
@@ -300,27 +462,67 @@ TEST(SimdKernels, TurnColorsClampedIsTurnColorsThenClamped)
       if (i % 7 == 2)
         planes[0][i] = planes[1][i] = planes[2][i] = -0.0f;
     }
-    const float* src[3] = { planes[0].data(), planes[1].data(), planes[2].data() };
+    const std::vector<const float*> src = turnRows(planes, n);
+    const size_t stride = n + 5;
     for (SimdPath p : supportedPaths())
     {
       setSimdPath(p);
-      std::vector<std::vector<float>> want(3, std::vector<float>(n)), got(3, std::vector<float>(n, 7.0f));
+      std::vector<std::vector<float>> want(3, std::vector<float>(kTurnRows * n)),
+        got(3, std::vector<float>(kTurnRows * stride, 7.0f));
       float* w[3] = { want[0].data(), want[1].data(), want[2].data() };
       float* g[3] = { got[0].data(), got[1].data(), got[2].data() };
       float lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
-      turnColors3(src, m.data(), w, n, lo, hi);
-      turnColors3Clamped(src, m.data(), g, n);
+      turnColors3(src.data(), kTurnRows, m.data(), w, n, n, n, lo, hi);
+      turnColors3Clamped(src.data(), kTurnRows, m.data(), g, stride, n);
       size_t negatives = 0;
       for (int j = 0; j < 3; ++j)
-        for (size_t i = 0; i < n; ++i)
+        for (size_t r = 0; r < kTurnRows; ++r)
         {
-          negatives += !(want[j][i] > 0.0f);
-          const float clamped = want[j][i] > 0.0f ? want[j][i] : 0.0f;
-          ASSERT_EQ(std::memcmp(&got[j][i], &clamped, sizeof(float)), 0)
-            << simdPathName(p) << " n=" << n << " axis " << j << " i=" << i << ": " << got[j][i] << " vs " << clamped;
+          for (size_t i = 0; i < n; ++i)
+          {
+            const float v = want[j][r * n + i];
+            negatives += !(v > 0.0f);
+            const float clamped = v > 0.0f ? v : 0.0f;
+            ASSERT_EQ(std::memcmp(&got[j][r * stride + i], &clamped, sizeof(float)), 0)
+              << simdPathName(p) << " n=" << n << " axis " << j << " row " << r << " i=" << i << ": "
+              << got[j][r * stride + i] << " vs " << clamped;
+          }
+          for (size_t i = n; i < stride; ++i)
+            ASSERT_EQ(got[j][r * stride + i], 7.0f) << simdPathName(p) << " n=" << n << ": wrote past the row at " << i;
         }
       if (n >= 16)
         EXPECT_GT(negatives, 0u) << "n=" << n; // the clamp is exercised
+    }
+  }
+}
+
+// A block's colour moments (the principal axes' sums), on every path,
+// against double sums written out here: every remainder loop, several rows,
+// and added to what m held (not replacing it). Each row is summed in float:
+// within 1e-5 of the sums' scale.
+TEST(SimdKernels, ColorMomentsAgreeWithADoubleSum)
+{
+  RestorePath restore;
+  for (size_t n : kTurnLengths)
+  {
+    const std::vector<std::vector<float>> planes = threePlanes(n, 970);
+    const std::vector<const float*> rows = turnRows(planes, n);
+    double want[9] = { 1, 2, 3, 4, 5, 6, 7, 8, 9 };
+    for (size_t r = 0; r < kTurnRows; ++r)
+      for (size_t i = 0; i < n; ++i)
+      {
+        const double a = rows[3 * r][i], b = rows[3 * r + 1][i], c = rows[3 * r + 2][i];
+        const double v[9] = { a, b, c, a * a, a * b, a * c, b * b, b * c, c * c };
+        for (int k = 0; k < 9; ++k)
+          want[k] += v[k];
+      }
+    for (SimdPath p : supportedPaths())
+    {
+      setSimdPath(p);
+      double m[9] = { 1, 2, 3, 4, 5, 6, 7, 8, 9 };
+      colorMoments3(rows.data(), kTurnRows, n, m);
+      for (int k = 0; k < 9; ++k)
+        EXPECT_NEAR(m[k], want[k], 1e-5 * (4.0 * kTurnRows * n + 9)) << simdPathName(p) << " n=" << n << " sum " << k;
     }
   }
 }
