@@ -1796,12 +1796,12 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       {
         // A tile basis's term on the split inverse: the column pass, then
         // the row pass on the tile's rows only (a whole 2D inverse also
-        // transforms the apron's rows). Rows are copied to an aligned buffer
-        // for the row plan.
-        const int NWc = NW / 2 + 1;
-        const fftwf_plan columnPlan = fftwPlan(FFTKind::ComplexColumnsBackward, NR, NWc, true);
+        // transforms the apron's rows). The column pass writes aligned rows
+        // (ComplexColumnsBackwardPadded) that the row plan takes in place.
+        const int NWc = NW / 2 + 1, S = paddedColumns(NWc);
+        const fftwf_plan columnPlan = fftwPlan(FFTKind::ComplexColumnsBackwardPadded, NR, NWc, true);
         const fftwf_plan rowPlan = fftwPlan(FFTKind::ComplexToRealRow, 1, NW, true);
-        FFTWBuffer<fftwf_complex> rowIn(static_cast<size_t>(NWc));
+        FFTWBuffer<fftwf_complex> columns(static_cast<size_t>(NR) * S);
         FFTWBuffer<float> rowOut(static_cast<size_t>(NW));
         for (size_t ki = 0; ki < nk; ++ki)
           for (int ch = 0; ch < C; ++ch)
@@ -1812,12 +1812,11 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
               continue;
             const float* wmap = weightMap(ki, channelSet[ch], true);
             multiplyInto(toComplex(F[ch]->p), kernelSpectrum(ki, cp, true)->data, toComplex(spec.p), false);
-            fftwf_execute_dft(columnPlan, spec.p, spec.p);
+            fftwf_execute_dft(columnPlan, spec.p, columns.p);
             float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
             for (int r = 0; r < t.h; ++r)
             {
-              std::memcpy(rowIn.p, spec.p + static_cast<size_t>(r + ry) * NWc, sizeof(fftwf_complex) * NWc);
-              fftwf_execute_dft_c2r(rowPlan, rowIn.p, rowOut.p);
+              fftwf_execute_dft_c2r(rowPlan, columns.p + static_cast<size_t>(r + ry) * S, rowOut.p);
               multiplyAdd(a + static_cast<size_t>(r) * t.w, wmap + static_cast<size_t>(r) * t.w, rowOut.p + rx,
                 static_cast<size_t>(t.w));
             }

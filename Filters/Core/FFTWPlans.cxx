@@ -92,6 +92,16 @@ fftwf_plan fftwPlan(FFTKind kind, int rows, int cols, bool measure)
       kind == FFTKind::ComplexColumnsForward ? FFTW_FORWARD : FFTW_BACKWARD, flags);
     fftwf_free(c);
   }
+  else if (kind == FFTKind::ComplexColumnsBackwardPadded)
+  {
+    const int S = paddedColumns(cols);
+    fftwf_complex* in = fftwf_alloc_complex(nn);
+    fftwf_complex* out = fftwf_alloc_complex(static_cast<size_t>(rows) * S);
+    const int n[1] = { rows };
+    p = fftwf_plan_many_dft(1, n, cols, in, nullptr, cols, 1, out, nullptr, S, 1, FFTW_BACKWARD, flags);
+    fftwf_free(in);
+    fftwf_free(out);
+  }
   else if (kind == FFTKind::ComplexToRealRow || kind == FFTKind::RealToComplexRow)
   {
     float* re = fftwf_alloc_real(cols);

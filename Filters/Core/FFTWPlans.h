@@ -23,8 +23,18 @@ enum class FFTKind
   ComplexColumnsBackward,
   ComplexToRealRow,
   ComplexColumnsForward,
-  RealToComplexRow
+  RealToComplexRow,
+  // The columns' inverse out of place, into rows of paddedColumns(cols)
+  // (aligned, so that each row takes the row plan where it lies: adaptive's
+  // terms had copied every row out for it).
+  ComplexColumnsBackwardPadded
 };
+// The row stride ComplexColumnsBackwardPadded writes: cols rounded up to 8
+// complex numbers (64 bytes).
+inline int paddedColumns(int cols)
+{
+  return (cols + 7) / 8 * 8;
+}
 
 // The plan for an n x n transform of that kind. `measure` asks FFTW to time
 // candidate algorithms once (fast transforms for the engine); otherwise the
