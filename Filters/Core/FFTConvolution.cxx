@@ -641,7 +641,8 @@ inline unsigned weighingPair(const AxisWeight& a)
   return static_cast<unsigned>(a.t != 1.0f) | static_cast<unsigned>(a.t != 0.0f) << 1;
 }
 
-// A node's factor along one axis: 1 - t for node i0, t for i0 + 1, else 0.
+// A node's factor along one axis: 1 - t for node i0, t for i0 + 1, else 0
+// (factorRow, SimdKernels.h, makes a row of them in vectors, the same bits).
 inline float nodeFactor(const AxisWeight& a, int idx)
 {
   return (a.i0 == idx ? 1.0f - a.t : 0.0f) + (a.i0 + 1 == idx ? a.t : 0.0f);

@@ -543,7 +543,9 @@ TEST(SimdKernels, ThePathNamesAndTheEnvironment)
   EXPECT_STREQ(simdPathName(SimdPath::AVX2), "avx2");
   EXPECT_TRUE(simdPathSupported(SimdPath::Scalar));
   // CTest runs this test once per LENSSIM_SIMD value the processor has
-  // (Testing/Filters/CMakeLists.txt); the engine must then be on it.
-  if (const char* e = std::getenv("LENSSIM_SIMD"))
+  // (Testing/Filters/CMakeLists.txt); the engine must then be on it. Set
+  // but empty is unset, as the engine reads it.
+  const char* e = std::getenv("LENSSIM_SIMD");
+  if (e && *e)
     EXPECT_STREQ(simdPathName(simdPath()), e);
 }
