@@ -164,6 +164,27 @@ bool samePlanes(const std::vector<std::vector<float>>& a, const std::vector<std:
       return false;
   return true;
 }
+// Two 8 x 8 scanline parts ("part0", "part1"), one float channel Y of 0.5.
+void writeTwoParts(const std::string& path)
+{
+  std::vector<float> px(64, 0.5f);
+  std::vector<Imf::Header> headers(2, Imf::Header(8, 8));
+  for (int i = 0; i < 2; ++i)
+  {
+    headers[i].setName("part" + std::to_string(i));
+    headers[i].setType(Imf::SCANLINEIMAGE);
+    headers[i].channels().insert("Y", Imf::Channel(Imf::FLOAT));
+  }
+  Imf::MultiPartOutputFile file(path.c_str(), headers.data(), 2);
+  for (int i = 0; i < 2; ++i)
+  {
+    Imf::OutputPart part(file, i);
+    Imf::FrameBuffer fb;
+    fb.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(px.data()), 4, 32));
+    part.setFrameBuffer(fb);
+    part.writePixels(8);
+  }
+}
 } // namespace
 
 TEST(ExrCodec, ReadsWhatOpenExrWritesAsOpenExrReadsIt)
@@ -245,25 +266,7 @@ TEST(ExrCodec, DeclinesWhatItLeavesToOpenExr)
   }
   bytes = fileBytes(dir.str("t.exr"));
   EXPECT_FALSE(scanExr(bytes.data(), bytes.size(), layout));
-  {
-    // Two parts.
-    std::vector<Imf::Header> headers(2, Imf::Header(8, 8));
-    for (int i = 0; i < 2; ++i)
-    {
-      headers[i].setName("part" + std::to_string(i));
-      headers[i].setType(Imf::SCANLINEIMAGE);
-      headers[i].channels().insert("Y", Imf::Channel(Imf::FLOAT));
-    }
-    Imf::MultiPartOutputFile file(dir.str("m.exr").c_str(), headers.data(), 2);
-    for (int i = 0; i < 2; ++i)
-    {
-      Imf::OutputPart part(file, i);
-      Imf::FrameBuffer fb;
-      fb.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(px.data()), 4, 32));
-      part.setFrameBuffer(fb);
-      part.writePixels(8);
-    }
-  }
+  writeTwoParts(dir.str("m.exr")); // two parts
   bytes = fileBytes(dir.str("m.exr"));
   EXPECT_FALSE(scanExr(bytes.data(), bytes.size(), layout));
   {
@@ -322,25 +325,7 @@ TEST(ExrCodec, AnAttributeRunningPastTheEndIsFound)
     }
   EXPECT_GT(overruns, 0); // cuts inside an attribute's value
   // Two parts: the second header's name attribute made too long.
-  std::vector<float> px(64, 0.5f);
-  {
-    std::vector<Imf::Header> headers(2, Imf::Header(8, 8));
-    for (int i = 0; i < 2; ++i)
-    {
-      headers[i].setName("part" + std::to_string(i));
-      headers[i].setType(Imf::SCANLINEIMAGE);
-      headers[i].channels().insert("Y", Imf::Channel(Imf::FLOAT));
-    }
-    Imf::MultiPartOutputFile file(dir.str("m.exr").c_str(), headers.data(), 2);
-    for (int i = 0; i < 2; ++i)
-    {
-      Imf::OutputPart part(file, i);
-      Imf::FrameBuffer fb;
-      fb.insert("Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(px.data()), 4, 32));
-      part.setFrameBuffer(fb);
-      part.writePixels(8);
-    }
-  }
+  writeTwoParts(dir.str("m.exr"));
   Bytes multi = fileBytes(dir.str("m.exr"));
   EXPECT_FALSE(exrAttributeBeyondEnd(multi.data(), multi.size(), found));
   const std::string key("name\0string\0", 12);
