@@ -16,6 +16,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <new>
 #include <tuple>
 #include <vector>
 
@@ -33,6 +34,30 @@ inline FFTPlans plansFor(int rows, int cols)
 {
   return { fftwPlan(FFTKind::RealToComplex2D, rows, cols, true), fftwPlan(FFTKind::ComplexToReal2D, rows, cols, true) };
 }
+
+// An allocator of 64-byte aligned storage (a cache line; the widest vector).
+template <typename T>
+struct LineAligned
+{
+  using value_type = T;
+  LineAligned() = default;
+  template <typename U>
+  LineAligned(const LineAligned<U>&) noexcept
+  {
+  }
+  T* allocate(size_t n) { return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t(64))); }
+  void deallocate(T* p, size_t) noexcept { ::operator delete(p, std::align_val_t(64)); }
+  template <typename U>
+  bool operator==(const LineAligned<U>&) const noexcept
+  {
+    return true;
+  }
+  template <typename U>
+  bool operator!=(const LineAligned<U>&) const noexcept
+  {
+    return false;
+  }
+};
 
 template <typename T>
 struct FFTWBuffer
@@ -240,7 +265,10 @@ struct DepthDependentConvolution::Impl
   struct Spectrum
   {
     std::once_flag once;
-    std::vector<std::complex<float>> data;
+    // On 64-byte lines, as the transforms' buffers are: the products read
+    // it beside them in vectors, and from new[]'s 16-byte alignment half
+    // the 32-byte loads (every 64-byte one) crossed a line.
+    std::vector<std::complex<float>, LineAligned<std::complex<float>>> data;
     size_t lastFrame = 0; // the last frame that used it
   };
   // basis (-1: a node or the lowrank term; else a tile basis's id), kernel,

@@ -4,6 +4,7 @@
 #include "FFTWPlans.h"
 #include "LensError.h"
 #include "MemoryLimit.h"
+#include "SimdKernels.h"
 
 #include <fftw3.h>
 #include <tbb/parallel_for.h>
@@ -441,36 +442,16 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     frame.cellLo.assign(cells * color.channels, INFINITY);
     frame.cellHi.assign(cells * color.channels, -INFINITY);
     // Each band of kRangeCell rows of a channel fills its own cells: in
-    // parallel, the same values whatever the schedule (minima and maxima).
-    // Per column over the band's rows first (a loop without a dependence
-    // from one column to the next, so vectorised: the cells' own loops,
-    // kRangeCell long, were 3% of an adaptive frame), then per cell over its
-    // columns. NaN colours are passed over as before (a compare with NaN is
-    // false).
+    // parallel, the same values whatever the schedule (minima and maxima;
+    // cellRanges keeps each strip's in registers). NaN colours are passed
+    // over as before (a compare with NaN is false).
     const int bandsY = frame.cellsY;
     parallelAll(static_cast<size_t>(color.channels) * bandsY, [&](size_t job) {
       const int ch = static_cast<int>(job) / bandsY, cy = static_cast<int>(job) % bandsY;
-      float* lo = frame.cellLo.data() + (static_cast<size_t>(ch) * frame.cellsY + cy) * frame.cellsX;
-      float* hi = frame.cellHi.data() + (static_cast<size_t>(ch) * frame.cellsY + cy) * frame.cellsX;
-      std::vector<float> colLo(W, INFINITY), colHi(W, -INFINITY);
-      float* __restrict l = colLo.data();
-      float* __restrict h = colHi.data();
-      for (int r = cy * cs; r < std::min(H, (cy + 1) * cs); ++r)
-      {
-        const float* __restrict row = color.channel(ch) + static_cast<size_t>(r) * W;
-        for (int c = 0; c < W; ++c)
-        {
-          l[c] = row[c] < l[c] ? row[c] : l[c];
-          h[c] = row[c] > h[c] ? row[c] : h[c];
-        }
-      }
-      for (int c = 0; c < W; ++c)
-      {
-        float& lowest = lo[c / cs];
-        float& highest = hi[c / cs];
-        lowest = l[c] < lowest ? l[c] : lowest;
-        highest = h[c] > highest ? h[c] : highest;
-      }
+      const size_t at = (static_cast<size_t>(ch) * frame.cellsY + cy) * frame.cellsX;
+      const int r0 = cy * cs, rows = std::min(H, (cy + 1) * cs) - r0;
+      cellRanges(color.channel(ch) + static_cast<size_t>(r0) * W, static_cast<size_t>(W), static_cast<size_t>(rows),
+        static_cast<size_t>(W), static_cast<size_t>(cs), frame.cellLo.data() + at, frame.cellHi.data() + at);
     });
     float m = 0.0f;
     for (size_t i = 0; i < frame.cellLo.size(); ++i)

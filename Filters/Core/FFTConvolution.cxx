@@ -20,6 +20,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <limits>
 
 namespace lenssim
@@ -309,13 +310,20 @@ struct NodeGroup
 };
 std::vector<NodeGroup> nodeGroups(const std::vector<int>& nodes, int nh, int nv)
 {
+  // Room reserved up front: a tile's lists are short, but made per tile,
+  // and grown a push at a time they were the tile loop's most frequent
+  // allocations (with the axes' plans below).
   std::vector<NodeGroup> groups;
+  groups.reserve(nodes.size());
   for (size_t k = 0; k < nodes.size(); ++k)
   {
     const int node = nodes[k], h = node % nh, d = node / (nh * nv);
     auto it = std::find_if(groups.begin(), groups.end(), [&](const NodeGroup& g) { return g.h == h && g.d == d; });
     if (it == groups.end())
+    {
       it = groups.insert(groups.end(), NodeGroup{ h, d, {} });
+      it->members.reserve(static_cast<size_t>(nv));
+    }
     it->members.emplace_back(k, (node / nh) % nv);
   }
   return groups;
@@ -465,6 +473,7 @@ Eigen::Matrix3d principalAxes(const PlanarImage& color, int x0, int y0, int w, i
   // the image, each pixel once).
   const int c0 = std::max(0, x0), c1 = std::min(color.width, x0 + w);
   std::vector<const float*> rows;
+  rows.reserve(3 * static_cast<size_t>((std::max(h, 0) + 3) / 4));
   for (int r = 0; r < h && c1 > c0; r += 4)
   {
     const size_t row = static_cast<size_t>(clampi(y0 + r, 0, color.height - 1)) * color.width + c0;
@@ -524,13 +533,21 @@ std::vector<size_t> cheapestAxesPlan(
   const std::array<std::vector<AxisOption>, 3>& options, const double (&absA)[3][3], double budget)
 {
   std::array<std::vector<size_t>, 3> useful; // per axis, ascending cost and descending bound
+  std::vector<size_t> order;
   for (int j = 0; j < 3; ++j)
   {
-    std::vector<size_t> order(options[j].size());
+    // By cost, ties in their given order: an insertion sort (the lists are
+    // a few options long; std::stable_sort took a buffer from the heap
+    // every call).
+    order.resize(options[j].size());
     for (size_t i = 0; i < order.size(); ++i)
-      order[i] = i;
-    std::stable_sort(order.begin(), order.end(),
-      [&](size_t x, size_t y) { return options[j][x].cost < options[j][y].cost; });
+    {
+      size_t at = i;
+      for (; at > 0 && options[j][i].cost < options[j][order[at - 1]].cost; --at)
+        order[at] = order[at - 1];
+      order[at] = i;
+    }
+    useful[j].reserve(order.size());
     for (size_t i : order)
       if (useful[j].empty() || options[j][i].bound < options[j][useful[j].back()].bound)
         useful[j].push_back(i);
@@ -590,6 +607,7 @@ AxesTerms axesTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
   double absA[3][3];
   for (int j = 0; j < 3; ++j)
   {
+    options[j].reserve(static_cast<size_t>(b.n) + 2);
     for (int c = 0; c < 3; ++c)
       absA[j][c] = std::abs(A(j, c)) > 1e-12 ? std::abs(A(j, c)) : 0.0;
     if (flatAxis)
@@ -1051,6 +1069,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         // 1024 with the progressive lens no tile goes to space.
         size_t minTaps = std::numeric_limits<size_t>::max();
         std::vector<int> columnNodes;
+        columnNodes.reserve(groups.size());
         for (size_t gi = 0; gi < groups.size(); ++gi)
         {
           minTaps = std::min(minTaps, static_cast<size_t>(2 * groupWindow[gi][0] + 1) * (2 * groupWindow[gi][1] + 1));
@@ -1366,6 +1385,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       size_t column; // its first column among the maps
     };
     std::vector<TermSet> termSets;
+    termSets.reserve(static_cast<size_t>(C + I.Cp));
     std::vector<int> channelSet(C, -1);
     size_t KC = 0; // the maps' columns, all sets together
     if (basisTile && !onAxes)
@@ -1404,6 +1424,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     FFTWBuffer<float> real(NN);
     FFTWBuffer<fftwf_complex> spec(NC);
     std::vector<std::unique_ptr<FFTWBuffer<fftwf_complex>>> F; // gather: the block's spectrum per colour channel
+    F.reserve(static_cast<size_t>(C));
     // Expanded weights of the block's pixels (clamped sources for scatter,
     // the tile itself for gather).
     const int ex0 = fwdScatter ? t.x0 - rx : t.x0, ey0 = fwdScatter ? t.y0 - ry : t.y0;
@@ -1500,6 +1521,9 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           planeInTile[n / (fw.nh * fw.nv)] = 1;
         // Per column of the block: t_h; per column of a row: the depth cell and t_d.
         std::vector<float> colT(ew), depthT(ew);
+        // Per stretch, each map's coefficients and row (bilinearRows).
+        std::vector<float> mapA0(KC), mapDA(KC), mapDB(KC), mapDD(KC);
+        std::vector<float*> mapRow(KC);
         std::vector<int32_t> cellOf(ew);
         for (int c = 0; c < ew; ++c)
           colT[c] = fw.col[clampi(ex0 + c, 0, W - 1)].t;
@@ -1519,9 +1543,9 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
               }
           // A pixel in depth cell d mixes A = mixed(d) and B = mixed(d + 1):
           // (1 - t_d) ((1 - t_h) A_0 + t_h A_1) + t_d ((1 - t_h) B_0 + t_h B_1),
-          // map by map along the row's stretches of one depth cell (in
-          // vectors; a pixel at a time with short loops over the maps cost
-          // more than the basis saved).
+          // along the row's stretches of one depth cell, every map of a
+          // stretch in one call (bilinearRows: in vectors; a pixel at a time
+          // with short loops over the maps cost more than the basis saved).
           const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(cr) * W;
           // (A gather tile lies inside the region: its columns need no clamp.)
           bool oneDepthCell = true;
@@ -1554,10 +1578,14 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             const float* B1 = d + 1 < nd ? A0 + 3 * KC : zeros.data();
             for (size_t i = 0; i < KC; ++i)
             {
-              const float a0 = A0[i], da = A1[i] - A0[i], db = B0[i] - A0[i], dd = (B1[i] - B0[i]) - da;
-              bilinearRow(lowMaps + i * npix + static_cast<size_t>(r) * ew + c, colT.data() + c, depthT.data() + c,
-                static_cast<size_t>(end - c), a0, da, db, dd);
+              mapA0[i] = A0[i];
+              mapDA[i] = A1[i] - A0[i];
+              mapDB[i] = B0[i] - A0[i];
+              mapDD[i] = (B1[i] - B0[i]) - mapDA[i];
+              mapRow[i] = lowMaps + i * npix + static_cast<size_t>(r) * ew + c;
             }
+            bilinearRows(mapRow.data(), KC, colT.data() + c, depthT.data() + c, static_cast<size_t>(end - c),
+              mapA0.data(), mapDA.data(), mapDB.data(), mapDD.data());
             c = end;
           }
         }
@@ -1628,11 +1656,13 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       return nodeMap.data();
     };
     // Term ki's spectrum (lowrank's or the tile basis's), or (term false) node ki's.
-    auto kernelSpectrum = [&](size_t ki, int cp, bool term) {
+    auto lookUpSpectrum = [&](size_t ki, int cp, bool term) {
       if (!term || !local)
         return I.spectrum(term ? ki : static_cast<size_t>(nodes[ki]), cp, NR, NW, ry, rx);
-      // Term ki of the tile's basis, over the tile's window.
-      return I.spectrum(ki, cp, NR, NW, ry, rx, local.get(), [&] {
+      // Term ki of the tile's basis, over the tile's window (made only when
+      // the cache lacks it; handed over by reference, which std::function
+      // holds without an allocation).
+      const auto makePicture = [&] {
         std::vector<double> term(static_cast<size_t>(2 * rx + 1) * (2 * ry + 1), 0.0);
         const size_t n = local->nodes.size();
         for (size_t j = 0; j < n; ++j)
@@ -1650,12 +1680,26 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             picture[static_cast<size_t>(Ry + r) * Sw + (Rx + c)] =
               static_cast<float>(term[static_cast<size_t>(r + ry) * (2 * rx + 1) + (c + rx)]);
         return picture;
-      });
+      };
+      return I.spectrum(ki, cp, NR, NW, ry, rx, local.get(), std::cref(makePicture));
+    };
+    // Each kernel's spectrum looked up once per tile: the colour channels
+    // (or axes) take the same one, and each lookup takes the cache's lock
+    // and searches its map (shared by the threads).
+    std::vector<std::shared_ptr<const DepthDependentConvolution::Impl::Spectrum>> termSpectra, nodeSpectra;
+    auto kernelSpectrum = [&](size_t ki, int cp, bool term) -> const DepthDependentConvolution::Impl::Spectrum* {
+      auto& memo = term ? termSpectra : nodeSpectra;
+      const size_t at = ki * static_cast<size_t>(I.Cp) + static_cast<size_t>(cp);
+      if (memo.size() <= at)
+        memo.resize(std::max(at + 1, (term ? nk : nodes.size()) * static_cast<size_t>(I.Cp)));
+      if (!memo[at])
+        memo[at] = lookUpSpectrum(ki, cp, term);
+      return memo[at].get();
     };
     // Complex products on interleaved float pairs (SimdKernels.h: the
     // processor's widest vector path; std::complex's operator* goes
     // through a NaN-checking library call without -ffast-math).
-    auto multiplyInto = [&](const std::complex<float>* a, const std::vector<std::complex<float>>& k,
+    auto multiplyInto = [&](const std::complex<float>* a, const decltype(DepthDependentConvolution::Impl::Spectrum::data)& k,
                           std::complex<float>* dst, bool accumulate) {
       complexMultiply(reinterpret_cast<const float*>(a), reinterpret_cast<const float*>(k.data()),
         reinterpret_cast<float*>(dst), NC, accumulate);

@@ -49,6 +49,13 @@ uint64_t weighingPlaneBits(const int32_t* i0, const float* t, size_t stride, siz
 // t_d, in vectors: compiled for the baseline in the tile loop they were a
 // tenth of an adaptive frame at 512).
 void bilinearRow(float* d, const float* u, const float* v, size_t n, float a0, float da, float db, float dd);
+// The same for `maps` functions at once along one stretch of a row: d[i][x]
+// = a0[i] + u[x] da[i] + v[x] (db[i] + u[x] dd[i]) for i < maps, x < n; a
+// stretch's last pixels take one masked vector. (A call per map and stretch,
+// with its scalar tail, had cost adaptive's term weights about twice their
+// vectors: a twentieth of the tile loop at 1024 x 1024.)
+void bilinearRows(float* const* d, size_t maps, const float* u, const float* v, size_t n, const float* a0,
+  const float* da, const float* db, const float* dd);
 // d[x] += w[x] * sum_{i < kh, j < kw} k[i kw + j] rows[i][x + j] for x < n:
 // a 2D correlation of one kernel with kh source rows, weighted per output
 // pixel (adaptive's spatial tiles). Each rows[i] must hold n + kw - 1 values.
@@ -80,6 +87,13 @@ bool factorRow(float* d, const float* f, const int32_t* i0, const float* t, size
 // one depth cell). No t may be NaN (the depths are checked before).
 bool splitWeights(const int32_t* i0, const float* t, size_t stride, size_t n, int32_t* i0Out, float* tOut, float* lo,
   float* hi);
+// lo[k] and hi[k] lowered and raised to the least and greatest value in
+// columns [k cell, (k + 1) cell) of nrows rows of n values (row r at rows + r
+// stride), for every k < ceil(n / cell); NaN values are passed over. The
+// colours' ranges per cell of adaptive's bound: in the baseline build, a
+// running minimum and maximum per column in memory took 0.8 ms a frame
+// at 1024 x 1024 on one thread, beside 28 ms for the convolution.
+void cellRanges(const float* rows, size_t stride, size_t nrows, size_t n, size_t cell, float* lo, float* hi);
 // Adds a block's colour moments to m[9]: the sums of a, b, c, then of aa,
 // ab, ac, bb, bc, cc over the block's pixels, where rows[3 r + k] is row r
 // (n pixels) of colour plane k (adaptive's principal axes). Each row is

@@ -285,6 +285,49 @@ TEST(SimdKernels, BilinearRowAgreesWithADoubleSum)
   }
 }
 
+TEST(SimdKernels, BilinearRowsAgreeWithADoubleSumMapByMap)
+{
+  RestorePath restore;
+  // Stretches below, at and past both vector widths (8, 16) and their
+  // masked remainders; 0 to 5 maps, each with its own coefficients and row.
+  for (size_t maps = 0; maps <= 5; ++maps)
+    for (size_t n = 0; n <= 40; ++n)
+    {
+      const auto u = randoms(n, 31 + static_cast<unsigned>(n)), v = randoms(n, 310 + static_cast<unsigned>(n));
+      const auto a0 = randoms(maps, 5), da = randoms(maps, 6), db = randoms(maps, 7), dd = randoms(maps, 8);
+      for (SimdPath p : supportedPaths())
+      {
+        setSimdPath(p);
+        std::vector<std::vector<float>> rows(maps, std::vector<float>(n + 1, -7.0f)); // one past the end, left alone
+        std::vector<float*> d(maps);
+        for (size_t i = 0; i < maps; ++i)
+          d[i] = rows[i].data();
+        bilinearRows(d.data(), maps, u.data(), v.data(), n, a0.data(), da.data(), db.data(), dd.data());
+        for (size_t i = 0; i < maps; ++i)
+        {
+          for (size_t x = 0; x < n; ++x)
+          {
+            const double want =
+              double(a0[i]) + double(u[x]) * da[i] + double(v[x]) * (double(db[i]) + double(u[x]) * dd[i]);
+            ASSERT_NEAR(rows[i][x], want, 4e-6 * (1 + std::abs(want)))
+              << simdPathName(p) << " maps " << maps << " n " << n << " map " << i << " x " << x;
+          }
+          EXPECT_EQ(rows[i][n], -7.0f) << simdPathName(p) << " n " << n << " map " << i << ": wrote past the stretch";
+        }
+        // Where the stretch fills whole vectors, each map is what
+        // bilinearRow makes of it, bit for bit (the same operations).
+        for (size_t i = 0; i < maps; ++i)
+        {
+          std::vector<float> one(n + 1, -7.0f);
+          bilinearRow(one.data(), u.data(), v.data(), n, a0[i], da[i], db[i], dd[i]);
+          const size_t width = p == SimdPath::AVX512 ? 16 : p == SimdPath::AVX2 ? 8 : 1;
+          for (size_t x = 0; x < n / width * width; ++x)
+            ASSERT_EQ(rows[i][x], one[x]) << simdPathName(p) << " n " << n << " map " << i << " x " << x;
+        }
+      }
+    }
+}
+
 TEST(SimdKernels, ScaleAddAgreesWithScalar)
 {
   RestorePath restore;
@@ -536,6 +579,63 @@ TEST(SimdKernels, TheScalarPathIsPlainArithmetic)
   complexMultiply(a, b, d, 1, false);
   EXPECT_EQ(d[0], 1.5f * 0.5f - (-2.0f) * 3.0f);
   EXPECT_EQ(d[1], 1.5f * 3.0f + (-2.0f) * 0.5f);
+}
+
+TEST(SimdKernels, CellRangesAreEachCellsLeastAndGreatest)
+{
+  RestorePath restore;
+  std::mt19937 rng(41);
+  std::uniform_real_distribution<float> u(-3.0f, 3.0f);
+  // Widths below, at and past the vector (8) and the 8-row blocks, cells a
+  // whole number of vectors wide (16, 8) and not (5, 12: the scalar loop
+  // on every path); rows with a stride past the width; NaN samples.
+  for (size_t cell : { 16, 8, 5, 12 })
+    for (size_t n : { 1, 7, 8, 9, 15, 16, 17, 31, 33, 64, 100, 263 })
+      for (size_t nrows : { 1, 3, 8, 9, 16, 17 })
+      {
+        const size_t stride = n + 3, cells = (n + cell - 1) / cell;
+        std::vector<float> rows(stride * nrows);
+        for (float& v : rows)
+          v = u(rng);
+        // A NaN in some cells, and one cell (the second) all NaN when there is one.
+        for (size_t r = 0; r < nrows; ++r)
+          rows[r * stride + (r * 7) % n] = NAN;
+        if (cells > 1)
+          for (size_t r = 0; r < nrows; ++r)
+            for (size_t c = cell; c < std::min(n, 2 * cell); ++c)
+              rows[r * stride + c] = NAN;
+        // Nothing past the last cell is touched; the values passed in count.
+        std::vector<float> startLo(cells + 1), startHi(cells + 1);
+        for (size_t k = 0; k <= cells; ++k)
+        {
+          startLo[k] = k % 3 == 0 ? -2.5f : INFINITY;
+          startHi[k] = k % 3 == 1 ? 2.5f : -INFINITY;
+        }
+        std::vector<float> wantLo = startLo, wantHi = startHi;
+        for (size_t k = 0; k < cells; ++k)
+          for (size_t r = 0; r < nrows; ++r)
+            for (size_t c = k * cell; c < std::min(n, (k + 1) * cell); ++c)
+            {
+              const float v = rows[r * stride + c];
+              if (std::isnan(v))
+                continue;
+              wantLo[k] = std::min(wantLo[k], v);
+              wantHi[k] = std::max(wantHi[k], v);
+            }
+        for (SimdPath p : supportedPaths())
+        {
+          setSimdPath(p);
+          std::vector<float> lo = startLo, hi = startHi;
+          cellRanges(rows.data(), stride, nrows, n, cell, lo.data(), hi.data());
+          const std::string where = std::string(simdPathName(p)) + " cell " + std::to_string(cell) + " n " +
+            std::to_string(n) + " rows " + std::to_string(nrows);
+          for (size_t k = 0; k <= cells; ++k)
+          {
+            ASSERT_EQ(lo[k], wantLo[k]) << where << " cell " << k;
+            ASSERT_EQ(hi[k], wantHi[k]) << where << " cell " << k;
+          }
+        }
+      }
 }
 
 TEST(SimdKernels, ThePathNamesAndTheEnvironment)
