@@ -1,5 +1,7 @@
 #include "ConvolutionWeights.h"
 
+#include "SimdKernels.h"
+
 #include <algorithm>
 #include <cmath>
 #include <mutex>
@@ -65,12 +67,11 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
   const double* nodes = g.depths.data();
   const int n = static_cast<int>(nd);
   const std::function<void(size_t)> block = [&](size_t b) {
-    // axisWeight and depthCoordinate written out for a row, to the same
-    // bits (TestConvolutionWeights): the node found by counting the inner
-    // nodes at or below the coordinate instead of a binary search, the
-    // planes used as bits. A call and a search per pixel took four times as
-    // long (12 against 3 ns a pixel at 1024 x 1024 here): a sixth of an
-    // adaptive frame at 512.
+    // axisWeight and depthCoordinate a row at a time, to the same bits
+    // (depthWeightsRow, SimdKernels.h; TestConvolutionWeights): a call and
+    // a binary search per pixel took four times as long as the row written
+    // out (12 against 3 ns a pixel at 1024 x 1024 here), and that in turn
+    // twice as long as the row in vectors.
     uint64_t planeBits = 0;
     size_t angleClamped = 0, depthClamped = 0;
     for (int r = static_cast<int>(b) * kRows; r < std::min(H, static_cast<int>(b + 1) * kRows); ++r)
@@ -78,41 +79,13 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
       const float* depthRow = depth.channel(0) + static_cast<size_t>(r) * W;
       AxisWeight* out = fw.depth.data() + static_cast<size_t>(r) * W;
       angleClamped += rowClamped[r] ? static_cast<size_t>(W) : clampedCols;
-      for (int c = 0; c < W; ++c)
-      {
-        const float d = depthRow[c];
-        const double z = vergence ? (std::isinf(d) ? 0.0 : 1.0 / static_cast<double>(d)) : d;
-        AxisWeight a;
-        bool clamped = false;
-        if (n == 1)
-          clamped = z != nodes[0];
-        else if (!(z > nodes[0])) // below, at the first node, or NaN
-          clamped = z < nodes[0];
-        else if (z >= nodes[n - 1])
-        {
-          a.i0 = n - 1;
-          clamped = z > nodes[n - 1];
-        }
-        else
-        {
-          int i = 0;
-          for (int k = 1; k < n - 1; ++k)
-            i += nodes[k] <= z;
-          a.i0 = i;
-          a.t = static_cast<float>((z - nodes[i]) / (nodes[i + 1] - nodes[i]));
-          if (a.t >= 1.0f) // rounding right below the next node
-          {
-            a.i0 = i + 1;
-            a.t = 0.0f;
-          }
-        }
-        depthClamped += clamped;
-        planeBits |= (uint64_t(1) << (a.i0 & 63)) | (a.t > 0 ? uint64_t(2) << (a.i0 & 63) : 0);
-        out[c] = a;
-        if (bands)
-          fw.band[static_cast<size_t>(r) * W + c] =
-            static_cast<uint8_t>(std::upper_bound(g.depths.begin(), g.depths.end(), z) - g.depths.begin());
-      }
+      depthWeightsRow(depthRow, static_cast<size_t>(W), nodes, n, vergence, &out->i0, &out->t,
+        sizeof(AxisWeight) / sizeof(int32_t), &planeBits, &depthClamped);
+      if (bands)
+        for (int c = 0; c < W; ++c)
+          fw.band[static_cast<size_t>(r) * W + c] = static_cast<uint8_t>(
+            std::upper_bound(g.depths.begin(), g.depths.end(), depthCoordinate(g.depthAxis, depthRow[c])) -
+            g.depths.begin());
     }
     std::vector<char> planeUsed(nd, 0);
     if (nd > 64)

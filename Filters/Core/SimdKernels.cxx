@@ -202,6 +202,52 @@ void cellRangesScalar(const float* rows, size_t stride, size_t nrows, size_t n, 
   }
 }
 
+void depthWeightsRowScalar(const float* depth, size_t n, const double* nodes, int count, bool vergence, int32_t* i0,
+  float* t, size_t stride, uint64_t* planeBits, size_t* clamped)
+{
+  // axisWeight (ConvolutionWeights.h) written out for a row: the node found
+  // by counting the inner nodes at or below the coordinate instead of a
+  // binary search, the planes used as bits.
+  uint64_t bits = 0;
+  size_t outside = 0;
+  for (size_t c = 0; c < n; ++c)
+  {
+    const float d = depth[c];
+    const double z = vergence ? (std::isinf(d) ? 0.0 : 1.0 / static_cast<double>(d)) : d;
+    int32_t k0 = 0;
+    float w = 0.0f;
+    bool out = false;
+    if (count == 1)
+      out = z != nodes[0];
+    else if (!(z > nodes[0])) // below, at the first node, or NaN
+      out = z < nodes[0];
+    else if (z >= nodes[count - 1])
+    {
+      k0 = count - 1;
+      out = z > nodes[count - 1];
+    }
+    else
+    {
+      int k = 0;
+      for (int j = 1; j < count - 1; ++j)
+        k += nodes[j] <= z;
+      k0 = k;
+      w = static_cast<float>((z - nodes[k]) / (nodes[k + 1] - nodes[k]));
+      if (w >= 1.0f) // rounding right below the next node
+      {
+        k0 = k + 1;
+        w = 0.0f;
+      }
+    }
+    outside += out;
+    bits |= (uint64_t(1) << (k0 & 63)) | (w > 0 ? uint64_t(2) << (k0 & 63) : 0);
+    i0[c * stride] = k0;
+    t[c * stride] = w;
+  }
+  *planeBits |= bits;
+  *clamped += outside;
+}
+
 #ifdef LENSSIM_X86
 // A kernel that hands its tail to a scalar function clears the vector
 // registers' upper halves first (vzeroupper): GCC inserts it before a return
@@ -618,6 +664,114 @@ __attribute__((target("avx2,fma"))) void cellRangesAVX2(
       lk = v < lk ? v : lk;
       hk = v > hk ? v : hk;
     }
+}
+
+// A mask of four 64-bit lanes as four 32-bit lanes.
+__attribute__((target("avx2,fma"))) inline __m128i lanes4(__m256d m)
+{
+  return _mm256_castsi256_si128(
+    _mm256_permutevar8x32_epi32(_mm256_castpd_si256(m), _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7)));
+}
+
+// Four pixels at a time in double, the same operations as the scalar loop
+// (IEEE division and subtraction, the float conversion rounding to
+// nearest), so the same bits. The pairs are stored interleaved, as the
+// array of structs holds them.
+__attribute__((target("avx2,fma"))) void depthWeightsRowAVX2(const float* depth, size_t n, const double* nodes,
+  int count, bool vergence, int32_t* i0, float* t, size_t stride, uint64_t* planeBits, size_t* clamped)
+{
+  size_t c = 0;
+  if (count >= 2 && stride == 2 && static_cast<const void*>(t) == static_cast<const void*>(i0 + 1))
+  {
+    const __m256d first = _mm256_set1_pd(nodes[0]), last = _mm256_set1_pd(nodes[count - 1]);
+    const __m256d one = _mm256_set1_pd(1.0), infinity = _mm256_set1_pd(INFINITY);
+    const __m256d magnitude = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7fffffffffffffffLL));
+    const __m128i lastNode = _mm_set1_epi32(count - 1), oneI = _mm_set1_epi32(1);
+    const __m128 oneF = _mm_set1_ps(1.0f), zeroF = _mm_setzero_ps();
+    __m256i bits = _mm256_setzero_si256();
+    size_t outside = 0;
+    // The interval of the last vector's last pixel: along a row the depth
+    // mostly stays in one, and four pixels inside it need no search.
+    int cur = 0;
+    __m256d curLo = first, curHi = _mm256_set1_pd(nodes[1]);
+    const __m128i allLanes = _mm_set1_epi32(-1);
+    for (; c + 4 <= n; c += 4)
+    {
+      const __m256d d = _mm256_cvtps_pd(_mm_loadu_ps(depth + c));
+      __m256d z = d;
+      if (vergence)
+      {
+        const __m256d isInf = _mm256_cmp_pd(_mm256_and_pd(d, magnitude), infinity, _CMP_EQ_OQ);
+        z = _mm256_andnot_pd(isInf, _mm256_div_pd(one, d)); // 0 at infinity
+      }
+      __m256d k, lo, hi;
+      __m128i inside, pastLast;
+      // In [nodes[cur], nodes[cur + 1]): the interior's node cur (at the
+      // first node itself t comes out +0, as there), none clamped.
+      if (_mm256_movemask_pd(_mm256_and_pd(_mm256_cmp_pd(curLo, z, _CMP_LE_OQ), _mm256_cmp_pd(z, curHi, _CMP_LT_OQ))) == 0xF)
+      {
+        k = _mm256_set1_pd(cur);
+        lo = curLo;
+        hi = curHi;
+        inside = allLanes;
+        pastLast = _mm_setzero_si128();
+      }
+      else
+      {
+        const __m256d above = _mm256_cmp_pd(z, first, _CMP_GT_OQ), below = _mm256_cmp_pd(z, first, _CMP_LT_OQ);
+        const __m256d atLast = _mm256_cmp_pd(z, last, _CMP_GE_OQ), beyond = _mm256_cmp_pd(z, last, _CMP_GT_OQ);
+        outside += static_cast<size_t>(__builtin_popcount(_mm256_movemask_pd(_mm256_or_pd(below, beyond))));
+        // The last inner node at or below z (none for NaN) and the node
+        // after it, by blends along the ascending nodes (gathers cost more).
+        k = _mm256_setzero_pd();
+        lo = first;
+        hi = _mm256_set1_pd(nodes[1]);
+        for (int j = 1; j < count - 1; ++j)
+        {
+          const __m256d reached = _mm256_cmp_pd(_mm256_set1_pd(nodes[j]), z, _CMP_LE_OQ);
+          k = _mm256_blendv_pd(k, _mm256_set1_pd(j), reached);
+          lo = _mm256_blendv_pd(lo, _mm256_set1_pd(nodes[j]), reached);
+          hi = _mm256_blendv_pd(hi, _mm256_set1_pd(nodes[j + 1]), reached);
+        }
+        const __m256d interior = _mm256_andnot_pd(atLast, above);
+        inside = lanes4(interior);
+        pastLast = lanes4(atLast);
+        if (_mm256_movemask_pd(interior) & 8)
+        {
+          alignas(32) double lanes[4];
+          _mm256_store_pd(lanes, k);
+          cur = static_cast<int>(lanes[3]);
+          curLo = _mm256_set1_pd(nodes[cur]);
+          curHi = _mm256_set1_pd(nodes[cur + 1]);
+        }
+      }
+      const __m128i ki = _mm256_cvttpd_epi32(k);
+      __m128 w = _mm256_cvtpd_ps(_mm256_div_pd(_mm256_sub_pd(z, lo), _mm256_sub_pd(hi, lo)));
+      // Rounding right below the next node: that node, t = 0.
+      const __m128 next = _mm_cmp_ps(w, oneF, _CMP_GE_OQ);
+      __m128i node = _mm_add_epi32(ki, _mm_and_si128(_mm_castps_si128(next), oneI));
+      w = _mm_andnot_ps(next, w);
+      // Between the first and the last node: those; at or past the last:
+      // the last, t = 0; else (below, at the first, NaN) node 0, t = 0.
+      node = _mm_or_si128(_mm_and_si128(inside, node), _mm_and_si128(pastLast, lastNode));
+      w = _mm_and_ps(_mm_castsi128_ps(inside), w);
+      // Planes used: 1 << (i0 & 63), and 2 << (i0 & 63) where t > 0.
+      const __m256i shift = _mm256_cvtepi32_epi64(_mm_and_si128(node, _mm_set1_epi32(63)));
+      const __m256i positive = _mm256_cvtepi32_epi64(_mm_castps_si128(_mm_cmp_ps(w, zeroF, _CMP_GT_OQ)));
+      bits = _mm256_or_si256(bits, _mm256_sllv_epi64(_mm256_set1_epi64x(1), shift));
+      bits = _mm256_or_si256(bits, _mm256_and_si256(positive, _mm256_sllv_epi64(_mm256_set1_epi64x(2), shift)));
+      float* pair = reinterpret_cast<float*>(i0 + 2 * c);
+      _mm_storeu_ps(pair, _mm_unpacklo_ps(_mm_castsi128_ps(node), w));
+      _mm_storeu_ps(pair + 4, _mm_unpackhi_ps(_mm_castsi128_ps(node), w));
+    }
+    alignas(32) uint64_t lanes[4];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(lanes), bits);
+    *planeBits |= lanes[0] | lanes[1] | lanes[2] | lanes[3];
+    *clamped += outside;
+  }
+  _mm256_zeroupper();
+  depthWeightsRowScalar(depth + c, n - c, nodes, count, vergence, i0 + c * stride, t + c * stride, stride, planeBits,
+    clamped);
 }
 
 // Interleaved complex products, four (AVX2) or eight (AVX-512) at a time:
@@ -1241,6 +1395,17 @@ void cellRanges(const float* rows, size_t stride, size_t nrows, size_t n, size_t
     return cellRangesAVX2(rows, stride, nrows, n, cell, lo, hi);
 #endif
   cellRangesScalar(rows, stride, nrows, n, cell, lo, hi);
+}
+
+void depthWeightsRow(const float* d, size_t n, const double* nodes, int count, bool vergence, int32_t* i0, float* t,
+  size_t stride, uint64_t* planeBits, size_t* clamped)
+{
+#ifdef LENSSIM_X86
+  // AVX-512 takes the AVX2 path: the divisions set the pace.
+  if (simdPath() != SimdPath::Scalar)
+    return depthWeightsRowAVX2(d, n, nodes, count, vergence, i0, t, stride, planeBits, clamped);
+#endif
+  depthWeightsRowScalar(d, n, nodes, count, vergence, i0, t, stride, planeBits, clamped);
 }
 
 void colorMoments3(const float* const* rows, size_t nrows, size_t n, double* m)

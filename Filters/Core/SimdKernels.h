@@ -94,6 +94,16 @@ bool splitWeights(const int32_t* i0, const float* t, size_t stride, size_t n, in
 // running minimum and maximum per column in memory took 0.8 ms a frame
 // at 1024 x 1024 on one thread, beside 28 ms for the convolution.
 void cellRanges(const float* rows, size_t stride, size_t nrows, size_t n, size_t cell, float* lo, float* hi);
+// A row of n pixels' depth weights: pixel i's depth d[i] (metres) on the
+// depth axis (1 / d, 0 at infinity, with `vergence`; else d) between the
+// `count` ascending nodes, as the engine's axisWeight gives it: i0[i * stride]
+// and t[i * stride] (an array of structs), bit for bit. planeBits gains
+// 1 << (i0 & 63), and 2 << (i0 & 63) where t > 0; clamped gains the pixels
+// beyond the first or last node (for one node: off it, NaN included). (A
+// pixel at a time in double, the frame's weights took 3 ns a pixel: a tenth
+// of an adaptive frame at 1024 x 1024 in the engine.)
+void depthWeightsRow(const float* d, size_t n, const double* nodes, int count, bool vergence, int32_t* i0, float* t,
+  size_t stride, uint64_t* planeBits, size_t* clamped);
 // Adds a block's colour moments to m[9]: the sums of a, b, c, then of aa,
 // ab, ac, bb, bc, cc over the block's pixels, where rows[3 r + k] is row r
 // (n pixels) of colour plane k (adaptive's principal axes). Each row is

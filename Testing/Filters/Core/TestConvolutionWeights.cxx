@@ -2,6 +2,7 @@
 // each axis, their expansion into the 8 (at most) nodes of a pixel, and what
 // a frame reports about clamping, planes and depth bands.
 #include "ConvolutionWeights.h"
+#include "SimdKernels.h"
 
 #include "TestLenses.h"
 
@@ -158,52 +159,63 @@ TEST(ConvolutionWeights, WeightsIntoReusedArraysEqualFreshOnes)
 // planes (past 64, the planes used are found without bits), on depths at
 // the nodes, a float step either side of them, between, beyond, at 0 and
 // infinity, and NaN.
+// On every SIMD path (depthWeightsRow: the rows in vectors, the last
+// pixels one at a time).
 TEST(ConvolutionWeights, FrameDepthWeightsAreAxisWeightsBitwise)
 {
   const std::vector<double> h{ -20, 0, 20 }, v{ -10, 10 };
-  std::mt19937 rng(7);
-  for (const DepthAxis axis : { DepthAxis::DistanceM, DepthAxis::VergenceD })
-    for (const int n : { 1, 2, 7, 70 })
-    {
-      std::vector<double> depths;
-      for (int k = 0; k < n; ++k)
-        depths.push_back(axis == DepthAxis::DistanceM ? 0.4 + 0.37 * k : 0.25 * k);
-      // Distances for the chosen depths: each node's distance and its float
-      // neighbours, random distances inside and outside the range.
-      std::vector<float> samples{ 0.0f, INFINITY, NAN, 1e-6f, 1e6f };
-      for (double z : depths)
+  const SimdPath saved = simdPath();
+  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
+  {
+    if (!simdPathSupported(path))
+      continue;
+    setSimdPath(path);
+    SCOPED_TRACE(simdPathName(path));
+    std::mt19937 rng(7);
+    for (const DepthAxis axis : { DepthAxis::DistanceM, DepthAxis::VergenceD })
+      for (const int n : { 1, 2, 7, 70 })
       {
-        const float d = axis == DepthAxis::DistanceM ? static_cast<float>(z)
-                                                     : (z == 0 ? INFINITY : static_cast<float>(1.0 / z));
-        samples.push_back(d);
-        samples.push_back(std::nextafter(d, 0.0f));
-        samples.push_back(std::nextafter(d, INFINITY));
+        std::vector<double> depths;
+        for (int k = 0; k < n; ++k)
+          depths.push_back(axis == DepthAxis::DistanceM ? 0.4 + 0.37 * k : 0.25 * k);
+        // Distances for the chosen depths: each node's distance and its float
+        // neighbours, random distances inside and outside the range.
+        std::vector<float> samples{ 0.0f, INFINITY, NAN, 1e-6f, 1e6f };
+        for (double z : depths)
+        {
+          const float d = axis == DepthAxis::DistanceM ? static_cast<float>(z)
+                                                       : (z == 0 ? INFINITY : static_cast<float>(1.0 / z));
+          samples.push_back(d);
+          samples.push_back(std::nextafter(d, 0.0f));
+          samples.push_back(std::nextafter(d, INFINITY));
+        }
+        std::uniform_real_distribution<float> u(0.05f, 40.0f);
+        const int W = 37, H = 19;
+        PlanarImage depth(W, H, 1);
+        for (int i = 0; i < W * H; ++i)
+          depth.data[i] = i < static_cast<int>(samples.size()) ? samples[i] : u(rng);
+        std::shuffle(depth.data.begin(), depth.data.end(), rng);
+        const GridAxes axes{ h, v, depths, axis };
+        const FrameWeights fw = frameWeights(axes, DisplayGeometry{ W, H, 30 }, depth, 0, 0, true);
+        std::vector<char> used(n, 0);
+        size_t clamped = 0;
+        for (int i = 0; i < W * H; ++i)
+        {
+          const double z = depthCoordinate(axis, depth.data[i]);
+          bool aClamped = false;
+          const AxisWeight a = axisWeight(depths, z, &aClamped);
+          const AxisWeight& b = fw.depth[i];
+          ASSERT_EQ(a.i0, b.i0) << "n " << n << ", depth " << depth.data[i];
+          ASSERT_EQ(std::memcmp(&a.t, &b.t, sizeof a.t), 0) << "n " << n << ", depth " << depth.data[i];
+          ASSERT_EQ(fw.band[i], std::upper_bound(depths.begin(), depths.end(), z) - depths.begin());
+          used[a.i0] = 1;
+          if (a.t > 0)
+            used[a.i0 + 1] = 1;
+          clamped += aClamped;
+        }
+        EXPECT_EQ(fw.planeUsed, used) << "n " << n;
+        EXPECT_EQ(fw.depthClamped, clamped) << "n " << n;
       }
-      std::uniform_real_distribution<float> u(0.05f, 40.0f);
-      const int W = 37, H = 19;
-      PlanarImage depth(W, H, 1);
-      for (int i = 0; i < W * H; ++i)
-        depth.data[i] = i < static_cast<int>(samples.size()) ? samples[i] : u(rng);
-      std::shuffle(depth.data.begin(), depth.data.end(), rng);
-      const GridAxes axes{ h, v, depths, axis };
-      const FrameWeights fw = frameWeights(axes, DisplayGeometry{ W, H, 30 }, depth, 0, 0, true);
-      std::vector<char> used(n, 0);
-      size_t clamped = 0;
-      for (int i = 0; i < W * H; ++i)
-      {
-        const double z = depthCoordinate(axis, depth.data[i]);
-        bool aClamped = false;
-        const AxisWeight a = axisWeight(depths, z, &aClamped);
-        const AxisWeight& b = fw.depth[i];
-        ASSERT_EQ(a.i0, b.i0) << "n " << n << ", depth " << depth.data[i];
-        ASSERT_EQ(std::memcmp(&a.t, &b.t, sizeof a.t), 0) << "n " << n << ", depth " << depth.data[i];
-        ASSERT_EQ(fw.band[i], std::upper_bound(depths.begin(), depths.end(), z) - depths.begin());
-        used[a.i0] = 1;
-        if (a.t > 0)
-          used[a.i0 + 1] = 1;
-        clamped += aClamped;
-      }
-      EXPECT_EQ(fw.planeUsed, used) << "n " << n;
-      EXPECT_EQ(fw.depthClamped, clamped) << "n " << n;
-    }
+  }
+  setSimdPath(saved);
 }

@@ -37,6 +37,13 @@ std::vector<SimdPath> supportedPaths()
   return p;
 }
 
+// A depth weight's pair as the frame's weights hold it (i0, then t).
+struct AxisPair
+{
+  int32_t i0;
+  float t;
+};
+
 struct RestorePath
 {
   SimdPath saved = simdPath();
@@ -636,6 +643,134 @@ TEST(SimdKernels, CellRangesAreEachCellsLeastAndGreatest)
           }
         }
       }
+}
+
+TEST(SimdKernels, DepthWeightsRowIsTheScalarRowBitForBit)
+{
+  RestorePath restore;
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> u(0.05f, 12.0f);
+  for (const bool vergence : { false, true })
+    for (const int count : { 1, 2, 3, 7, 66 })
+    {
+      std::vector<double> nodes;
+      for (int k = 0; k < count; ++k)
+        nodes.push_back(vergence ? 0.3 * k : 0.4 + 0.5 * k);
+      for (size_t stride : { 2, 3 })
+        for (size_t n = 0; n <= 37; ++n)
+        {
+          // Random depths, and now and then a node's own depth, its float
+          // neighbours, 0, infinity and NaN.
+          std::vector<float> d(n);
+          for (size_t i = 0; i < n; ++i)
+          {
+            const double z = nodes[i % nodes.size()];
+            const float atNode = vergence ? (z == 0 ? INFINITY : static_cast<float>(1.0 / z)) : static_cast<float>(z);
+            switch (i % 9)
+            {
+              case 1: d[i] = atNode; break;
+              case 3: d[i] = std::nextafter(atNode, 0.0f); break;
+              case 5: d[i] = std::nextafter(atNode, INFINITY); break;
+              case 7: d[i] = i % 2 ? NAN : (i % 3 ? INFINITY : 0.0f); break;
+              default: d[i] = u(rng);
+            }
+          }
+          std::vector<int32_t> want(stride * n + 1, -7), got(stride * n + 1, -7);
+          uint64_t wantBits = 4, gotBits = 4; // bits passed in stay
+          size_t wantOut = 3, gotOut = 3;
+          setSimdPath(SimdPath::Scalar);
+          depthWeightsRow(d.data(), n, nodes.data(), count, vergence, want.data(), reinterpret_cast<float*>(want.data() + 1),
+            stride, &wantBits, &wantOut);
+          for (SimdPath p : supportedPaths())
+          {
+            setSimdPath(p);
+            std::fill(got.begin(), got.end(), -7);
+            gotBits = 4;
+            gotOut = 3;
+            depthWeightsRow(d.data(), n, nodes.data(), count, vergence, got.data(), reinterpret_cast<float*>(got.data() + 1),
+              stride, &gotBits, &gotOut);
+            const std::string where = std::string(simdPathName(p)) + (vergence ? " vergence" : " distance") + " nodes " +
+              std::to_string(count) + " stride " + std::to_string(stride) + " n " + std::to_string(n);
+            ASSERT_EQ(got, want) << where; // i0 and t's bits, nothing written between or past the pairs
+            EXPECT_EQ(gotBits, wantBits) << where;
+            EXPECT_EQ(gotOut, wantOut) << where;
+          }
+        }
+    }
+  // Rows that ramp across the nodes (most vectors in the interval of the
+  // one before, some ending on a node exactly, some crossing one), either
+  // way, against the scalar row.
+  for (const bool vergence : { false, true })
+  {
+    const std::vector<double> nodes =
+      vergence ? std::vector<double>{ 0, 0.5, 1, 2, 3.5 } : std::vector<double>{ 0.3, 0.5, 1, 2, 4, 8 };
+    for (const bool up : { true, false })
+    {
+      const size_t n = 203;
+      std::vector<float> d(n);
+      for (size_t i = 0; i < n; ++i)
+      {
+        const double f = static_cast<double>(up ? i : n - 1 - i) / (n - 1); // 0 .. 1
+        const double z = nodes.front() - 0.2 + f * (nodes.back() - nodes.front() + 0.4);
+        d[i] = vergence ? (z <= 0 ? INFINITY : static_cast<float>(1.0 / z)) : static_cast<float>(z);
+        if (i % 41 == 7) // a node's own depth
+        {
+          const double zn = nodes[i % nodes.size()];
+          d[i] = vergence ? (zn == 0 ? INFINITY : static_cast<float>(1.0 / zn)) : static_cast<float>(zn);
+        }
+      }
+      std::vector<AxisPair> want(n), got(n);
+      uint64_t wantBits = 0, gotBits = 0;
+      size_t wantOut = 0, gotOut = 0;
+      setSimdPath(SimdPath::Scalar);
+      depthWeightsRow(d.data(), n, nodes.data(), static_cast<int>(nodes.size()), vergence, &want[0].i0, &want[0].t, 2,
+        &wantBits, &wantOut);
+      for (SimdPath p : supportedPaths())
+      {
+        setSimdPath(p);
+        gotBits = 0;
+        gotOut = 0;
+        depthWeightsRow(d.data(), n, nodes.data(), static_cast<int>(nodes.size()), vergence, &got[0].i0, &got[0].t, 2,
+          &gotBits, &gotOut);
+        for (size_t i = 0; i < n; ++i)
+        {
+          ASSERT_EQ(got[i].i0, want[i].i0) << simdPathName(p) << " pixel " << i << " depth " << d[i];
+          ASSERT_EQ(std::memcmp(&got[i].t, &want[i].t, sizeof(float)), 0) << simdPathName(p) << " pixel " << i;
+        }
+        EXPECT_EQ(gotBits, wantBits) << simdPathName(p);
+        EXPECT_EQ(gotOut, wantOut) << simdPathName(p);
+      }
+    }
+  }
+  // Every pixel strictly between the first two nodes: planes 0 and 1, the
+  // second only through t > 0; none clamped. And every pixel beyond the last
+  // node: that node alone, every pixel clamped.
+  const std::vector<double> nodes{ 0.5, 1.0, 2.0, 4.0 };
+  std::vector<float> between(21, 0.75f), beyond(21, 9.0f);
+  for (SimdPath p : supportedPaths())
+  {
+    setSimdPath(p);
+    std::vector<AxisPair> pairs(between.size());
+    uint64_t bits = 0;
+    size_t out = 0;
+    depthWeightsRow(between.data(), between.size(), nodes.data(), 4, false, &pairs[0].i0, &pairs[0].t, 2, &bits, &out);
+    EXPECT_EQ(bits, 3u) << simdPathName(p);
+    EXPECT_EQ(out, 0u) << simdPathName(p);
+    for (const AxisPair& a : pairs)
+    {
+      EXPECT_EQ(a.i0, 0) << simdPathName(p);
+      EXPECT_EQ(a.t, 0.5f) << simdPathName(p);
+    }
+    bits = 0;
+    depthWeightsRow(beyond.data(), beyond.size(), nodes.data(), 4, false, &pairs[0].i0, &pairs[0].t, 2, &bits, &out);
+    EXPECT_EQ(bits, uint64_t(1) << 3) << simdPathName(p);
+    EXPECT_EQ(out, beyond.size()) << simdPathName(p);
+    for (const AxisPair& a : pairs)
+    {
+      EXPECT_EQ(a.i0, 3) << simdPathName(p);
+      EXPECT_EQ(a.t, 0.0f) << simdPathName(p);
+    }
+  }
 }
 
 TEST(SimdKernels, ThePathNamesAndTheEnvironment)
