@@ -443,7 +443,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     frame.cellHi.assign(cells * color.channels, -INFINITY);
     // Each band of kRangeCell rows of a channel fills its own cells: in
     // parallel, the same values whatever the schedule (minima and maxima;
-    // cellRanges keeps each strip's in registers). NaN colours are passed
+    // cellRanges: in vectors, eight rows at a time). NaN colours are passed
     // over as before (a compare with NaN is false).
     const int bandsY = frame.cellsY;
     parallelAll(static_cast<size_t>(color.channels) * bandsY, [&](size_t job) {

@@ -862,19 +862,6 @@ __attribute__((target("avx2,fma"))) uint64_t weighingPlaneBitsAVX2(
     weighingPlaneBitsScalar(i0 + i * stride, t + i * stride, stride, n - i);
 }
 
-__attribute__((target("avx2,fma"))) void bilinearRowAVX2(
-  float* d, const float* u, const float* v, size_t n, float a0, float da, float db, float dd)
-{
-  const __m256 A = _mm256_set1_ps(a0), DA = _mm256_set1_ps(da), DB = _mm256_set1_ps(db), DD = _mm256_set1_ps(dd);
-  size_t i = 0;
-  for (; i + 8 <= n; i += 8)
-  {
-    const __m256 x = _mm256_loadu_ps(u + i);
-    _mm256_storeu_ps(d + i, _mm256_fmadd_ps(_mm256_loadu_ps(v + i), _mm256_fmadd_ps(x, DD, DB), _mm256_fmadd_ps(x, DA, A)));
-  }
-  bilinearRowScalar(d + i, u + i, v + i, n - i, a0, da, db, dd);
-}
-
 __attribute__((target("avx2,fma"))) void bilinearRowsAVX2(float* const* d, size_t maps, const float* u,
   const float* v, size_t n, const float* a0, const float* da, const float* db, const float* dd)
 {
@@ -1093,19 +1080,6 @@ __attribute__((target("avx512f"))) void multiplyAddAVX512(float* d, const float*
   multiplyAddScalar(d + i, w + i, s + i, n - i);
 }
 
-__attribute__((target("avx512f"))) void bilinearRowAVX512(
-  float* d, const float* u, const float* v, size_t n, float a0, float da, float db, float dd)
-{
-  const __m512 A = _mm512_set1_ps(a0), DA = _mm512_set1_ps(da), DB = _mm512_set1_ps(db), DD = _mm512_set1_ps(dd);
-  size_t i = 0;
-  for (; i + 16 <= n; i += 16)
-  {
-    const __m512 x = _mm512_loadu_ps(u + i);
-    _mm512_storeu_ps(d + i, _mm512_fmadd_ps(_mm512_loadu_ps(v + i), _mm512_fmadd_ps(x, DD, DB), _mm512_fmadd_ps(x, DA, A)));
-  }
-  bilinearRowScalar(d + i, u + i, v + i, n - i, a0, da, db, dd);
-}
-
 __attribute__((target("avx512f"))) void bilinearRowsAVX512(float* const* d, size_t maps, const float* u,
   const float* v, size_t n, const float* a0, const float* da, const float* db, const float* dd)
 {
@@ -1248,22 +1222,6 @@ uint64_t weighingPlaneBits(const int32_t* i0, const float* t, size_t stride, siz
     return weighingPlaneBitsAVX2(i0, t, stride, n);
 #endif
   return weighingPlaneBitsScalar(i0, t, stride, n);
-}
-
-void bilinearRow(float* d, const float* u, const float* v, size_t n, float a0, float da, float db, float dd)
-{
-#ifdef LENSSIM_X86
-  switch (simdPath())
-  {
-    case SimdPath::AVX512:
-      return bilinearRowAVX512(d, u, v, n, a0, da, db, dd);
-    case SimdPath::AVX2:
-      return bilinearRowAVX2(d, u, v, n, a0, da, db, dd);
-    case SimdPath::Scalar:
-      break;
-  }
-#endif
-  bilinearRowScalar(d, u, v, n, a0, da, db, dd);
 }
 
 void bilinearRows(float* const* d, size_t maps, const float* u, const float* v, size_t n, const float* a0,

@@ -44,16 +44,12 @@ void scaleAdd(float* d, float v, const float* s, size_t n);
 // be in [0, 63]. (The tile loop's node list: a twentieth of an adaptive
 // frame at 1024 compiled for the baseline, a pixel at a time.)
 uint64_t weighingPlaneBits(const int32_t* i0, const float* t, size_t stride, size_t n);
-// d[i] = a0 + u[i] da + v[i] (db + u[i] dd) for i < n: a function
-// bilinear in (u, v) along a row (adaptive's term weights, u = t_h and v =
-// t_d, in vectors: compiled for the baseline in the tile loop they were a
-// tenth of an adaptive frame at 512).
-void bilinearRow(float* d, const float* u, const float* v, size_t n, float a0, float da, float db, float dd);
-// The same for `maps` functions at once along one stretch of a row: d[i][x]
-// = a0[i] + u[x] da[i] + v[x] (db[i] + u[x] dd[i]) for i < maps, x < n; a
-// stretch's last pixels take one masked vector. (A call per map and stretch,
-// with its scalar tail, had cost adaptive's term weights about twice their
-// vectors: a twentieth of the tile loop at 1024 x 1024.)
+// `maps` functions bilinear in (u, v) along one stretch of a row: d[i][x]
+// = a0[i] + u[x] da[i] + v[x] (db[i] + u[x] dd[i]) for i < maps, x < n
+// (adaptive's term weights, u = t_h and v = t_d). In vectors, a stretch's
+// last pixels in one masked vector: compiled for the baseline in the tile
+// loop they were a tenth of an adaptive frame at 512; a call per map and
+// stretch, with a scalar tail, had cost about twice the vectors' work.
 void bilinearRows(float* const* d, size_t maps, const float* u, const float* v, size_t n, const float* a0,
   const float* da, const float* db, const float* dd);
 // d[x] += w[x] * sum_{i < kh, j < kw} k[i kw + j] rows[i][x + j] for x < n:

@@ -270,28 +270,6 @@ TEST(SimdKernels, SplitWeightsKeepEveryPairAndFindOneCell)
       }
 }
 
-TEST(SimdKernels, BilinearRowAgreesWithADoubleSum)
-{
-  RestorePath restore;
-  for (size_t n = 0; n <= 70; ++n)
-  {
-    const auto u = randoms(n, 27 + static_cast<unsigned>(n)), v = randoms(n, 270 + static_cast<unsigned>(n));
-    const float a0 = 0.3f, da = -0.7f + 0.01f * static_cast<float>(n), db = 0.45f, dd = -0.2f;
-    for (SimdPath p : supportedPaths())
-    {
-      setSimdPath(p);
-      std::vector<float> got(n + 1, -7.0f); // one past the end, left alone
-      bilinearRow(got.data(), u.data(), v.data(), n, a0, da, db, dd);
-      for (size_t i = 0; i < n; ++i)
-      {
-        const double want = double(a0) + double(u[i]) * da + double(v[i]) * (double(db) + double(u[i]) * dd);
-        ASSERT_NEAR(got[i], want, 4e-6 * (1 + std::abs(want))) << simdPathName(p) << " n=" << n << " i=" << i;
-      }
-      EXPECT_EQ(got[n], -7.0f) << simdPathName(p) << " n=" << n;
-    }
-  }
-}
-
 TEST(SimdKernels, BilinearRowsAgreeWithADoubleSumMapByMap)
 {
   RestorePath restore;
@@ -321,15 +299,16 @@ TEST(SimdKernels, BilinearRowsAgreeWithADoubleSumMapByMap)
           }
           EXPECT_EQ(rows[i][n], -7.0f) << simdPathName(p) << " n " << n << " map " << i << ": wrote past the stretch";
         }
-        // Where the stretch fills whole vectors, each map is what
-        // bilinearRow makes of it, bit for bit (the same operations).
+        // Each map is what a call for it alone makes, bit for bit: the maps
+        // do not reach into one another.
         for (size_t i = 0; i < maps; ++i)
         {
           std::vector<float> one(n + 1, -7.0f);
-          bilinearRow(one.data(), u.data(), v.data(), n, a0[i], da[i], db[i], dd[i]);
-          const size_t width = p == SimdPath::AVX512 ? 16 : p == SimdPath::AVX2 ? 8 : 1;
-          for (size_t x = 0; x < n / width * width; ++x)
-            ASSERT_EQ(rows[i][x], one[x]) << simdPathName(p) << " n " << n << " map " << i << " x " << x;
+          float* alone = one.data();
+          bilinearRows(&alone, 1, u.data(), v.data(), n, &a0[i], &da[i], &db[i], &dd[i]);
+          for (size_t x = 0; x <= n; ++x)
+            ASSERT_EQ(std::memcmp(&rows[i][x], &one[x], sizeof(float)), 0)
+              << simdPathName(p) << " n " << n << " map " << i << " x " << x;
         }
       }
     }
