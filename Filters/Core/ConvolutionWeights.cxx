@@ -27,7 +27,7 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
   int ox, int oy, bool bands, const RowBlocksFor& parallel)
 {
   const int W = depth.width, H = depth.height;
-  fw.angleClamped = fw.depthClamped = 0;
+  fw.angleClamped = fw.depthClamped = fw.badDepths = 0;
   fw.W = W;
   fw.H = H;
   fw.nh = static_cast<int>(g.hAnglesDeg.size());
@@ -73,11 +73,18 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
     // out (12 against 3 ns a pixel at 1024 x 1024 here), and that in turn
     // twice as long as the row in vectors.
     uint64_t planeBits = 0;
-    size_t angleClamped = 0, depthClamped = 0;
+    size_t angleClamped = 0, depthClamped = 0, badDepths = 0;
     for (int r = static_cast<int>(b) * kRows; r < std::min(H, static_cast<int>(b + 1) * kRows); ++r)
     {
       const float* depthRow = depth.channel(0) + static_cast<size_t>(r) * W;
       AxisWeight* out = fw.depth.data() + static_cast<size_t>(r) * W;
+      // Without a branch (vectors; !(d > 0) holds for NaN too), in the pass
+      // that reads the row anyway: a pass of its own over the frame, on the
+      // calling thread, had cost 0.1 to 0.4 ms a frame at 1024 x 1024.
+      int bad = 0;
+      for (int c = 0; c < W; ++c)
+        bad += !(depthRow[c] > 0.0f);
+      badDepths += static_cast<size_t>(bad);
       angleClamped += rowClamped[r] ? static_cast<size_t>(W) : clampedCols;
       depthWeightsRow(depthRow, static_cast<size_t>(W), nodes, n, vergence, &out->i0, &out->t,
         sizeof(AxisWeight) / sizeof(int32_t), &planeBits, &depthClamped);
@@ -103,6 +110,7 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
     std::lock_guard<std::mutex> lock(merge);
     fw.angleClamped += angleClamped;
     fw.depthClamped += depthClamped;
+    fw.badDepths += badDepths;
     for (size_t k = 0; k < nd; ++k)
       fw.planeUsed[k] |= planeUsed[k];
   };

@@ -118,6 +118,10 @@ struct FrameWeights
 
   size_t angleClamped = 0, depthClamped = 0; // pixels outside the grid's angles, depths
   std::vector<char> planeUsed;               // per depth plane
+  // Pixels whose depth is not a depth (NaN, 0 or negative), counted in the
+  // same pass: their weights are clamped, and the engine, finding any,
+  // names the first (validateDepth) instead of blurring.
+  size_t badDepths = 0;
 };
 
 // The axes of a grid (a PixelPSFGrid's or a LensModel's): nodes are

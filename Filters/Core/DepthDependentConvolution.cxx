@@ -127,7 +127,9 @@ void zDepthToDistance(PlanarImage& depth, const DisplayGeometry& display)
   }
 }
 
-void validateDepth(const PlanarImage& depth, int width, int height, const std::string& label)
+namespace
+{
+void validateDepthShape(const PlanarImage& depth, int width, int height, const std::string& label)
 {
   if (depth.channels != 1)
     throw LensError(label + ": expected a one-channel depth map, found " + std::to_string(depth.channels) +
@@ -135,14 +137,31 @@ void validateDepth(const PlanarImage& depth, int width, int height, const std::s
   if (depth.width != width || depth.height != height)
     throw LensError(label + ": depth map is " + std::to_string(depth.width) + " x " + std::to_string(depth.height) +
       ", the colour image " + std::to_string(width) + " x " + std::to_string(height) + "; they must match");
+}
+} // namespace
+
+void validateDepth(const PlanarImage& depth, int width, int height, const std::string& label)
+{
+  validateDepthShape(depth, width, height, label);
+  // Each row counted without a branch (the compiler's vectors: !(d > 0)
+  // holds for NaN too); only a row with a bad depth is searched for it. A
+  // test and throw per pixel had cost 0.4 ms a frame at 1024 x 1024 on one
+  // thread. (apply's reader calls it for the file's name; the engine counts
+  // bad depths in its weights' pass, FrameWeights::badDepths, and calls it
+  // only to name the first.)
   for (int r = 0; r < height; ++r)
+  {
+    const float* row = depth.channel(0) + static_cast<size_t>(r) * width;
+    int bad = 0;
     for (int c = 0; c < width; ++c)
-    {
-      const float d = depth.at(0, r, c);
-      if (std::isnan(d) || !(d > 0.0f))
+      bad += !(row[c] > 0.0f);
+    if (bad == 0)
+      continue;
+    for (int c = 0; c < width; ++c)
+      if (!(row[c] > 0.0f))
         throw LensError(label + ": depth at pixel (row " + std::to_string(r) + ", col " + std::to_string(c) +
-          ") is " + std::to_string(d) + "; depths are distances in metres > 0 (inf for optical infinity)");
-    }
+          ") is " + std::to_string(row[c]) + "; depths are distances in metres > 0 (inf for optical infinity)");
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -328,7 +347,8 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
   const bool whole = ox == 0 && oy == 0 && W == mDisplay.width && H == mDisplay.height;
   if (color.channels < 1)
     throw LensError("colour image has no channels");
-  validateDepth(depth, W, H, "depth");
+  // The depths' values are checked in the weights' pass (badDepths).
+  validateDepthShape(depth, W, H, "depth");
   const int C = std::max(color.channels, I.Cp);
   checkMemory(estimateBytes(color.channels, threads),
     "blurring a " + std::to_string(W) + " x " + std::to_string(H) + " frame (" + blurMethodName(mMethod) + ")");
@@ -364,6 +384,11 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     held.fw = std::make_unique<FrameWeights>();
   frameWeightsInto(*held.fw, GridAxes{ g.hAnglesDeg, g.vAnglesDeg, g.depths, g.depthAxis }, mDisplay, depth, ox, oy,
     mOptions.mode == BlurMode::Layered, parallelAll);
+  if (held.fw->badDepths > 0)
+  {
+    validateDepth(depth, W, H, "depth"); // names the first
+    throw LensError("internal: the weights counted bad depths that validateDepth did not find");
+  }
   const FrameWeights& fw = *held.fw;
   const size_t angleClamped = fw.angleClamped, depthClamped = fw.depthClamped;
   const std::vector<char>& planeUsed = fw.planeUsed;

@@ -135,21 +135,24 @@ TEST(ConvolutionWeights, WeightsIntoReusedArraysEqualFreshOnes)
     EXPECT_EQ(a.planeUsed, b.planeUsed);
     EXPECT_EQ(a.angleClamped, b.angleClamped);
     EXPECT_EQ(a.depthClamped, b.depthClamped);
+    EXPECT_EQ(a.badDepths, b.badDepths);
     EXPECT_EQ(a.col.size(), b.col.size());
     EXPECT_EQ(a.row.size(), b.row.size());
   };
   FrameWeights reused;
   // Clamped everywhere first (nearer than the first plane, 60 degrees wide), then
-  // inside the grid; a larger frame with bands, then a smaller one without.
+  // inside the grid; a larger frame with bands, then a smaller one without;
+  // one with bad depths (0: counted, and the count not kept for the next).
   const std::vector<std::tuple<int, int, float, float, bool, double>> frames = {
-    { 40, 30, 0.2f, 0.3f, true, 60 }, { 40, 30, 0.7f, 1.2f, true, 20 }, { 25, 17, 0.9f, 1.4f, false, 20 },
-    { 40, 30, 0.6f, INFINITY, true, 60 } };
+    { 40, 30, 0.2f, 0.3f, true, 60 }, { 40, 30, 0.0f, 1.2f, true, 20 }, { 40, 30, 0.7f, 1.2f, true, 20 },
+    { 25, 17, 0.9f, 1.4f, false, 20 }, { 40, 30, 0.6f, INFINITY, true, 60 } };
   for (const auto& [W, H, near, far, bands, fov] : frames)
   {
     const DisplayGeometry display{ W, H, fov };
     const PlanarImage depth = depthMap(W, H, near, far);
     frameWeightsInto(reused, axes, display, depth, 0, 0, bands);
     same(reused, frameWeights(axes, display, depth, 0, 0, bands));
+    EXPECT_EQ(reused.badDepths, near == 0.0f ? static_cast<size_t>(std::count(depth.data.begin(), depth.data.end(), 0.0f)) : 0u);
   }
 }
 
@@ -158,7 +161,8 @@ TEST(ConvolutionWeights, WeightsIntoReusedArraysEqualFreshOnes)
 // depthCoordinate's, bit for bit, on both depth axes, for 1, 2, 7 and 70
 // planes (past 64, the planes used are found without bits), on depths at
 // the nodes, a float step either side of them, between, beyond, at 0 and
-// infinity, and NaN.
+// infinity, and NaN (and the bad depths among those counted: NaN, 0 and
+// negative ones).
 // On every SIMD path (depthWeightsRow: the rows in vectors, the last
 // pixels one at a time).
 TEST(ConvolutionWeights, FrameDepthWeightsAreAxisWeightsBitwise)
@@ -180,7 +184,7 @@ TEST(ConvolutionWeights, FrameDepthWeightsAreAxisWeightsBitwise)
           depths.push_back(axis == DepthAxis::DistanceM ? 0.4 + 0.37 * k : 0.25 * k);
         // Distances for the chosen depths: each node's distance and its float
         // neighbours, random distances inside and outside the range.
-        std::vector<float> samples{ 0.0f, INFINITY, NAN, 1e-6f, 1e6f };
+        std::vector<float> samples{ 0.0f, INFINITY, NAN, 1e-6f, 1e6f, -0.0f, -2.0f, -INFINITY, -NAN };
         for (double z : depths)
         {
           const float d = axis == DepthAxis::DistanceM ? static_cast<float>(z)
@@ -198,9 +202,10 @@ TEST(ConvolutionWeights, FrameDepthWeightsAreAxisWeightsBitwise)
         const GridAxes axes{ h, v, depths, axis };
         const FrameWeights fw = frameWeights(axes, DisplayGeometry{ W, H, 30 }, depth, 0, 0, true);
         std::vector<char> used(n, 0);
-        size_t clamped = 0;
+        size_t clamped = 0, bad = 0;
         for (int i = 0; i < W * H; ++i)
         {
+          bad += std::isnan(depth.data[i]) || depth.data[i] <= 0.0f; // not a depth: the engine names it
           const double z = depthCoordinate(axis, depth.data[i]);
           bool aClamped = false;
           const AxisWeight a = axisWeight(depths, z, &aClamped);
@@ -215,6 +220,7 @@ TEST(ConvolutionWeights, FrameDepthWeightsAreAxisWeightsBitwise)
         }
         EXPECT_EQ(fw.planeUsed, used) << "n " << n;
         EXPECT_EQ(fw.depthClamped, clamped) << "n " << n;
+        EXPECT_EQ(fw.badDepths, bad) << "n " << n;
       }
   }
   setSimdPath(saved);

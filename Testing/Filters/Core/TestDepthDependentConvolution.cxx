@@ -522,6 +522,37 @@ TEST(DepthDependentConvolution, BadInputsAreErrors)
   EXPECT_THROW(parseBlurMode("over"), LensError);
 }
 
+// validateDepth counts each row's bad depths without a branch and searches
+// only a row that has one: every bad value, anywhere in a row (the vector
+// loop's body and its remainder), is found and named by its first pixel.
+TEST(DepthDependentConvolution, ValidateDepthNamesTheFirstBadPixelOfEveryKind)
+{
+  const int W = 37, H = 5;
+  PlanarImage depth(W, H, 1);
+  std::fill(depth.data.begin(), depth.data.end(), 2.0f);
+  depth.at(0, 1, 3) = INFINITY; // optical infinity is a depth
+  depth.at(0, 2, 5) = 1e-30f;
+  EXPECT_NO_THROW(validateDepth(depth, W, H, "d.exr"));
+  for (float bad : { NAN, -NAN, 0.0f, -0.0f, -1.0f, -INFINITY })
+    for (int c : { 0, 1, 15, 16, 31, 32, 35, 36 })
+    {
+      PlanarImage d = depth;
+      d.at(0, 4, c) = bad;
+      if (c + 1 < W)
+        d.at(0, 4, W - 1) = -5.0f; // a later one in the same row is not the one named
+      try
+      {
+        validateDepth(d, W, H, "d.exr");
+        ADD_FAILURE() << bad << " at column " << c << " passed";
+      }
+      catch (const LensError& e)
+      {
+        const std::string want = "d.exr: depth at pixel (row 4, col " + std::to_string(c) + ")";
+        EXPECT_EQ(std::string(e.what()).rfind(want, 0), 0u) << e.what();
+      }
+    }
+}
+
 TEST(DepthDependentConvolution, ZDepthConvertsAlongTheRay)
 {
   DisplayGeometry d{ 4, 2, 90 };
