@@ -779,6 +779,31 @@ std::vector<int> boxCode(const TileRanges& b, int depthSteps)
 
 namespace
 {
+// A kernel's spectrum fetched into the cache ahead of its product, the
+// prefetches spread over the rows of the work before it. The spectra of a
+// still frame at 1024 x 1024 (40 MB of them) stream from memory, and a
+// term's product had waited on its spectrum: 1.6 us instead of 0.45 us a
+// term. Issued all at once before the forward transforms, the prefetches
+// slowed the transforms more than they saved.
+struct SpreadPrefetch
+{
+  const char* p = nullptr;
+  size_t bytes = 0, step = 0;
+  template <typename V>
+  void start(const V& data, int rows)
+  {
+    p = reinterpret_cast<const char*>(data.data());
+    bytes = data.size() * sizeof(data[0]);
+    step = (bytes / 64 + static_cast<size_t>(rows) - 1) / static_cast<size_t>(rows) * 64;
+  }
+  void row(int r) const
+  {
+    const size_t end = std::min(bytes, (static_cast<size_t>(r) + 1) * step);
+    for (size_t b = static_cast<size_t>(r) * step; p && b < end; b += 64)
+      __builtin_prefetch(p + b, 0, 3);
+  }
+};
+
 // A gather tile's sums into the output, negatives (rounding below a dark
 // pixel) clamped to 0: row by row through pointers, so that the loop is
 // vectorised (through out.at() it ran a compare and a branch per sample, 4%
@@ -880,8 +905,22 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           else
             codeRuns.back()[1] = c + 1;
         const bool inside = px0 >= 0 && px0 + pw <= W; // no clamping along the row
+        // Gather: the block's colours (the tile and the common support's
+        // apron, every channel) fetched into the cache over these rows, for
+        // the passes that read them after the node list (the colour axes,
+        // the forward transforms' input).
+        const int by0 = std::max(0, t.y0 - Ry), by1 = std::min(H, t.y0 + t.h + Ry);
+        const int bx0 = std::max(0, t.x0 - Rx), bx1 = std::min(W, t.x0 + t.w + Rx);
+        const int blockRows = fwdScatter ? 0 : std::max(0, by1 - by0);
         for (int r = 0; r < ph; ++r)
         {
+          for (int br = r * blockRows / ph; br < (r + 1) * blockRows / ph; ++br)
+            for (int ch = 0; ch < color.channels; ++ch)
+            {
+              const char* q = reinterpret_cast<const char*>(color.channel(ch) + static_cast<size_t>(by0 + br) * W);
+              for (int b = bx0 * 4 / 64 * 64; b < bx1 * 4; b += 64)
+                __builtin_prefetch(q + b, 0, 3);
+            }
           const int cr = clampi(py0 + r, 0, H - 1);
           const AxisWeight& v = fw.row[cr];
           const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(cr) * W;
@@ -1430,6 +1469,60 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     const int ex0 = fwdScatter ? t.x0 - rx : t.x0, ey0 = fwdScatter ? t.y0 - ry : t.y0;
     const int ew = fwdScatter ? bw : t.w, eh = fwdScatter ? bh : t.h;
     const size_t npix = static_cast<size_t>(ew) * eh;
+    // The kernels: the basis's terms or the nodes.
+    bool exactChannels = !basisTile; // some channel runs the nodes
+    int mostTerms = local ? terms.K : K;
+    if (onAxes)
+    {
+      mostTerms = 0;
+      for (int k : channelTermsK)
+      {
+        exactChannels |= k < 0;
+        mostTerms = std::max(mostTerms, k);
+      }
+    }
+    const size_t nk = basisTile ? static_cast<size_t>(mostTerms) : nodes.size();
+    // Term ki's spectrum (lowrank's or the tile basis's), or (term false) node ki's.
+    auto lookUpSpectrum = [&](size_t ki, int cp, bool term) {
+      if (!term || !local)
+        return I.spectrum(term ? ki : static_cast<size_t>(nodes[ki]), cp, NR, NW, ry, rx);
+      // Term ki of the tile's basis, over the tile's window (made only when
+      // the cache lacks it; handed over by reference, which std::function
+      // holds without an allocation).
+      const auto makePicture = [&] {
+        std::vector<double> term(static_cast<size_t>(2 * rx + 1) * (2 * ry + 1), 0.0);
+        const size_t n = local->nodes.size();
+        for (size_t j = 0; j < n; ++j)
+        {
+          const double m = local->mix[cp][ki * n + j];
+          const float* p = g.psf(local->nodes[j], cp);
+          for (int r = -ry; r <= ry; ++r)
+            for (int c = -rx; c <= rx; ++c)
+              term[static_cast<size_t>(r + ry) * (2 * rx + 1) + (c + rx)] +=
+                m * p[static_cast<size_t>(Ry + r) * Sw + (Rx + c)];
+        }
+        std::vector<float> picture(static_cast<size_t>(Sw) * Sh, 0.0f);
+        for (int r = -ry; r <= ry; ++r)
+          for (int c = -rx; c <= rx; ++c)
+            picture[static_cast<size_t>(Ry + r) * Sw + (Rx + c)] =
+              static_cast<float>(term[static_cast<size_t>(r + ry) * (2 * rx + 1) + (c + rx)]);
+        return picture;
+      };
+      return I.spectrum(ki, cp, NR, NW, ry, rx, local.get(), std::cref(makePicture));
+    };
+    // Each kernel's spectrum looked up once per tile: the colour channels
+    // (or axes) take the same one, and each lookup takes the cache's lock
+    // and searches its map (shared by the threads).
+    std::vector<std::shared_ptr<const DepthDependentConvolution::Impl::Spectrum>> termSpectra, nodeSpectra;
+    auto kernelSpectrum = [&](size_t ki, int cp, bool term) -> const DepthDependentConvolution::Impl::Spectrum* {
+      auto& memo = term ? termSpectra : nodeSpectra;
+      const size_t at = ki * static_cast<size_t>(I.Cp) + static_cast<size_t>(cp);
+      if (memo.size() <= at)
+        memo.resize(std::max(at + 1, (term ? nk : nodes.size()) * static_cast<size_t>(I.Cp)));
+      if (!memo[at])
+        memo[at] = lookUpSpectrum(ki, cp, term);
+      return memo[at].get();
+    };
     // Low-rank weights mix every node, so they are summed once for all
     // basis terms: lowMaps[(set's column + ki) * npix + p]. Every sample is
     // written below before it is read: not zeroed first.
@@ -1527,8 +1620,18 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         std::vector<int32_t> cellOf(ew);
         for (int c = 0; c < ew; ++c)
           colT[c] = fw.col[clampi(ex0 + c, 0, W - 1)].t;
+        // The first term's spectrum, over these rows (each next term's comes
+        // over the rows of the term before).
+        SpreadPrefetch firstTerm;
+        for (int ch = 0; local && ch < C; ++ch)
+          if (channelTermsK[ch] > 0)
+          {
+            firstTerm.start(kernelSpectrum(0, std::min(ch, I.Cp - 1), true)->data, eh);
+            break;
+          }
         for (int r = 0; r < eh; ++r)
         {
+          firstTerm.row(r);
           const int cr = clampi(ey0 + r, 0, H - 1);
           const float tv = fw.row[cr].t;
           for (int d = 0; d < nd; ++d)
@@ -1608,20 +1711,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             lowMaps[i * npix + p] = sum[i];
         }
     }
-    // Kernel list and, per kernel and PSF channel, the weight of each
-    // expanded pixel.
-    bool exactChannels = !basisTile; // some channel runs the nodes
-    int mostTerms = local ? terms.K : K;
-    if (onAxes)
-    {
-      mostTerms = 0;
-      for (int k : channelTermsK)
-      {
-        exactChannels |= k < 0;
-        mostTerms = std::max(mostTerms, k);
-      }
-    }
-    const size_t nk = basisTile ? static_cast<size_t>(mostTerms) : nodes.size();
+    // Per kernel and PSF channel, the weight of each expanded pixel.
     // Weight maps over the expanded pixels. A node's weight is the product
     // of its column, row and depth factors, filled in one sequential pass
     // per node.
@@ -1654,47 +1744,6 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       }
       mappedKernel = ki;
       return nodeMap.data();
-    };
-    // Term ki's spectrum (lowrank's or the tile basis's), or (term false) node ki's.
-    auto lookUpSpectrum = [&](size_t ki, int cp, bool term) {
-      if (!term || !local)
-        return I.spectrum(term ? ki : static_cast<size_t>(nodes[ki]), cp, NR, NW, ry, rx);
-      // Term ki of the tile's basis, over the tile's window (made only when
-      // the cache lacks it; handed over by reference, which std::function
-      // holds without an allocation).
-      const auto makePicture = [&] {
-        std::vector<double> term(static_cast<size_t>(2 * rx + 1) * (2 * ry + 1), 0.0);
-        const size_t n = local->nodes.size();
-        for (size_t j = 0; j < n; ++j)
-        {
-          const double m = local->mix[cp][ki * n + j];
-          const float* p = g.psf(local->nodes[j], cp);
-          for (int r = -ry; r <= ry; ++r)
-            for (int c = -rx; c <= rx; ++c)
-              term[static_cast<size_t>(r + ry) * (2 * rx + 1) + (c + rx)] +=
-                m * p[static_cast<size_t>(Ry + r) * Sw + (Rx + c)];
-        }
-        std::vector<float> picture(static_cast<size_t>(Sw) * Sh, 0.0f);
-        for (int r = -ry; r <= ry; ++r)
-          for (int c = -rx; c <= rx; ++c)
-            picture[static_cast<size_t>(Ry + r) * Sw + (Rx + c)] =
-              static_cast<float>(term[static_cast<size_t>(r + ry) * (2 * rx + 1) + (c + rx)]);
-        return picture;
-      };
-      return I.spectrum(ki, cp, NR, NW, ry, rx, local.get(), std::cref(makePicture));
-    };
-    // Each kernel's spectrum looked up once per tile: the colour channels
-    // (or axes) take the same one, and each lookup takes the cache's lock
-    // and searches its map (shared by the threads).
-    std::vector<std::shared_ptr<const DepthDependentConvolution::Impl::Spectrum>> termSpectra, nodeSpectra;
-    auto kernelSpectrum = [&](size_t ki, int cp, bool term) -> const DepthDependentConvolution::Impl::Spectrum* {
-      auto& memo = term ? termSpectra : nodeSpectra;
-      const size_t at = ki * static_cast<size_t>(I.Cp) + static_cast<size_t>(cp);
-      if (memo.size() <= at)
-        memo.resize(std::max(at + 1, (term ? nk : nodes.size()) * static_cast<size_t>(I.Cp)));
-      if (!memo[at])
-        memo[at] = lookUpSpectrum(ki, cp, term);
-      return memo[at].get();
     };
     // Complex products on interleaved float pairs (SimdKernels.h: the
     // processor's widest vector path; std::complex's operator* goes
@@ -1859,8 +1908,20 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             multiplyInto(toComplex(F[ch]->p), kernelSpectrum(ki, cp, true)->data, toComplex(spec.p), false);
             fftwf_execute_dft(columnPlan, spec.p, columns.p);
             float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
+            // The next term's spectrum, over the rows of the first axis
+            // that takes this term, if an axis takes the next.
+            SpreadPrefetch next;
+            bool firstAxis = true, nextNeeded = false;
+            for (int c = 0; c < C; ++c)
+            {
+              firstAxis &= c >= ch || static_cast<int>(ki) >= channelTermsK[c];
+              nextNeeded |= static_cast<int>(ki) + 1 < channelTermsK[c];
+            }
+            if (firstAxis && nextNeeded)
+              next.start(kernelSpectrum(ki + 1, cp, true)->data, t.h);
             for (int r = 0; r < t.h; ++r)
             {
+              next.row(r);
               fftwf_execute_dft_c2r(rowPlan, columns.p + static_cast<size_t>(r + ry) * S, rowOut.p);
               multiplyAdd(a + static_cast<size_t>(r) * t.w, wmap + static_cast<size_t>(r) * t.w, rowOut.p + rx,
                 static_cast<size_t>(t.w));
@@ -1893,8 +1954,9 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         FFTWBuffer<float> rowOut(split ? static_cast<size_t>(NW) : 0);
         std::vector<float> groupMap(split ? npix : 0), rowFactors;
         std::vector<char> groupRow(split ? t.h : 0); // the group weighs somewhere in row r
-        for (const NodeGroup& gr : groups)
+        for (size_t gi = 0; gi < groups.size(); ++gi)
         {
+          const NodeGroup& gr = groups[gi];
           if (gr.members.size() == 1)
           {
             for (int ch = 0; ch < C; ++ch)
@@ -1940,8 +2002,13 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
               multiplyInto(toComplex(F[ch]->p), kernelSpec->data, toComplex(spec.p), false);
               fftwf_execute_dft(columnPlan, spec.p, spec.p);
               const float* b = reinterpret_cast<const float*>(spec.p);
+              // The group's next node's spectrum, over this one's rows.
+              SpreadPrefetch next;
+              if (m + 1 < gr.members.size())
+                next.start(kernelSpectrum(gr.members[m + 1].first, cp, false)->data, t.h);
               for (int r = 0; r < t.h; ++r)
               {
+                next.row(r);
                 const float v = rowFactor[r];
                 if (v == 0.0f || !groupRow[r])
                   continue;
@@ -1950,8 +2017,22 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
               }
             }
             float* a = acc.data() + static_cast<size_t>(ch) * t.w * t.h;
+            // The next group's first node's spectrum (of a group that
+            // splits: a node alone takes a whole inverse), over the row
+            // passes, after the last channel here that runs the nodes.
+            SpreadPrefetch next;
+            bool lastChannel = true;
+            for (int c = ch + 1; c < C; ++c)
+              lastChannel &= channelTermsK[c] >= 0;
+            for (size_t gn = gi + 1; lastChannel && gn < groups.size(); ++gn)
+              if (groups[gn].members.size() > 1)
+              {
+                next.start(kernelSpectrum(groups[gn].members[0].first, cp, false)->data, t.h);
+                break;
+              }
             for (int r = 0; r < t.h; ++r)
             {
+              next.row(r);
               if (!groupRow[r])
                 continue;
               fftwf_execute_dft_c2r(rowPlan, sums.p + static_cast<size_t>(r) * S, rowOut.p);
