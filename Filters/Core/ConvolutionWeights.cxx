@@ -24,7 +24,7 @@ FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, con
 }
 
 void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry& display, const PlanarImage& depth,
-  int ox, int oy, bool bands, const RowBlocksFor& parallel)
+  int ox, int oy, bool bands, const RowBlocksFor& parallel, const std::function<void(int r0, int r1)>& alongside)
 {
   const int W = depth.width, H = depth.height;
   fw.angleClamped = fw.depthClamped = fw.badDepths = 0;
@@ -61,7 +61,7 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
   for (int c = 0; c < W; ++c)
     clampedCols += colClamped[c] != 0;
   std::mutex merge;
-  constexpr int kRows = 16;
+  constexpr int kRows = kWeightBlockRows;
   const size_t blocks = static_cast<size_t>((H + kRows - 1) / kRows);
   const bool vergence = g.depthAxis == DepthAxis::VergenceD;
   const double* nodes = g.depths.data();
@@ -107,6 +107,8 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
     else
       for (size_t k = 0; k < nd; ++k)
         planeUsed[k] = (planeBits >> k & 1) != 0;
+    if (alongside)
+      alongside(static_cast<int>(b) * kRows, std::min(H, static_cast<int>(b + 1) * kRows));
     std::lock_guard<std::mutex> lock(merge);
     fw.angleClamped += angleClamped;
     fw.depthClamped += depthClamped;

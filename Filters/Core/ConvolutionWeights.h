@@ -141,11 +141,17 @@ using RowBlocksFor = std::function<void(size_t n, const std::function<void(size_
 // per-pixel depth weights in blocks of rows through `parallel` if given.
 FrameWeights frameWeights(const GridAxes& g, const DisplayGeometry& display, const PlanarImage& depth, int ox, int oy,
   bool bands, const RowBlocksFor& parallel = {});
+// The rows of a block of the per-pixel pass (the last block may be shorter).
+constexpr int kWeightBlockRows = 16;
 // The same into `fw`, reusing its arrays: a frame of the size of the last
 // one writes them in place instead of allocating and zeroing them first (the
-// per-pixel depth weights are 8 MB at 1024 x 1024).
+// per-pixel depth weights are 8 MB at 1024 x 1024). `alongside(r0, r1)`, if
+// given, runs after the weights of each block of rows [r0, r1), on the
+// same thread: other work over the same rows of the frame, in the same
+// parallel pass (adaptive's colour ranges).
 void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry& display, const PlanarImage& depth,
-  int ox, int oy, bool bands, const RowBlocksFor& parallel = {});
+  int ox, int oy, bool bands, const RowBlocksFor& parallel = {},
+  const std::function<void(int r0, int r1)>& alongside = {});
 inline FrameWeights frameWeights(const PixelPSFGrid& g, const DisplayGeometry& display, const PlanarImage& depth,
   int ox, int oy, bool bands, const RowBlocksFor& parallel = {})
 {

@@ -382,8 +382,33 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
   } held(I);
   if (!held.fw)
     held.fw = std::make_unique<FrameWeights>();
+  // Adaptive gather: the colours' range per cell, for each tile's bound
+  // (scatter's bound does not depend on the colours). Each band of
+  // kRangeCell rows of a channel fills its own cells (cellRanges: in
+  // vectors, eight rows at a time): in parallel, the same values whatever
+  // the schedule (minima and maxima). NaN colours are passed over (a compare
+  // with NaN is false). Made in the weights' pass, a band beside the weights
+  // of its rows: a pass of its own over the frame had cost 0.1 to 0.2 ms
+  // more a frame at 1024 x 1024.
+  const bool colourRanges = mMethod == BlurMethod::Adaptive && mOptions.mode == BlurMode::Gather;
+  const int cs = ConvolutionFrame::kRangeCell;
+  static_assert(kWeightBlockRows % ConvolutionFrame::kRangeCell == 0, "a block of the weights' rows holds whole bands");
+  const int cellsX = colourRanges ? (W + cs - 1) / cs : 0, cellsY = colourRanges ? (H + cs - 1) / cs : 0;
+  std::vector<float> cellLo(static_cast<size_t>(cellsX) * cellsY * color.channels, INFINITY);
+  std::vector<float> cellHi(cellLo.size(), -INFINITY);
+  const auto bandRanges = [&](int r0, int r1) {
+    for (int cy = r0 / cs; cy * cs < r1; ++cy)
+      for (int ch = 0; ch < color.channels; ++ch)
+      {
+        const size_t at = (static_cast<size_t>(ch) * cellsY + cy) * cellsX;
+        const int b0 = cy * cs, rows = std::min(H, (cy + 1) * cs) - b0;
+        cellRanges(color.channel(ch) + static_cast<size_t>(b0) * W, static_cast<size_t>(W), static_cast<size_t>(rows),
+          static_cast<size_t>(W), static_cast<size_t>(cs), cellLo.data() + at, cellHi.data() + at);
+      }
+  };
   frameWeightsInto(*held.fw, GridAxes{ g.hAnglesDeg, g.vAnglesDeg, g.depths, g.depthAxis }, mDisplay, depth, ox, oy,
-    mOptions.mode == BlurMode::Layered, parallelAll);
+    mOptions.mode == BlurMode::Layered, parallelAll,
+    colourRanges ? std::function<void(int, int)>(bandRanges) : std::function<void(int, int)>());
   if (held.fw->badDepths > 0)
   {
     validateDepth(depth, W, H, "depth"); // names the first
@@ -456,28 +481,12 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     usedMutex };
   frame.windowMin = windowMin;
   frame.windowMax = windowMax;
-  if (mMethod == BlurMethod::Adaptive && mOptions.mode == BlurMode::Gather)
+  if (colourRanges)
   {
-    // The colours' range per cell, for each gather tile's bound (one pass;
-    // scatter's bound does not depend on the colours).
-    const int cs = ConvolutionFrame::kRangeCell;
-    frame.cellsX = (W + cs - 1) / cs;
-    frame.cellsY = (H + cs - 1) / cs;
-    const size_t cells = static_cast<size_t>(frame.cellsX) * frame.cellsY;
-    frame.cellLo.assign(cells * color.channels, INFINITY);
-    frame.cellHi.assign(cells * color.channels, -INFINITY);
-    // Each band of kRangeCell rows of a channel fills its own cells: in
-    // parallel, the same values whatever the schedule (minima and maxima;
-    // cellRanges: in vectors, eight rows at a time). NaN colours are passed
-    // over as before (a compare with NaN is false).
-    const int bandsY = frame.cellsY;
-    parallelAll(static_cast<size_t>(color.channels) * bandsY, [&](size_t job) {
-      const int ch = static_cast<int>(job) / bandsY, cy = static_cast<int>(job) % bandsY;
-      const size_t at = (static_cast<size_t>(ch) * frame.cellsY + cy) * frame.cellsX;
-      const int r0 = cy * cs, rows = std::min(H, (cy + 1) * cs) - r0;
-      cellRanges(color.channel(ch) + static_cast<size_t>(r0) * W, static_cast<size_t>(W), static_cast<size_t>(rows),
-        static_cast<size_t>(W), static_cast<size_t>(cs), frame.cellLo.data() + at, frame.cellHi.data() + at);
-    });
+    frame.cellsX = cellsX;
+    frame.cellsY = cellsY;
+    frame.cellLo = std::move(cellLo);
+    frame.cellHi = std::move(cellHi);
     float m = 0.0f;
     for (size_t i = 0; i < frame.cellLo.size(); ++i)
       m = std::max({ m, std::fabs(frame.cellLo[i]), std::fabs(frame.cellHi[i]) });

@@ -895,7 +895,25 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           if (it == codes.end())
             codes.push_back(code);
         }
-        std::vector<uint64_t> planes(codes.size());
+        // The planes of each code, ORed over the rows that share their row
+        // node pair (planesV, planesVb: in a tile inside one angular cell,
+        // every row), whose nodes are listed once when the pair changes
+        // and at the end (row by row, a tenth of the node list's time at
+        // 1024 x 1024).
+        std::vector<uint64_t> planes(codes.size(), 0);
+        int planesV = -1, planesVb = 0;
+        auto listNodes = [&] {
+          for (size_t k = 0; k < codes.size(); ++k)
+          {
+            for (int d = 0; d < 64 && planes[k] >> d; ++d)
+              if (planes[k] >> d & 1)
+                for (int b = 0; b < 2; ++b)
+                  for (int a = 0; a < 2; ++a)
+                    if ((planesVb >> b & 1) && (codes[k] >> a & 1))
+                      add((d * fw.nv + planesV + b) * fw.nh + codes[k] / 4 + a);
+            planes[k] = 0;
+          }
+        };
         // Columns in runs of one code (an angle pair changes at a cell's
         // edge only), so that a row's bits are ORed in a register.
         std::vector<std::array<int, 3>> codeRuns; // first, end, code index
@@ -924,7 +942,13 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           const int cr = clampi(py0 + r, 0, H - 1);
           const AxisWeight& v = fw.row[cr];
           const AxisWeight* depthRow = fw.depth.data() + static_cast<size_t>(cr) * W;
-          std::fill(planes.begin(), planes.end(), 0);
+          const int vb = static_cast<int>(weighingPair(v));
+          if (v.i0 != planesV || vb != planesVb)
+          {
+            listNodes();
+            planesV = v.i0;
+            planesVb = vb;
+          }
           for (const auto& run : codeRuns)
           {
             uint64_t bitsOr = 0;
@@ -943,15 +967,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
               }
             planes[run[2]] |= bitsOr;
           }
-          const int vb = static_cast<int>(weighingPair(v));
-          for (size_t k = 0; k < codes.size(); ++k)
-            for (int d = 0; d < 64 && planes[k] >> d; ++d)
-              if (planes[k] >> d & 1)
-                for (int b = 0; b < 2; ++b)
-                  for (int a = 0; a < 2; ++a)
-                    if ((vb >> b & 1) && (codes[k] >> a & 1))
-                      add((d * fw.nv + v.i0 + b) * fw.nh + codes[k] / 4 + a);
         }
+        listNodes();
       }
       else
       {

@@ -11,7 +11,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <mutex>
 #include <random>
+#include <thread>
 #include <tuple>
 
 using namespace lenssim;
@@ -224,4 +226,39 @@ TEST(ConvolutionWeights, FrameDepthWeightsAreAxisWeightsBitwise)
       }
   }
   setSimdPath(saved);
+}
+
+// Work alongside the weights' pass (adaptive's colour ranges) sees every row
+// once, in blocks of kWeightBlockRows that start on a block's first row,
+// run in parallel or not.
+TEST(ConvolutionWeights, WorkAlongsideTheWeightsSeesEveryRowOnce)
+{
+  LensModel lens = test::gaussianLens(3, 2, 2, 5);
+  const GridAxes axes{ lens.hAnglesDeg, lens.vAnglesDeg, lens.depths, lens.depthAxis };
+  for (const int H : { 1, 15, 16, 17, 47, 64 })
+    for (const bool parallel : { false, true })
+    {
+      const int W = 9;
+      PlanarImage depth(W, H, 1);
+      std::fill(depth.data.begin(), depth.data.end(), 1.0f);
+      std::vector<int> seen(H, 0);
+      std::mutex m;
+      const RowBlocksFor inParallel = [](size_t n, const std::function<void(size_t)>& body) {
+        std::vector<std::thread> threads;
+        for (size_t i = 0; i < n; ++i)
+          threads.emplace_back([&body, i] { body(i); });
+        for (auto& t : threads)
+          t.join();
+      };
+      FrameWeights fw;
+      frameWeightsInto(fw, axes, DisplayGeometry{ W, H, 20 }, depth, 0, 0, false,
+        parallel ? inParallel : RowBlocksFor(), [&](int r0, int r1) {
+          std::lock_guard<std::mutex> lock(m);
+          EXPECT_EQ(r0 % kWeightBlockRows, 0) << r0;
+          EXPECT_EQ(r1, std::min(H, r0 + kWeightBlockRows)) << r0;
+          for (int r = r0; r < r1; ++r)
+            ++seen[r];
+        });
+      EXPECT_EQ(std::count(seen.begin(), seen.end(), 1), H) << "H " << H << (parallel ? ", in parallel" : "");
+    }
 }
