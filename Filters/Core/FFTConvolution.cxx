@@ -721,6 +721,21 @@ bool tileRanges(const FrameWeights& fw, const Tile& t, int W, TileRanges& b)
   const int nd = static_cast<int>(fw.planeUsed.size());
   b.c0.assign(nd, 1.0f);
   b.c1.assign(nd, -1.0f);
+  if (t.w > 0 && t.h > 0)
+  {
+    // Most tiles lie in one depth cell: its range over the whole tile in one
+    // call (blockDepthRange), else row by row.
+    const AxisWeight* first = fw.depth.data() + static_cast<size_t>(t.y0) * W + t.x0;
+    float l = INFINITY, u = -INFINITY;
+    constexpr size_t words = sizeof(AxisWeight) / sizeof(int32_t);
+    if (blockDepthRange(&first->i0, &first->t, words, words * static_cast<size_t>(W), static_cast<size_t>(t.h),
+          static_cast<size_t>(t.w), &l, &u))
+    {
+      b.c0[first->i0] = l;
+      b.c1[first->i0] = u;
+      return true;
+    }
+  }
   std::vector<int32_t> cells(t.w);
   std::vector<float> ts(t.w);
   for (int r = 0; r < t.h; ++r)

@@ -182,6 +182,27 @@ bool splitWeightsScalar(const int32_t* i0, const float* t, size_t stride, size_t
   return same;
 }
 
+bool blockDepthRangeScalar(const int32_t* i0, const float* t, size_t stride, size_t rowStride, size_t rows, size_t n,
+  float* lo, float* hi)
+{
+  bool same = true;
+  float l = *lo, h = *hi;
+  for (size_t r = 0; r < rows && same; ++r)
+    for (size_t i = 0; i < n; ++i)
+    {
+      const float v = t[r * rowStride + i * stride];
+      same &= i0[r * rowStride + i * stride] == i0[0];
+      l = v < l ? v : l;
+      h = v > h ? v : h;
+    }
+  if (same)
+  {
+    *lo = l;
+    *hi = h;
+  }
+  return same;
+}
+
 void cellRangesScalar(const float* rows, size_t stride, size_t nrows, size_t n, size_t cell, float* lo, float* hi)
 {
   for (size_t c0 = 0, k = 0; c0 < n; c0 += cell, ++k)
@@ -575,6 +596,57 @@ __attribute__((target("avx2,fma"))) bool splitWeightsAVX2(const int32_t* i0, con
     *hi = v > *hi ? v : *hi;
   }
   return same;
+}
+
+// Whole vectors of pixels along each row, the last pixels of a row one at a
+// time; the cells compared and the range kept in registers over all the
+// rows, reduced once.
+__attribute__((target("avx2,fma"))) bool blockDepthRangeAVX2(const int32_t* i0, const float* t, size_t stride,
+  size_t rowStride, size_t rows, size_t n, float* lo, float* hi)
+{
+  if (stride != 2 || static_cast<const void*>(t) != static_cast<const void*>(i0 + 1))
+    return blockDepthRangeScalar(i0, t, stride, rowStride, rows, n, lo, hi);
+  const int32_t cell = i0[0];
+  const __m256i first = _mm256_set1_epi32(cell);
+  __m256i differ = _mm256_setzero_si256();
+  __m256 l = _mm256_set1_ps(*lo), h = _mm256_set1_ps(*hi);
+  float ls = *lo, hs = *hi;
+  bool same = true;
+  const size_t full = n / 8 * 8;
+  for (size_t r = 0; r < rows; ++r)
+  {
+    const int32_t* row = i0 + r * rowStride;
+    for (size_t i = 0; i < full; i += 8)
+    {
+      __m256i vi;
+      __m256 vt;
+      splitPairs8(row + 2 * i, vi, vt);
+      differ = _mm256_or_si256(differ, _mm256_xor_si256(vi, first));
+      l = _mm256_min_ps(vt, l);
+      h = _mm256_max_ps(vt, h);
+    }
+    for (size_t i = full; i < n; ++i)
+    {
+      const float v = t[r * rowStride + i * stride];
+      same &= row[2 * i] == cell;
+      ls = v < ls ? v : ls;
+      hs = v > hs ? v : hs;
+    }
+    // A row in another cell ends the search (the caller goes row by row).
+    if (!same || !_mm256_testz_si256(differ, differ))
+      return false;
+  }
+  alignas(32) float lv[8], hv[8];
+  _mm256_store_ps(lv, l);
+  _mm256_store_ps(hv, h);
+  for (int k = 0; k < 8; ++k)
+  {
+    ls = lv[k] < ls ? lv[k] : ls;
+    hs = hv[k] > hs ? hv[k] : hs;
+  }
+  *lo = ls;
+  *hi = hs;
+  return true;
 }
 
 // Rows eight at a time, each column's least and greatest so far in a row of
@@ -1342,6 +1414,16 @@ bool splitWeights(const int32_t* i0, const float* t, size_t stride, size_t n, in
     return splitWeightsAVX2(i0, t, stride, n, i0Out, tOut, lo, hi);
 #endif
   return splitWeightsScalar(i0, t, stride, n, i0Out, tOut, lo, hi);
+}
+
+bool blockDepthRange(const int32_t* i0, const float* t, size_t stride, size_t rowStride, size_t rows, size_t n,
+  float* lo, float* hi)
+{
+#ifdef LENSSIM_X86
+  if (simdPath() != SimdPath::Scalar)
+    return blockDepthRangeAVX2(i0, t, stride, rowStride, rows, n, lo, hi);
+#endif
+  return blockDepthRangeScalar(i0, t, stride, rowStride, rows, n, lo, hi);
 }
 
 void cellRanges(const float* rows, size_t stride, size_t nrows, size_t n, size_t cell, float* lo, float* hi)

@@ -83,6 +83,15 @@ bool factorRow(float* d, const float* f, const int32_t* i0, const float* t, size
 // one depth cell). No t may be NaN (the depths are checked before).
 bool splitWeights(const int32_t* i0, const float* t, size_t stride, size_t n, int32_t* i0Out, float* tOut, float* lo,
   float* hi);
+// Over `rows` rows of n pixels' depth weights (pixel i of row r at i0[r
+// rowStride + i stride], t likewise): whether every i0 is i0[0] (the block
+// lies in one depth cell), and then lo and hi lowered and raised to the
+// least and greatest t (left as they are where it does not). No t may be
+// NaN. A box's depth range (tileRanges): a row at a time through
+// splitWeights, each call's own reduction had cost about as much as its
+// row.
+bool blockDepthRange(const int32_t* i0, const float* t, size_t stride, size_t rowStride, size_t rows, size_t n,
+  float* lo, float* hi);
 // lo[k] and hi[k] lowered and raised to the least and greatest value in
 // columns [k cell, (k + 1) cell) of nrows rows of n values (row r at rows + r
 // stride), for every k < ceil(n / cell); NaN values are passed over. The

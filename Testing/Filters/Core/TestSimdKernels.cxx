@@ -270,6 +270,70 @@ TEST(SimdKernels, SplitWeightsKeepEveryPairAndFindOneCell)
       }
 }
 
+// A block's one depth cell and range (tileRanges): every path finds the
+// cell the same and the same least and greatest t, over rows below, at and
+// past the vector width (the last pixels of each row one at a time), with
+// a pixel of another cell anywhere (the first and last rows, a vector's
+// lanes, the tail), which leaves lo and hi as they were; rows apart by more
+// than a row (a tile in a frame), and pixels three words apart.
+TEST(SimdKernels, BlockDepthRangeFindsOneCellAndItsRange)
+{
+  RestorePath restore;
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<float> u(0, 1);
+  for (size_t stride : { 2, 3 })
+    for (size_t rows : { 1, 2, 5 })
+      for (size_t n = 1; n <= 27; ++n)
+      {
+        const size_t rowStride = stride * (n + 3);
+        std::vector<int32_t> words(rows * rowStride, 9);
+        for (size_t r = 0; r < rows; ++r)
+          for (size_t i = 0; i < n; ++i)
+          {
+            const float t = i % 5 == 0 ? 0.0f : i % 7 == 0 ? 1.0f : u(rng);
+            std::memcpy(&words[r * rowStride + i * stride + 1], &t, sizeof t);
+          }
+        // Past each row's pixels: t's the block must not read (-1, 2).
+        for (size_t r = 0; r < rows; ++r)
+          for (size_t i = n; i < n + 3; ++i)
+          {
+            const float t = i % 2 ? -1.0f : 2.0f;
+            std::memcpy(&words[r * rowStride + i * stride + 1], &t, sizeof t);
+            words[r * rowStride + i * stride] = 4;
+          }
+        const float* t = reinterpret_cast<const float*>(words.data() + 1);
+        float wantLo = 0.5f, wantHi = 0.5f; // passed in
+        for (size_t r = 0; r < rows; ++r)
+          for (size_t i = 0; i < n; ++i)
+          {
+            wantLo = std::min(wantLo, t[r * rowStride + i * stride]);
+            wantHi = std::max(wantHi, t[r * rowStride + i * stride]);
+          }
+        // odd == rows * n: every pixel in the first's cell.
+        for (size_t odd = 0; odd <= rows * n; ++odd)
+        {
+          std::vector<int32_t> block = words;
+          const bool one = odd == rows * n || (odd == 0 && rows * n == 1);
+          if (odd < rows * n)
+            block[(odd / n) * rowStride + (odd % n) * stride] = odd % 2 ? 10 : 8;
+          if (odd == 0 && rows * n > 1)
+            block[0] = 10, block[rowStride * (rows - 1) + (n - 1) * stride] = 9; // the first pixel differs from the rest
+          for (SimdPath p : supportedPaths())
+          {
+            setSimdPath(p);
+            float lo = 0.5f, hi = 0.5f;
+            const bool same = blockDepthRange(block.data(), reinterpret_cast<const float*>(block.data() + 1), stride,
+              rowStride, rows, n, &lo, &hi);
+            const std::string where = std::string(simdPathName(p)) + " stride " + std::to_string(stride) + " rows " +
+              std::to_string(rows) + " n " + std::to_string(n) + " odd " + std::to_string(odd);
+            ASSERT_EQ(same, one) << where;
+            EXPECT_EQ(lo, one ? wantLo : 0.5f) << where;
+            EXPECT_EQ(hi, one ? wantHi : 0.5f) << where;
+          }
+        }
+      }
+}
+
 TEST(SimdKernels, BilinearRowsAgreeWithADoubleSumMapByMap)
 {
   RestorePath restore;
