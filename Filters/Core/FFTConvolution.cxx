@@ -1687,9 +1687,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
           if (ex0 >= 0 && ex0 + ew <= W)
           {
             const AxisWeight* src = depthRow + ex0;
-            float lo = INFINITY, hi = -INFINITY; // not needed here
             oneDepthCell = splitWeights(&src->i0, &src->t, sizeof(AxisWeight) / sizeof(int32_t), static_cast<size_t>(ew),
-              cellOf.data(), depthT.data(), &lo, &hi);
+              cellOf.data(), depthT.data(), nullptr, nullptr);
           }
           else
             for (int c = 0; c < ew; ++c)

@@ -176,8 +176,11 @@ bool splitWeightsScalar(const int32_t* i0, const float* t, size_t stride, size_t
     i0Out[i] = k;
     tOut[i] = v;
     same &= k == i0[0];
-    *lo = v < *lo ? v : *lo;
-    *hi = v > *hi ? v : *hi;
+    if (lo)
+    {
+      *lo = v < *lo ? v : *lo;
+      *hi = v > *hi ? v : *hi;
+    }
   }
   return same;
 }
@@ -563,7 +566,7 @@ __attribute__((target("avx2,fma"))) bool splitWeightsAVX2(const int32_t* i0, con
   {
     const __m256i first = _mm256_set1_epi32(i0[0]);
     __m256i differ = _mm256_setzero_si256();
-    __m256 l = _mm256_set1_ps(*lo), h = _mm256_set1_ps(*hi);
+    __m256 l = _mm256_set1_ps(lo ? *lo : 0.0f), h = _mm256_set1_ps(hi ? *hi : 0.0f);
     for (; i + 8 <= n; i += 8)
     {
       __m256i vi;
@@ -576,13 +579,16 @@ __attribute__((target("avx2,fma"))) bool splitWeightsAVX2(const int32_t* i0, con
       h = _mm256_max_ps(vt, h);
     }
     same = _mm256_testz_si256(differ, differ) != 0;
-    alignas(32) float ls[8], hs[8];
-    _mm256_store_ps(ls, l);
-    _mm256_store_ps(hs, h);
-    for (int k = 0; k < 8; ++k)
+    if (lo)
     {
-      *lo = ls[k] < *lo ? ls[k] : *lo;
-      *hi = hs[k] > *hi ? hs[k] : *hi;
+      alignas(32) float ls[8], hs[8];
+      _mm256_store_ps(ls, l);
+      _mm256_store_ps(hs, h);
+      for (int k = 0; k < 8; ++k)
+      {
+        *lo = ls[k] < *lo ? ls[k] : *lo;
+        *hi = hs[k] > *hi ? hs[k] : *hi;
+      }
     }
   }
   for (; i < n; ++i)
@@ -592,8 +598,11 @@ __attribute__((target("avx2,fma"))) bool splitWeightsAVX2(const int32_t* i0, con
     i0Out[i] = k;
     tOut[i] = v;
     same &= k == i0[0];
-    *lo = v < *lo ? v : *lo;
-    *hi = v > *hi ? v : *hi;
+    if (lo)
+    {
+      *lo = v < *lo ? v : *lo;
+      *hi = v > *hi ? v : *hi;
+    }
   }
   return same;
 }

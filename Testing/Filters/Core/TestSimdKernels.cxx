@@ -266,6 +266,13 @@ TEST(SimdKernels, SplitWeightsKeepEveryPairAndFindOneCell)
             ASSERT_EQ(cells[i], w.i0()[i * stride]) << where << " i " << i;
             ASSERT_EQ(ts[i], w.t(stride)[i * stride]) << where << " i " << i;
           }
+          // Without a range (lo and hi null): the same split and cell.
+          std::vector<int32_t> cells2(n + 1, -7);
+          std::vector<float> ts2(n + 1, -7.0f);
+          EXPECT_EQ(splitWeights(w.i0(), w.t(stride), stride, n, cells2.data(), ts2.data(), nullptr, nullptr), same)
+            << where << ", no range";
+          EXPECT_EQ(cells2, cells) << where << ", no range";
+          EXPECT_EQ(ts2, ts) << where << ", no range";
         }
       }
 }
