@@ -1742,7 +1742,6 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
             lowMaps[i * npix + p] = sum[i];
         }
     }
-    // Per kernel and PSF channel, the weight of each expanded pixel.
     // Weight maps over the expanded pixels. A node's weight is the product
     // of its column, row and depth factors, filled in one sequential pass
     // per node.
