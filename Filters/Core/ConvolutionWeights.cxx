@@ -78,13 +78,10 @@ void frameWeightsInto(FrameWeights& fw, const GridAxes& g, const DisplayGeometry
     {
       const float* depthRow = depth.channel(0) + static_cast<size_t>(r) * W;
       AxisWeight* out = fw.depth.data() + static_cast<size_t>(r) * W;
-      // Without a branch (vectors; !(d > 0) holds for NaN too), in the pass
-      // that reads the row anyway: a pass of its own over the frame, on the
-      // calling thread, had cost 0.1 to 0.4 ms a frame at 1024 x 1024.
-      int bad = 0;
-      for (int c = 0; c < W; ++c)
-        bad += !(depthRow[c] > 0.0f);
-      badDepths += static_cast<size_t>(bad);
+      // In the pass that reads the row anyway: a pass of its own over the
+      // frame, on the calling thread, had cost 0.1 to 0.4 ms a frame at
+      // 1024 x 1024.
+      badDepths += static_cast<size_t>(badDepthCount(depthRow, W));
       angleClamped += rowClamped[r] ? static_cast<size_t>(W) : clampedCols;
       depthWeightsRow(depthRow, static_cast<size_t>(W), nodes, n, vergence, &out->i0, &out->t,
         sizeof(AxisWeight) / sizeof(int32_t), &planeBits, &depthClamped);

@@ -124,6 +124,18 @@ struct FrameWeights
   size_t badDepths = 0;
 };
 
+// How many of a row's n depths are not depths (NaN, 0 or negative: !(d >
+// 0) holds for NaN too), counted without a branch so that the compiler
+// keeps it in vectors: the weights' pass (FrameWeights::badDepths) and
+// validateDepth, which names the first.
+inline int badDepthCount(const float* row, int n)
+{
+  int bad = 0;
+  for (int c = 0; c < n; ++c)
+    bad += !(row[c] > 0.0f);
+  return bad;
+}
+
 // The axes of a grid (a PixelPSFGrid's or a LensModel's): nodes are
 // numbered ((d nv + v) nh + h), as both number them.
 struct GridAxes

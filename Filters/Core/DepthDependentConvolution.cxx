@@ -143,19 +143,15 @@ void validateDepthShape(const PlanarImage& depth, int width, int height, const s
 void validateDepth(const PlanarImage& depth, int width, int height, const std::string& label)
 {
   validateDepthShape(depth, width, height, label);
-  // Each row counted without a branch (the compiler's vectors: !(d > 0)
-  // holds for NaN too); only a row with a bad depth is searched for it. A
-  // test and throw per pixel had cost 0.4 ms a frame at 1024 x 1024 on one
-  // thread. (apply's reader calls it for the file's name; the engine counts
-  // bad depths in its weights' pass, FrameWeights::badDepths, and calls it
-  // only to name the first.)
+  // Each row counted without a branch (badDepthCount); only a row with a
+  // bad depth is searched for it. A test and throw per pixel had cost 0.4
+  // ms a frame at 1024 x 1024 on one thread. (apply's reader calls it for
+  // the file's name; the engine counts bad depths in its weights' pass,
+  // FrameWeights::badDepths, and calls it only to name the first.)
   for (int r = 0; r < height; ++r)
   {
     const float* row = depth.channel(0) + static_cast<size_t>(r) * width;
-    int bad = 0;
-    for (int c = 0; c < width; ++c)
-      bad += !(row[c] > 0.0f);
-    if (bad == 0)
+    if (badDepthCount(row, width) == 0)
       continue;
     for (int c = 0; c < width; ++c)
       if (!(row[c] > 0.0f))

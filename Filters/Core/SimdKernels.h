@@ -82,7 +82,7 @@ bool factorRow(float* d, const float* f, const int32_t* i0, const float* t, size
 // the least and greatest t, and whether every i0 is i0[0] (the row lies in
 // one depth cell). No t may be NaN (the depths are checked before). lo and
 // hi may both be null: no range (the term weights need none, and its
-// reduction had cost about a third of a row's call).
+// reduction is per call).
 bool splitWeights(const int32_t* i0, const float* t, size_t stride, size_t n, int32_t* i0Out, float* tOut, float* lo,
   float* hi);
 // Over `rows` rows of n pixels' depth weights (pixel i of row r at i0[r
