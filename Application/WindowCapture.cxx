@@ -1,6 +1,7 @@
 #include "WindowCapture.h"
 
 #include <algorithm>
+#include <type_traits>
 
 #include <vtkDataArray.h>
 #include <vtkFloatArray.h>
@@ -34,19 +35,42 @@ void vtkImageToPicture(vtkImageData* img, double scale, PlanarImage& p, int m)
   // pointers, others through GetComponent: the same values (a sample as a
   // double times the scale), without a virtual call per sample. Picture row
   // r is VTK row dims[1] - 1 - m - r.
-  auto fill = [&](const auto* s) {
+  // With the component count known to the compiler for the frame's layouts
+  // (1 and 3), each row is read once and the strided loads become vector
+  // shuffles: the same values.
+  auto rows = [&](const auto* s, auto channels) {
+    constexpr int NC = decltype(channels)::value;
+    const int nc = NC > 0 ? NC : C;
     vtkSMPTools::For(0, h, [&](int r0, int r1) {
       for (int r = r0; r < r1; ++r)
       {
-        const auto* row = s + (static_cast<size_t>(dims[1] - 1 - m - r) * dims[0] + m) * C;
-        for (int k = 0; k < C; ++k)
+        const auto* row = s + (static_cast<size_t>(dims[1] - 1 - m - r) * dims[0] + m) * nc;
+        if constexpr (NC > 0)
         {
-          float* out = p.channel(k) + static_cast<size_t>(r) * w;
+          float* out[NC];
+          for (int k = 0; k < NC; ++k)
+            out[k] = p.channel(k) + static_cast<size_t>(r) * w;
           for (int i = 0; i < w; ++i)
-            out[i] = static_cast<float>(static_cast<double>(row[static_cast<size_t>(i) * C + k]) * scale);
+            for (int k = 0; k < NC; ++k)
+              out[k][i] = static_cast<float>(static_cast<double>(row[static_cast<size_t>(i) * NC + k]) * scale);
         }
+        else
+          for (int k = 0; k < nc; ++k)
+          {
+            float* out = p.channel(k) + static_cast<size_t>(r) * w;
+            for (int i = 0; i < w; ++i)
+              out[i] = static_cast<float>(static_cast<double>(row[static_cast<size_t>(i) * nc + k]) * scale);
+          }
       }
     });
+  };
+  auto fill = [&](const auto* s) {
+    if (C == 1)
+      rows(s, std::integral_constant<int, 1>{});
+    else if (C == 3)
+      rows(s, std::integral_constant<int, 3>{});
+    else
+      rows(s, std::integral_constant<int, 0>{});
   };
   if (auto* u = vtkUnsignedCharArray::SafeDownCast(a))
     fill(u->GetPointer(0));

@@ -183,14 +183,25 @@ int vtkDepthDependentConvolution::RequestData(
     const double pixel = display.pixelTangent();
     const int cRow = cExt[1] - cExt[0] + 1, dRow = dExt[1] - dExt[0] + 1;
     vtkSMPTools::For(0, h, [&](int r0, int r1) {
+      std::vector<float*> rows(static_cast<size_t>(colorComps));
       for (int r = r0; r < r1; ++r)
       {
         const int j = inExt[3] - r;
         const vtkIdType first = static_cast<vtkIdType>(j - cExt[2]) * cRow + (inExt[0] - cExt[0]);
         const vtkIdType dfirst = static_cast<vtkIdType>(j - dExt[2]) * dRow + (inExt[0] - dExt[0]);
         for (int k = 0; k < colorComps; ++k)
-          lenssim::readComponentRow(cs, first, k, w, lut, c.channel(k) + static_cast<size_t>(r) * w);
+          rows[k] = c.channel(k) + static_cast<size_t>(r) * w;
+        lenssim::readTupleRow(cs, first, colorComps, w, lut, rows.data());
         float* dd = d.channel(0) + static_cast<size_t>(r) * w;
+        if (df && this->DepthKind != 1)
+        {
+          // Distances as they are (the same values as the loop below, in
+          // float: a float's value compares alike as a double), in vectors.
+          const float* zr = df + dfirst;
+          for (int i = 0; i < w; ++i)
+            dd[i] = zr[i] >= VTK_FLOAT_MAX ? INFINITY : zr[i];
+          continue;
+        }
         for (int i = 0; i < w; ++i)
         {
           double z = df ? df[dfirst + i] : ds->GetComponent(dfirst + i, 0);
@@ -226,22 +237,24 @@ int vtkDepthDependentConvolution::RequestData(
     if (typed)
       vtkSMPTools::For(outExt[2], outExt[3] + 1, [&](int j0, int j1) {
         std::vector<uint8_t> codes(encode ? static_cast<size_t>(ow) : 0);
+        std::vector<const float*> rows(static_cast<size_t>(comps));
         for (int j = j0; j < j1; ++j)
         {
           const int r = inExt[3] - j;
           const size_t first = static_cast<size_t>(j - outExt[2]) * ow;
           for (int k = 0; k < comps; ++k)
+            rows[k] = blurred.channel(k) + static_cast<size_t>(r) * blurred.width + (outExt[0] - inExt[0]);
+          if (!encode)
           {
-            const float* row = blurred.channel(k) + static_cast<size_t>(r) * blurred.width + (outExt[0] - inExt[0]);
-            if (encode)
-            {
-              auto* o8 = static_cast<unsigned char*>(outPtr) + first * comps;
-              lenssim::encodeSrgb8Codes(row, static_cast<size_t>(ow), codes.data());
-              for (int i = 0; i < ow; ++i)
-                o8[static_cast<size_t>(i) * comps + k] = codes[static_cast<size_t>(i)];
-            }
-            else
-              lenssim::writeComponentRow(row, ow, k, comps, static_cast<float*>(outPtr) + first * comps);
+            lenssim::writeTupleRow(rows.data(), ow, comps, static_cast<float*>(outPtr) + first * comps);
+            continue;
+          }
+          auto* o8 = static_cast<unsigned char*>(outPtr) + first * comps;
+          for (int k = 0; k < comps; ++k)
+          {
+            lenssim::encodeSrgb8Codes(rows[k], static_cast<size_t>(ow), codes.data());
+            for (int i = 0; i < ow; ++i)
+              o8[static_cast<size_t>(i) * comps + k] = codes[static_cast<size_t>(i)];
           }
         }
       });

@@ -116,13 +116,16 @@ int vtkDistortionWarp::RequestData(vtkInformation*, vtkInformationVector** input
   // Rows in parallel: on one thread this copy was a quarter of the stage.
   const std::array<float, 256>* lut = &lenssim::srgb8ToLinear();
   vtkSMPTools::For(0, H, [&](int j0, int j1) {
+    std::vector<float*> rows(static_cast<size_t>(comps));
     for (int j = j0; j < j1; ++j)
     {
       const int r = H - 1 - j;
       const vtkIdType first = static_cast<vtkIdType>(j) * W;
       for (int k = 0; k < comps; ++k)
-        lenssim::readComponentRow(cs, first, k, W, lut, colour.channel(k) + static_cast<size_t>(r) * W);
-      lenssim::readComponentRow(ds, first, 0, W, nullptr, depth.channel(0) + static_cast<size_t>(r) * W);
+        rows[k] = colour.channel(k) + static_cast<size_t>(r) * W;
+      lenssim::readTupleRow(cs, first, comps, W, lut, rows.data());
+      float* depthRow = depth.channel(0) + static_cast<size_t>(r) * W;
+      lenssim::readTupleRow(ds, first, 1, W, nullptr, &depthRow);
     }
   });
   const lenssim::DisplayGeometry in{ W, H, this->InputFieldOfViewH };
@@ -149,22 +152,33 @@ int vtkDistortionWarp::RequestData(vtkInformation*, vtkInformationVector** input
     vtkErrorMacro(<< e.what());
     return 0;
   }
-  auto write = [&](vtkImageData* img, const lenssim::PlanarImage& p, const char* name) {
+  auto write = [&](int port, const lenssim::PlanarImage& p, const char* name) {
+    vtkImageData* img = vtkImageData::GetData(outputVector, port);
     img->SetExtent(0, out.width - 1, 0, out.height - 1, 0, 0);
-    vtkNew<vtkFloatArray> a;
+    // The last frame's array where no one but this filter and this output
+    // holds it: a fresh one (12 MB at 1024 x 1024 RGB) was faulted in page
+    // by page, 1.7 to 9 ms a frame instead of 1.2.
+    vtkSmartPointer<vtkFloatArray>& a = this->OutArrays[port];
+    const int ours = 1 + (a && img->GetPointData()->GetScalars() == a.GetPointer() ? 1 : 0);
+    if (!a || a->GetReferenceCount() > ours)
+      a = vtkSmartPointer<vtkFloatArray>::New();
     a->SetName(name);
     a->SetNumberOfComponents(p.channels);
     a->SetNumberOfTuples(static_cast<vtkIdType>(out.width) * out.height);
     float* dst = a->GetPointer(0);
     vtkSMPTools::For(0, out.height, [&](int j0, int j1) {
+      std::vector<const float*> rows(static_cast<size_t>(p.channels));
       for (int j = j0; j < j1; ++j)
+      {
         for (int k = 0; k < p.channels; ++k)
-          lenssim::writeComponentRow(p.channel(k) + static_cast<size_t>(out.height - 1 - j) * out.width, out.width, k,
-            p.channels, dst + static_cast<size_t>(j) * out.width * p.channels);
+          rows[k] = p.channel(k) + static_cast<size_t>(out.height - 1 - j) * out.width;
+        lenssim::writeTupleRow(rows.data(), out.width, p.channels, dst + static_cast<size_t>(j) * out.width * p.channels);
+      }
     });
+    a->Modified();
     img->GetPointData()->SetScalars(a);
   };
-  write(vtkImageData::GetData(outputVector, 0), c2, "Color");
-  write(vtkImageData::GetData(outputVector, 1), d2, "Distance");
+  write(0, c2, "Color");
+  write(1, d2, "Distance");
   return 1;
 }

@@ -19,7 +19,9 @@
 
 #include "DistortionWarp.h"
 
+#include <vtkFloatArray.h>
 #include <vtkImageAlgorithm.h>
+#include <vtkSmartPointer.h>
 
 #include <memory>
 
@@ -76,6 +78,9 @@ protected:
   // The core's pictures of the inputs and outputs, refilled frame after
   // frame (fresh ones cost a page fault per 4 KB on every frame).
   lenssim::PlanarImage ColourIn, DepthIn, ColourOut, DepthOut;
+  // The outputs' arrays of the last frame, refilled where only this filter
+  // and its outputs hold them.
+  vtkSmartPointer<vtkFloatArray> OutArrays[2];
 
 private:
   vtkDistortionWarp(const vtkDistortionWarp&) = delete;

@@ -747,48 +747,50 @@ TEST(Views, PicturesConvertToAndFromVTKAsTheFormulasSay)
             << (encoded ? "encoded " : "linear ") << v;
         }
   }
-  // Back: 8-bit, float and (through GetComponent) double arrays.
-  for (const int type : { VTK_UNSIGNED_CHAR, VTK_FLOAT, VTK_DOUBLE })
-  {
-    vtkNew<vtkImageData> img;
-    img->SetDimensions(W, H, 1);
-    img->AllocateScalars(type, 2);
-    vtkDataArray* a = img->GetPointData()->GetScalars();
-    for (vtkIdType i = 0; i < a->GetNumberOfTuples(); ++i)
-      for (int k = 0; k < 2; ++k)
-        a->SetComponent(i, k, type == VTK_UNSIGNED_CHAR ? (i * 3 + k) % 256 : values[(i * 2 + k) % values.size()]);
-    const double scale = type == VTK_UNSIGNED_CHAR ? 1.0 / 255.0 : 1.0;
-    const PlanarImage back = vtkImageToPicture(img, scale);
-    ASSERT_EQ(back.channels, 2);
-    for (int j = 0; j < H; ++j)
-      for (int i = 0; i < W; ++i)
-        for (int k = 0; k < 2; ++k)
-        {
-          const float want = static_cast<float>(a->GetComponent(static_cast<vtkIdType>(j) * W + i, k) * scale);
-          const float got = back.at(k, H - 1 - j, i);
-          ASSERT_TRUE(std::memcmp(&want, &got, sizeof want) == 0 || (std::isnan(want) && std::isnan(got)))
-            << "type " << type << " at " << i << ", " << j << ": " << got << " for " << want;
-        }
-    // Into a picture a frame loop hands back (another size, other values),
-    // without a margin of m pixels each side: the same samples, cropped.
-    for (const int m : { 0, 1, 5 })
+  // Back: 8-bit, float and (through GetComponent) double arrays, of one,
+  // two and three components (one and three have loops of their own).
+  for (const int nc : { 1, 2, 3 })
+    for (const int type : { VTK_UNSIGNED_CHAR, VTK_FLOAT, VTK_DOUBLE })
     {
-      PlanarImage into(m + 3, 2, 1);
-      std::fill(into.data.begin(), into.data.end(), 9.0f);
-      vtkImageToPicture(img, scale, into, m);
-      ASSERT_EQ(into.width, W - 2 * m);
-      ASSERT_EQ(into.height, H - 2 * m);
-      ASSERT_EQ(into.channels, 2);
-      for (int k = 0; k < 2; ++k)
-        for (int r = 0; r < into.height; ++r)
-          for (int c = 0; c < into.width; ++c)
+      vtkNew<vtkImageData> img;
+      img->SetDimensions(W, H, 1);
+      img->AllocateScalars(type, nc);
+      vtkDataArray* a = img->GetPointData()->GetScalars();
+      for (vtkIdType i = 0; i < a->GetNumberOfTuples(); ++i)
+        for (int k = 0; k < nc; ++k)
+          a->SetComponent(i, k, type == VTK_UNSIGNED_CHAR ? (i * 3 + k) % 256 : values[(i * nc + k) % values.size()]);
+      const double scale = type == VTK_UNSIGNED_CHAR ? 1.0 / 255.0 : 1.0;
+      const PlanarImage back = vtkImageToPicture(img, scale);
+      ASSERT_EQ(back.channels, nc);
+      for (int j = 0; j < H; ++j)
+        for (int i = 0; i < W; ++i)
+          for (int k = 0; k < nc; ++k)
           {
-            const float want = back.at(k, r + m, c + m), got = into.at(k, r, c);
+            const float want = static_cast<float>(a->GetComponent(static_cast<vtkIdType>(j) * W + i, k) * scale);
+            const float got = back.at(k, H - 1 - j, i);
             ASSERT_TRUE(std::memcmp(&want, &got, sizeof want) == 0 || (std::isnan(want) && std::isnan(got)))
-              << "type " << type << " margin " << m << " at " << c << ", " << r;
+              << nc << " components, type " << type << " at " << i << ", " << j << ": " << got << " for " << want;
           }
+      // Into a picture a frame loop hands back (another size, other values),
+      // without a margin of m pixels each side: the same samples, cropped.
+      for (const int m : { 0, 1, 5 })
+      {
+        PlanarImage into(m + 3, 2, 1);
+        std::fill(into.data.begin(), into.data.end(), 9.0f);
+        vtkImageToPicture(img, scale, into, m);
+        ASSERT_EQ(into.width, W - 2 * m);
+        ASSERT_EQ(into.height, H - 2 * m);
+        ASSERT_EQ(into.channels, nc);
+        for (int k = 0; k < nc; ++k)
+          for (int r = 0; r < into.height; ++r)
+            for (int c = 0; c < into.width; ++c)
+            {
+              const float want = back.at(k, r + m, c + m), got = into.at(k, r, c);
+              ASSERT_TRUE(std::memcmp(&want, &got, sizeof want) == 0 || (std::isnan(want) && std::isnan(got)))
+                << nc << " components, type " << type << " margin " << m << " at " << c << ", " << r;
+            }
+      }
     }
-  }
 }
 
 TEST(Views, CaptureReadsTheFrameLastRendered)

@@ -19,7 +19,7 @@ endif()
 target_compile_definitions(TestImageQuality PRIVATE LENSSIM_PYTHON="${LENSSIM_DEBIAN_PYTHON}"
   LENSSIM_SSIM_REFERENCE="${CMAKE_CURRENT_SOURCE_DIR}/Core/ssim_reference.py")
 
-foreach(name TestvtkPixelPSFSource TestvtkDepthDependentConvolution TestvtkDistortionWarp)
+foreach(name TestvtkPixelPSFSource TestvtkDepthDependentConvolution TestvtkDistortionWarp TestvtkPictureRows)
   add_executable(${name} ${name}.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensSimFilters GTest::gtest_main)

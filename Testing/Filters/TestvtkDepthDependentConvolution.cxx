@@ -88,6 +88,57 @@ TEST(vtkDepthDependentConvolution, MatchesTheCoreWithTheRowFlip)
   EXPECT_EQ(filter->GetPixelPSFGrid()->width, grid->width);
 }
 
+TEST(vtkDepthDependentConvolution, TheFarPlaneIsInfinityForEitherDepthKind)
+{
+  // A depth buffer's background (VTK_FLOAT_MAX) is at infinity, read in
+  // vectors for distances and pixel by pixel for z-depths; both give the
+  // core's blur of the same depths with infinity there.
+  auto lens = smallProgressive();
+  const int W = 80, H = 56;
+  Frame f(W, H, VTK_FLOAT);
+  for (int j = 0; j < H; ++j)
+    for (int i = 0; i < W; ++i)
+      if ((i * 7 + j * 3) % 5 == 0 || j < 4)
+      {
+        f.depth->SetScalarComponentFromFloat(i, j, 0, 0, VTK_FLOAT_MAX);
+        f.depthPicture.at(0, H - 1 - j, i) = INFINITY;
+      }
+  DisplayGeometry display{ W, H, 50 };
+  auto grid = std::make_shared<PixelPSFGrid>(makePixelPSFs(*lens, display, {}));
+  BlurOptions o;
+  o.method = BlurMethod::FFT;
+  for (int kind : { 0, 1 })
+  {
+    PlanarImage depth = f.depthPicture;
+    if (kind == 1) // z-depths: the filter turns them into distances along each line of sight
+    {
+      const double p = display.pixelTangent();
+      for (int r = 0; r < H; ++r)
+        for (int c = 0; c < W; ++c)
+        {
+          const double xt = display.xTangent(c, p), yt = display.yTangent(r, p);
+          float& z = depth.at(0, r, c);
+          z = static_cast<float>(z * std::sqrt(1 + xt * xt + yt * yt));
+        }
+    }
+    const PlanarImage expected = DepthDependentConvolution(grid, display, o).apply(f.picture, depth);
+    vtkNew<vtkDepthDependentConvolution> filter;
+    filter->SetColorInputData(f.color);
+    filter->SetDepthInputData(f.depth);
+    filter->SetLens(lens);
+    filter->SetFieldOfViewH(50);
+    filter->SetMethod(2);
+    filter->SetDepthKind(kind);
+    filter->Update();
+    vtkImageData* out = filter->GetOutput();
+    for (int j = 0; j < H; ++j)
+      for (int i = 0; i < W; ++i)
+        for (int k = 0; k < 3; ++k)
+          ASSERT_FLOAT_EQ(out->GetScalarComponentAsFloat(i, j, 0, k), expected.at(k, H - 1 - j, i))
+            << "depth kind " << kind << " at " << i << ", " << j;
+  }
+}
+
 TEST(vtkDepthDependentConvolution, FloatAndDoubleColourReadAlike)
 {
   // Float colour (the warp's output) is read through its pointer, other

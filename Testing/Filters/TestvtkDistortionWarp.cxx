@@ -6,7 +6,9 @@
 #include <vtkImageData.h>
 #include <vtkNew.h>
 #include <vtkPointData.h>
+#include <vtkSmartPointer.h>
 #include <vtkUnsignedCharArray.h>
+#include <vtkWeakPointer.h>
 
 #include <gtest/gtest.h>
 
@@ -131,4 +133,54 @@ TEST(vtkDistortionWarp, RefusesMismatchedInputs)
   vtkObject::GlobalWarningDisplayOn();
   // RequestData refused: nothing comes out.
   EXPECT_EQ(warp->GetOutput(0)->GetNumberOfPoints(), 0);
+}
+
+TEST(vtkDistortionWarp, RefillsItsOutputArraysOnlyWhereNoOneElseHoldsThem)
+{
+  // Frame after frame the warp refills its outputs' arrays (fresh ones were
+  // faulted in page by page); an array someone else still holds, as a caller
+  // keeping the last frame, is left as it was and a new one comes out.
+  auto lens = minusLens();
+  const DisplayGeometry out{ 40, 30, 50.0 };
+  const DisplayGeometry in = marginGeometry(out, vtkDistortionWarp::MarginFor(*lens, 40, 30, 50.0));
+  vtkNew<vtkImageData> colour, depth;
+  makeInputs(in.width, in.height, colour, depth, 0);
+  vtkNew<vtkDistortionWarp> warp;
+  warp->SetColorInputData(colour);
+  warp->SetDepthInputData(depth);
+  warp->SetLens(lens);
+  warp->SetInputFieldOfViewH(in.fovHDeg);
+  warp->SetOutputFieldOfViewH(out.fovHDeg);
+  warp->SetOutputSize(out.width, out.height);
+  const StoredDeviation dev = storedDeviation(*lens, 3);
+  auto expectCore = [&](const char* when) {
+    PlanarImage c2, d2;
+    warpToEyeDirections(picture(colour, true), picture(depth, false), in, dev.perChannel, out, c2, d2);
+    const PlanarImage vc = picture(warp->GetOutput(0), false), vd = picture(warp->GetOutput(1), false);
+    for (size_t i = 0; i < c2.data.size(); ++i)
+      ASSERT_NEAR(vc.data[i], c2.data[i], 1e-6) << when << ", sample " << i;
+    EXPECT_EQ(vd.data, d2.data) << when;
+  };
+  warp->Update();
+  expectCore("first frame");
+  // Weak: it does not hold the array, and it reads null once the array is gone.
+  vtkWeakPointer<vtkDataArray> first = warp->GetOutput(0)->GetPointData()->GetScalars();
+  makeInputs(in.width, in.height, colour, depth, 5);
+  colour->Modified();
+  warp->Update();
+  expectCore("second frame");
+  ASSERT_NE(first.GetPointer(), nullptr) << "not refilled";
+  EXPECT_EQ(warp->GetOutput(0)->GetPointData()->GetScalars(), first.GetPointer()) << "not refilled";
+  // Held elsewhere: kept as it is.
+  vtkSmartPointer<vtkDataArray> held = warp->GetOutput(0)->GetPointData()->GetScalars();
+  vtkNew<vtkFloatArray> before;
+  before->DeepCopy(held);
+  makeInputs(in.width, in.height, colour, depth, 9);
+  colour->Modified();
+  warp->Update();
+  expectCore("third frame");
+  EXPECT_NE(warp->GetOutput(0)->GetPointData()->GetScalars(), held.GetPointer());
+  ASSERT_EQ(held->GetNumberOfValues(), before->GetNumberOfValues());
+  for (vtkIdType i = 0; i < held->GetNumberOfValues(); ++i)
+    ASSERT_EQ(static_cast<vtkFloatArray*>(held.GetPointer())->GetValue(i), before->GetValue(i)) << i;
 }
