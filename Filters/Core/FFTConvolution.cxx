@@ -103,35 +103,39 @@ Eigen::MatrixXd windowMatrix(
   return M;
 }
 
-// With k + 1 terms, the residuals R (one row per kernel the basis stands
-// for): their largest |R|_1 and |sum R|, and the sum of the |R|_1. Then
-// those with kept sums (LocalBasis::termSum): the coefficients' correction
-// moves a kernel's approximation by (sum R / S) T, with T = sum_{l<=k} s_l
-// term_l and S = sum_{l<=k} s_l^2, so its residual is R - (sum R / S) T,
-// which sums to zero (up to rounding, which sumMaxKept holds).
-void recordResiduals(DepthDependentConvolution::Impl::LocalBasis& e, int cp, int k, const Eigen::MatrixXd& R,
-  const Eigen::RowVectorXd& T, double S)
+// With k + 1 terms, the residuals R (one column of Rt per kernel the basis
+// stands for): their largest |R|_1 and |sum R|, and the sum of the |R|_1.
+// Then those with kept sums (LocalBasis::termSum): the coefficients'
+// correction moves a kernel's approximation by (sum R / S) T, with T =
+// sum_{l<=k} s_l term_l and S = sum_{l<=k} s_l^2, so its residual is
+// R - (sum R / S) T, which sums to zero (up to rounding, which sumMaxKept
+// holds). A residual is a column, contiguous, and the kept one an
+// expression, not a vector: as rows of R with a vector each, these sums
+// were three quarters of making a box basis (180 000 cycles of 240 000).
+void recordResiduals(DepthDependentConvolution::Impl::LocalBasis& e, int cp, int k, const Eigen::MatrixXd& Rt,
+  const Eigen::VectorXd& T, double S)
 {
-  for (Eigen::Index j = 0; j < R.rows(); ++j)
+  for (Eigen::Index j = 0; j < Rt.cols(); ++j)
   {
-    const double l1 = R.row(j).cwiseAbs().sum(), sum = R.row(j).sum();
+    const auto r = Rt.col(j);
+    const double l1 = r.cwiseAbs().sum(), sum = r.sum();
     e.l1Max[cp][k] = std::max(e.l1Max[cp][k], l1);
     e.sumMax[cp][k] = std::max(e.sumMax[cp][k], std::abs(sum));
     e.l1Sum[cp][k] += l1;
     // Without a term that sums to anything, nothing to keep: as R.
-    const Eigen::RowVectorXd kept = S > 0 ? Eigen::RowVectorXd(R.row(j) - (sum / S) * T) : Eigen::RowVectorXd(R.row(j));
-    e.l1MaxKept[cp][k] = std::max(e.l1MaxKept[cp][k], kept.cwiseAbs().sum());
-    e.sumMaxKept[cp][k] = std::max(e.sumMaxKept[cp][k], std::abs(kept.sum()));
+    const double c = S > 0 ? sum / S : 0.0;
+    e.l1MaxKept[cp][k] = std::max(e.l1MaxKept[cp][k], (r - c * T).cwiseAbs().sum());
+    e.sumMaxKept[cp][k] = std::max(e.sumMaxKept[cp][k], std::abs((r - c * T).sum()));
   }
 }
 
 // The term sums for kept sums: s_k, and T and S of recordResiduals.
 void addTermSum(DepthDependentConvolution::Impl::LocalBasis& e, int cp, int k, const Eigen::RowVectorXd& term,
-  Eigen::RowVectorXd& T, double& S)
+  Eigen::VectorXd& T, double& S)
 {
   const double sk = term.sum();
   e.termSum[cp][k] = sk;
-  T += sk * term;
+  T += sk * term.transpose();
   S += sk * sk;
 }
 } // namespace
@@ -176,9 +180,10 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M * M.transpose());
       for (int j = 0; j < n; ++j)
         e->nodeSum[cp][j] = M.row(j).sum();
-      // R = M - sum_{k<K} s_k u_k B_k, term by term.
-      Eigen::MatrixXd R = M;
-      Eigen::RowVectorXd T = Eigen::RowVectorXd::Zero(M.cols());
+      // R = M - sum_{k<K} s_k u_k B_k, term by term (transposed: a node's
+      // residual is a column).
+      Eigen::MatrixXd Rt = M.transpose();
+      Eigen::VectorXd T = Eigen::VectorXd::Zero(M.cols());
       double S = 0;
       for (int k = 0; k < n; ++k)
       {
@@ -188,7 +193,7 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
         if (sigma > 0)
         {
           const Eigen::RowVectorXd term = (M.transpose() * u / sigma).transpose();
-          R -= (sigma * u) * term;
+          Rt -= term.transpose() * (sigma * u).transpose();
           addTermSum(*e, cp, k, term, T, S);
           for (int j = 0; j < n; ++j)
           {
@@ -196,7 +201,7 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
             e->coeff[cp][static_cast<size_t>(j) * n + k] = sigma * u(j);
           }
         }
-        recordResiduals(*e, cp, k, R, T, S);
+        recordResiduals(*e, cp, k, Rt, T, S);
       }
     }
   });
@@ -268,8 +273,8 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(P * P.transpose());
       for (int j = 0; j < nb; ++j)
         e->nodeSum[cp][j] = M.row(j).sum();
-      Eigen::MatrixXd R = P;
-      Eigen::RowVectorXd T = Eigen::RowVectorXd::Zero(M.cols());
+      Eigen::MatrixXd Rt = P.transpose(); // a corner's residual is a column
+      Eigen::VectorXd T = Eigen::VectorXd::Zero(M.cols());
       double S = 0;
       for (int k = 0; k < n; ++k)
       {
@@ -283,7 +288,7 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
           // Projections: the nodes' (what the pixels' term weights sum) and
           // the corners' (what the bound is of), by the same formula.
           const Eigen::VectorXd nodeCoeff = M * term.transpose();
-          R -= (P * term.transpose()) * term;
+          Rt -= term.transpose() * (P * term.transpose()).transpose();
           addTermSum(*e, cp, k, term, T, S);
           for (int j = 0; j < nb; ++j)
           {
@@ -291,7 +296,7 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
             e->coeff[cp][static_cast<size_t>(j) * n + k] = nodeCoeff(j);
           }
         }
-        recordResiduals(*e, cp, k, R, T, S);
+        recordResiduals(*e, cp, k, Rt, T, S);
       }
     }
   });
