@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <sstream>
 #include <malloc.h>
 #include <string>
 #include <sys/mman.h>
@@ -73,6 +74,47 @@ bool isHeapLine(const std::string& line)
   return line.size() > 6 && line.compare(line.size() - 6, 6, "[heap]") == 0;
 }
 
+// Whether a maps line names no file (anonymous memory: a heap of malloc's).
+bool isAnonymousLine(const std::string& line)
+{
+  std::istringstream fields(line);
+  std::string f;
+  int n = 0;
+  while (fields >> f)
+    ++n;
+  return n == 5;
+}
+
+std::atomic<bool>& threadHeapAdvice()
+{
+  static std::atomic<bool> on{ false };
+  return on;
+}
+
+// glibc's arenas other than the main one live in heaps it maps HEAP_MAX_SIZE
+// long and aligned to it (twice the largest mmap threshold: 64 MB on 64-bit),
+// so a block's heap starts at its address rounded down (glibc's heap_for_ptr).
+constexpr uintptr_t kArenaHeapBytes = uintptr_t(64) << 20;
+
+// Whether the mapping holding address a (the main heap's only, with
+// heapOnly) has huge pages asked for: the "hg" of its VmFlags in
+// /proc/self/smaps.
+bool hugePageAdvice(uintptr_t a, bool heapOnly)
+{
+  std::ifstream smaps("/proc/self/smaps");
+  std::string line;
+  bool holds = false;
+  uintptr_t lo = 0, hi = 0;
+  while (std::getline(smaps, line))
+  {
+    if (mappingRange(line, lo, hi))
+      holds = a >= lo && a < hi && (!heapOnly || isHeapLine(line));
+    else if (holds && line.rfind("VmFlags:", 0) == 0)
+      return (line + " ").find(" hg ") != std::string::npos;
+  }
+  return false;
+}
+
 // The main heap's mapping ([heap] in /proc/self/maps), or {0, 0}.
 std::pair<uintptr_t, uintptr_t> heapMapping()
 {
@@ -122,24 +164,50 @@ void setUpAllocator()
   if (overcommit != 2)
     mallopt(M_TOP_PAD, static_cast<int>(kHeapReserve));
   reserveHugePageHeap();
+  threadHeapAdvice() = true;
 #endif
+}
+
+void adviseThreadHeap()
+{
+#ifdef MADV_HUGEPAGE
+  thread_local bool done = false;
+  if (done || !threadHeapAdvice().load(std::memory_order_relaxed))
+    return;
+  done = true;
+  // A block beyond the thread cache's sizes (1032 bytes) comes from this
+  // thread's arena, not from a block another thread freed into its cache.
+  void* volatile block = std::malloc(4096);
+  const auto a = reinterpret_cast<uintptr_t>(static_cast<void*>(block));
+  std::free(block);
+  const uintptr_t base = a & ~(kArenaHeapBytes - 1), end = base + kArenaHeapBytes;
+  // Advised only where that range is anonymous memory, mapped without a gap
+  // and not the main heap (which has its advice): where it can be an
+  // arena's heap. /proc/self/maps lists the mappings by address.
+  std::ifstream maps("/proc/self/maps");
+  std::string line;
+  uintptr_t lo = 0, hi = 0, covered = base;
+  while (covered < end && std::getline(maps, line))
+  {
+    if (!mappingRange(line, lo, hi) || hi <= covered)
+      continue;
+    if (lo > covered || isHeapLine(line) || !isAnonymousLine(line))
+      return;
+    covered = hi;
+  }
+  if (covered >= end)
+    madvise(reinterpret_cast<void*>(base), kArenaHeapBytes, MADV_HUGEPAGE);
+#endif
+}
+
+bool hasHugePageAdvice(const void* p)
+{
+  return hugePageAdvice(reinterpret_cast<uintptr_t>(p), false);
 }
 
 bool onHugePageHeap(const void* p)
 {
-  const auto a = reinterpret_cast<uintptr_t>(p);
-  std::ifstream smaps("/proc/self/smaps");
-  std::string line;
-  bool inHeap = false;
-  uintptr_t lo = 0, hi = 0;
-  while (std::getline(smaps, line))
-  {
-    if (mappingRange(line, lo, hi))
-      inHeap = a >= lo && a < hi && isHeapLine(line);
-    else if (inHeap && line.rfind("VmFlags:", 0) == 0)
-      return (line + " ").find(" hg ") != std::string::npos;
-  }
-  return false;
+  return hugePageAdvice(reinterpret_cast<uintptr_t>(p), true);
 }
 
 void returnFreedMemory()

@@ -32,6 +32,20 @@ void checkMemory(double bytes, const std::string& what);
 //   glibc's own `glibc.malloc.hugetlb` tunable would do it too, but it is
 //   read only when a process starts.
 void setUpAllocator();
+// The calling thread's malloc arena on 2 MB pages too, once per thread,
+// after setUpAllocator (before it, and on the main thread, nothing): what
+// glibc's `glibc.malloc.hugetlb` tunable does for every arena, which it
+// reads only when a process starts. A worker thread's arena grows while a
+// moving camera's frames keep making bases and spectra that stay (they come
+// between the tiles' work arrays, which then land on untouched memory),
+// each 4 KB page a fault of about 10 us on a virtual machine: the first
+// frames of render's pan at 1024 x 1024 blurred 19 instead of 24 ms with
+// the tunable (Benchmarks.md, "The allocator"). The engine calls it from
+// every thread that runs its parallel loops.
+void adviseThreadHeap();
+// Whether the mapping that holds `p` has huge pages asked for (the "hg" of
+// its VmFlags in /proc/self/smaps).
+bool hasHugePageAdvice(const void* p);
 // Whether `p` lies in the heap's mapping with huge pages asked for (the
 // "hg" of its VmFlags in /proc/self/smaps).
 bool onHugePageHeap(const void* p);

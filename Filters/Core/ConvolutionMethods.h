@@ -346,9 +346,13 @@ struct DepthDependentConvolution::Impl
     std::call_once(e->once, [&] {
       const FFTPlans p = plansFor(rows, cols);
       const size_t nn = static_cast<size_t>(rows) * cols, nc = static_cast<size_t>(rows) * (cols / 2 + 1);
-      FFTWBuffer<float> in(nn);
-      FFTWBuffer<fftwf_complex> out(nc);
-      std::fill(in.p, in.p + nn, 0.0f);
+      // The input on this thread's own buffer, kept, and the transform
+      // straight into the entry (on 64-byte lines, aligned as the plan's
+      // arrays): with both buffers made afresh for every spectrum and the
+      // output copied, the term spectra of frame 2 of render's pan at 1024
+      // x 1024 took 7.6 to 8.3 Mcycles instead of 6.9.
+      thread_local std::vector<float, LineAligned<float>> in;
+      in.assign(nn, 0.0f);
       std::vector<float> made;
       if (local)
         made = picture();
@@ -358,14 +362,16 @@ struct DepthDependentConvolution::Impl
       // inverse.
       const float scale = 1.0f / (static_cast<float>(rows) * cols);
       for (int r = Ry - ry; r <= Ry + ry; ++r)
+      {
+        const int kr = r >= Ry ? r - Ry : r - Ry + rows;
         for (int c = Rx - rx; c <= Rx + rx; ++c)
         {
-          const int kr = ((r - Ry) % rows + rows) % rows, kc = ((c - Rx) % cols + cols) % cols;
-          in.p[static_cast<size_t>(kr) * cols + kc] = psf[static_cast<size_t>(r) * Sw + c] * scale;
+          const int kc = c >= Rx ? c - Rx : c - Rx + cols;
+          in[static_cast<size_t>(kr) * cols + kc] = psf[static_cast<size_t>(r) * Sw + c] * scale;
         }
-      fftwf_execute_dft_r2c(p.forward, in.p, out.p);
-      const auto* o = reinterpret_cast<const std::complex<float>*>(out.p);
-      e->data.assign(o, o + nc);
+      }
+      e->data.resize(nc);
+      fftwf_execute_dft_r2c(p.forward, in.data(), reinterpret_cast<fftwf_complex*>(e->data.data()));
     });
     return e;
   }

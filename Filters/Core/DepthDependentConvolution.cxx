@@ -451,6 +451,8 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
     const std::function<void(size_t)> item = [&](size_t i) {
       if (aborted.load(std::memory_order_relaxed))
         return;
+      // Once per thread: its arena on 2 MB pages (MemoryLimit.h says why).
+      adviseThreadHeap();
       body(i);
       const size_t d = done.fetch_add(1, std::memory_order_relaxed) + 1;
       if (mProgress && std::this_thread::get_id() == caller && d * 10 / n > reported)

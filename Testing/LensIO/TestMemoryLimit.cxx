@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <thread>
 #include <vector>
 
 using namespace lenssim;
@@ -57,4 +58,34 @@ TEST(MemoryLimit, TheMainThreadAllocatesFromTheHugePageHeap)
   returnFreedMemory();
   std::vector<float> after(n);
   EXPECT_TRUE(onHugePageHeap(after.data()));
+}
+
+// A worker thread's arena: advised once the thread asks (adviseThreadHeap),
+// so that its blocks lie where huge pages were asked for; the thread's
+// block does not come from the main heap. Without the advice this fails.
+TEST(MemoryLimit, AWorkerThreadsArenaTakesHugePagesWhenItAsks)
+{
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer's malloc has no arenas of glibc's";
+#endif
+  if (std::ifstream("/sys/kernel/mm/transparent_hugepage/enabled").good() == false)
+    GTEST_SKIP() << "this kernel has no transparent huge pages";
+  setUpAllocator();
+  bool advised = false, mainHeap = true;
+  std::thread worker([&] {
+    adviseThreadHeap();
+    adviseThreadHeap(); // once per thread: again is a no-op
+    std::vector<float> block(size_t(1) << 20); // 4 MB: below the mmap threshold, from the arena
+    advised = hasHugePageAdvice(block.data());
+    mainHeap = onHugePageHeap(block.data());
+  });
+  worker.join();
+  EXPECT_TRUE(advised);
+  EXPECT_FALSE(mainHeap);
+  // The main thread's own call leaves the main heap as it is (advised).
+  adviseThreadHeap();
+  std::vector<float> mine(size_t(1) << 20);
+  EXPECT_TRUE(hasHugePageAdvice(mine.data()));
+  int onTheStack = 0;
+  EXPECT_FALSE(hasHugePageAdvice(&onTheStack));
 }
