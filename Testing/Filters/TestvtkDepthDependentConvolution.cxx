@@ -51,6 +51,16 @@ struct Frame
   }
 };
 
+// The filter on a frame through a lens at 50 degrees, exact fft.
+void setUpFFT(vtkDepthDependentConvolution* filter, Frame& f, std::shared_ptr<const LensModel> lens)
+{
+  filter->SetColorInputData(f.color);
+  filter->SetDepthInputData(f.depth);
+  filter->SetLens(std::move(lens));
+  filter->SetFieldOfViewH(50);
+  filter->SetMethod(2);
+}
+
 std::shared_ptr<LensModel> smallProgressive()
 {
   LensGeneratorOptions o;
@@ -67,11 +77,7 @@ TEST(vtkDepthDependentConvolution, MatchesTheCoreWithTheRowFlip)
   auto lens = smallProgressive();
   Frame f(96, 64, VTK_FLOAT);
   vtkNew<vtkDepthDependentConvolution> filter;
-  filter->SetColorInputData(f.color);
-  filter->SetDepthInputData(f.depth);
-  filter->SetLens(lens);
-  filter->SetFieldOfViewH(50);
-  filter->SetMethod(2);
+  setUpFFT(filter, f, lens);
   filter->Update();
   vtkImageData* out = filter->GetOutput();
 
@@ -123,11 +129,7 @@ TEST(vtkDepthDependentConvolution, TheFarPlaneIsInfinityForEitherDepthKind)
     }
     const PlanarImage expected = DepthDependentConvolution(grid, display, o).apply(f.picture, depth);
     vtkNew<vtkDepthDependentConvolution> filter;
-    filter->SetColorInputData(f.color);
-    filter->SetDepthInputData(f.depth);
-    filter->SetLens(lens);
-    filter->SetFieldOfViewH(50);
-    filter->SetMethod(2);
+    setUpFFT(filter, f, lens);
     filter->SetDepthKind(kind);
     filter->Update();
     vtkImageData* out = filter->GetOutput();

@@ -62,6 +62,17 @@ PlanarImage picture(vtkImageData* img, bool srgb)
       }
   return p;
 }
+// A warp of those inputs through the lens, from the input geometry to the output's.
+void setUpWarp(vtkDistortionWarp* warp, vtkImageData* colour, vtkImageData* depth, std::shared_ptr<const LensModel> lens,
+  const DisplayGeometry& in, const DisplayGeometry& out)
+{
+  warp->SetColorInputData(colour);
+  warp->SetDepthInputData(depth);
+  warp->SetLens(std::move(lens));
+  warp->SetInputFieldOfViewH(in.fovHDeg);
+  warp->SetOutputFieldOfViewH(out.fovHDeg);
+  warp->SetOutputSize(out.width, out.height);
+}
 } // namespace
 
 TEST(vtkDistortionWarp, MatchesTheCoreFlipsRowsAndKeepsItsPlan)
@@ -74,12 +85,7 @@ TEST(vtkDistortionWarp, MatchesTheCoreFlipsRowsAndKeepsItsPlan)
   vtkNew<vtkImageData> colour, depth;
   makeInputs(in.width, in.height, colour, depth, 0);
   vtkNew<vtkDistortionWarp> warp;
-  warp->SetColorInputData(colour);
-  warp->SetDepthInputData(depth);
-  warp->SetLens(lens);
-  warp->SetInputFieldOfViewH(in.fovHDeg);
-  warp->SetOutputFieldOfViewH(out.fovHDeg);
-  warp->SetOutputSize(out.width, out.height);
+  setUpWarp(warp, colour, depth, lens, in, out);
   warp->Update();
   // The core on the same pictures.
   const StoredDeviation dev = storedDeviation(*lens, 3);
@@ -146,12 +152,7 @@ TEST(vtkDistortionWarp, RefillsItsOutputArraysOnlyWhereNoOneElseHoldsThem)
   vtkNew<vtkImageData> colour, depth;
   makeInputs(in.width, in.height, colour, depth, 0);
   vtkNew<vtkDistortionWarp> warp;
-  warp->SetColorInputData(colour);
-  warp->SetDepthInputData(depth);
-  warp->SetLens(lens);
-  warp->SetInputFieldOfViewH(in.fovHDeg);
-  warp->SetOutputFieldOfViewH(out.fovHDeg);
-  warp->SetOutputSize(out.width, out.height);
+  setUpWarp(warp, colour, depth, lens, in, out);
   const StoredDeviation dev = storedDeviation(*lens, 3);
   auto expectCore = [&](const char* when) {
     PlanarImage c2, d2;
