@@ -14,6 +14,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <random>
 #include <thread>
 
@@ -134,6 +135,59 @@ PlanarImage directBlur(const std::shared_ptr<PixelPSFGrid>& grid, const DisplayG
   return DepthDependentConvolution(grid, d, exact).apply(color, depth);
 }
 } // namespace
+
+// A thread's transform buffers come back to it (the same block for the
+// same size, or one at most twice as large), up to its count and bytes;
+// an empty buffer takes nothing. On a fresh thread, so that no earlier
+// test's buffers are kept.
+TEST(DepthDependentConvolution, TransformBuffersComeBackToTheirThread)
+{
+  std::thread([] {
+    float* first = nullptr;
+    float* second = nullptr;
+    {
+      FFTWBuffer<float> a(1000);
+      ASSERT_NE(a.p, nullptr);
+      first = a.p;
+      a.p[999] = 1.0f; // the whole block is writable
+    }
+    {
+      FFTWBuffer<float> b(1000);
+      EXPECT_EQ(b.p, first) << "the same size takes the block given back";
+      FFTWBuffer<float> c(1000);
+      EXPECT_NE(c.p, first) << "a block in use is not handed out twice";
+      second = c.p;
+    }
+    {
+      FFTWBuffer<float> small(600);
+      EXPECT_TRUE(small.p == first || small.p == second) << "at most twice the size asked for serves";
+      FFTWBuffer<float> tiny(100);
+      EXPECT_TRUE(tiny.p != first && tiny.p != second) << "not a block more than twice as large";
+    }
+    FFTWBuffer<float> none(0);
+    EXPECT_EQ(none.p, nullptr);
+    // Beyond 16 MB kept, a block goes back to the allocator: of three 8 MB
+    // blocks given back, at most two come back.
+    std::vector<float*> big;
+    {
+      std::vector<std::unique_ptr<FFTWBuffer<float>>> held;
+      for (int i = 0; i < 3; ++i)
+      {
+        held.push_back(std::make_unique<FFTWBuffer<float>>(size_t(2) << 20));
+        big.push_back(held.back()->p);
+      }
+    }
+    std::vector<std::unique_ptr<FFTWBuffer<float>>> again;
+    int kept = 0;
+    for (int i = 0; i < 3; ++i)
+    {
+      again.push_back(std::make_unique<FFTWBuffer<float>>(size_t(2) << 20));
+      kept += std::count(big.begin(), big.end(), again.back()->p) > 0;
+    }
+    EXPECT_LE(kept, 2);
+    EXPECT_GE(kept, 1);
+  }).join();
+}
 
 TEST(DepthDependentConvolution, AgreesWithBruteForceReference)
 {
