@@ -60,12 +60,13 @@ struct LineAligned
 };
 
 // The transform buffers a thread gave back, for its next ones: a tile takes
-// a dozen (its block, spectra, column and row passes, its largest maps) of
-// the same few sizes as the tile before it, and from the allocator each was
-// a search of its bins: the tiles' allocations and frees were 5.6% of an
-// adaptive frame at 1024 x 1024 (a profile of BenchConvolution), these
-// buffers a third of it. Kept, adaptive ran 1.1 to 1.4% faster at 512 and
-// 1024 (the pool switched off and on in one binary), exact fft the same.
+// a dozen (its block, spectra, column and row passes) of the same few sizes
+// as the tile before it, and from the allocator each was a search of its
+// bins: the tiles' allocations and frees were 5.6% of an adaptive frame at
+// 1024 x 1024 (a profile of BenchConvolution), these buffers a third of it.
+// Kept, adaptive ran 1.1 to 1.4% faster at 512 and 1024 (the pool switched
+// off and on in one binary), exact fft the same; the tiles' largest maps
+// kept here too made no further difference, so they stay vectors.
 // Uninitialised, as fftwf_malloc's.
 class TransformBufferPool
 {
@@ -95,6 +96,8 @@ public:
     k.bytes[best] = k.bytes[k.n];
     return p;
   }
+  // The bytes this thread keeps (for tests).
+  static size_t keptBytes() { return kept().total; }
   static void give(void* p, size_t capacity)
   {
     Kept& k = kept();
@@ -138,7 +141,6 @@ struct FFTWBuffer
   size_t capacity = 0;
   explicit FFTWBuffer(size_t n) { p = static_cast<T*>(TransformBufferPool::take(sizeof(T) * n, capacity)); }
   ~FFTWBuffer() { TransformBufferPool::give(p, capacity); }
-  T* data() const { return p; }
   FFTWBuffer(const FFTWBuffer&) = delete;
   FFTWBuffer& operator=(const FFTWBuffer&) = delete;
 };
@@ -420,13 +422,13 @@ struct DepthDependentConvolution::Impl
     std::call_once(e->once, [&] {
       const FFTPlans p = plansFor(rows, cols);
       const size_t nn = static_cast<size_t>(rows) * cols, nc = static_cast<size_t>(rows) * (cols / 2 + 1);
-      // The input on this thread's own buffer, kept, and the transform
-      // straight into the entry (on 64-byte lines, aligned as the plan's
-      // arrays): with both buffers made afresh for every spectrum and the
-      // output copied, the term spectra of frame 2 of render's pan at 1024
-      // x 1024 took 7.6 to 8.3 Mcycles instead of 6.9.
-      thread_local std::vector<float, LineAligned<float>> in;
-      in.assign(nn, 0.0f);
+      // The input from the thread's kept buffers (TransformBufferPool), and
+      // the transform straight into the entry (on 64-byte lines, aligned as
+      // the plan's arrays): with both buffers made afresh for every
+      // spectrum and the output copied, the term spectra of frame 2 of
+      // render's pan at 1024 x 1024 took 7.6 to 8.3 Mcycles instead of 6.9.
+      FFTWBuffer<float> in(nn);
+      std::fill_n(in.p, nn, 0.0f);
       std::vector<float> made;
       if (local)
         made = picture();
@@ -441,11 +443,11 @@ struct DepthDependentConvolution::Impl
         for (int c = Rx - rx; c <= Rx + rx; ++c)
         {
           const int kc = c >= Rx ? c - Rx : c - Rx + cols;
-          in[static_cast<size_t>(kr) * cols + kc] = psf[static_cast<size_t>(r) * Sw + c] * scale;
+          in.p[static_cast<size_t>(kr) * cols + kc] = psf[static_cast<size_t>(r) * Sw + c] * scale;
         }
       }
       e->data.resize(nc);
-      fftwf_execute_dft_r2c(p.forward, in.data(), reinterpret_cast<fftwf_complex*>(e->data.data()));
+      fftwf_execute_dft_r2c(p.forward, in.p, reinterpret_cast<fftwf_complex*>(e->data.data()));
     });
     return e;
   }

@@ -1563,8 +1563,8 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     // Low-rank weights mix every node, so they are summed once for all
     // basis terms: lowMaps[(set's column + ki) * npix + p]. Every sample is
     // written below before it is read: not zeroed first.
-    const FFTWBuffer<float> lowMapsBuffer(KC * npix);
-    float* const lowMaps = KC > 0 ? lowMapsBuffer.p : nullptr;
+    const std::unique_ptr<float[]> lowMapsBuffer(KC > 0 ? new float[KC * npix] : nullptr);
+    float* const lowMaps = lowMapsBuffer.get();
     if (KC > 0)
     {
       // Per pixel, its nodes' coefficient rows (the sets' columns, in float)
@@ -1750,9 +1750,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     // Weight maps over the expanded pixels. A node's weight is the product
     // of its column, row and depth factors, filled in one sequential pass
     // per node.
-    const FFTWBuffer<float> nodeMap(exactChannels ? npix : 0);
-    std::fill_n(nodeMap.p, exactChannels ? npix : 0, 0.0f);
-    std::vector<float> colFactor(ew);
+    std::vector<float> nodeMap(exactChannels ? npix : 0), colFactor(ew);
     size_t mappedKernel = static_cast<size_t>(-1);
     // Term ki's weights in term set `set`, or (term false) node ki's.
     auto weightMap = [&](size_t ki, int set, bool term) -> const float* {
@@ -1903,8 +1901,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         std::fill(real.p + static_cast<size_t>(bh) * NW, real.p + NN, 0.0f);
         fftwf_execute_dft_r2c(plans.forward, real.p, F.back()->p);
       }
-      const FFTWBuffer<float> acc(static_cast<size_t>(C) * t.w * t.h);
-      std::fill_n(acc.p, static_cast<size_t>(C) * t.w * t.h, 0.0f);
+      std::vector<float> acc(static_cast<size_t>(C) * t.w * t.h, 0.0f);
       // A flat axis: its mid value times the middle of the PSF sums (FlatAxis).
       for (int ch = 0; onAxes && ch < C; ++ch)
         if (channelTermsK[ch] == 0)
@@ -1990,9 +1987,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
         const fftwf_plan rowPlan = split ? fftwPlan(FFTKind::ComplexToRealRow, 1, NW, true) : nullptr;
         FFTWBuffer<fftwf_complex> sums(split ? static_cast<size_t>(t.h) * S : 0);
         FFTWBuffer<float> rowOut(split ? static_cast<size_t>(NW) : 0);
-        const FFTWBuffer<float> groupMap(split ? npix : 0);
-        std::fill_n(groupMap.p, split ? npix : 0, 0.0f);
-        std::vector<float> rowFactors;
+        std::vector<float> groupMap(split ? npix : 0), rowFactors;
         std::vector<char> groupRow(split ? t.h : 0); // the group weighs somewhere in row r
         for (size_t gi = 0; gi < groups.size(); ++gi)
         {

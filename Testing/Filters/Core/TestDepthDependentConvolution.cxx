@@ -166,26 +166,19 @@ TEST(DepthDependentConvolution, TransformBuffersComeBackToTheirThread)
     }
     FFTWBuffer<float> none(0);
     EXPECT_EQ(none.p, nullptr);
-    // Beyond 16 MB kept, a block goes back to the allocator: of three 8 MB
-    // blocks given back, at most two come back.
-    std::vector<float*> big;
+    // Beyond 16 MB kept, a block goes back to the allocator: beside the
+    // small blocks above (two of 4000 bytes, one of 400), only one of three
+    // 8 MB blocks given back fits.
+    const size_t small = TransformBufferPool::keptBytes();
+    EXPECT_EQ(small, 2 * 4000u + 400u);
     {
       std::vector<std::unique_ptr<FFTWBuffer<float>>> held;
       for (int i = 0; i < 3; ++i)
-      {
         held.push_back(std::make_unique<FFTWBuffer<float>>(size_t(2) << 20));
-        big.push_back(held.back()->p);
-      }
+      EXPECT_EQ(TransformBufferPool::keptBytes(), small) << "blocks in use are not kept";
     }
-    std::vector<std::unique_ptr<FFTWBuffer<float>>> again;
-    int kept = 0;
-    for (int i = 0; i < 3; ++i)
-    {
-      again.push_back(std::make_unique<FFTWBuffer<float>>(size_t(2) << 20));
-      kept += std::count(big.begin(), big.end(), again.back()->p) > 0;
-    }
-    EXPECT_LE(kept, 2);
-    EXPECT_GE(kept, 1);
+    EXPECT_LE(TransformBufferPool::keptBytes(), size_t(16) << 20);
+    EXPECT_EQ(TransformBufferPool::keptBytes(), small + (size_t(8) << 20)) << "the cap counts every kept block";
   }).join();
 }
 
