@@ -18,6 +18,7 @@ struct PlanRegistry
   std::map<std::tuple<int, int, int, bool>, fftwf_plan> plans;
   std::string wisdomPath;
   bool wisdomRead = false;
+  size_t wisdomWrites = 0;
   ~PlanRegistry()
   {
     for (auto& p : plans)
@@ -46,38 +47,12 @@ void writeWisdom(const std::string& path)
   if (ec || fs::exists(staged))
     fs::remove(staged, ec);
 }
-} // namespace
-
-void useFFTWWisdomFile(const std::string& path)
+// The plan of that kind and size under FFTW's planner flags (nullptr where
+// FFTW_WISDOM_ONLY finds no wisdom for it).
+fftwf_plan makePlan(FFTKind kind, int rows, int cols, unsigned flags)
 {
-  PlanRegistry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  r.wisdomPath = path;
-  r.wisdomRead = false;
-}
-
-fftwf_plan fftwPlan(FFTKind kind, int n, bool measure)
-{
-  return fftwPlan(kind, n, n, measure);
-}
-
-fftwf_plan fftwPlan(FFTKind kind, int rows, int cols, bool measure)
-{
-  PlanRegistry& r = registry();
-  std::lock_guard<std::mutex> lock(r.mutex);
-  const auto key = std::make_tuple(static_cast<int>(kind), rows, cols, measure);
-  auto it = r.plans.find(key);
-  if (it != r.plans.end())
-    return it->second;
-  if (!r.wisdomRead && !r.wisdomPath.empty())
-  {
-    r.wisdomRead = true;
-    if (std::filesystem::exists(r.wisdomPath))
-      fftwf_import_wisdom_from_filename(r.wisdomPath.c_str()); // a bad file is simply not used
-  }
-  const unsigned flags = measure ? FFTW_MEASURE : FFTW_ESTIMATE;
-  const size_t nn = static_cast<size_t>(rows) * cols, nc = static_cast<size_t>(rows) * (cols / 2 + 1);
   fftwf_plan p = nullptr;
+  const size_t nn = static_cast<size_t>(rows) * cols, nc = static_cast<size_t>(rows) * (cols / 2 + 1);
   if (kind == FFTKind::Complex2DForward)
   {
     fftwf_complex* c = fftwf_alloc_complex(nn);
@@ -120,9 +95,59 @@ fftwf_plan fftwPlan(FFTKind kind, int rows, int cols, bool measure)
     fftwf_free(re);
     fftwf_free(c);
   }
+  return p;
+}
+} // namespace
+
+void useFFTWWisdomFile(const std::string& path)
+{
+  PlanRegistry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  r.wisdomPath = path;
+  r.wisdomRead = false;
+}
+
+size_t fftwWisdomWrites()
+{
+  PlanRegistry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  return r.wisdomWrites;
+}
+
+fftwf_plan fftwPlan(FFTKind kind, int n, bool measure)
+{
+  return fftwPlan(kind, n, n, measure);
+}
+
+fftwf_plan fftwPlan(FFTKind kind, int rows, int cols, bool measure)
+{
+  PlanRegistry& r = registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  const auto key = std::make_tuple(static_cast<int>(kind), rows, cols, measure);
+  auto it = r.plans.find(key);
+  if (it != r.plans.end())
+    return it->second;
+  if (!r.wisdomRead && !r.wisdomPath.empty())
+  {
+    r.wisdomRead = true;
+    if (std::filesystem::exists(r.wisdomPath))
+      fftwf_import_wisdom_from_filename(r.wisdomPath.c_str()); // a bad file is simply not used
+  }
+  // A measured plan that FFTW's wisdom (the file's, or this run's) already
+  // holds comes from it without a measurement, and then there is nothing
+  // new to write: rewriting the whole file for each such plan (and
+  // checksumming it) under this lock had been a tenth of the first frame's
+  // convolution at 1024 x 1024.
+  fftwf_plan p = measure ? makePlan(kind, rows, cols, FFTW_MEASURE | FFTW_WISDOM_ONLY) : nullptr;
+  const bool learned = measure && !p;
+  if (!p)
+    p = makePlan(kind, rows, cols, measure ? FFTW_MEASURE : FFTW_ESTIMATE);
   r.plans[key] = p;
-  if (measure && !r.wisdomPath.empty())
+  if (learned && !r.wisdomPath.empty())
+  {
     writeWisdom(r.wisdomPath);
+    ++r.wisdomWrites;
+  }
   return p;
 }
 

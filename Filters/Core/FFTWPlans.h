@@ -49,6 +49,8 @@ fftwf_plan fftwPlan(FFTKind kind, int rows, int cols, bool measure);
 // foreign file only means FFTW measures again; a file that cannot be written
 // is skipped silently (the run does not need it).
 void useFFTWWisdomFile(const std::string& path);
+// How many times this process has written the wisdom file (for tests).
+size_t fftwWisdomWrites();
 
 // Sizes FFTW handles fast: even, 2^a 3^b 5^c 7^d, at least `n`.
 int fftFriendlySize(int n);

@@ -78,6 +78,38 @@ TEST(FFTWPlans, WisdomFileKeepsMeasuredPlans)
   useFFTWWisdomFile("");
 }
 
+// The file is written when FFTW measured something new, not for every plan
+// the registry makes: a plan FFTW's wisdom already holds (here made by FFTW
+// itself, as the file's import would) leaves the file alone.
+TEST(FFTWPlans, WisdomFileIsWrittenOnlyForNewMeasurements)
+{
+  test::TempDir dir;
+  const std::string path = dir.str("fftw-wisdom.txt");
+  useFFTWWisdomFile(path);
+  const size_t before = fftwWisdomWrites();
+  EXPECT_NE(fftwPlan(FFTKind::RealToComplex2D, 20, 28, true), nullptr);
+  EXPECT_EQ(fftwWisdomWrites(), before + 1) << "a new measurement is written";
+  ASSERT_TRUE(std::filesystem::exists(path));
+  std::filesystem::remove(path);
+
+  // Wisdom for a 20 x 30 c2r that the registry has not planned.
+  fftwf_complex* c = fftwf_alloc_complex(20 * 16);
+  float* re = fftwf_alloc_real(20 * 30);
+  fftwf_destroy_plan(fftwf_plan_dft_c2r_2d(20, 30, c, re, FFTW_MEASURE));
+  fftwf_free(c);
+  fftwf_free(re);
+  EXPECT_NE(fftwPlan(FFTKind::ComplexToReal2D, 20, 30, true), nullptr);
+  EXPECT_EQ(fftwWisdomWrites(), before + 1) << "a plan from wisdom rewrote the file";
+  EXPECT_FALSE(std::filesystem::exists(path));
+  EXPECT_NE(fftwPlan(FFTKind::RealToComplex2D, 20, 28, false), nullptr); // estimated: nothing to keep
+  EXPECT_EQ(fftwWisdomWrites(), before + 1);
+
+  EXPECT_NE(fftwPlan(FFTKind::ComplexToReal2D, 20, 34, true), nullptr);
+  EXPECT_EQ(fftwWisdomWrites(), before + 2);
+  EXPECT_TRUE(std::filesystem::exists(path)) << "a new measurement writes the file again";
+  useFFTWWisdomFile("");
+}
+
 // The engine's split inverse (FFTConvolution.cxx): the column pass (in place,
 // interleaved columns) then one row's c2r per row gives what FFTW's own 2D
 // c2r gives, to float rounding, on even and odd-half widths.
