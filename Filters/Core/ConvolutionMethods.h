@@ -420,15 +420,9 @@ struct DepthDependentConvolution::Impl
       e->lastFrame = frame;
     }
     std::call_once(e->once, [&] {
-      const FFTPlans p = plansFor(rows, cols);
-      const size_t nn = static_cast<size_t>(rows) * cols, nc = static_cast<size_t>(rows) * (cols / 2 + 1);
-      // The input from the thread's kept buffers (TransformBufferPool), and
-      // the transform straight into the entry (on 64-byte lines, aligned as
-      // the plan's arrays): with both buffers made afresh for every
-      // spectrum and the output copied, the term spectra of frame 2 of
-      // render's pan at 1024 x 1024 took 7.6 to 8.3 Mcycles instead of 6.9.
-      FFTWBuffer<float> in(nn);
-      std::fill_n(in.p, nn, 0.0f);
+      const int half = cols / 2 + 1;
+      const fftwf_plan rowPlan = fftwPlan(FFTKind::RealToComplexRow, 1, cols, true);
+      const fftwf_plan columnPlan = fftwPlan(FFTKind::ComplexColumnsForward, rows, half, true);
       std::vector<float> made;
       if (local)
         made = picture();
@@ -436,18 +430,33 @@ struct DepthDependentConvolution::Impl
       // Kernel centre at index 0, wrapped: K[(kr mod rows), (kc mod cols)] =
       // PSF(Ry + kr, Rx + kc). Scaled by 1/(rows cols) for the unnormalised
       // inverse.
+      // Only the kernel's 2 ry + 1 rows are non-zero, so the 2D transform's
+      // row pass runs on those rows alone (every other row transforms to
+      // zeros), then the column pass in place over the entry. FFTW's 2D r2c
+      // plan had transformed the rows of zeros too: 21 of 96 rows hold a
+      // kernel at adaptive's 1024 x 1024 transforms, and the spectra were
+      // the largest part of a first frame's convolution (the same values to
+      // float rounding). Each row goes through the row plan's aligned
+      // buffers: the entry's rows are not all 16-byte aligned.
       const float scale = 1.0f / (static_cast<float>(rows) * cols);
+      FFTWBuffer<float> rowIn(static_cast<size_t>(cols));
+      FFTWBuffer<fftwf_complex> rowOut(static_cast<size_t>(half));
+      e->data.resize(static_cast<size_t>(rows) * half); // the rows without the kernel: zeros
       for (int r = Ry - ry; r <= Ry + ry; ++r)
       {
         const int kr = r >= Ry ? r - Ry : r - Ry + rows;
+        std::fill_n(rowIn.p, cols, 0.0f);
         for (int c = Rx - rx; c <= Rx + rx; ++c)
         {
           const int kc = c >= Rx ? c - Rx : c - Rx + cols;
-          in.p[static_cast<size_t>(kr) * cols + kc] = psf[static_cast<size_t>(r) * Sw + c] * scale;
+          rowIn.p[kc] = psf[static_cast<size_t>(r) * Sw + c] * scale;
         }
+        fftwf_execute_dft_r2c(rowPlan, rowIn.p, rowOut.p);
+        std::copy_n(reinterpret_cast<const std::complex<float>*>(rowOut.p), half,
+          e->data.data() + static_cast<size_t>(kr) * half);
       }
-      e->data.resize(nc);
-      fftwf_execute_dft_r2c(p.forward, in.p, reinterpret_cast<fftwf_complex*>(e->data.data()));
+      auto* entry = reinterpret_cast<fftwf_complex*>(e->data.data());
+      fftwf_execute_dft(columnPlan, entry, entry);
     });
     return e;
   }
