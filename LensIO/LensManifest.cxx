@@ -7,10 +7,14 @@
 
 #include <cmath>
 #include <algorithm>
+#include <atomic>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <system_error>
+#include <thread>
 
 namespace lenssim
 {
@@ -233,8 +237,10 @@ DeviationMap parseDeviation(const Json& j, const std::string& label)
 }
 
 // A node's file must stay inside the model's folder: no absolute paths, no
-// "..", and no symbolic link that leads out.
-fs::path nodeFilePath(const fs::path& folder, const std::string& file, const std::string& where)
+// "..", and no symbolic link that leads out. canonFolder: the folder,
+// weakly_canonical.
+fs::path nodeFilePath(
+  const fs::path& folder, const fs::path& canonFolder, const std::string& file, const std::string& where)
 {
   fs::path rel(file);
   if (file.empty())
@@ -255,16 +261,30 @@ fs::path nodeFilePath(const fs::path& folder, const std::string& file, const std
     }
   }
   fs::path full = folder / rel;
+  // Only the part below the folder can lead out of it (the caller resolved
+  // the folder itself once, canonFolder), and only through a symbolic link:
+  // its components are looked at one by one, an lstat each, and a link is
+  // resolved whole and must stay inside. (Both whole paths resolved for
+  // every node, each a walk over every component from the root, had been a
+  // quarter of loading the built-in progressive lens's 567 nodes.)
   std::error_code ec;
-  fs::path canonFolder = fs::weakly_canonical(folder, ec);
-  fs::path canonFile = fs::weakly_canonical(full, ec);
-  auto f = canonFile.begin();
-  for (auto it = canonFolder.begin(); it != canonFolder.end(); ++it, ++f)
+  fs::path at = canonFolder;
+  for (const auto& part : rel.lexically_normal())
   {
-    if (f == canonFile.end() || *f != *it)
+    if (part.empty() || part == ".")
+      continue;
+    at /= part;
+    if (!fs::is_symlink(at, ec))
+      continue;
+    at = fs::weakly_canonical(at, ec);
+    auto f = at.begin();
+    for (auto it = canonFolder.begin(); it != canonFolder.end(); ++it, ++f)
     {
-      throw LensError(where + ": field 'file': '" + file +
-        "' resolves (through a symbolic link) outside the model's folder");
+      if (f == at.end() || *f != *it)
+      {
+        throw LensError(where + ": field 'file': '" + file +
+          "' resolves (through a symbolic link) outside the model's folder");
+      }
     }
   }
   return full;
@@ -599,11 +619,12 @@ LensModel loadLensModel(const std::string& path, std::vector<std::string>* warni
   LensModel m = parseLensManifest(text, manifest, warnings);
   const fs::path folder = fs::path(manifest).parent_path().empty() ? fs::path(".") : fs::path(manifest).parent_path();
 
-  m.psfs.resize(m.nodeCount());
-  for (size_t node = 0; node < m.nodeCount(); ++node)
-  {
+  const fs::path canonFolder = fs::weakly_canonical(folder, ec);
+  const size_t n = m.nodeCount();
+  m.psfs.resize(n);
+  auto loadNode = [&](size_t node) {
     const std::string where = manifest + ": " + m.describeNode(node);
-    const fs::path file = nodeFilePath(folder, m.files[node], where);
+    const fs::path file = nodeFilePath(folder, canonFolder, m.files[node], where);
     PSFImage psf = readNodePSF(file, where);
     checkAndNormalisePSF(psf, where);
     if (m.nodeExtentMm[node] > 0.0)
@@ -616,12 +637,53 @@ LensModel loadLensModel(const std::string& path, std::vector<std::string>* warni
                               "file states no sample spacing");
     }
     m.psfs[node] = std::move(psf);
+  };
+  // The nodes' files on every core (at most four threads): one after the
+  // other, the 567 small files of the built-in progressive lens were most of
+  // its loading. Nodes are taken in order and the first failing node (in
+  // that order) is the one reported, as a loop would: a thread stops at a
+  // node past one that failed.
+  std::atomic<size_t> next{ 0 }, firstFailed{ n };
+  std::vector<std::exception_ptr> failure(n);
+  auto work = [&] {
+    for (size_t node; (node = next++) < n && node < firstFailed;)
+    {
+      try
+      {
+        loadNode(node);
+      }
+      catch (...)
+      {
+        failure[node] = std::current_exception();
+        for (size_t seen = firstFailed; node < seen && !firstFailed.compare_exchange_weak(seen, node);)
+        {
+        }
+      }
+    }
+  };
+  const unsigned threads = n < 16 ? 1u : std::clamp(std::thread::hardware_concurrency(), 1u, 4u);
+  std::vector<std::thread> helpers;
+  for (unsigned k = 1; k < threads; ++k)
+  {
+    try
+    {
+      helpers.emplace_back(work);
+    }
+    catch (const std::system_error&)
+    {
+      break; // no thread to be had: fewer do the work
+    }
   }
+  work();
+  for (auto& t : helpers)
+    t.join();
+  if (firstFailed < n)
+    std::rethrow_exception(failure[firstFailed]);
   if (m.deviation)
   {
     DeviationMap& d = *m.deviation;
     const std::string where = manifest + ": deviation map (" + d.file + ")";
-    const fs::path file = nodeFilePath(folder, d.file, where);
+    const fs::path file = nodeFilePath(folder, canonFolder, d.file, where);
     ImageFileInfo info;
     try
     {

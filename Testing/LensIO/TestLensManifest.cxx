@@ -373,6 +373,80 @@ TEST(LensManifest, FileErrorsNameTheNodeAndFile)
   EXPECT_THROW(loadLensModel(dir.str("no-such-folder")), LensError);
 }
 
+// A symbolic link below the model's folder is followed: one that stays
+// inside (a file, or a folder of files) loads, one to a folder outside does
+// not, whatever the file beyond it.
+TEST(LensManifest, LinksBelowTheFolderAreFollowedAndMayNotLeaveIt)
+{
+  test::TempDir dir, other;
+  PlanarImage ok(3, 3, 1);
+  ok.at(0, 1, 1) = 1.0f;
+  fs::create_directories(dir.path() / "psfs");
+  writePSF(dir.path() / "psfs" / "a.exr", ok);
+  writePSF(dir.path() / "b.exr", ok);
+  fs::create_symlink(dir.path() / "psfs", dir.path() / "inner");
+  fs::create_symlink(dir.path() / "b.exr", dir.path() / "inner-b.exr");
+  Json j = validManifest();
+  j["psfs"][0]["file"] = "inner/a.exr";
+  j["psfs"][1]["file"] = "./inner-b.exr";
+  writeManifest(dir.path(), j);
+  EXPECT_EQ(loadLensModel(dir.str()).psfs.size(), 2u);
+
+  writePSF(other.path() / "b.exr", ok);
+  fs::create_symlink(other.path(), dir.path() / "outer");
+  j["psfs"][1]["file"] = "outer/b.exr";
+  writeManifest(dir.path(), j);
+  try
+  {
+    loadLensModel(dir.str());
+    ADD_FAILURE() << "a file through a link to a folder outside loaded";
+  }
+  catch (const LensError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("symbolic link"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("outer/b.exr"), std::string::npos) << e.what();
+  }
+}
+
+// The nodes' files are read on several threads; of several bad nodes the
+// first in the manifest's order is the one reported, every time.
+TEST(LensManifest, TheFirstBadNodeIsReportedWhateverTheThreads)
+{
+  test::TempDir dir;
+  Json j = validManifest();
+  j["horizontal_angles_deg"] = Json::array();
+  j["psfs"] = Json::array();
+  PlanarImage ok(3, 3, 1);
+  ok.at(0, 1, 1) = 1.0f;
+  for (int h = 0; h < 64; ++h)
+  {
+    j["horizontal_angles_deg"].push_back(-32 + h);
+    const std::string file = "n" + std::to_string(h) + ".exr";
+    j["psfs"].push_back({ { "h", h }, { "v", 0 }, { "d", 0 }, { "file", file } });
+    if (h != 20 && h != 41)
+      writePSF(dir.path() / file, ok);
+  }
+  writeManifest(dir.path(), j);
+  for (int run = 0; run < 20; ++run)
+  {
+    try
+    {
+      loadLensModel(dir.str());
+      ADD_FAILURE() << "missing nodes loaded";
+    }
+    catch (const LensError& e)
+    {
+      ASSERT_NE(std::string(e.what()).find("(n20.exr)"), std::string::npos) << e.what();
+    }
+  }
+  writePSF(dir.path() / "n20.exr", ok);
+  writePSF(dir.path() / "n41.exr", ok);
+  const LensModel m = loadLensModel(dir.str());
+  ASSERT_EQ(m.psfs.size(), 64u);
+  for (const auto& psf : m.psfs)
+    EXPECT_EQ(psf.width, 3);
+}
+
 TEST(LensManifest, ExtentAndProjectionDistanceGivePerNodePitch)
 {
   test::TempDir dir;
