@@ -1,4 +1,5 @@
 #include "DistortionWarp.h"
+#include "SimdKernels.h"
 #include "LensError.h"
 
 #include <gtest/gtest.h>
@@ -393,51 +394,79 @@ TEST(DistortionWarp, SwimOfAHeadTurnMatchesTheMap)
 
 TEST(DistortionWarp, TheDepthFixedPointIsThePixelByPixelOne)
 {
-  // The warp steps every pixel of a row together; here the fixed point is
-  // run pixel after pixel as documented (pixelFixedPoint), and the warped
-  // depth, the steps taken and the unsettled share must be the same.
+  // The warp steps every pixel of a row together (four at a time on the
+  // vector paths); here the fixed point is run pixel after pixel as
+  // documented (pixelFixedPoint), and the warped depth, the steps taken and
+  // the unsettled share must be the same, on every SIMD path. 97 columns
+  // leave a remainder for the one-at-a-time tail.
   const ProgressiveLens lens;
   const LensDeviation& dev = lens.dev;
   const DisplayGeometry out{ 97, 61, 70.0 };
   const DisplayGeometry in = marginGeometry(out, requiredMarginPx({ &dev }, out));
   PlanarImage colour(in.width, in.height, 1), depth(in.width, in.height, 1);
-  // rough: a depth that changes at every pixel (up to 2 m) sends rays far
-  // and keeps some unsettled; planes: a near one below a far one, where
-  // every pixel settles within a few steps.
-  for (const bool rough : { true, false })
+  // A colour that changes along both axes, so that the bilinear samples
+  // show any difference in where a pixel settled (the vector paths' colour
+  // must equal the scalar path's to the bit).
+  for (int r = 0; r < in.height; ++r)
+    for (int c = 0; c < in.width; ++c)
+      colour.at(0, r, c) = static_cast<float>(std::sin(0.37 * c) * std::cos(0.23 * r) + 0.001 * c * r);
+  std::vector<PlanarImage> scalarColour(3);
+  const SimdPath saved = simdPath();
+  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
   {
-    for (int r = 0; r < in.height; ++r)
-      for (int c = 0; c < in.width; ++c)
-        depth.at(0, r, c) = rough ? (c < in.width / 3 ? INFINITY : 0.3f + static_cast<float>((r * 31 + c * 17) % 23) * 0.08f)
-                                  : (r > in.height / 2 ? 0.4f : 3.0f);
-    PlanarImage c2, d2;
-    WarpStats st;
-    warpToEyeDirections(colour, depth, in, { &dev }, out, c2, d2, &st);
+    if (!simdPathSupported(path))
+      continue;
+    setSimdPath(path);
+    // rough: a depth that changes at every pixel (up to 2 m) sends rays far
+    // and keeps some unsettled; planes: a near one below a far one, where
+    // every pixel settles within a few steps; odd: NaN, nearer than the lens
+    // (no ray reaches it), 1e30 m and infinity, side by side.
+    for (const int pattern : { 0, 1, 2 })
+    {
+      const float odd[] = { std::nanf(""), 0.01f, 1e30f, INFINITY, 0.5f, 2.0f, 0.02f };
+      for (int r = 0; r < in.height; ++r)
+        for (int c = 0; c < in.width; ++c)
+          depth.at(0, r, c) = pattern == 0 ? (c < in.width / 3 ? INFINITY : 0.3f + static_cast<float>((r * 31 + c * 17) % 23) * 0.08f)
+            : pattern == 1                 ? (r > in.height / 2 ? 0.4f : 3.0f)
+                                           : odd[(r * 5 + c * 3) % 7];
+      PlanarImage c2, d2;
+      WarpStats st;
+      warpToEyeDirections(colour, depth, in, { &dev }, out, c2, d2, &st);
+      if (path == SimdPath::Scalar)
+        scalarColour[pattern] = c2;
+      else
+        ASSERT_TRUE(std::memcmp(c2.data.data(), scalarColour[pattern].data.data(), c2.data.size() * sizeof(float)) == 0)
+          << simdPathName(path) << " pattern " << pattern << ": the colour differs from the scalar path's";
 
-    const double pOut = out.pixelTangent();
-    int maxSteps = 0;
-    long unsettled = 0;
-    for (int r = 0; r < out.height; ++r)
-      for (int c = 0; c < out.width; ++c)
+      const double pOut = out.pixelTangent();
+      int maxSteps = 0;
+      long unsettled = 0;
+      for (int r = 0; r < out.height; ++r)
+        for (int c = 0; c < out.width; ++c)
+        {
+          const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut)), te = dev.exitTangents(t);
+          const PixelFixedPoint p = pixelFixedPoint(RayToObject(t, te, dev.leverMm()), te, depth, in);
+          maxSteps = std::max(maxSteps, p.steps);
+          unsettled += p.unsettled;
+          const float want = static_cast<float>(p.depth), got = d2.at(0, r, c);
+          ASSERT_TRUE(std::memcmp(&want, &got, sizeof want) == 0)
+            << simdPathName(path) << " pattern " << pattern << " " << r << " " << c << ": " << got << " vs " << want;
+        }
+      EXPECT_EQ(st.maxIterations, maxSteps) << simdPathName(path) << " " << pattern;
+      EXPECT_EQ(st.unsettledShare, static_cast<double>(unsettled) / (out.width * out.height))
+        << simdPathName(path) << " " << pattern;
+      if (pattern == 0)
       {
-        const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut)), te = dev.exitTangents(t);
-        const PixelFixedPoint p = pixelFixedPoint(RayToObject(t, te, dev.leverMm()), te, depth, in);
-        maxSteps = std::max(maxSteps, p.steps);
-        unsettled += p.unsettled;
-        ASSERT_EQ(d2.at(0, r, c), static_cast<float>(p.depth)) << rough << " " << r << " " << c;
+        EXPECT_GT(unsettled, 0); // the case the bookkeeping is for
       }
-    EXPECT_EQ(st.maxIterations, maxSteps) << rough;
-    EXPECT_EQ(st.unsettledShare, static_cast<double>(unsettled) / (out.width * out.height)) << rough;
-    if (rough)
-    {
-      EXPECT_GT(unsettled, 0); // the case the bookkeeping is for
-    }
-    else
-    {
-      EXPECT_GE(maxSteps, 2); // the near plane needed its depth
-      EXPECT_LT(maxSteps, 8);
+      else if (pattern == 1)
+      {
+        EXPECT_GE(maxSteps, 2); // the near plane needed its depth
+        EXPECT_LT(maxSteps, 8);
+      }
     }
   }
+  setSimdPath(saved);
 }
 
 TEST(DistortionWarp, RefilledOutputsEqualFreshOnes)
