@@ -469,6 +469,48 @@ TEST(DistortionWarp, TheDepthFixedPointIsThePixelByPixelOne)
   setSimdPath(saved);
 }
 
+// One deviation per colour channel (a dispersive lens, with prism): each
+// dispersed channel's rays on the vector paths must give the scalar path's
+// colour to the bit, over near, far, infinite and NaN depths, on a width
+// that leaves a remainder.
+TEST(DistortionWarp, DispersedChannelsWarpAsOnTheScalarPath)
+{
+  const std::vector<LensDeviation> channels = polycarbonateChannels(-4.0, { 3, 1 });
+  const DisplayGeometry out{ 83, 47, 60.0 };
+  const std::vector<const DeviationModel*> per{ &channels[0], &channels[1], &channels[2] };
+  const DisplayGeometry in = marginGeometry(out, requiredMarginPx(per, out));
+  PlanarImage colour(in.width, in.height, 3), depth(in.width, in.height, 1);
+  const float odd[] = { std::nanf(""), 0.01f, 1e30f, INFINITY, 0.35f, 2.0f, 0.6f, 5.0f };
+  for (int r = 0; r < in.height; ++r)
+    for (int c = 0; c < in.width; ++c)
+    {
+      depth.at(0, r, c) = odd[(r / 3 + c / 5) % 8];
+      for (int ch = 0; ch < 3; ++ch)
+        colour.at(ch, r, c) = static_cast<float>(std::sin(0.31 * c + ch) * std::cos(0.17 * r) + 0.002 * c * r);
+    }
+  const SimdPath saved = simdPath();
+  PlanarImage scalarColour, scalarDepth;
+  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
+  {
+    if (!simdPathSupported(path))
+      continue;
+    setSimdPath(path);
+    PlanarImage c2, d2;
+    warpToEyeDirections(colour, depth, in, per, out, c2, d2);
+    if (path == SimdPath::Scalar)
+    {
+      scalarColour = c2;
+      scalarDepth = d2;
+      continue;
+    }
+    EXPECT_TRUE(std::memcmp(c2.data.data(), scalarColour.data.data(), c2.data.size() * sizeof(float)) == 0)
+      << simdPathName(path) << ": the colour differs from the scalar path's";
+    EXPECT_TRUE(std::memcmp(d2.data.data(), scalarDepth.data.data(), d2.data.size() * sizeof(float)) == 0)
+      << simdPathName(path) << ": the depth differs from the scalar path's";
+  }
+  setSimdPath(saved);
+}
+
 TEST(DistortionWarp, RefilledOutputsEqualFreshOnes)
 {
   // A frame loop passes last frame's outputs back in: of another size, or
