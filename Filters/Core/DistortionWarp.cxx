@@ -192,9 +192,7 @@ __attribute__((target("avx2"))) int depthStepsAVX2(const DepthSteps& s, int it, 
     const __m256d last = adjacent ? _mm256_loadu_pd(s.ds + cols[0]) : _mm256_i32gather_pd(s.ds, col, 8);
     const __m128i at = _mm_add_epi32(_mm_mullo_epi32(nearestIndex4(v, s.height), width), nearestIndex4(u, s.width));
     const __m256d d = _mm256_cvtps_pd(_mm_i32gather_ps(s.depth, at, 4));
-    // The ray to depth d (RayToObject::at).
-    // Four columns side by side (the first step's, most of the later
-    // ones') are loaded; others gathered.
+    // The ray to depth d (RayToObject::at), its fields loaded or gathered as the places are.
 #define LENSSIM_RAY(f) (adjacent ? _mm256_loadu_pd(s.rayFields[f] + cols[0]) : _mm256_i32gather_pd(s.rayFields[f], col, 8))
     const __m256d a = LENSSIM_RAY(kA), b = LENSSIM_RAY(kB), LL = LENSSIM_RAY(kLL);
     const __m256d cq = _mm256_sub_pd(LL, _mm256_mul_pd(d, d));
