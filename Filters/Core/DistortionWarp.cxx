@@ -11,9 +11,8 @@
 #include <cmath>
 #include <cstddef>
 
-#if defined(__x86_64__) || defined(__i386__)
+#ifdef LENSSIM_X86
 #include <immintrin.h>
-#define LENSSIM_X86 1
 #endif
 
 namespace lenssim
@@ -95,9 +94,11 @@ inline int nearestIndex(double x, int n)
 // in `moving`, in order; the function returns how many.
 struct DepthSteps
 {
-  const RayToObject* rays; // per column
-  // The same rays by field, a column each (RayToObject's doubles in its
-  // order: L, D, a, b, LL, te), for the vector path's loads.
+  // The vector step (byField) reads the rays by field, a column each
+  // (RayToObject's doubles in its order: L, D, a, b, LL, te); the scalar
+  // step reads them whole, one per column.
+  bool byField;
+  const RayToObject* rays;
   const double* const* rayFields;
   double *us, *vs, *ds;    // per column: the place (input col, row) and the depth last found there
   int* its;                // the step a pixel stopped at
@@ -242,11 +243,22 @@ __attribute__((target("avx2"))) int depthStepsAVX2(const DepthSteps& s, int it, 
 }
 #endif
 
+// Whether the step runs four pixels at a time (and so reads its rays by
+// field): on every vector path; AVX-512 takes the AVX2 step (four doubles
+// are what the divider serves).
+bool vectorDepthSteps()
+{
+#ifdef LENSSIM_X86
+  return simdPath() != SimdPath::Scalar;
+#else
+  return false;
+#endif
+}
+
 int depthSteps(const DepthSteps& s, int it, int* moving, int left)
 {
 #ifdef LENSSIM_X86
-  // AVX-512 takes the AVX2 path (four doubles are what the divider serves).
-  if (simdPath() != SimdPath::Scalar)
+  if (s.byField)
     return depthStepsAVX2(s, it, moving, left);
 #endif
   return depthStepsScalar(s, it, moving, left);
@@ -334,6 +346,8 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
   auto depthAt = [&](double u, double v) {
     return static_cast<double>(depth.at(0, nearestIndex(v, in.height), nearestIndex(u, in.width)));
   };
+  // One choice for the whole warp: the rays are laid out for the step that reads them.
+  const bool byField = vectorDepthSteps();
   std::atomic<long> outside{ 0 }, unsettled{ 0 };
   std::atomic<int> maxIt{ 0 };
   tbb::parallel_for(tbb::blocked_range<int>(0, out.height), [&](const tbb::blocked_range<int>& rows) {
@@ -350,8 +364,6 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
     // progressive lens the warp took 30.0 ms a frame on the scalar step,
     // 26.2 ms on AVX2.
     const int W = out.width;
-    // The rays as the step reads them: by field on the vector path, whole on the scalar one.
-    const bool byField = simdPath() != SimdPath::Scalar;
     std::vector<RayToObject> rays;
     rays.reserve(byField ? 0 : static_cast<size_t>(W));
     constexpr size_t kRayFields = sizeof(RayToObject) / sizeof(double);
@@ -393,7 +405,7 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         moving[c] = c;
       }
       int left = W;
-      const DepthSteps steps{ rays.data(), rayFields, us.data(), vs.data(), ds.data(), its.data(), settledAt.data(),
+      const DepthSteps steps{ byField, rays.data(), rayFields, us.data(), vs.data(), ds.data(), its.data(), settledAt.data(),
         depth.channel(0), in.width, in.height, perTangent };
       for (int it = 0; it < 8 && left > 0; ++it)
         left = depthSteps(steps, it, moving.data(), left);

@@ -8,9 +8,8 @@
 #include <cstdlib>
 #include <vector>
 
-#if defined(__x86_64__) || defined(__i386__)
+#ifdef LENSSIM_X86
 #include <immintrin.h>
-#define LENSSIM_X86 1
 #endif
 
 namespace lenssim

@@ -10,6 +10,12 @@
 #include <cstdint>
 #include <string>
 
+// x86 processors, where the vector paths exist: a file with vector code
+// includes <immintrin.h> under this.
+#if defined(__x86_64__) || defined(__i386__)
+#define LENSSIM_X86 1
+#endif
+
 namespace lenssim
 {
 enum class SimdPath
