@@ -10,6 +10,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstddef>
+#include <numeric>
 
 #ifdef LENSSIM_X86
 #include <immintrin.h>
@@ -264,6 +265,260 @@ int depthSteps(const DepthSteps& s, int it, int* moving, int left)
   return depthStepsScalar(s, it, moving, left);
 }
 
+// A row's start of the depth fixed point (warpToEyeDirections): each
+// pixel's ray to the object (RayToObject, by field: rayFields[f][c]) and its
+// place at infinity (us, vs, from its exit tangents). The vector step reads
+// the rays by field; this writes them so, four pixels at a time in double
+// with RayToObject's and inputPlace's operations in their order (no FMA), so
+// the same bits. The rest of the row (columns past the last four) on the
+// scalar constructor.
+struct RowRays
+{
+  const glm::dvec2* exit; // the row's exit tangents
+  int W;                  // output columns
+  double pOut, ty;        // the output pitch, the row's y tangent
+  double halfOutW;        // output width / 2
+  double leverMm, perTangent;
+  int inWidth, inHeight;
+  double* const* fields;
+  double *us, *vs;
+};
+
+void rowRaysScalar(const RowRays& s, int from)
+{
+  constexpr size_t kRayFields = sizeof(RayToObject) / sizeof(double);
+  for (int c = from; c < s.W; ++c)
+  {
+    const glm::dvec2 te = s.exit[c];
+    inputPlace(te, s.perTangent, s.inWidth, s.inHeight, s.us[c], s.vs[c]);
+    const RayToObject ray(glm::dvec2((c + 0.5 - s.halfOutW) * s.pOut, s.ty), te, s.leverMm);
+    const double* field = reinterpret_cast<const double*>(&ray);
+    for (size_t f = 0; f < kRayFields; ++f)
+      s.fields[f][c] = field[f];
+  }
+}
+
+#ifdef LENSSIM_X86
+__attribute__((target("avx2"))) void rowRaysAVX2(const RowRays& s)
+{
+  static_assert(sizeof(RayToObject) == 11 * sizeof(double) && offsetof(RayToObject, L) == 0 &&
+      offsetof(RayToObject, D) == 3 * sizeof(double) && offsetof(RayToObject, a) == 6 * sizeof(double) &&
+      offsetof(RayToObject, b) == 7 * sizeof(double) && offsetof(RayToObject, LL) == 8 * sizeof(double) &&
+      offsetof(RayToObject, te) == 9 * sizeof(double),
+    "RayToObject's fields in the order written here");
+  const double k = s.leverMm * 1e-3;
+  const __m256d kv = _mm256_set1_pd(k), Lz = _mm256_set1_pd(-s.leverMm * 1e-3);
+  const __m256d Ly = _mm256_set1_pd(k * s.ty), Dz = _mm256_set1_pd(-1.0);
+  const __m256d half = _mm256_set1_pd(0.5), halfOutW = _mm256_set1_pd(s.halfOutW), pOut = _mm256_set1_pd(s.pOut);
+  const __m256d perTangent = _mm256_set1_pd(s.perTangent), halfW = _mm256_set1_pd(s.inWidth / 2.0),
+                halfHLess = _mm256_set1_pd(s.inHeight / 2.0 - 0.5);
+  // Constant along the row: D.z D.z, L.y L.y, L.z L.z and L.z D.z.
+  const __m256d zz = _mm256_mul_pd(Dz, Dz), LyLy = _mm256_mul_pd(Ly, Ly), LzLz = _mm256_mul_pd(Lz, Lz),
+                LzDz = _mm256_mul_pd(Lz, Dz);
+  int c = 0;
+  for (; c + 4 <= s.W; c += 4)
+  {
+    const double* e = &s.exit[c][0];
+    const __m256d e01 = _mm256_loadu_pd(e), e23 = _mm256_loadu_pd(e + 4);
+    // (x0 y0 x1 y1), (x2 y2 x3 y3) -> (x0 x1 x2 x3), (y0 y1 y2 y3)
+    const __m256d ex = _mm256_permute4x64_pd(_mm256_unpacklo_pd(e01, e23), 0xd8);
+    const __m256d ey = _mm256_permute4x64_pd(_mm256_unpackhi_pd(e01, e23), 0xd8);
+    _mm256_storeu_pd(s.us + c, _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(ex, perTangent), halfW), half));
+    _mm256_storeu_pd(s.vs + c, _mm256_sub_pd(halfHLess, _mm256_mul_pd(ey, perTangent)));
+    const __m256d col = _mm256_setr_pd(c, c + 1, c + 2, c + 3);
+    const __m256d tx = _mm256_mul_pd(_mm256_sub_pd(_mm256_add_pd(col, half), halfOutW), pOut);
+    const __m256d Lx = _mm256_mul_pd(kv, tx);
+    // glm::dot: (x x' + y y') + z z'.
+    const __m256d a = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ex, ex), _mm256_mul_pd(ey, ey)), zz);
+    const __m256d b = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(Lx, ex), _mm256_mul_pd(Ly, ey)), LzDz);
+    const __m256d LL = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(Lx, Lx), LyLy), LzLz);
+    const __m256d field[11] = { Lx, Ly, Lz, ex, ey, Dz, a, b, LL, ex, ey };
+    for (int f = 0; f < 11; ++f)
+      _mm256_storeu_pd(s.fields[f] + c, field[f]);
+  }
+  rowRaysScalar(s, c);
+}
+#endif
+
+// The colour of a row's pixels over their footprints (warpToEyeDirections):
+// per pixel nu x nv bilinear samples about (us, vs), at the footprint times
+// the sample table's places, each rounded to float as Bilinear returns it,
+// summed in double in the scalar order (across, then down) and divided by
+// their count; up to four channels that share the places.
+struct ColourSamples
+{
+  const float* const* planes; // the input's channels, width x height
+  int channels;               // 1 to 4
+  float* const* rows;         // the output row of each channel
+  const double *us, *vs;      // per column: where its footprint is centred in the input
+  const std::array<uint8_t, 2>* sides;
+  const glm::dmat2* footprints;
+  int width, height;
+};
+
+void colourSamplesScalar(const ColourSamples& s, int from, int to)
+{
+  for (int c = from; c < to; ++c)
+  {
+    const int nu = s.sides[c][0], nv = s.sides[c][1];
+    const glm::dmat2& A = s.footprints[c];
+    double acc[4] = { 0, 0, 0, 0 };
+    for (int b = 0; b < nv; ++b)
+      for (int a = 0; a < nu; ++a)
+      {
+        const glm::dvec2 o = A * glm::dvec2(kSampleAt[nu][a], kSampleAt[nv][b]);
+        const Bilinear at(s.width, s.height, s.us[c] + o.x, s.vs[c] + o.y);
+        for (int ch = 0; ch < s.channels; ++ch)
+          acc[ch] += at(s.planes[ch]);
+      }
+    const double samples = static_cast<double>(nu * nv);
+    for (int ch = 0; ch < s.channels; ++ch)
+      s.rows[ch][c] = static_cast<float>(acc[ch] / samples);
+  }
+}
+
+#ifdef LENSSIM_X86
+// Four pixels at a time in double, the scalar loop's IEEE operations in its
+// order (no FMA, as depthStepsAVX2), so the same bits. A group runs as many
+// samples as its widest pixel takes, each lane adding only its own. The
+// clamp leaves every sample's left column at most width - 2 and its top row
+// at most height - 2 (the input has at least two of each), so a row's two
+// corners are one 64-bit gather and the lower row is a width further on.
+// Indices are 32-bit: the caller keeps inputs under 2^31 samples a channel.
+// Timed at 1024 x 1024 through the built-in progressive lens (a sample or
+// two a pixel): the colour pass ...
+// One sample of four pixels at offsets (x, y) in footprints, added where
+// `live` (all lanes when it is null).
+template <int CH>
+__attribute__((target("avx2"))) inline void colourSampleAVX2(const ColourSamples& s, const __m256d* m, __m256d cu,
+  __m256d cv, __m256d x, __m256d y, const __m256d* live, __m256d* acc)
+{
+  const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
+  const __m256d hiU = _mm256_set1_pd(s.width - 1.0), hiV = _mm256_set1_pd(s.height - 1.0);
+  const __m128i width = _mm_set1_epi32(s.width);
+  // A * (x, y): (m00 x + m10 y, m01 x + m11 y), then the clamp as std::clamp.
+  __m256d u = _mm256_add_pd(cu, _mm256_add_pd(_mm256_mul_pd(m[0], x), _mm256_mul_pd(m[2], y)));
+  __m256d v = _mm256_add_pd(cv, _mm256_add_pd(_mm256_mul_pd(m[1], x), _mm256_mul_pd(m[3], y)));
+  u = _mm256_blendv_pd(_mm256_blendv_pd(u, hiU, _mm256_cmp_pd(hiU, u, _CMP_LT_OQ)), zero, _mm256_cmp_pd(u, zero, _CMP_LT_OQ));
+  v = _mm256_blendv_pd(_mm256_blendv_pd(v, hiV, _mm256_cmp_pd(hiV, v, _CMP_LT_OQ)), zero, _mm256_cmp_pd(v, zero, _CMP_LT_OQ));
+  const __m128i c0 = _mm_min_epi32(_mm256_cvttpd_epi32(u), _mm_set1_epi32(s.width - 2));
+  const __m128i r0 = _mm_min_epi32(_mm256_cvttpd_epi32(v), _mm_set1_epi32(s.height - 2));
+  const __m256d fu = _mm256_sub_pd(u, _mm256_cvtepi32_pd(c0)), fv = _mm256_sub_pd(v, _mm256_cvtepi32_pd(r0));
+  const __m256d gu = _mm256_sub_pd(one, fu), gv = _mm256_sub_pd(one, fv);
+  const __m128i top = _mm_add_epi32(_mm_mullo_epi32(r0, width), c0), bottom = _mm_add_epi32(top, width);
+  const __m256i pairs = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7); // (left, right) pairs to lefts, then rights
+  for (int ch = 0; ch < CH; ++ch)
+  {
+    const long long* plane = reinterpret_cast<const long long*>(s.planes[ch]);
+    const __m256 t = _mm256_permutevar8x32_ps(_mm256_castsi256_ps(_mm256_i32gather_epi64(plane, top, 4)), pairs);
+    const __m256 b = _mm256_permutevar8x32_ps(_mm256_castsi256_ps(_mm256_i32gather_epi64(plane, bottom, 4)), pairs);
+    const __m256d t0 = _mm256_cvtps_pd(_mm256_castps256_ps128(t)), t1 = _mm256_cvtps_pd(_mm256_extractf128_ps(t, 1));
+    const __m256d b0 = _mm256_cvtps_pd(_mm256_castps256_ps128(b)), b1 = _mm256_cvtps_pd(_mm256_extractf128_ps(b, 1));
+    const __m256d above = _mm256_add_pd(_mm256_mul_pd(gu, t0), _mm256_mul_pd(fu, t1));
+    const __m256d below = _mm256_add_pd(_mm256_mul_pd(gu, b0), _mm256_mul_pd(fu, b1));
+    // Rounded to float, as Bilinear returns it, then summed in double.
+    const __m256d value =
+      _mm256_cvtps_pd(_mm256_cvtpd_ps(_mm256_add_pd(_mm256_mul_pd(gv, above), _mm256_mul_pd(fv, below))));
+    const __m256d sum = _mm256_add_pd(acc[ch], value);
+    acc[ch] = live ? _mm256_blendv_pd(acc[ch], sum, *live) : sum;
+  }
+}
+
+template <int CH>
+__attribute__((target("avx2"))) void colourSamplesAVX2(const ColourSamples& s, int W)
+{
+  int c = 0;
+  for (; c + 4 <= W; c += 4)
+  {
+    // The four footprints (glm's columns: m[0][0], m[0][1], m[1][0], m[1][1]) into one vector per entry.
+    const double* f = &s.footprints[c][0][0];
+    const __m256d p0 = _mm256_loadu_pd(f), p1 = _mm256_loadu_pd(f + 4), p2 = _mm256_loadu_pd(f + 8),
+                  p3 = _mm256_loadu_pd(f + 12);
+    const __m256d lo01 = _mm256_unpacklo_pd(p0, p1), hi01 = _mm256_unpackhi_pd(p0, p1);
+    const __m256d lo23 = _mm256_unpacklo_pd(p2, p3), hi23 = _mm256_unpackhi_pd(p2, p3);
+    const __m256d m[4] = { _mm256_permute2f128_pd(lo01, lo23, 0x20), _mm256_permute2f128_pd(hi01, hi23, 0x20),
+      _mm256_permute2f128_pd(lo01, lo23, 0x31), _mm256_permute2f128_pd(hi01, hi23, 0x31) };
+    const __m256d cu = _mm256_loadu_pd(s.us + c), cv = _mm256_loadu_pd(s.vs + c);
+    __m256d acc[CH];
+    for (int ch = 0; ch < CH; ++ch)
+      acc[ch] = _mm256_setzero_pd();
+    const std::array<uint8_t, 2>* sd = s.sides + c;
+    __m256d samples;
+    if (sd[1] == sd[0] && sd[2] == sd[0] && sd[3] == sd[0])
+    {
+      // Four footprints of the same sides (most groups): the same places for all lanes.
+      const int nu = sd[0][0], nv = sd[0][1];
+      for (int b = 0; b < nv; ++b)
+        for (int a = 0; a < nu; ++a)
+          colourSampleAVX2<CH>(s, m, cu, cv, _mm256_set1_pd(kSampleAt[nu][a]), _mm256_set1_pd(kSampleAt[nv][b]),
+            nullptr, acc);
+      samples = _mm256_set1_pd(static_cast<double>(nu * nv));
+    }
+    else
+    {
+      // Each lane its own places, k = b nu + a, as many as the group's
+      // widest footprint takes; a lane adds only its own.
+      int count[4], most = 0;
+      for (int j = 0; j < 4; ++j)
+      {
+        count[j] = sd[j][0] * sd[j][1];
+        most = std::max(most, count[j]);
+      }
+      samples = _mm256_setr_pd(count[0], count[1], count[2], count[3]);
+      for (int k = 0; k < most; ++k)
+      {
+        double sx[4], sy[4];
+        for (int j = 0; j < 4; ++j)
+        {
+          const int nu = sd[j][0], nv = sd[j][1];
+          const bool in = k < count[j];
+          sx[j] = in ? kSampleAt[nu][k % nu] : 0.0;
+          sy[j] = in ? kSampleAt[nv][k / nu] : 0.0;
+        }
+        const __m256d live = _mm256_cmp_pd(_mm256_set1_pd(k), samples, _CMP_LT_OQ);
+        colourSampleAVX2<CH>(s, m, cu, cv, _mm256_setr_pd(sx[0], sx[1], sx[2], sx[3]),
+          _mm256_setr_pd(sy[0], sy[1], sy[2], sy[3]), &live, acc);
+      }
+    }
+    for (int ch = 0; ch < CH; ++ch)
+      _mm_storeu_ps(s.rows[ch] + c, _mm256_cvtpd_ps(_mm256_div_pd(acc[ch], samples)));
+  }
+  colourSamplesScalar(s, c, W);
+}
+#endif
+
+// A row's rays by field, in vectors on the vector paths (which read them so).
+void rowRays(const RowRays& s)
+{
+#ifdef LENSSIM_X86
+  if (vectorDepthSteps())
+    return rowRaysAVX2(s);
+#endif
+  rowRaysScalar(s, 0);
+}
+
+// A row's colour samples on the vector path where there is one and the
+// input suits it (two columns and rows at least, 32-bit indices).
+void colourSamples(const ColourSamples& s, int W)
+{
+#ifdef LENSSIM_X86
+  if (simdPath() != SimdPath::Scalar && s.width >= 2 && s.height >= 2 &&
+    static_cast<long long>(s.width) * s.height < (1LL << 31) - 1)
+    switch (s.channels)
+    {
+      case 1:
+        return colourSamplesAVX2<1>(s, W);
+      case 2:
+        return colourSamplesAVX2<2>(s, W);
+      case 3:
+        return colourSamplesAVX2<3>(s, W);
+      default:
+        return colourSamplesAVX2<4>(s, W);
+    }
+#endif
+  colourSamplesScalar(s, 0, W);
+}
+
 template <typename T>
 void atomicMax(std::atomic<T>& a, T v)
 {
@@ -322,6 +577,26 @@ WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, cons
   return plan;
 }
 
+std::vector<double> warpRowRays(const WarpPlan& plan, int row)
+{
+  const DisplayGeometry& in = plan.input;
+  const DisplayGeometry& out = plan.output;
+  if (row < 0 || row >= out.height)
+    throw LensError("warp: no such output row");
+  const int W = out.width;
+  constexpr size_t kRayFields = sizeof(RayToObject) / sizeof(double);
+  std::vector<double> laid((kRayFields + 2) * static_cast<size_t>(W));
+  double* fields[kRayFields];
+  for (size_t f = 0; f < kRayFields; ++f)
+    fields[f] = laid.data() + f * static_cast<size_t>(W);
+  const size_t n = static_cast<size_t>(W) * out.height;
+  const double pOut = out.pixelTangent();
+  rowRays({ plan.exit.data() + (plan.channels / 2) * n + static_cast<size_t>(row) * W, W, pOut, out.yTangent(row, pOut),
+    W / 2.0, plan.leverMm, 1 / in.pixelTangent(), in.width, in.height, fields, laid.data() + kRayFields * W,
+    laid.data() + (kRayFields + 1) * W });
+  return laid;
+}
+
 void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const PlanarImage& depth,
   PlanarImage& colourOut, PlanarImage& depthOut, WarpStats* stats)
 {
@@ -368,7 +643,7 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
     rays.reserve(byField ? 0 : static_cast<size_t>(W));
     constexpr size_t kRayFields = sizeof(RayToObject) / sizeof(double);
     std::vector<double> rayColumns(byField ? kRayFields * static_cast<size_t>(W) : 0);
-    const double* rayFields[kRayFields];
+    double* rayFields[kRayFields];
     for (size_t f = 0; f < kRayFields; ++f)
       rayFields[f] = rayColumns.data() + f * static_cast<size_t>(W);
     std::vector<double> us(W), vs(W), ds(W);
@@ -384,26 +659,20 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
     {
       rays.clear();
       const double ty = out.yTangent(r, pOut);
-      for (int c = 0; c < W; ++c)
-      {
-        const size_t i = static_cast<size_t>(r) * W + c;
-        const glm::dvec2 te = plan.exit[refChannel * n + i];
-        // The depth fixed point, from the object direction at infinity.
-        toInput(te, us[c], vs[c]);
-        ds[c] = INFINITY;
-        if (!byField)
-          rays.emplace_back(glm::dvec2(out.xTangent(c, pOut), ty), te, plan.leverMm);
-        else
+      // The depth fixed point, from the object direction at infinity.
+      const glm::dvec2* exit = plan.exit.data() + refChannel * n + static_cast<size_t>(r) * W;
+      if (byField)
+        rowRays({ exit, W, pOut, ty, W / 2.0, plan.leverMm, perTangent, in.width, in.height, rayFields, us.data(), vs.data() });
+      else
+        for (int c = 0; c < W; ++c)
         {
-          const RayToObject ray(glm::dvec2(out.xTangent(c, pOut), ty), te, plan.leverMm);
-          const double* field = reinterpret_cast<const double*>(&ray);
-          for (size_t f = 0; f < kRayFields; ++f)
-            rayColumns[f * static_cast<size_t>(W) + static_cast<size_t>(c)] = field[f];
+          toInput(exit[c], us[c], vs[c]);
+          rays.emplace_back(glm::dvec2(out.xTangent(c, pOut), ty), exit[c], plan.leverMm);
         }
-        its[c] = 8;
-        settledAt[c] = 0;
-        moving[c] = c;
-      }
+      std::fill(ds.begin(), ds.end(), INFINITY);
+      std::fill(its.begin(), its.end(), 8);
+      std::fill(settledAt.begin(), settledAt.end(), 0);
+      std::iota(moving.begin(), moving.end(), 0);
       int left = W;
       const DepthSteps steps{ byField, rays.data(), rayFields, us.data(), vs.data(), ds.data(), its.data(), settledAt.data(),
         depth.channel(0), in.width, in.height, perTangent };
@@ -429,29 +698,17 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
       }
       // Colour over the footprint: nu x nv bilinear samples (one where the
       // lens does not minify), their counts from the plan, their offsets
-      // from (u, v) the same for every channel.
+      // from (u, v) the same for every channel (colourSamples).
       const std::array<uint8_t, 2>* sides = plan.samples.data() + static_cast<size_t>(r) * W;
       const glm::dmat2* footprints = plan.footprint.data() + static_cast<size_t>(r) * W;
-      auto forEachSample = [&](int c, auto f) {
-        const int nu = sides[c][0], nv = sides[c][1];
-        const glm::dmat2& A = footprints[c];
-        for (int b = 0; b < nv; ++b)
-          for (int a = 0; a < nu; ++a)
-            f(A * glm::dvec2(kSampleAt[nu][a], kSampleAt[nv][b]));
-        return static_cast<double>(nu * nv);
-      };
+      float* outRows[4];
       // One deviation for all channels: each sample's place is found once
       // for them all; per-channel deviations sample each channel apart.
-      for (int c = 0; c < W && together; ++c)
+      if (together)
       {
-        double acc[4] = { 0, 0, 0, 0 };
-        const double samples = forEachSample(c, [&](glm::dvec2 o) {
-          const Bilinear at(in.width, in.height, us[c] + o.x, vs[c] + o.y);
-          for (int ch = 0; ch < together; ++ch)
-            acc[ch] += at(planes[ch]);
-        });
         for (int ch = 0; ch < together; ++ch)
-          colourOut.at(ch, r, c) = static_cast<float>(acc[ch] / samples);
+          outRows[ch] = colourOut.channel(ch) + static_cast<size_t>(r) * W;
+        colourSamples({ planes.data(), together, outRows, us.data(), vs.data(), sides, footprints, in.width, in.height }, W);
       }
       for (int ch = together; ch < colour.channels; ++ch)
       {
@@ -465,14 +722,8 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
           }
         const double* bu = own ? uc.data() : us.data();
         const double* bv = own ? vc.data() : vs.data();
-        float* row = colourOut.channel(ch) + static_cast<size_t>(r) * W;
-        for (int c = 0; c < W; ++c)
-        {
-          double sum = 0;
-          const double samples = forEachSample(
-            c, [&](glm::dvec2 o) { sum += Bilinear(in.width, in.height, bu[c] + o.x, bv[c] + o.y)(planes[ch]); });
-          row[c] = static_cast<float>(sum / samples);
-        }
+        outRows[0] = colourOut.channel(ch) + static_cast<size_t>(r) * W;
+        colourSamples({ planes.data() + ch, 1, outRows, bu, bv, sides, footprints, in.width, in.height }, W);
       }
     }
     outside += localOutside;

@@ -89,6 +89,11 @@ WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, cons
   const DisplayGeometry& output);
 void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const PlanarImage& depth,
   PlanarImage& colourOut, PlanarImage& depthOut, WarpStats* stats = nullptr);
+// For tests: how the warp starts output row `row`'s depth fixed point on
+// the SIMD path in use: RayToObject's 11 doubles field by field, then the
+// input columns and rows of the places at infinity, each W long
+// ([field][column]; the reference channel's rays).
+std::vector<double> warpRowRays(const WarpPlan& plan, int row);
 
 // `colour` (any number of channels, linear) and `depth` (1 channel, metres
 // from the centre of rotation, +inf allowed) share `input`'s geometry; the

@@ -469,6 +469,49 @@ TEST(DistortionWarp, TheDepthFixedPointIsThePixelByPixelOne)
   setSimdPath(saved);
 }
 
+// The rays a row's fixed point starts from, four pixels at a time on the
+// vector paths: RayToObject's fields and inputPlace's places, bit for bit,
+// on every path, on rows whose width leaves a remainder. (The warp's
+// outputs alone would miss a rounding here: a place one unit in the last
+// place off rarely moves a nearest pixel or a float colour.)
+TEST(DistortionWarp, TheRowsRaysAreRayToObjects)
+{
+  const ProgressiveLens lens;
+  const std::vector<LensDeviation> dispersed = polycarbonateChannels(-4.0, { 3, 1 });
+  const SimdPath saved = simdPath();
+  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
+    for (const std::vector<const DeviationModel*>& perChannel :
+      { std::vector<const DeviationModel*>{ &lens.dev }, std::vector<const DeviationModel*>{ &dispersed[0], &dispersed[1], &dispersed[2] } })
+    {
+      if (!simdPathSupported(path))
+        continue;
+      setSimdPath(path);
+      const DisplayGeometry out{ 71, 23, 65.0 };
+      const DisplayGeometry in = marginGeometry(out, requiredMarginPx(perChannel, out));
+      const WarpPlan plan = makeWarpPlan(perChannel, in, out);
+      const size_t n = static_cast<size_t>(out.width) * out.height;
+      const double pOut = out.pixelTangent();
+      for (int r = 0; r < out.height; ++r)
+      {
+        const std::vector<double> laid = warpRowRays(plan, r);
+        ASSERT_EQ(laid.size(), 13u * out.width);
+        for (int c = 0; c < out.width; ++c)
+        {
+          const glm::dvec2 te = plan.exit[(perChannel.size() / 2) * n + static_cast<size_t>(r) * out.width + c];
+          const RayToObject ray(glm::dvec2(out.xTangent(c, pOut), out.yTangent(r, pOut)), te, plan.leverMm);
+          const double* field = reinterpret_cast<const double*>(&ray);
+          for (int f = 0; f < 11; ++f)
+            ASSERT_EQ(std::memcmp(&laid[f * out.width + c], &field[f], sizeof(double)), 0)
+              << simdPathName(path) << " row " << r << " column " << c << " field " << f;
+          const glm::dvec2 uv = inputPlace(in, te);
+          ASSERT_EQ(std::memcmp(&laid[11 * out.width + c], &uv.x, sizeof(double)), 0) << simdPathName(path) << " " << r << " " << c;
+          ASSERT_EQ(std::memcmp(&laid[12 * out.width + c], &uv.y, sizeof(double)), 0) << simdPathName(path) << " " << r << " " << c;
+        }
+      }
+    }
+  setSimdPath(saved);
+}
+
 // One deviation per colour channel (a dispersive lens, with prism): each
 // dispersed channel's rays on the vector paths must give the scalar path's
 // colour to the bit, over near, far, infinite and NaN depths, on a width
@@ -552,11 +595,26 @@ TEST(DistortionWarp, TheColourIsTheFootprintMeanPixelByPixel)
   // deviations) and shared (one for the three channels), it takes both ways
   // through the warp.
   const std::vector<LensDeviation> dispersed = polycarbonateChannels(-8.0, { 3, 1 });
+  // On every SIMD path: the vector paths sample four pixels at a time,
+  // each lane as many samples as its own footprint (groups whose pixels
+  // take different numbers are required below); 53 columns leave a
+  // remainder for the scalar tail.
+  // The -8 D lens takes 2 x 2 samples everywhere at this size; the
+  // progressive lens (a minus distance zone, a plus reading zone) one or two
+  // across and down, changing from pixel to pixel.
+  const ProgressiveLens progressive;
   const DisplayGeometry out{ 53, 41, 80.0 };
+  const SimdPath saved = simdPath();
+  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
   for (const std::vector<const DeviationModel*> perChannel :
     { std::vector<const DeviationModel*>{ &dispersed[0], &dispersed[1], &dispersed[2] },
-      std::vector<const DeviationModel*>{ &dispersed[1] } })
+      std::vector<const DeviationModel*>{ &dispersed[1] }, std::vector<const DeviationModel*>{ &progressive.dev } })
   {
+    if (!simdPathSupported(path))
+      continue;
+    const bool minus = perChannel[0] != &progressive.dev;
+    setSimdPath(path);
+    SCOPED_TRACE(simdPathName(path));
     const DisplayGeometry in = marginGeometry(out, requiredMarginPx(perChannel, out));
     PlanarImage colour(in.width, in.height, 3), depth(in.width, in.height, 1);
     for (size_t i = 0; i < colour.data.size(); ++i)
@@ -580,10 +638,20 @@ TEST(DistortionWarp, TheColourIsTheFootprintMeanPixelByPixel)
       return static_cast<float>((1 - fv) * top + fv * bottom);
     };
     const size_t n = static_cast<size_t>(out.width) * out.height;
-    int widest = 0;
+    int widest = 0, mixedGroups = 0;
     for (int r = 0; r < out.height; ++r)
       for (int c = 0; c < out.width; ++c)
       {
+        if (c % 4 == 0 && c + 4 <= out.width)
+        {
+          const size_t i0 = static_cast<size_t>(r) * out.width + c;
+          for (int j = 1; j < 4; ++j)
+            if (plan.samples[i0 + j] != plan.samples[i0])
+            {
+              ++mixedGroups;
+              break;
+            }
+        }
         const size_t i = static_cast<size_t>(r) * out.width + c;
         const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut));
         // The reference channel (the middle one) samples where its fixed
@@ -613,7 +681,10 @@ TEST(DistortionWarp, TheColourIsTheFootprintMeanPixelByPixel)
         }
       }
     EXPECT_GE(widest, 2) << "the lens must minify somewhere for the footprints to be tested";
+    if (!minus)
+      EXPECT_GT(mixedGroups, 0) << "some four neighbours must take different numbers of samples";
   }
+  setSimdPath(saved);
 }
 
 TEST(DistortionWarp, ThePlanHoldsEveryPixelsDeviation)
