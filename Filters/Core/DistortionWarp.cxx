@@ -10,6 +10,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstddef>
+#include <cstring>
 #include <numeric>
 
 #ifdef LENSSIM_X86
@@ -487,6 +488,88 @@ __attribute__((target("avx2"))) void colourSamplesAVX2(const ColourSamples& s, i
 }
 #endif
 
+// A row's end of the depth fixed point (warpToEyeDirections): each pixel's
+// depth where it stopped (the depth at its place where its last step moved
+// it), written to `out` as float, and the row's counts: the most steps, the
+// pixels unsettled after 8 and those whose place lies outside the input.
+struct RowDepths
+{
+  const double *us, *vs;
+  double* ds;
+  const int* its;
+  const char* settledAt;
+  const float* depth; // the input depth picture
+  int width, height;  // of the input
+  float* out;
+};
+struct RowCounts
+{
+  int maxIt = 0;
+  long unsettled = 0, outside = 0;
+};
+
+void rowDepthsScalar(const RowDepths& s, int from, int to, RowCounts& n)
+{
+  for (int c = from; c < to; ++c)
+  {
+    const int it = s.its[c];
+    const double u = s.us[c], v = s.vs[c];
+    if (!s.settledAt[c])
+      s.ds[c] = s.depth[static_cast<size_t>(nearestIndex(v, s.height)) * s.width + nearestIndex(u, s.width)];
+    n.maxIt = std::max(n.maxIt, std::min(it + 1, 8));
+    if (it == 8)
+      ++n.unsettled;
+    if (u < -0.5 || v < -0.5 || u > s.width - 0.5 || v > s.height - 0.5)
+      ++n.outside;
+    s.out[c] = static_cast<float>(s.ds[c]);
+  }
+}
+
+#ifdef LENSSIM_X86
+// Four pixels at a time: the same lookups and comparisons, so the same
+// depths and counts (inputs under 2^31 samples, as the depth step's).
+__attribute__((target("avx2"))) void rowDepthsAVX2(const RowDepths& s, int W, RowCounts& n)
+{
+  const __m128i width = _mm_set1_epi32(s.width), eight = _mm_set1_epi32(8), one = _mm_set1_epi32(1);
+  const __m256d lowest = _mm256_set1_pd(-0.5), right = _mm256_set1_pd(s.width - 0.5),
+                bottom = _mm256_set1_pd(s.height - 0.5);
+  __m128i most = _mm_setzero_si128();
+  int c = 0;
+  for (; c + 4 <= W; c += 4)
+  {
+    const __m256d u = _mm256_loadu_pd(s.us + c), v = _mm256_loadu_pd(s.vs + c);
+    int32_t settled4;
+    std::memcpy(&settled4, s.settledAt + c, sizeof settled4);
+    const __m256d settled =
+      _mm256_castsi256_pd(_mm256_cmpgt_epi64(_mm256_cvtepi8_epi64(_mm_cvtsi32_si128(settled4)), _mm256_setzero_si256()));
+    const __m128i at = _mm_add_epi32(_mm_mullo_epi32(nearestIndex4(v, s.height), width), nearestIndex4(u, s.width));
+    const __m256d d = _mm256_blendv_pd(_mm256_cvtps_pd(_mm_i32gather_ps(s.depth, at, 4)), _mm256_loadu_pd(s.ds + c), settled);
+    _mm256_storeu_pd(s.ds + c, d);
+    _mm_storeu_ps(s.out + c, _mm256_cvtpd_ps(d));
+    const __m128i it = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s.its + c));
+    most = _mm_max_epi32(most, _mm_min_epi32(_mm_add_epi32(it, one), eight));
+    n.unsettled += __builtin_popcount(_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(it, eight))));
+    const __m256d off = _mm256_or_pd(_mm256_or_pd(_mm256_cmp_pd(u, lowest, _CMP_LT_OQ), _mm256_cmp_pd(v, lowest, _CMP_LT_OQ)),
+      _mm256_or_pd(_mm256_cmp_pd(u, right, _CMP_GT_OQ), _mm256_cmp_pd(v, bottom, _CMP_GT_OQ)));
+    n.outside += __builtin_popcount(_mm256_movemask_pd(off));
+  }
+  alignas(16) int lanes[4];
+  _mm_store_si128(reinterpret_cast<__m128i*>(lanes), most);
+  for (int j = 0; j < 4; ++j)
+    n.maxIt = std::max(n.maxIt, lanes[j]);
+  rowDepthsScalar(s, c, W, n);
+}
+#endif
+
+void rowDepths(const RowDepths& s, int W, RowCounts& n)
+{
+#ifdef LENSSIM_X86
+  if (simdPath() != SimdPath::Scalar && static_cast<long long>(s.width) * s.height < (1LL << 31) - 1)
+    return rowDepthsAVX2(s, W, n);
+#endif
+  rowDepthsScalar(s, 0, W, n);
+}
+
 // A row's rays by field, in vectors on the vector paths (which read them so).
 void rowRays(const RowRays& s)
 {
@@ -618,16 +701,12 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
   // divisions were the warp's bottleneck (the two ways differ by a rounding).
   const double perTangent = 1 / pIn;
   auto toInput = [&](glm::dvec2 t, double& u, double& v) { inputPlace(t, perTangent, in.width, in.height, u, v); };
-  auto depthAt = [&](double u, double v) {
-    return static_cast<double>(depth.at(0, nearestIndex(v, in.height), nearestIndex(u, in.width)));
-  };
   // One choice for the whole warp: the rays are laid out for the step that reads them.
   const bool byField = vectorDepthSteps();
   std::atomic<long> outside{ 0 }, unsettled{ 0 };
   std::atomic<int> maxIt{ 0 };
   tbb::parallel_for(tbb::blocked_range<int>(0, out.height), [&](const tbb::blocked_range<int>& rows) {
-    int localIt = 0;
-    long localOutside = 0, localUnsettled = 0;
+    RowCounts counts;
     // The depth fixed point runs a row at a time, one step for every pixel
     // still moving before the next step: a pixel's steps are a chain of a
     // lookup, a square root and two divisions, each waiting on the last,
@@ -683,19 +762,9 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
       // (a square root and divisions each, now side by side), then the
       // samples. Each value is computed as pixel by pixel, in the same
       // order, so the result is the same to the bit.
-      for (int c = 0; c < W; ++c)
-      {
-        const int it = its[c];
-        const double u = us[c], v = vs[c];
-        if (!settledAt[c])
-          ds[c] = depthAt(u, v);
-        localIt = std::max(localIt, std::min(it + 1, 8));
-        if (it == 8)
-          ++localUnsettled;
-        if (u < -0.5 || v < -0.5 || u > in.width - 0.5 || v > in.height - 0.5)
-          ++localOutside;
-        depthOut.at(0, r, c) = static_cast<float>(ds[c]);
-      }
+      rowDepths({ us.data(), vs.data(), ds.data(), its.data(), settledAt.data(), depth.channel(0), in.width, in.height,
+                  depthOut.channel(0) + static_cast<size_t>(r) * W },
+        W, counts);
       // Colour over the footprint: nu x nv bilinear samples (one where the
       // lens does not minify), their counts from the plan, their offsets
       // from (u, v) the same for every channel (colourSamples).
@@ -726,9 +795,9 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
         colourSamples({ planes.data() + ch, 1, outRows, bu, bv, sides, footprints, in.width, in.height }, W);
       }
     }
-    outside += localOutside;
-    unsettled += localUnsettled;
-    atomicMax(maxIt, localIt);
+    outside += counts.outside;
+    unsettled += counts.unsettled;
+    atomicMax(maxIt, counts.maxIt);
   });
   if (stats)
   {

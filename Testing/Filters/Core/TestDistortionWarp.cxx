@@ -440,7 +440,7 @@ TEST(DistortionWarp, TheDepthFixedPointIsThePixelByPixelOne)
 
       const double pOut = out.pixelTangent();
       int maxSteps = 0;
-      long unsettled = 0;
+      long unsettled = 0, outside = 0;
       for (int r = 0; r < out.height; ++r)
         for (int c = 0; c < out.width; ++c)
         {
@@ -448,12 +448,15 @@ TEST(DistortionWarp, TheDepthFixedPointIsThePixelByPixelOne)
           const PixelFixedPoint p = pixelFixedPoint(RayToObject(t, te, dev.leverMm()), te, depth, in);
           maxSteps = std::max(maxSteps, p.steps);
           unsettled += p.unsettled;
+          outside += p.uv.x < -0.5 || p.uv.y < -0.5 || p.uv.x > in.width - 0.5 || p.uv.y > in.height - 0.5;
           const float want = static_cast<float>(p.depth), got = d2.at(0, r, c);
           ASSERT_TRUE(std::memcmp(&want, &got, sizeof want) == 0)
             << simdPathName(path) << " pattern " << pattern << " " << r << " " << c << ": " << got << " vs " << want;
         }
       EXPECT_EQ(st.maxIterations, maxSteps) << simdPathName(path) << " " << pattern;
       EXPECT_EQ(st.unsettledShare, static_cast<double>(unsettled) / (out.width * out.height))
+        << simdPathName(path) << " " << pattern;
+      EXPECT_EQ(st.outsideShare, static_cast<double>(outside) / (out.width * out.height))
         << simdPathName(path) << " " << pattern;
       if (pattern == 0)
       {
@@ -509,6 +512,47 @@ TEST(DistortionWarp, TheRowsRaysAreRayToObjects)
         }
       }
     }
+  setSimdPath(saved);
+}
+
+// An input without the margin the lens needs: a minus lens shows more of
+// the world than it holds, and the pixels whose object direction falls
+// outside are counted (outsideShare) as pixel by pixel, on every path.
+TEST(DistortionWarp, PixelsOutsideTheInputAreCountedOnEveryPath)
+{
+  const LensDeviation dev = sphere(-6.0);
+  const DisplayGeometry out{ 61, 37, 70.0 };
+  const DisplayGeometry& in = out;
+  PlanarImage colour(in.width, in.height, 3), depth(in.width, in.height, 1);
+  for (int r = 0; r < in.height; ++r)
+    for (int c = 0; c < in.width; ++c)
+    {
+      depth.at(0, r, c) = (r + c) % 3 ? 0.5f : 3.0f;
+      for (int ch = 0; ch < 3; ++ch)
+        colour.at(ch, r, c) = static_cast<float>(c + r + ch) / 100.0f;
+    }
+  const double pOut = out.pixelTangent();
+  long outside = 0;
+  for (int r = 0; r < out.height; ++r)
+    for (int c = 0; c < out.width; ++c)
+    {
+      const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut)), te = dev.exitTangents(t);
+      const glm::dvec2 uv = pixelFixedPoint(RayToObject(t, te, dev.leverMm()), te, depth, in).uv;
+      outside += uv.x < -0.5 || uv.y < -0.5 || uv.x > in.width - 0.5 || uv.y > in.height - 0.5;
+    }
+  ASSERT_GT(outside, 0);
+  ASSERT_LT(outside, static_cast<long>(out.width) * out.height);
+  const SimdPath saved = simdPath();
+  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
+  {
+    if (!simdPathSupported(path))
+      continue;
+    setSimdPath(path);
+    PlanarImage c2, d2;
+    WarpStats st;
+    warpToEyeDirections(colour, depth, in, { &dev }, out, c2, d2, &st);
+    EXPECT_EQ(st.outsideShare, static_cast<double>(outside) / (out.width * out.height)) << simdPathName(path);
+  }
   setSimdPath(saved);
 }
 
