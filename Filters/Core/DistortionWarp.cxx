@@ -167,56 +167,123 @@ __attribute__((target("avx2"))) inline __m128i nearestIndex4(__m256d x, int n)
   return _mm_min_epi32(i, _mm_set1_epi32(n - 1));
 }
 
-__attribute__((target("avx2"))) int depthStepsAVX2(const DepthSteps& s, int it, int* moving, int left)
+// Where RayToObject::at(d) and inputPlace put four pixels' rays, from
+// their 11 fields (RayToObject's order: L, D, a, b, LL, te), in the scalar
+// operations' order (un, vn: input columns and rows).
+__attribute__((target("avx2"))) inline void rayPlace4(
+  const __m256d* f, __m256d d, double perTangent, int width, int height, __m256d& un, __m256d& vn)
 {
-  static_assert(sizeof(RayToObject) == 11 * sizeof(double), "RayToObject: 11 doubles, gathered by field");
-  constexpr int kLx = offsetof(RayToObject, L) / sizeof(double), kDx = offsetof(RayToObject, D) / sizeof(double),
-                kA = offsetof(RayToObject, a) / sizeof(double), kB = offsetof(RayToObject, b) / sizeof(double),
-                kLL = offsetof(RayToObject, LL) / sizeof(double), kTe = offsetof(RayToObject, te) / sizeof(double);
   const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0), half = _mm256_set1_pd(0.5);
   const __m256d infinity = _mm256_set1_pd(INFINITY);
   const __m256d magnitude = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7fffffffffffffffLL));
   const __m256d sign = _mm256_castsi256_pd(_mm256_set1_epi64x(static_cast<long long>(0x8000000000000000ULL)));
-  const __m256d perTangent = _mm256_set1_pd(s.perTangent), halfW = _mm256_set1_pd(s.width / 2.0),
-                halfHLess = _mm256_set1_pd(s.height / 2.0 - 0.5), limit = _mm256_set1_pd(1e-6);
-  const __m128i width = _mm_set1_epi32(s.width);
+  static_assert(sizeof(RayToObject) == 11 * sizeof(double) && offsetof(RayToObject, L) == 0 &&
+      offsetof(RayToObject, D) == 3 * sizeof(double) && offsetof(RayToObject, a) == 6 * sizeof(double) &&
+      offsetof(RayToObject, b) == 7 * sizeof(double) && offsetof(RayToObject, LL) == 8 * sizeof(double) &&
+      offsetof(RayToObject, te) == 9 * sizeof(double),
+    "RayToObject's fields in the order read here");
+  const __m256d a = f[6], b = f[7], LL = f[8];
+  const __m256d cq = _mm256_sub_pd(LL, _mm256_mul_pd(d, d));
+  const __m256d disc = _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(a, cq));
+  const __m256d q = _mm256_div_pd(_mm256_add_pd(_mm256_xor_pd(b, sign), _mm256_sqrt_pd(disc)), a);
+  // disc > 0 ? max(0, q) : 0, std::max(0.0, q) being q only where 0 < q.
+  const __m256d l = _mm256_and_pd(_mm256_cmp_pd(disc, zero, _CMP_GT_OQ), _mm256_and_pd(_mm256_cmp_pd(zero, q, _CMP_LT_OQ), q));
+  const __m256d Xx = _mm256_add_pd(f[0], _mm256_mul_pd(l, f[3]));
+  const __m256d Xy = _mm256_add_pd(f[1], _mm256_mul_pd(l, f[4]));
+  const __m256d Xz = _mm256_add_pd(f[2], _mm256_mul_pd(l, f[5]));
+  const __m256d perZ = _mm256_div_pd(one, _mm256_xor_pd(Xz, sign));
+  const __m256d isInf = _mm256_cmp_pd(_mm256_and_pd(d, magnitude), infinity, _CMP_EQ_OQ);
+  const __m256d tx = _mm256_blendv_pd(_mm256_mul_pd(Xx, perZ), f[9], isInf);
+  const __m256d ty = _mm256_blendv_pd(_mm256_mul_pd(Xy, perZ), f[10], isInf);
+  const __m256d p = _mm256_set1_pd(perTangent);
+  un = _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(tx, p), _mm256_set1_pd(width / 2.0)), half);
+  vn = _mm256_sub_pd(_mm256_set1_pd(height / 2.0 - 0.5), _mm256_mul_pd(ty, p));
+}
+
+// The depth at the nearest input pixel of four places.
+__attribute__((target("avx2"))) inline __m256d depthAt4(const DepthSteps& s, __m256d u, __m256d v)
+{
+  const __m128i at =
+    _mm_add_epi32(_mm_mullo_epi32(nearestIndex4(v, s.height), _mm_set1_epi32(s.width)), nearestIndex4(u, s.width));
+  return _mm256_cvtps_pd(_mm_i32gather_ps(s.depth, at, 4));
+}
+
+__attribute__((target("avx2"))) int depthStepsAVX2(const DepthSteps& s, int it, int* moving, int left)
+{
+  const __m256d limit = _mm256_set1_pd(1e-6);
+  // The groups of four pixels of `moving` from k: the columns (the last
+  // group's missing lanes repeat its last column: read, never written), and
+  // whether they are four side by side (moving ascends), to load instead of
+  // gather.
+  struct Group
+  {
+    alignas(16) int cols[4];
+    int lanes;
+    bool adjacent;
+    __m128i col;
+  };
+  auto group = [&](int k) {
+    Group g;
+    g.lanes = std::min(4, left - k);
+    for (int j = 0; j < 4; ++j)
+      g.cols[j] = moving[k + std::min(j, g.lanes - 1)];
+    g.col = _mm_load_si128(reinterpret_cast<const __m128i*>(g.cols));
+    g.adjacent = g.lanes == 4 && g.cols[3] - g.cols[0] == 3;
+    return g;
+  };
+#define LENSSIM_FIELD(p, g) ((g).adjacent ? _mm256_loadu_pd((p) + (g).cols[0]) : _mm256_i32gather_pd((p), (g).col, 8))
+  // After the first step, the lookups first: a pixel that finds the depth
+  // it left stops there (most of them on the second step), and only the
+  // others go on to their rays' square roots and divisions, packed four to
+  // a vector (a group of four computed every lane's ray whatever it found).
+  if (it > 0)
+  {
+    int going = 0;
+    for (int k = 0; k < left; k += 4)
+    {
+      const Group g = group(k);
+      const __m256d d = depthAt4(s, LENSSIM_FIELD(s.us, g), LENSSIM_FIELD(s.vs, g));
+      const int same = _mm256_movemask_pd(_mm256_cmp_pd(d, LENSSIM_FIELD(s.ds, g), _CMP_EQ_OQ));
+      alignas(32) double dl[4];
+      _mm256_store_pd(dl, d);
+      for (int j = 0; j < g.lanes; ++j)
+      {
+        const int c = g.cols[j];
+        s.ds[c] = dl[j];
+        if (same >> j & 1)
+        {
+          s.settledAt[c] = 1;
+          s.its[c] = it;
+        }
+        else
+          moving[going++] = c; // going <= k + j: the groups ahead are not overwritten
+      }
+    }
+    left = going;
+  }
   int kept = 0;
   for (int k = 0; k < left; k += 4)
   {
-    // The last group's missing lanes repeat its last column (read, never written).
-    const int lanes = std::min(4, left - k);
-    alignas(16) int cols[4];
-    for (int j = 0; j < 4; ++j)
-      cols[j] = moving[k + std::min(j, lanes - 1)];
-    const __m128i col = _mm_load_si128(reinterpret_cast<const __m128i*>(cols));
-    const bool adjacent = lanes == 4 && cols[3] - cols[0] == 3; // moving ascends: four columns side by side
-    const __m256d u = adjacent ? _mm256_loadu_pd(s.us + cols[0]) : _mm256_i32gather_pd(s.us, col, 8);
-    const __m256d v = adjacent ? _mm256_loadu_pd(s.vs + cols[0]) : _mm256_i32gather_pd(s.vs, col, 8);
-    const __m256d last = adjacent ? _mm256_loadu_pd(s.ds + cols[0]) : _mm256_i32gather_pd(s.ds, col, 8);
-    const __m128i at = _mm_add_epi32(_mm_mullo_epi32(nearestIndex4(v, s.height), width), nearestIndex4(u, s.width));
-    const __m256d d = _mm256_cvtps_pd(_mm_i32gather_ps(s.depth, at, 4));
+    const Group g = group(k);
+    const int lanes = g.lanes;
+    const int* cols = g.cols;
+    const bool adjacent = g.adjacent;
+    const __m128i col = g.col;
+    const __m256d u = LENSSIM_FIELD(s.us, g), v = LENSSIM_FIELD(s.vs, g);
+    // The depth at (u, v): looked up on the first step, found above on the others.
+    const __m256d d = it > 0 ? LENSSIM_FIELD(s.ds, g) : depthAt4(s, u, v);
     // The ray to depth d (RayToObject::at), its fields loaded or gathered as the places are.
 #define LENSSIM_RAY(f) (adjacent ? _mm256_loadu_pd(s.rayFields[f] + cols[0]) : _mm256_i32gather_pd(s.rayFields[f], col, 8))
-    const __m256d a = LENSSIM_RAY(kA), b = LENSSIM_RAY(kB), LL = LENSSIM_RAY(kLL);
-    const __m256d cq = _mm256_sub_pd(LL, _mm256_mul_pd(d, d));
-    const __m256d disc = _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(a, cq));
-    const __m256d q = _mm256_div_pd(_mm256_add_pd(_mm256_xor_pd(b, sign), _mm256_sqrt_pd(disc)), a);
-    // disc > 0 ? max(0, q) : 0, std::max(0.0, q) being q only where 0 < q.
-    const __m256d l = _mm256_and_pd(_mm256_cmp_pd(disc, zero, _CMP_GT_OQ), _mm256_and_pd(_mm256_cmp_pd(zero, q, _CMP_LT_OQ), q));
-    const __m256d Xx = _mm256_add_pd(LENSSIM_RAY(kLx), _mm256_mul_pd(l, LENSSIM_RAY(kDx)));
-    const __m256d Xy = _mm256_add_pd(LENSSIM_RAY(kLx + 1), _mm256_mul_pd(l, LENSSIM_RAY(kDx + 1)));
-    const __m256d Xz = _mm256_add_pd(LENSSIM_RAY(kLx + 2), _mm256_mul_pd(l, LENSSIM_RAY(kDx + 2)));
-    const __m256d perZ = _mm256_div_pd(one, _mm256_xor_pd(Xz, sign));
-    const __m256d isInf = _mm256_cmp_pd(_mm256_and_pd(d, magnitude), infinity, _CMP_EQ_OQ);
-    const __m256d tx = _mm256_blendv_pd(_mm256_mul_pd(Xx, perZ), LENSSIM_RAY(kTe), isInf);
-    const __m256d ty = _mm256_blendv_pd(_mm256_mul_pd(Xy, perZ), LENSSIM_RAY(kTe + 1), isInf);
-    const __m256d un = _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(tx, perTangent), halfW), half);
-    const __m256d vn = _mm256_sub_pd(halfHLess, _mm256_mul_pd(ty, perTangent));
+    __m256d f[11];
+    for (int k = 0; k < 11; ++k)
+      f[k] = LENSSIM_RAY(k);
+    __m256d un, vn;
+    rayPlace4(f, d, s.perTangent, s.width, s.height, un, vn);
     const __m256d du = _mm256_sub_pd(un, u), dv = _mm256_sub_pd(vn, v);
     const int still =
       _mm256_movemask_pd(_mm256_cmp_pd(_mm256_add_pd(_mm256_mul_pd(du, du), _mm256_mul_pd(dv, dv)), limit, _CMP_LT_OQ));
-    const int same = it > 0 ? _mm256_movemask_pd(_mm256_cmp_pd(d, last, _CMP_EQ_OQ)) : 0;
 #undef LENSSIM_RAY
+#undef LENSSIM_FIELD
     alignas(32) double dl[4], ul[4], vl[4];
     _mm256_store_pd(dl, d);
     _mm256_store_pd(ul, un);
@@ -225,12 +292,6 @@ __attribute__((target("avx2"))) int depthStepsAVX2(const DepthSteps& s, int it, 
     {
       const int c = cols[j];
       s.ds[c] = dl[j];
-      if (same >> j & 1)
-      {
-        s.settledAt[c] = 1;
-        s.its[c] = it;
-        continue;
-      }
       s.us[c] = ul[j];
       s.vs[c] = vl[j];
       if (still >> j & 1)
@@ -299,45 +360,76 @@ void rowRaysScalar(const RowRays& s, int from)
   }
 }
 
+void rowPlacesScalar(const RowRays& s, const double* ds, int from)
+{
+  for (int c = from; c < s.W; ++c)
+    inputPlace(RayToObject(glm::dvec2((c + 0.5 - s.halfOutW) * s.pOut, s.ty), s.exit[c], s.leverMm).at(ds[c]), s.perTangent,
+      s.inWidth, s.inHeight, s.us[c], s.vs[c]);
+}
+
 #ifdef LENSSIM_X86
+// Four pixels' exit tangents (ex, ey) from column c of the row and their
+// rays' 11 fields, RayToObject's constructor's operations in their order.
+__attribute__((target("avx2"))) inline void rowRays4(const RowRays& s, int c, __m256d* f)
+{
+  const double* e = &s.exit[c][0];
+  const __m256d e01 = _mm256_loadu_pd(e), e23 = _mm256_loadu_pd(e + 4);
+  // (x0 y0 x1 y1), (x2 y2 x3 y3) -> (x0 x1 x2 x3), (y0 y1 y2 y3)
+  const __m256d ex = _mm256_permute4x64_pd(_mm256_unpacklo_pd(e01, e23), 0xd8);
+  const __m256d ey = _mm256_permute4x64_pd(_mm256_unpackhi_pd(e01, e23), 0xd8);
+  const double k = s.leverMm * 1e-3;
+  const __m256d Lz = _mm256_set1_pd(-s.leverMm * 1e-3), Ly = _mm256_set1_pd(k * s.ty), Dz = _mm256_set1_pd(-1.0);
+  const __m256d col = _mm256_setr_pd(c, c + 1, c + 2, c + 3);
+  // The eye's x tangent (DisplayGeometry::xTangent), then L = s t.
+  const __m256d tx = _mm256_mul_pd(
+    _mm256_sub_pd(_mm256_add_pd(col, _mm256_set1_pd(0.5)), _mm256_set1_pd(s.halfOutW)), _mm256_set1_pd(s.pOut));
+  const __m256d Lx = _mm256_mul_pd(_mm256_set1_pd(k), tx);
+  // glm::dot: (x x' + y y') + z z'.
+  f[0] = Lx;
+  f[1] = Ly;
+  f[2] = Lz;
+  f[3] = ex;
+  f[4] = ey;
+  f[5] = Dz;
+  f[6] = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ex, ex), _mm256_mul_pd(ey, ey)), _mm256_mul_pd(Dz, Dz));
+  f[7] = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(Lx, ex), _mm256_mul_pd(Ly, ey)), _mm256_mul_pd(Lz, Dz));
+  f[8] = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(Lx, Lx), _mm256_mul_pd(Ly, Ly)), _mm256_mul_pd(Lz, Lz));
+  f[9] = ex;
+  f[10] = ey;
+}
+
 __attribute__((target("avx2"))) void rowRaysAVX2(const RowRays& s)
 {
-  static_assert(sizeof(RayToObject) == 11 * sizeof(double) && offsetof(RayToObject, L) == 0 &&
-      offsetof(RayToObject, D) == 3 * sizeof(double) && offsetof(RayToObject, a) == 6 * sizeof(double) &&
-      offsetof(RayToObject, b) == 7 * sizeof(double) && offsetof(RayToObject, LL) == 8 * sizeof(double) &&
-      offsetof(RayToObject, te) == 9 * sizeof(double),
-    "RayToObject's fields in the order written here");
-  const double k = s.leverMm * 1e-3;
-  const __m256d kv = _mm256_set1_pd(k), Lz = _mm256_set1_pd(-s.leverMm * 1e-3);
-  const __m256d Ly = _mm256_set1_pd(k * s.ty), Dz = _mm256_set1_pd(-1.0);
-  const __m256d half = _mm256_set1_pd(0.5), halfOutW = _mm256_set1_pd(s.halfOutW), pOut = _mm256_set1_pd(s.pOut);
-  const __m256d perTangent = _mm256_set1_pd(s.perTangent), halfW = _mm256_set1_pd(s.inWidth / 2.0),
-                halfHLess = _mm256_set1_pd(s.inHeight / 2.0 - 0.5);
-  // Constant along the row: D.z D.z, L.y L.y, L.z L.z and L.z D.z.
-  const __m256d zz = _mm256_mul_pd(Dz, Dz), LyLy = _mm256_mul_pd(Ly, Ly), LzLz = _mm256_mul_pd(Lz, Lz),
-                LzDz = _mm256_mul_pd(Lz, Dz);
+  const __m256d half = _mm256_set1_pd(0.5), perTangent = _mm256_set1_pd(s.perTangent),
+                halfW = _mm256_set1_pd(s.inWidth / 2.0), halfHLess = _mm256_set1_pd(s.inHeight / 2.0 - 0.5);
   int c = 0;
   for (; c + 4 <= s.W; c += 4)
   {
-    const double* e = &s.exit[c][0];
-    const __m256d e01 = _mm256_loadu_pd(e), e23 = _mm256_loadu_pd(e + 4);
-    // (x0 y0 x1 y1), (x2 y2 x3 y3) -> (x0 x1 x2 x3), (y0 y1 y2 y3)
-    const __m256d ex = _mm256_permute4x64_pd(_mm256_unpacklo_pd(e01, e23), 0xd8);
-    const __m256d ey = _mm256_permute4x64_pd(_mm256_unpackhi_pd(e01, e23), 0xd8);
-    _mm256_storeu_pd(s.us + c, _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(ex, perTangent), halfW), half));
-    _mm256_storeu_pd(s.vs + c, _mm256_sub_pd(halfHLess, _mm256_mul_pd(ey, perTangent)));
-    const __m256d col = _mm256_setr_pd(c, c + 1, c + 2, c + 3);
-    const __m256d tx = _mm256_mul_pd(_mm256_sub_pd(_mm256_add_pd(col, half), halfOutW), pOut);
-    const __m256d Lx = _mm256_mul_pd(kv, tx);
-    // glm::dot: (x x' + y y') + z z'.
-    const __m256d a = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ex, ex), _mm256_mul_pd(ey, ey)), zz);
-    const __m256d b = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(Lx, ex), _mm256_mul_pd(Ly, ey)), LzDz);
-    const __m256d LL = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(Lx, Lx), LyLy), LzLz);
-    const __m256d field[11] = { Lx, Ly, Lz, ex, ey, Dz, a, b, LL, ex, ey };
-    for (int f = 0; f < 11; ++f)
-      _mm256_storeu_pd(s.fields[f] + c, field[f]);
+    __m256d f[11];
+    rowRays4(s, c, f);
+    // inputPlace of the exit tangents: the place at infinity.
+    _mm256_storeu_pd(s.us + c, _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(f[9], perTangent), halfW), half));
+    _mm256_storeu_pd(s.vs + c, _mm256_sub_pd(halfHLess, _mm256_mul_pd(f[10], perTangent)));
+    for (int k = 0; k < 11; ++k)
+      _mm256_storeu_pd(s.fields[k] + c, f[k]);
   }
   rowRaysScalar(s, c);
+}
+
+// A dispersed channel's places (us, vs) along its own rays to the depths
+// `ds` the reference channel found.
+__attribute__((target("avx2"))) void rowPlacesAVX2(const RowRays& s, const double* ds)
+{
+  int c = 0;
+  for (; c + 4 <= s.W; c += 4)
+  {
+    __m256d f[11], un, vn;
+    rowRays4(s, c, f);
+    rayPlace4(f, _mm256_loadu_pd(ds + c), s.perTangent, s.inWidth, s.inHeight, un, vn);
+    _mm256_storeu_pd(s.us + c, un);
+    _mm256_storeu_pd(s.vs + c, vn);
+  }
+  rowPlacesScalar(s, ds, c);
 }
 #endif
 
@@ -570,6 +662,16 @@ void rowDepths(const RowDepths& s, int W, RowCounts& n)
   rowDepthsScalar(s, 0, W, n);
 }
 
+// A dispersed channel's places along its own rays, in vectors on the vector paths.
+void rowPlaces(const RowRays& s, const double* ds)
+{
+#ifdef LENSSIM_X86
+  if (simdPath() != SimdPath::Scalar)
+    return rowPlacesAVX2(s, ds);
+#endif
+  rowPlacesScalar(s, ds, 0);
+}
+
 // A row's rays by field, in vectors on the vector paths (which read them so).
 void rowRays(const RowRays& s)
 {
@@ -680,6 +782,22 @@ std::vector<double> warpRowRays(const WarpPlan& plan, int row)
   return laid;
 }
 
+std::vector<double> warpRowPlaces(const WarpPlan& plan, int row, int channel, const std::vector<double>& depths)
+{
+  const DisplayGeometry& in = plan.input;
+  const DisplayGeometry& out = plan.output;
+  const int W = out.width;
+  if (row < 0 || row >= out.height || channel < 0 || channel >= plan.channels || depths.size() != static_cast<size_t>(W))
+    throw LensError("warp: no such output row or channel, or not one depth per column");
+  std::vector<double> places(2 * static_cast<size_t>(W));
+  const size_t n = static_cast<size_t>(W) * out.height;
+  const double pOut = out.pixelTangent();
+  rowPlaces({ plan.exit.data() + channel * n + static_cast<size_t>(row) * W, W, pOut, out.yTangent(row, pOut), W / 2.0,
+              plan.leverMm, 1 / in.pixelTangent(), in.width, in.height, nullptr, places.data(), places.data() + W },
+    depths.data());
+  return places;
+}
+
 void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const PlanarImage& depth,
   PlanarImage& colourOut, PlanarImage& depthOut, WarpStats* stats)
 {
@@ -783,12 +901,9 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
       {
         const bool own = !shared && ch != refChannel;
         if (own)
-          for (int c = 0; c < W; ++c)
-          {
-            const size_t i = static_cast<size_t>(r) * W + c;
-            toInput(RayToObject(glm::dvec2(out.xTangent(c, pOut), ty), plan.exit[ch * n + i], plan.leverMm).at(ds[c]),
-              uc[c], vc[c]);
-          }
+          rowPlaces({ plan.exit.data() + ch * n + static_cast<size_t>(r) * W, W, pOut, ty, W / 2.0, plan.leverMm, perTangent,
+                      in.width, in.height, nullptr, uc.data(), vc.data() },
+            ds.data());
         const double* bu = own ? uc.data() : us.data();
         const double* bv = own ? vc.data() : vs.data();
         outRows[0] = colourOut.channel(ch) + static_cast<size_t>(r) * W;

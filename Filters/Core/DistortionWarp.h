@@ -94,6 +94,10 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
 // input columns and rows of the places at infinity, each W long
 // ([field][column]; the reference channel's rays).
 std::vector<double> warpRowRays(const WarpPlan& plan, int row);
+// For tests: where a channel's rays through output row `row` meet the
+// depths given per column, as input columns then rows (each W long), on the
+// SIMD path in use (the dispersed channels' places; the depth step's too).
+std::vector<double> warpRowPlaces(const WarpPlan& plan, int row, int channel, const std::vector<double>& depths);
 
 // `colour` (any number of channels, linear) and `depth` (1 channel, metres
 // from the centre of rotation, +inf allowed) share `input`'s geometry; the

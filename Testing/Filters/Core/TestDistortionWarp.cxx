@@ -515,6 +515,49 @@ TEST(DistortionWarp, TheRowsRaysAreRayToObjects)
   setSimdPath(saved);
 }
 
+// Where a channel's rays meet given depths (a dispersed channel's places,
+// and the depth step's arithmetic), four pixels at a time on the vector
+// paths: RayToObject::at and inputPlace bit for bit on every path, over
+// near, far, infinite, NaN and too-near depths (no ray reaches them).
+TEST(DistortionWarp, RaysMeetDepthsWhereRayToObjectSays)
+{
+  const std::vector<LensDeviation> dispersed = polycarbonateChannels(-4.0, { 3, 1 });
+  const std::vector<const DeviationModel*> perChannel{ &dispersed[0], &dispersed[1], &dispersed[2] };
+  const DisplayGeometry out{ 71, 19, 65.0 };
+  const DisplayGeometry in = marginGeometry(out, requiredMarginPx(perChannel, out));
+  const WarpPlan plan = makeWarpPlan(perChannel, in, out);
+  const double odd[] = { std::nan(""), 0.001, 1e30, INFINITY, 0.35, 2.0, 0.6, 5.0, 0.0255 };
+  const size_t n = static_cast<size_t>(out.width) * out.height;
+  const double pOut = out.pixelTangent();
+  const SimdPath saved = simdPath();
+  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
+  {
+    if (!simdPathSupported(path))
+      continue;
+    setSimdPath(path);
+    for (int ch = 0; ch < 3; ++ch)
+      for (int r = 0; r < out.height; ++r)
+      {
+        std::vector<double> depths(out.width);
+        for (int c = 0; c < out.width; ++c)
+          depths[c] = odd[(r * 7 + c * 3 + ch) % 9] + (c % 5) * 0.01;
+        const std::vector<double> places = warpRowPlaces(plan, r, ch, depths);
+        ASSERT_EQ(places.size(), 2u * out.width);
+        for (int c = 0; c < out.width; ++c)
+        {
+          const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut));
+          const glm::dvec2 te = plan.exit[ch * n + static_cast<size_t>(r) * out.width + c];
+          const glm::dvec2 uv = inputPlace(in, RayToObject(t, te, plan.leverMm).at(depths[c]));
+          ASSERT_EQ(std::memcmp(&places[c], &uv.x, sizeof(double)), 0)
+            << simdPathName(path) << " channel " << ch << " row " << r << " column " << c << ": " << places[c] << " vs " << uv.x;
+          ASSERT_EQ(std::memcmp(&places[out.width + c], &uv.y, sizeof(double)), 0)
+            << simdPathName(path) << " channel " << ch << " row " << r << " column " << c;
+        }
+      }
+  }
+  setSimdPath(saved);
+}
+
 // An input without the margin the lens needs: a minus lens shows more of
 // the world than it holds, and the pixels whose object direction falls
 // outside are counted (outsideShare) as pixel by pixel, on every path.
