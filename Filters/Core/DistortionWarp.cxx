@@ -480,6 +480,18 @@ void colourSamplesScalar(const ColourSamples& s, int from, int to)
 // Indices are 32-bit: the caller keeps inputs under 2^31 samples a channel.
 // Timed at 1024 x 1024 through the built-in progressive lens (a sample or
 // two a pixel): the colour pass ...
+// The two corners side by side at each of four places of a plane, as
+// (left, right) pairs: a 64-bit load each (a row's two corners are
+// adjacent). Loaded one by one: four 64-bit gathers a sample (top and
+// bottom rows) had made the colour pass 15% slower at 1024 x 1024.
+__attribute__((target("avx2"))) inline __m256 cornerPairs4(const float* p, const int* at)
+{
+  auto pair = [p](int i) { return reinterpret_cast<const double*>(p + i); };
+  const __m128d lo = _mm_loadh_pd(_mm_load_sd(pair(at[0])), pair(at[1]));
+  const __m128d hi = _mm_loadh_pd(_mm_load_sd(pair(at[2])), pair(at[3]));
+  return _mm256_castpd_ps(_mm256_insertf128_pd(_mm256_castpd128_pd256(lo), hi, 1));
+}
+
 // One sample of four pixels at offsets (x, y) in footprints, added where
 // `live` (all lanes when it is null).
 template <int CH>
@@ -498,13 +510,14 @@ __attribute__((target("avx2"))) inline void colourSampleAVX2(const ColourSamples
   const __m128i r0 = _mm_min_epi32(_mm256_cvttpd_epi32(v), _mm_set1_epi32(s.height - 2));
   const __m256d fu = _mm256_sub_pd(u, _mm256_cvtepi32_pd(c0)), fv = _mm256_sub_pd(v, _mm256_cvtepi32_pd(r0));
   const __m256d gu = _mm256_sub_pd(one, fu), gv = _mm256_sub_pd(one, fv);
-  const __m128i top = _mm_add_epi32(_mm_mullo_epi32(r0, width), c0), bottom = _mm_add_epi32(top, width);
+  alignas(16) int at[4];
+  _mm_store_si128(reinterpret_cast<__m128i*>(at), _mm_add_epi32(_mm_mullo_epi32(r0, width), c0));
   const __m256i pairs = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7); // (left, right) pairs to lefts, then rights
   for (int ch = 0; ch < CH; ++ch)
   {
-    const long long* plane = reinterpret_cast<const long long*>(s.planes[ch]);
-    const __m256 t = _mm256_permutevar8x32_ps(_mm256_castsi256_ps(_mm256_i32gather_epi64(plane, top, 4)), pairs);
-    const __m256 b = _mm256_permutevar8x32_ps(_mm256_castsi256_ps(_mm256_i32gather_epi64(plane, bottom, 4)), pairs);
+    const float* plane = s.planes[ch];
+    const __m256 t = _mm256_permutevar8x32_ps(cornerPairs4(plane, at), pairs);
+    const __m256 b = _mm256_permutevar8x32_ps(cornerPairs4(plane + s.width, at), pairs);
     const __m256d t0 = _mm256_cvtps_pd(_mm256_castps256_ps128(t)), t1 = _mm256_cvtps_pd(_mm256_extractf128_ps(t, 1));
     const __m256d b0 = _mm256_cvtps_pd(_mm256_castps256_ps128(b)), b1 = _mm256_cvtps_pd(_mm256_extractf128_ps(b, 1));
     const __m256d above = _mm256_add_pd(_mm256_mul_pd(gu, t0), _mm256_mul_pd(fu, t1));
