@@ -471,15 +471,20 @@ void colourSamplesScalar(const ColourSamples& s, int from, int to)
 }
 
 #ifdef LENSSIM_X86
-// Four pixels at a time in double, the scalar loop's IEEE operations in its
-// order (no FMA, as depthStepsAVX2), so the same bits. A group runs as many
-// samples as its widest pixel takes, each lane adding only its own. The
-// clamp leaves every sample's left column at most width - 2 and its top row
-// at most height - 2 (the input has at least two of each), so a row's two
-// corners are one 64-bit gather and the lower row is a width further on.
-// Indices are 32-bit: the caller keeps inputs under 2^31 samples a channel.
-// Timed at 1024 x 1024 through the built-in progressive lens (a sample or
-// two a pixel): the colour pass ...
+// The colour samples four pixels at a time in double, the scalar loop's
+// IEEE operations in its order (no FMA, as depthStepsAVX2), so the same
+// bits. A group runs as many samples as its widest pixel takes, each lane
+// adding only its own. The clamp leaves every sample's left column at most
+// width - 2 and its top row at most height - 2 (the input has at least two
+// of each), so a row's two corners are one 64-bit load and the lower row is
+// a width further on. Indices are 32-bit: the caller keeps inputs under
+// 2^31 samples a channel. At 1024 x 1024 through the built-in progressive
+// lens (a sample or two a pixel) the warp took 26.5 ms a frame with the
+// samples a pixel at a time, 15.0 with these and the rows' rays and ends
+// in vectors (Benchmarks.md). A first version that built each sample's
+// places in memory and kept the sums there ran slower than the scalar loop
+// (stores read back at once, and spills).
+//
 // The two corners side by side at each of four places of a plane, as
 // (left, right) pairs: a 64-bit load each (a row's two corners are
 // adjacent). Loaded one by one: four 64-bit gathers a sample (top and
@@ -847,7 +852,8 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
     // would alone (TheDepthFixedPointIsThePixelByPixelOne), four at a time
     // on the vector paths (depthSteps): at 1024 x 1024 through the built-in
     // progressive lens the warp took 30.0 ms a frame on the scalar step,
-    // 26.2 ms on AVX2.
+    // 26.2 ms on AVX2, 15 ms with the rows' rays, colour samples and ends
+    // in vectors too (Benchmarks.md, twenty-first part).
     const int W = out.width;
     std::vector<RayToObject> rays;
     rays.reserve(byField ? 0 : static_cast<size_t>(W));
