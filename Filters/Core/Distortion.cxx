@@ -84,6 +84,16 @@ glm::dmat2 LensDeviation::deviationJacobian(glm::dvec2 t) const
   return glm::dmat2(1.0) - mO.scale * mO.leverMm * 1e-3 * H;
 }
 
+void DeviationModel::exitTangentsOnRow(const double* tx, size_t n, double ty, glm::dvec2* te, glm::dmat2* J) const
+{
+  for (size_t i = 0; i < n; ++i)
+  {
+    te[i] = exitTangents(glm::dvec2(tx[i], ty));
+    if (J)
+      J[i] = deviationJacobian(glm::dvec2(tx[i], ty));
+  }
+}
+
 glm::dvec2 DeviationModel::objectTangents(glm::dvec2 t, double d) const
 {
   return objectTangentsOfRay(t, exitTangents(t), d, leverMm());
@@ -134,23 +144,17 @@ SampledDeviation::SampledDeviation(const DeviationMap& map, size_t channel)
     }
 }
 
-void SampledDeviation::locate(glm::dvec2 t, size_t& h, size_t& v, double& fh, double& fv) const
+void SampledDeviation::cell(const std::vector<double>& axis, double tangent, size_t& i, double& f)
 {
-  auto cell = [](const std::vector<double>& axis, double deg, size_t& i, double& f) {
-    const double step = (axis.back() - axis.front()) / (axis.size() - 1);
-    const double u = std::clamp((deg - axis.front()) / step, 0.0, static_cast<double>(axis.size() - 1));
-    i = std::min(static_cast<size_t>(u), axis.size() - 2);
-    f = u - i;
-  };
-  cell(mMap.hAnglesDeg, std::atan(t.x) * 180 / M_PI, h, fh);
-  cell(mMap.vAnglesDeg, std::atan(t.y) * 180 / M_PI, v, fv);
+  const double deg = std::atan(tangent) * 180 / M_PI;
+  const double step = (axis.back() - axis.front()) / (axis.size() - 1);
+  const double u = std::clamp((deg - axis.front()) / step, 0.0, static_cast<double>(axis.size() - 1));
+  i = std::min(static_cast<size_t>(u), axis.size() - 2);
+  f = u - i;
 }
 
-glm::dvec2 SampledDeviation::exitTangents(glm::dvec2 t) const
+glm::dvec2 SampledDeviation::exitAt(glm::dvec2 t, size_t h, size_t v, double fh, double fv) const
 {
-  size_t h, v;
-  double fh, fv;
-  locate(t, h, v, fh, fv);
   glm::dvec2 d;
   for (int k = 0; k < 2; ++k)
     d[k] = (1 - fv) * ((1 - fh) * mMap.at(mChannel, k, h, v) + fh * mMap.at(mChannel, k, h + 1, v)) +
@@ -158,16 +162,47 @@ glm::dvec2 SampledDeviation::exitTangents(glm::dvec2 t) const
   return t + d;
 }
 
-glm::dmat2 SampledDeviation::deviationJacobian(glm::dvec2 t) const
+glm::dmat2 SampledDeviation::jacobianAt(size_t h, size_t v, double fh, double fv) const
 {
-  size_t h, v;
-  double fh, fv;
-  locate(t, h, v, fh, fv);
   const size_t nh = mMap.hAnglesDeg.size();
   auto J = [&](size_t a, size_t b) { return mJacobian[b * nh + a]; };
   const glm::dvec4 j = (1 - fv) * ((1 - fh) * J(h, v) + fh * J(h + 1, v)) + fv * ((1 - fh) * J(h, v + 1) + fh * J(h + 1, v + 1));
   // Columns: d/dtx, d/dty.
   return glm::dmat2(1.0) + glm::dmat2(j.x, j.y, j.z, j.w);
+}
+
+glm::dvec2 SampledDeviation::exitTangents(glm::dvec2 t) const
+{
+  size_t h, v;
+  double fh, fv;
+  cell(mMap.hAnglesDeg, t.x, h, fh);
+  cell(mMap.vAnglesDeg, t.y, v, fv);
+  return exitAt(t, h, v, fh, fv);
+}
+
+glm::dmat2 SampledDeviation::deviationJacobian(glm::dvec2 t) const
+{
+  size_t h, v;
+  double fh, fv;
+  cell(mMap.hAnglesDeg, t.x, h, fh);
+  cell(mMap.vAnglesDeg, t.y, v, fv);
+  return jacobianAt(h, v, fh, fv);
+}
+
+void SampledDeviation::exitTangentsOnRow(const double* tx, size_t n, double ty, glm::dvec2* te, glm::dmat2* J) const
+{
+  size_t v;
+  double fv;
+  cell(mMap.vAnglesDeg, ty, v, fv);
+  for (size_t i = 0; i < n; ++i)
+  {
+    size_t h;
+    double fh;
+    cell(mMap.hAnglesDeg, tx[i], h, fh);
+    te[i] = exitAt(glm::dvec2(tx[i], ty), h, v, fh, fv);
+    if (J)
+      J[i] = jacobianAt(h, v, fh, fv);
+  }
 }
 
 DeviationMap sampleDeviationMap(const std::vector<const DeviationModel*>& channels,

@@ -59,6 +59,12 @@ public:
   virtual glm::dvec2 exitTangents(glm::dvec2 t) const = 0;
   // dt'/dt (dimensionless).
   virtual glm::dmat2 deviationJacobian(glm::dvec2 t) const = 0;
+  // The same along a row of lines of sight (tx[i], ty), i < n: te[i] =
+  // exitTangents and, where J is not null, J[i] = deviationJacobian, the
+  // same values point by point (a warp plan's rows). A stored map locates
+  // the row's cell once and each point's column once for both (its atan had
+  // been two thirds of making a plan).
+  virtual void exitTangentsOnRow(const double* tx, size_t n, double ty, glm::dvec2* te, glm::dmat2* J) const;
   // s and y_fc: where the line of sight crosses the lens.
   virtual double leverMm() const = 0;
   virtual double fittingCrossYMm() const = 0;
@@ -149,6 +155,7 @@ public:
   SampledDeviation(const DeviationMap& map, size_t channel);
   glm::dvec2 exitTangents(glm::dvec2 t) const override;
   glm::dmat2 deviationJacobian(glm::dvec2 t) const override;
+  void exitTangentsOnRow(const double* tx, size_t n, double ty, glm::dvec2* te, glm::dmat2* J) const override;
   double leverMm() const override { return mMap.leverMm; }
   double fittingCrossYMm() const override { return mMap.fittingCrossYMm; }
 
@@ -156,7 +163,10 @@ private:
   const DeviationMap& mMap;
   size_t mChannel;
   std::vector<glm::dvec4> mJacobian; // (d dx/d tx, d dy/d tx, d dx/d ty, d dy/d ty) per node
-  void locate(glm::dvec2 t, size_t& h, size_t& v, double& fh, double& fv) const;
+  // A tangent's cell along an axis of angles (degrees): its lower node and the fraction beyond it.
+  static void cell(const std::vector<double>& axis, double tangent, size_t& i, double& f);
+  glm::dvec2 exitAt(glm::dvec2 t, size_t h, size_t v, double fh, double fv) const;
+  glm::dmat2 jacobianAt(size_t h, size_t v, double fh, double fv) const;
 };
 
 // Samples `lens` over eye directions (a regular grid of angles, `stepDeg`

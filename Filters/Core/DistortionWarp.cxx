@@ -752,19 +752,29 @@ WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, cons
   const double pOut = out.pixelTangent();
   plan.samples.resize(n);
   std::atomic<long> maxFootprintMilli{ 0 };
+  std::vector<double> tx(static_cast<size_t>(out.width));
+  for (int c = 0; c < out.width; ++c)
+    tx[c] = out.xTangent(c, pOut);
+  const size_t refIndex = perChannel.size() / 2;
   tbb::parallel_for(tbb::blocked_range<int>(0, out.height), [&](const tbb::blocked_range<int>& rows) {
     double localFoot = 0;
+    std::vector<glm::dmat2> jacobians(static_cast<size_t>(out.width));
     for (int r = rows.begin(); r < rows.end(); ++r)
+    {
+      // Each channel's exit tangents along the row, the reference channel's
+      // Jacobians with them (exitTangentsOnRow: the values exitTangents and
+      // deviationJacobian give point by point).
+      const size_t row = static_cast<size_t>(r) * out.width;
+      for (size_t ch = 0; ch < perChannel.size(); ++ch)
+        perChannel[ch]->exitTangentsOnRow(tx.data(), tx.size(), out.yTangent(r, pOut), plan.exit.data() + ch * n + row,
+          ch == refIndex ? jacobians.data() : nullptr);
       for (int c = 0; c < out.width; ++c)
       {
-        const size_t i = static_cast<size_t>(r) * out.width + c;
-        const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut));
-        for (size_t ch = 0; ch < perChannel.size(); ++ch)
-          plan.exit[ch * n + i] = perChannel[ch]->exitTangents(t);
+        const size_t i = row + c;
         // Object tangents per eye tangent, as input pixels per output pixel:
         // a step of one output column is +p in x; one row down is -p in y;
         // input rows grow downward too.
-        const glm::dmat2 J = ref.deviationJacobian(t) * scale;
+        const glm::dmat2 J = jacobians[c] * scale;
         const glm::dmat2 A(J[0][0], -J[0][1], -J[1][0], J[1][1]);
         plan.footprint[i] = A;
         // The colour samples across and down it, and the largest footprint.
@@ -774,6 +784,7 @@ WarpPlan makeWarpPlan(const std::vector<const DeviationModel*>& perChannel, cons
         plan.samples[i] = { static_cast<uint8_t>(std::clamp(static_cast<int>(std::ceil(fu)), 1, 16)),
           static_cast<uint8_t>(std::clamp(static_cast<int>(std::ceil(fv)), 1, 16)) };
       }
+    }
     atomicMax(maxFootprintMilli, static_cast<long>(localFoot * 1000));
   });
   plan.maxFootprintPx = maxFootprintMilli / 1000.0;

@@ -5,6 +5,7 @@
 // one deviation, and through an --rgb lens's three).
 // Run by hand: build/Testing/Benchmarks/BenchDistortion --benchmark_repetitions=3
 #include "DistortionWarp.h"
+#include "LensSource.h"
 #include "BenchMain.h"
 
 #include <benchmark/benchmark.h>
@@ -105,7 +106,27 @@ static void warpScene(benchmark::State& state, bool rgb)
 BENCHMARK_CAPTURE(warpScene, one_deviation, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(warpScene, rgb, true)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 
+// The plan a single image's warp makes first (`lenssim apply`, and the first
+// frame of `render` and `view`): through the built-in progressive lens's
+// stored deviation map, as apply reads it, on an input of the output's
+// geometry.
+static void warpPlanStored(benchmark::State& state)
+{
+  static const LensModel lens = loadLens("builtin:progressive", nullptr);
+  const StoredDeviation d = storedDeviation(lens, 3);
+  const int n = static_cast<int>(state.range(0));
+  const DisplayGeometry display{ n, n, 60.0 };
+  for (auto _ : state)
+  {
+    const WarpPlan plan = makeWarpPlan(d.perChannel, display, display);
+    benchmark::DoNotOptimize(plan.exit.data());
+  }
+}
+BENCHMARK(warpPlanStored)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+
+
 int main(int argc, char** argv)
 {
   return runBenchmarks(argc, argv); // BenchMain.h: the allocator as lenssim's
 }
+

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 
 using namespace lenssim;
 
@@ -156,6 +157,45 @@ TEST(Distortion, AProgressiveMagnifiesItsNearZoneAndSwimsInThePeriphery)
   EXPECT_GT(f.maxPrismD, 1.0);
   // The design's gradient is its own prism: zero at the prism reference point.
   EXPECT_NEAR(glm::length(design.gradientAtLensPoint(0, 0)), 0.0, 1e-12);
+}
+
+TEST(Distortion, ARowOfLinesOfSightTakesThePointByPointValues)
+{
+  // exitTangentsOnRow (a warp plan's rows): the exit tangents and Jacobians
+  // exitTangents and deviationJacobian give point by point, bit for bit,
+  // for a lens (the interface's own loop) and a stored map (which locates
+  // the row's cell and each column's once), across the map's edges too
+  // (tangents beyond its reach clamp to its last cell), with and without
+  // the Jacobians.
+  ProgressiveParams p;
+  p.spacingMm = 1.0;
+  const ProgressiveDesign design(p);
+  LensDeviation::Options o;
+  o.fittingCrossYMm = p.fittingCrossYMm;
+  o.prescription = glm::dmat2(-2.0);
+  o.design = &design;
+  const LensDeviation lens(o);
+  const DeviationMap map = sampleDeviationMap({ &lens }, { 550 }, 30, 1.0);
+  const SampledDeviation sampled(map, 0);
+  std::vector<double> tx;
+  for (double x = -0.9; x <= 0.9; x += 0.0137)
+    tx.push_back(x);
+  for (const DeviationModel* model : { static_cast<const DeviationModel*>(&lens), static_cast<const DeviationModel*>(&sampled) })
+    for (double ty : { -0.8, -0.31, 0.0, 0.123, 0.7 })
+    {
+      std::vector<glm::dvec2> te(tx.size()), te2(tx.size());
+      std::vector<glm::dmat2> J(tx.size());
+      model->exitTangentsOnRow(tx.data(), tx.size(), ty, te.data(), J.data());
+      model->exitTangentsOnRow(tx.data(), tx.size(), ty, te2.data(), nullptr);
+      for (size_t i = 0; i < tx.size(); ++i)
+      {
+        const glm::dvec2 t(tx[i], ty), e = model->exitTangents(t);
+        const glm::dmat2 j = model->deviationJacobian(t);
+        ASSERT_EQ(std::memcmp(&te[i], &e, sizeof e), 0) << (model == &lens ? "lens" : "map") << " " << tx[i] << " " << ty;
+        ASSERT_EQ(std::memcmp(&te2[i], &e, sizeof e), 0) << tx[i] << " " << ty;
+        ASSERT_EQ(std::memcmp(&J[i], &j, sizeof j), 0) << (model == &lens ? "lens" : "map") << " " << tx[i] << " " << ty;
+      }
+    }
 }
 
 TEST(Distortion, AStoredMapReproducesTheLens)

@@ -780,43 +780,51 @@ TEST(DistortionWarp, ThePlanHoldsEveryPixelsDeviation)
   // every entry must be the deviation's own value for its pixel, bit for
   // bit, so that none is left unset. Three dispersed channels; the footprint
   // from the middle one.
+  // The lens itself and its stored map (which makes the plan's rows by
+  // locating cells once a column, exitTangentsOnRow).
   const std::vector<LensDeviation> devs = polycarbonateChannels(-4.0, { 2, -1 });
-  const std::vector<const DeviationModel*> perChannel{ &devs[0], &devs[1], &devs[2] };
-  const DisplayGeometry out{ 61, 47, 70.0 };
-  const DisplayGeometry in = marginGeometry(out, requiredMarginPx(perChannel, out));
-  const WarpPlan plan = makeWarpPlan(perChannel, in, out);
-  const size_t n = static_cast<size_t>(out.width) * out.height;
-  ASSERT_EQ(plan.exit.size(), 3 * n);
-  ASSERT_EQ(plan.footprint.size(), n);
-  ASSERT_EQ(plan.samples.size(), n);
-  double widest = 0;
-  const double pOut = out.pixelTangent(), scale = pOut / in.pixelTangent();
-  for (int r = 0; r < out.height; ++r)
-    for (int c = 0; c < out.width; ++c)
-    {
-      const size_t i = static_cast<size_t>(r) * out.width + c;
-      const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut));
-      for (size_t ch = 0; ch < 3; ++ch)
+  const DeviationMap map = sampleDeviationMap({ &devs[0], &devs[1], &devs[2] }, { 610, 550, 465 }, 50, 1.0);
+  const SampledDeviation s0(map, 0), s1(map, 1), s2(map, 2);
+  for (const std::vector<const DeviationModel*>& perChannel :
+    { std::vector<const DeviationModel*>{ &devs[0], &devs[1], &devs[2] }, std::vector<const DeviationModel*>{ &s0, &s1, &s2 } })
+  {
+    SCOPED_TRACE(perChannel[0] == &s0 ? "stored map" : "lens");
+    const DisplayGeometry out{ 61, 47, 70.0 };
+    const DisplayGeometry in = marginGeometry(out, requiredMarginPx(perChannel, out));
+    const WarpPlan plan = makeWarpPlan(perChannel, in, out);
+    const size_t n = static_cast<size_t>(out.width) * out.height;
+    ASSERT_EQ(plan.exit.size(), 3 * n);
+    ASSERT_EQ(plan.footprint.size(), n);
+    ASSERT_EQ(plan.samples.size(), n);
+    double widest = 0;
+    const double pOut = out.pixelTangent(), scale = pOut / in.pixelTangent();
+    for (int r = 0; r < out.height; ++r)
+      for (int c = 0; c < out.width; ++c)
       {
-        const glm::dvec2 e = perChannel[ch]->exitTangents(t);
-        ASSERT_EQ(plan.exit[ch * n + i].x, e.x) << ch << " at " << r << " " << c;
-        ASSERT_EQ(plan.exit[ch * n + i].y, e.y) << ch << " at " << r << " " << c;
+        const size_t i = static_cast<size_t>(r) * out.width + c;
+        const glm::dvec2 t(out.xTangent(c, pOut), out.yTangent(r, pOut));
+        for (size_t ch = 0; ch < 3; ++ch)
+        {
+          const glm::dvec2 e = perChannel[ch]->exitTangents(t);
+          ASSERT_EQ(plan.exit[ch * n + i].x, e.x) << ch << " at " << r << " " << c;
+          ASSERT_EQ(plan.exit[ch * n + i].y, e.y) << ch << " at " << r << " " << c;
+        }
+        // Input pixels per output pixel: x columns as they are, y flipped
+        // (rows grow downward in both pictures).
+        const glm::dmat2 J = perChannel[1]->deviationJacobian(t) * scale;
+        const glm::dmat2& A = plan.footprint[i];
+        ASSERT_EQ(A[0][0], J[0][0]) << r << " " << c;
+        ASSERT_EQ(A[0][1], -J[0][1]) << r << " " << c;
+        ASSERT_EQ(A[1][0], -J[1][0]) << r << " " << c;
+        ASSERT_EQ(A[1][1], J[1][1]) << r << " " << c;
+        // The colour samples across and down: the ceiling of the footprint's
+        // sides, 1 to 16.
+        const double fu = std::abs(A[0][0]) + std::abs(A[1][0]), fv = std::abs(A[0][1]) + std::abs(A[1][1]);
+        widest = std::max(widest, std::max(fu, fv));
+        ASSERT_EQ(plan.samples[i][0], std::clamp(static_cast<int>(std::ceil(fu)), 1, 16)) << r << " " << c;
+        ASSERT_EQ(plan.samples[i][1], std::clamp(static_cast<int>(std::ceil(fv)), 1, 16)) << r << " " << c;
       }
-      // Input pixels per output pixel: x columns as they are, y flipped
-      // (rows grow downward in both pictures).
-      const glm::dmat2 J = devs[1].deviationJacobian(t) * scale;
-      const glm::dmat2& A = plan.footprint[i];
-      ASSERT_EQ(A[0][0], J[0][0]) << r << " " << c;
-      ASSERT_EQ(A[0][1], -J[0][1]) << r << " " << c;
-      ASSERT_EQ(A[1][0], -J[1][0]) << r << " " << c;
-      ASSERT_EQ(A[1][1], J[1][1]) << r << " " << c;
-      // The colour samples across and down: the ceiling of the footprint's
-      // sides, 1 to 16.
-      const double fu = std::abs(A[0][0]) + std::abs(A[1][0]), fv = std::abs(A[0][1]) + std::abs(A[1][1]);
-      widest = std::max(widest, std::max(fu, fv));
-      ASSERT_EQ(plan.samples[i][0], std::clamp(static_cast<int>(std::ceil(fu)), 1, 16)) << r << " " << c;
-      ASSERT_EQ(plan.samples[i][1], std::clamp(static_cast<int>(std::ceil(fv)), 1, 16)) << r << " " << c;
-    }
-  EXPECT_EQ(plan.maxFootprintPx, std::floor(widest * 1000) / 1000);
-  EXPECT_GT(widest, 1.0) << "the lens must minify somewhere for the counts to be tested";
+    EXPECT_EQ(plan.maxFootprintPx, std::floor(widest * 1000) / 1000);
+    EXPECT_GT(widest, 1.0) << "the lens must minify somewhere for the counts to be tested";
+  }
 }
