@@ -1,6 +1,7 @@
 #pragma once
 // Optics shared by the core's tests (needs LensSimCore; LensIO's tests use TestLenses.h).
 #include "Distortion.h"
+#include "LensDesign.h"
 
 namespace lenssim::test
 {
@@ -13,4 +14,28 @@ inline LensDeviation sphericalDeviation(double F, double leverMm = 25.5)
   o.prescription = glm::dmat2(F);
   return LensDeviation(o);
 }
+
+// The default progressive design on a 1 mm surface grid, as worn, on a
+// distance prescription of `sphereD` diopters (the deviation holds a
+// pointer to its design: they live together).
+struct ProgressiveLens
+{
+  explicit ProgressiveLens(double sphereD = 0)
+    : dev([this, sphereD] {
+      LensDeviation::Options o;
+      o.fittingCrossYMm = params.fittingCrossYMm;
+      o.prescription = glm::dmat2(sphereD);
+      o.design = &design;
+      return o;
+    }())
+  {
+  }
+  ProgressiveParams params = [] {
+    ProgressiveParams p;
+    p.spacingMm = 1.0;
+    return p;
+  }();
+  ProgressiveDesign design{ params };
+  LensDeviation dev;
+};
 } // namespace lenssim::test

@@ -167,14 +167,8 @@ TEST(Distortion, ARowOfLinesOfSightTakesThePointByPointValues)
   // the row's cell and each column's once), across the map's edges too
   // (tangents beyond its reach clamp to its last cell), with and without
   // the Jacobians.
-  ProgressiveParams p;
-  p.spacingMm = 1.0;
-  const ProgressiveDesign design(p);
-  LensDeviation::Options o;
-  o.fittingCrossYMm = p.fittingCrossYMm;
-  o.prescription = glm::dmat2(-2.0);
-  o.design = &design;
-  const LensDeviation lens(o);
+  const test::ProgressiveLens progressive(-2.0);
+  const LensDeviation& lens = progressive.dev;
   const DeviationMap map = sampleDeviationMap({ &lens }, { 550 }, 30, 1.0);
   const SampledDeviation sampled(map, 0);
   std::vector<double> tx;
@@ -204,14 +198,8 @@ TEST(Distortion, AStoredMapReproducesTheLens)
   // between the nodes the map's deviation is within 4e-5 (0.14 arcmin) of the
   // lens's, its Jacobian within 7.5e-3 (measured 2.4e-5 and 4.9e-3, largest
   // where the corridor's power changes fastest).
-  ProgressiveParams p;
-  p.spacingMm = 1.0;
-  const ProgressiveDesign design(p);
-  LensDeviation::Options o;
-  o.fittingCrossYMm = p.fittingCrossYMm;
-  o.prescription = glm::dmat2(-2.0);
-  o.design = &design;
-  const LensDeviation lens(o);
+  const test::ProgressiveLens progressive(-2.0);
+  const LensDeviation& lens = progressive.dev;
   const DeviationMap map = sampleDeviationMap({ &lens }, { 550 }, 40, 0.5);
   EXPECT_EQ(map.hAnglesDeg.size(), 161u);
   EXPECT_EQ(map.leverMm, 25.5);

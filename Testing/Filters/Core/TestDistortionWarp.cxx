@@ -1,6 +1,7 @@
 #include "DistortionWarp.h"
 #include "SimdKernels.h"
 #include "LensError.h"
+#include "TestOptics.h"
 
 #include <gtest/gtest.h>
 
@@ -22,23 +23,7 @@ LensDeviation sphere(double F)
   return LensDeviation(o);
 }
 
-// The default progressive design on a 1 mm surface grid, as worn (the
-// deviation holds a pointer to its design: they live together).
-struct ProgressiveLens
-{
-  ProgressiveParams params = [] {
-    ProgressiveParams p;
-    p.spacingMm = 1.0;
-    return p;
-  }();
-  ProgressiveDesign design{ params };
-  LensDeviation dev{ [this] {
-    LensDeviation::Options o;
-    o.fittingCrossYMm = params.fittingCrossYMm;
-    o.design = &design;
-    return o;
-  }() };
-};
+using test::ProgressiveLens;
 
 // A lens of polycarbonate seen in three colours (610, 550 and 465 nm): one
 // deviation per channel, each with the material's dispersion.
