@@ -489,12 +489,16 @@ void colourSamplesScalar(const ColourSamples& s, int from, int to)
 // (left, right) pairs: a 64-bit load each (a row's two corners are
 // adjacent). Loaded one by one: four 64-bit gathers a sample (top and
 // bottom rows) had made the colour pass 15% slower at 1024 x 1024.
+// (Each pair copied as 8 bytes, which may alias the floats; the compiler
+// loads them straight into the vector halves.)
 __attribute__((target("avx2"))) inline __m256 cornerPairs4(const float* p, const int* at)
 {
-  auto pair = [p](int i) { return reinterpret_cast<const double*>(p + i); };
-  const __m128d lo = _mm_loadh_pd(_mm_load_sd(pair(at[0])), pair(at[1]));
-  const __m128d hi = _mm_loadh_pd(_mm_load_sd(pair(at[2])), pair(at[3]));
-  return _mm256_castpd_ps(_mm256_insertf128_pd(_mm256_castpd128_pd256(lo), hi, 1));
+  auto pair = [p](int i) {
+    double d;
+    std::memcpy(&d, p + i, sizeof d);
+    return d;
+  };
+  return _mm256_castpd_ps(_mm256_setr_pd(pair(at[0]), pair(at[1]), pair(at[2]), pair(at[3])));
 }
 
 // One sample of four pixels at offsets (x, y) in footprints, added where
