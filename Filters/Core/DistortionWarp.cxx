@@ -167,13 +167,22 @@ __attribute__((target("avx2"))) inline __m128i nearestIndex4(__m256d x, int n)
   return _mm_min_epi32(i, _mm_set1_epi32(n - 1));
 }
 
+// inputPlace of four tangents (tx, ty): input columns u and rows v.
+__attribute__((target("avx2"))) inline void inputPlace4(
+  __m256d tx, __m256d ty, double perTangent, int width, int height, __m256d& u, __m256d& v)
+{
+  const __m256d p = _mm256_set1_pd(perTangent);
+  u = _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(tx, p), _mm256_set1_pd(width / 2.0)), _mm256_set1_pd(0.5));
+  v = _mm256_sub_pd(_mm256_set1_pd(height / 2.0 - 0.5), _mm256_mul_pd(ty, p));
+}
+
 // Where RayToObject::at(d) and inputPlace put four pixels' rays, from
 // their 11 fields (RayToObject's order: L, D, a, b, LL, te), in the scalar
 // operations' order (un, vn: input columns and rows).
 __attribute__((target("avx2"))) inline void rayPlace4(
   const __m256d* f, __m256d d, double perTangent, int width, int height, __m256d& un, __m256d& vn)
 {
-  const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0), half = _mm256_set1_pd(0.5);
+  const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
   const __m256d infinity = _mm256_set1_pd(INFINITY);
   const __m256d magnitude = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7fffffffffffffffLL));
   const __m256d sign = _mm256_castsi256_pd(_mm256_set1_epi64x(static_cast<long long>(0x8000000000000000ULL)));
@@ -195,17 +204,15 @@ __attribute__((target("avx2"))) inline void rayPlace4(
   const __m256d isInf = _mm256_cmp_pd(_mm256_and_pd(d, magnitude), infinity, _CMP_EQ_OQ);
   const __m256d tx = _mm256_blendv_pd(_mm256_mul_pd(Xx, perZ), f[9], isInf);
   const __m256d ty = _mm256_blendv_pd(_mm256_mul_pd(Xy, perZ), f[10], isInf);
-  const __m256d p = _mm256_set1_pd(perTangent);
-  un = _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(tx, p), _mm256_set1_pd(width / 2.0)), half);
-  vn = _mm256_sub_pd(_mm256_set1_pd(height / 2.0 - 0.5), _mm256_mul_pd(ty, p));
+  inputPlace4(tx, ty, perTangent, width, height, un, vn);
 }
 
-// The depth at the nearest input pixel of four places.
-__attribute__((target("avx2"))) inline __m256d depthAt4(const DepthSteps& s, __m256d u, __m256d v)
+// The depth at the nearest pixel of a width x height depth picture to four places.
+__attribute__((target("avx2"))) inline __m256d depthAt4(const float* depth, int width, int height, __m256d u, __m256d v)
 {
   const __m128i at =
-    _mm_add_epi32(_mm_mullo_epi32(nearestIndex4(v, s.height), _mm_set1_epi32(s.width)), nearestIndex4(u, s.width));
-  return _mm256_cvtps_pd(_mm_i32gather_ps(s.depth, at, 4));
+    _mm_add_epi32(_mm_mullo_epi32(nearestIndex4(v, height), _mm_set1_epi32(width)), nearestIndex4(u, width));
+  return _mm256_cvtps_pd(_mm_i32gather_ps(depth, at, 4));
 }
 
 __attribute__((target("avx2"))) int depthStepsAVX2(const DepthSteps& s, int it, int* moving, int left)
@@ -242,7 +249,7 @@ __attribute__((target("avx2"))) int depthStepsAVX2(const DepthSteps& s, int it, 
     for (int k = 0; k < left; k += 4)
     {
       const Group g = group(k);
-      const __m256d d = depthAt4(s, LENSSIM_FIELD(s.us, g), LENSSIM_FIELD(s.vs, g));
+      const __m256d d = depthAt4(s.depth, s.width, s.height, LENSSIM_FIELD(s.us, g), LENSSIM_FIELD(s.vs, g));
       const int same = _mm256_movemask_pd(_mm256_cmp_pd(d, LENSSIM_FIELD(s.ds, g), _CMP_EQ_OQ));
       alignas(32) double dl[4];
       _mm256_store_pd(dl, d);
@@ -265,32 +272,26 @@ __attribute__((target("avx2"))) int depthStepsAVX2(const DepthSteps& s, int it, 
   for (int k = 0; k < left; k += 4)
   {
     const Group g = group(k);
-    const int lanes = g.lanes;
-    const int* cols = g.cols;
-    const bool adjacent = g.adjacent;
-    const __m128i col = g.col;
     const __m256d u = LENSSIM_FIELD(s.us, g), v = LENSSIM_FIELD(s.vs, g);
     // The depth at (u, v): looked up on the first step, found above on the others.
-    const __m256d d = it > 0 ? LENSSIM_FIELD(s.ds, g) : depthAt4(s, u, v);
+    const __m256d d = it > 0 ? LENSSIM_FIELD(s.ds, g) : depthAt4(s.depth, s.width, s.height, u, v);
     // The ray to depth d (RayToObject::at), its fields loaded or gathered as the places are.
-#define LENSSIM_RAY(f) (adjacent ? _mm256_loadu_pd(s.rayFields[f] + cols[0]) : _mm256_i32gather_pd(s.rayFields[f], col, 8))
     __m256d f[11];
-    for (int k = 0; k < 11; ++k)
-      f[k] = LENSSIM_RAY(k);
+    for (int field = 0; field < 11; ++field)
+      f[field] = LENSSIM_FIELD(s.rayFields[field], g);
     __m256d un, vn;
     rayPlace4(f, d, s.perTangent, s.width, s.height, un, vn);
     const __m256d du = _mm256_sub_pd(un, u), dv = _mm256_sub_pd(vn, v);
     const int still =
       _mm256_movemask_pd(_mm256_cmp_pd(_mm256_add_pd(_mm256_mul_pd(du, du), _mm256_mul_pd(dv, dv)), limit, _CMP_LT_OQ));
-#undef LENSSIM_RAY
 #undef LENSSIM_FIELD
     alignas(32) double dl[4], ul[4], vl[4];
     _mm256_store_pd(dl, d);
     _mm256_store_pd(ul, un);
     _mm256_store_pd(vl, vn);
-    for (int j = 0; j < lanes; ++j)
+    for (int j = 0; j < g.lanes; ++j)
     {
-      const int c = cols[j];
+      const int c = g.cols[j];
       s.ds[c] = dl[j];
       s.us[c] = ul[j];
       s.vs[c] = vl[j];
@@ -306,14 +307,16 @@ __attribute__((target("avx2"))) int depthStepsAVX2(const DepthSteps& s, int it, 
 }
 #endif
 
-// Whether the step runs four pixels at a time (and so reads its rays by
-// field): on every vector path; AVX-512 takes the AVX2 step (four doubles
-// are what the divider serves).
-bool vectorDepthSteps()
+// Whether a warp from `in` runs its rows four pixels at a time (and so
+// lays out its rays by field): on every vector path (AVX-512 takes the AVX2
+// kernels: four doubles are what the divider serves), where the input's
+// samples take 32-bit indices. Decided once per warp, for all its kernels.
+bool warpVectors(const DisplayGeometry& in)
 {
 #ifdef LENSSIM_X86
-  return simdPath() != SimdPath::Scalar;
+  return simdPath() != SimdPath::Scalar && static_cast<long long>(in.width) * in.height < (1LL << 31) - 1;
 #else
+  (void)in;
   return false;
 #endif
 }
@@ -336,10 +339,10 @@ int depthSteps(const DepthSteps& s, int it, int* moving, int left)
 // scalar constructor.
 struct RowRays
 {
-  const glm::dvec2* exit; // the row's exit tangents
-  int W;                  // output columns
-  double pOut, ty;        // the output pitch, the row's y tangent
-  double halfOutW;        // output width / 2
+  const glm::dvec2* exit;    // the row's exit tangents
+  const DisplayGeometry& out;
+  int W;                     // output columns
+  double pOut, ty;           // the output pitch, the row's y tangent
   double leverMm, perTangent;
   int inWidth, inHeight;
   double* const* fields;
@@ -353,7 +356,7 @@ void rowRaysScalar(const RowRays& s, int from)
   {
     const glm::dvec2 te = s.exit[c];
     inputPlace(te, s.perTangent, s.inWidth, s.inHeight, s.us[c], s.vs[c]);
-    const RayToObject ray(glm::dvec2((c + 0.5 - s.halfOutW) * s.pOut, s.ty), te, s.leverMm);
+    const RayToObject ray(glm::dvec2(s.out.xTangent(c, s.pOut), s.ty), te, s.leverMm);
     const double* field = reinterpret_cast<const double*>(&ray);
     for (size_t f = 0; f < kRayFields; ++f)
       s.fields[f][c] = field[f];
@@ -363,7 +366,7 @@ void rowRaysScalar(const RowRays& s, int from)
 void rowPlacesScalar(const RowRays& s, const double* ds, int from)
 {
   for (int c = from; c < s.W; ++c)
-    inputPlace(RayToObject(glm::dvec2((c + 0.5 - s.halfOutW) * s.pOut, s.ty), s.exit[c], s.leverMm).at(ds[c]), s.perTangent,
+    inputPlace(RayToObject(glm::dvec2(s.out.xTangent(c, s.pOut), s.ty), s.exit[c], s.leverMm).at(ds[c]), s.perTangent,
       s.inWidth, s.inHeight, s.us[c], s.vs[c]);
 }
 
@@ -382,7 +385,7 @@ __attribute__((target("avx2"))) inline void rowRays4(const RowRays& s, int c, __
   const __m256d col = _mm256_setr_pd(c, c + 1, c + 2, c + 3);
   // The eye's x tangent (DisplayGeometry::xTangent), then L = s t.
   const __m256d tx = _mm256_mul_pd(
-    _mm256_sub_pd(_mm256_add_pd(col, _mm256_set1_pd(0.5)), _mm256_set1_pd(s.halfOutW)), _mm256_set1_pd(s.pOut));
+    _mm256_sub_pd(_mm256_add_pd(col, _mm256_set1_pd(0.5)), _mm256_set1_pd(s.out.width / 2.0)), _mm256_set1_pd(s.pOut));
   const __m256d Lx = _mm256_mul_pd(_mm256_set1_pd(k), tx);
   // glm::dot: (x x' + y y') + z z'.
   f[0] = Lx;
@@ -400,16 +403,15 @@ __attribute__((target("avx2"))) inline void rowRays4(const RowRays& s, int c, __
 
 __attribute__((target("avx2"))) void rowRaysAVX2(const RowRays& s)
 {
-  const __m256d half = _mm256_set1_pd(0.5), perTangent = _mm256_set1_pd(s.perTangent),
-                halfW = _mm256_set1_pd(s.inWidth / 2.0), halfHLess = _mm256_set1_pd(s.inHeight / 2.0 - 0.5);
   int c = 0;
   for (; c + 4 <= s.W; c += 4)
   {
-    __m256d f[11];
+    __m256d f[11], u, v;
     rowRays4(s, c, f);
-    // inputPlace of the exit tangents: the place at infinity.
-    _mm256_storeu_pd(s.us + c, _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(f[9], perTangent), halfW), half));
-    _mm256_storeu_pd(s.vs + c, _mm256_sub_pd(halfHLess, _mm256_mul_pd(f[10], perTangent)));
+    // The place at infinity: the exit tangents' own.
+    inputPlace4(f[9], f[10], s.perTangent, s.inWidth, s.inHeight, u, v);
+    _mm256_storeu_pd(s.us + c, u);
+    _mm256_storeu_pd(s.vs + c, v);
     for (int k = 0; k < 11; ++k)
       _mm256_storeu_pd(s.fields[k] + c, f[k]);
   }
@@ -644,7 +646,7 @@ void rowDepthsScalar(const RowDepths& s, int from, int to, RowCounts& n)
 // depths and counts (inputs under 2^31 samples, as the depth step's).
 __attribute__((target("avx2"))) void rowDepthsAVX2(const RowDepths& s, int W, RowCounts& n)
 {
-  const __m128i width = _mm_set1_epi32(s.width), eight = _mm_set1_epi32(8), one = _mm_set1_epi32(1);
+  const __m128i eight = _mm_set1_epi32(8), one = _mm_set1_epi32(1);
   const __m256d lowest = _mm256_set1_pd(-0.5), right = _mm256_set1_pd(s.width - 0.5),
                 bottom = _mm256_set1_pd(s.height - 0.5);
   __m128i most = _mm_setzero_si128();
@@ -656,8 +658,7 @@ __attribute__((target("avx2"))) void rowDepthsAVX2(const RowDepths& s, int W, Ro
     std::memcpy(&settled4, s.settledAt + c, sizeof settled4);
     const __m256d settled =
       _mm256_castsi256_pd(_mm256_cmpgt_epi64(_mm256_cvtepi8_epi64(_mm_cvtsi32_si128(settled4)), _mm256_setzero_si256()));
-    const __m128i at = _mm_add_epi32(_mm_mullo_epi32(nearestIndex4(v, s.height), width), nearestIndex4(u, s.width));
-    const __m256d d = _mm256_blendv_pd(_mm256_cvtps_pd(_mm_i32gather_ps(s.depth, at, 4)), _mm256_loadu_pd(s.ds + c), settled);
+    const __m256d d = _mm256_blendv_pd(depthAt4(s.depth, s.width, s.height, u, v), _mm256_loadu_pd(s.ds + c), settled);
     _mm256_storeu_pd(s.ds + c, d);
     _mm_storeu_ps(s.out + c, _mm256_cvtpd_ps(d));
     const __m128i it = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s.its + c));
@@ -675,42 +676,41 @@ __attribute__((target("avx2"))) void rowDepthsAVX2(const RowDepths& s, int W, Ro
 }
 #endif
 
-void rowDepths(const RowDepths& s, int W, RowCounts& n)
+// The row kernels below: in vectors where the warp runs so (warpVectors).
+void rowDepths(const RowDepths& s, int W, RowCounts& n, bool vectors)
 {
 #ifdef LENSSIM_X86
-  if (simdPath() != SimdPath::Scalar && static_cast<long long>(s.width) * s.height < (1LL << 31) - 1)
+  if (vectors)
     return rowDepthsAVX2(s, W, n);
 #endif
   rowDepthsScalar(s, 0, W, n);
 }
 
-// A dispersed channel's places along its own rays, in vectors on the vector paths.
-void rowPlaces(const RowRays& s, const double* ds)
+// A dispersed channel's places along its own rays.
+void rowPlaces(const RowRays& s, const double* ds, bool vectors)
 {
 #ifdef LENSSIM_X86
-  if (simdPath() != SimdPath::Scalar)
+  if (vectors)
     return rowPlacesAVX2(s, ds);
 #endif
   rowPlacesScalar(s, ds, 0);
 }
 
-// A row's rays by field, in vectors on the vector paths (which read them so).
-void rowRays(const RowRays& s)
+// A row's rays by field (the layout the vector step reads).
+void rowRays(const RowRays& s, bool vectors)
 {
 #ifdef LENSSIM_X86
-  if (vectorDepthSteps())
+  if (vectors)
     return rowRaysAVX2(s);
 #endif
   rowRaysScalar(s, 0);
 }
 
-// A row's colour samples on the vector path where there is one and the
-// input suits it (two columns and rows at least, 32-bit indices).
-void colourSamples(const ColourSamples& s, int W)
+// A row's colour samples; the vector kernel needs two input columns and rows at least.
+void colourSamples(const ColourSamples& s, int W, bool vectors)
 {
 #ifdef LENSSIM_X86
-  if (simdPath() != SimdPath::Scalar && s.width >= 2 && s.height >= 2 &&
-    static_cast<long long>(s.width) * s.height < (1LL << 31) - 1)
+  if (vectors && s.width >= 2 && s.height >= 2)
     switch (s.channels)
     {
       case 1:
@@ -809,9 +809,10 @@ std::vector<double> warpRowRays(const WarpPlan& plan, int row)
     fields[f] = laid.data() + f * static_cast<size_t>(W);
   const size_t n = static_cast<size_t>(W) * out.height;
   const double pOut = out.pixelTangent();
-  rowRays({ plan.exit.data() + (plan.channels / 2) * n + static_cast<size_t>(row) * W, W, pOut, out.yTangent(row, pOut),
-    W / 2.0, plan.leverMm, 1 / in.pixelTangent(), in.width, in.height, fields, laid.data() + kRayFields * W,
-    laid.data() + (kRayFields + 1) * W });
+  rowRays({ plan.exit.data() + (plan.channels / 2) * n + static_cast<size_t>(row) * W, out, W, pOut,
+            out.yTangent(row, pOut), plan.leverMm, 1 / in.pixelTangent(), in.width, in.height, fields,
+            laid.data() + kRayFields * W, laid.data() + (kRayFields + 1) * W },
+    warpVectors(in));
   return laid;
 }
 
@@ -825,9 +826,9 @@ std::vector<double> warpRowPlaces(const WarpPlan& plan, int row, int channel, co
   std::vector<double> places(2 * static_cast<size_t>(W));
   const size_t n = static_cast<size_t>(W) * out.height;
   const double pOut = out.pixelTangent();
-  rowPlaces({ plan.exit.data() + channel * n + static_cast<size_t>(row) * W, W, pOut, out.yTangent(row, pOut), W / 2.0,
+  rowPlaces({ plan.exit.data() + channel * n + static_cast<size_t>(row) * W, out, W, pOut, out.yTangent(row, pOut),
               plan.leverMm, 1 / in.pixelTangent(), in.width, in.height, nullptr, places.data(), places.data() + W },
-    depths.data());
+    depths.data(), warpVectors(in));
   return places;
 }
 
@@ -852,8 +853,9 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
   // divisions were the warp's bottleneck (the two ways differ by a rounding).
   const double perTangent = 1 / pIn;
   auto toInput = [&](glm::dvec2 t, double& u, double& v) { inputPlace(t, perTangent, in.width, in.height, u, v); };
-  // One choice for the whole warp: the rays are laid out for the step that reads them.
-  const bool byField = vectorDepthSteps();
+  // One choice for the whole warp, for every row kernel: the rays are laid
+  // out for the step that reads them.
+  const bool byField = warpVectors(in);
   std::atomic<long> outside{ 0 }, unsettled{ 0 };
   std::atomic<int> maxIt{ 0 };
   tbb::parallel_for(tbb::blocked_range<int>(0, out.height), [&](const tbb::blocked_range<int>& rows) {
@@ -893,7 +895,7 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
       // The depth fixed point, from the object direction at infinity.
       const glm::dvec2* exit = plan.exit.data() + refChannel * n + static_cast<size_t>(r) * W;
       if (byField)
-        rowRays({ exit, W, pOut, ty, W / 2.0, plan.leverMm, perTangent, in.width, in.height, rayFields, us.data(), vs.data() });
+        rowRays({ exit, out, W, pOut, ty, plan.leverMm, perTangent, in.width, in.height, rayFields, us.data(), vs.data() }, byField);
       else
         for (int c = 0; c < W; ++c)
         {
@@ -916,7 +918,7 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
       // order, so the result is the same to the bit.
       rowDepths({ us.data(), vs.data(), ds.data(), its.data(), settledAt.data(), depth.channel(0), in.width, in.height,
                   depthOut.channel(0) + static_cast<size_t>(r) * W },
-        W, counts);
+        W, counts, byField);
       // Colour over the footprint: nu x nv bilinear samples (one where the
       // lens does not minify), their counts from the plan, their offsets
       // from (u, v) the same for every channel (colourSamples).
@@ -929,19 +931,19 @@ void warpToEyeDirections(const WarpPlan& plan, const PlanarImage& colour, const 
       {
         for (int ch = 0; ch < together; ++ch)
           outRows[ch] = colourOut.channel(ch) + static_cast<size_t>(r) * W;
-        colourSamples({ planes.data(), together, outRows, us.data(), vs.data(), sides, footprints, in.width, in.height }, W);
+        colourSamples({ planes.data(), together, outRows, us.data(), vs.data(), sides, footprints, in.width, in.height }, W, byField);
       }
       for (int ch = together; ch < colour.channels; ++ch)
       {
         const bool own = !shared && ch != refChannel;
         if (own)
-          rowPlaces({ plan.exit.data() + ch * n + static_cast<size_t>(r) * W, W, pOut, ty, W / 2.0, plan.leverMm, perTangent,
+          rowPlaces({ plan.exit.data() + ch * n + static_cast<size_t>(r) * W, out, W, pOut, ty, plan.leverMm, perTangent,
                       in.width, in.height, nullptr, uc.data(), vc.data() },
-            ds.data());
+            ds.data(), byField);
         const double* bu = own ? uc.data() : us.data();
         const double* bv = own ? vc.data() : vs.data();
         outRows[0] = colourOut.channel(ch) + static_cast<size_t>(r) * W;
-        colourSamples({ planes.data() + ch, 1, outRows, bu, bv, sides, footprints, in.width, in.height }, W);
+        colourSamples({ planes.data() + ch, 1, outRows, bu, bv, sides, footprints, in.width, in.height }, W, byField);
       }
     }
     outside += counts.outside;
