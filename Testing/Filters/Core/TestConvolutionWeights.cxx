@@ -5,6 +5,7 @@
 #include "SimdKernels.h"
 
 #include "TestLenses.h"
+#include "TestSimdPaths.h"
 
 #include <gtest/gtest.h>
 
@@ -170,11 +171,9 @@ TEST(ConvolutionWeights, WeightsIntoReusedArraysEqualFreshOnes)
 TEST(ConvolutionWeights, FrameDepthWeightsAreAxisWeightsBitwise)
 {
   const std::vector<double> h{ -20, 0, 20 }, v{ -10, 10 };
-  const SimdPath saved = simdPath();
-  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
+  const test::RestorePath restore;
+  for (SimdPath path : test::supportedPaths())
   {
-    if (!simdPathSupported(path))
-      continue;
     setSimdPath(path);
     SCOPED_TRACE(simdPathName(path));
     std::mt19937 rng(7);
@@ -225,7 +224,6 @@ TEST(ConvolutionWeights, FrameDepthWeightsAreAxisWeightsBitwise)
         EXPECT_EQ(fw.badDepths, bad) << "n " << n;
       }
   }
-  setSimdPath(saved);
 }
 
 // Work alongside the weights' pass (adaptive's colour ranges) sees every row

@@ -2,6 +2,7 @@
 #include "SimdKernels.h"
 #include "LensError.h"
 #include "TestOptics.h"
+#include "TestSimdPaths.h"
 
 #include <gtest/gtest.h>
 
@@ -396,11 +397,9 @@ TEST(DistortionWarp, TheDepthFixedPointIsThePixelByPixelOne)
     for (int c = 0; c < in.width; ++c)
       colour.at(0, r, c) = static_cast<float>(std::sin(0.37 * c) * std::cos(0.23 * r) + 0.001 * c * r);
   std::vector<PlanarImage> scalarColour(3);
-  const SimdPath saved = simdPath();
-  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
+  const test::RestorePath restore;
+  for (SimdPath path : test::supportedPaths())
   {
-    if (!simdPathSupported(path))
-      continue;
     setSimdPath(path);
     // rough: a depth that changes at every pixel (up to 2 m) sends rays far
     // and keeps some unsettled; planes: a near one below a far one, where
@@ -454,7 +453,6 @@ TEST(DistortionWarp, TheDepthFixedPointIsThePixelByPixelOne)
       }
     }
   }
-  setSimdPath(saved);
 }
 
 // The rays a row's fixed point starts from, four pixels at a time on the
@@ -466,13 +464,11 @@ TEST(DistortionWarp, TheRowsRaysAreRayToObjects)
 {
   const ProgressiveLens lens;
   const std::vector<LensDeviation> dispersed = polycarbonateChannels(-4.0, { 3, 1 });
-  const SimdPath saved = simdPath();
-  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
+  const test::RestorePath restore;
+  for (SimdPath path : test::supportedPaths())
     for (const std::vector<const DeviationModel*>& perChannel :
       { std::vector<const DeviationModel*>{ &lens.dev }, std::vector<const DeviationModel*>{ &dispersed[0], &dispersed[1], &dispersed[2] } })
     {
-      if (!simdPathSupported(path))
-        continue;
       setSimdPath(path);
       const DisplayGeometry out{ 71, 23, 65.0 };
       const DisplayGeometry in = marginGeometry(out, requiredMarginPx(perChannel, out));
@@ -497,7 +493,6 @@ TEST(DistortionWarp, TheRowsRaysAreRayToObjects)
         }
       }
     }
-  setSimdPath(saved);
 }
 
 // Where a channel's rays meet given depths (a dispersed channel's places,
@@ -514,11 +509,9 @@ TEST(DistortionWarp, RaysMeetDepthsWhereRayToObjectSays)
   const double odd[] = { std::nan(""), 0.001, 1e30, INFINITY, 0.35, 2.0, 0.6, 5.0, 0.0255 };
   const size_t n = static_cast<size_t>(out.width) * out.height;
   const double pOut = out.pixelTangent();
-  const SimdPath saved = simdPath();
-  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
+  const test::RestorePath restore;
+  for (SimdPath path : test::supportedPaths())
   {
-    if (!simdPathSupported(path))
-      continue;
     setSimdPath(path);
     for (int ch = 0; ch < 3; ++ch)
       for (int r = 0; r < out.height; ++r)
@@ -540,7 +533,6 @@ TEST(DistortionWarp, RaysMeetDepthsWhereRayToObjectSays)
         }
       }
   }
-  setSimdPath(saved);
 }
 
 // An input without the margin the lens needs: a minus lens shows more of
@@ -570,18 +562,15 @@ TEST(DistortionWarp, PixelsOutsideTheInputAreCountedOnEveryPath)
     }
   ASSERT_GT(outside, 0);
   ASSERT_LT(outside, static_cast<long>(out.width) * out.height);
-  const SimdPath saved = simdPath();
-  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
+  const test::RestorePath restore;
+  for (SimdPath path : test::supportedPaths())
   {
-    if (!simdPathSupported(path))
-      continue;
     setSimdPath(path);
     PlanarImage c2, d2;
     WarpStats st;
     warpToEyeDirections(colour, depth, in, { &dev }, out, c2, d2, &st);
     EXPECT_EQ(st.outsideShare, static_cast<double>(outside) / (out.width * out.height)) << simdPathName(path);
   }
-  setSimdPath(saved);
 }
 
 // One deviation per colour channel (a dispersive lens, with prism): each
@@ -603,12 +592,10 @@ TEST(DistortionWarp, DispersedChannelsWarpAsOnTheScalarPath)
       for (int ch = 0; ch < 3; ++ch)
         colour.at(ch, r, c) = static_cast<float>(std::sin(0.31 * c + ch) * std::cos(0.17 * r) + 0.002 * c * r);
     }
-  const SimdPath saved = simdPath();
+  const test::RestorePath restore;
   PlanarImage scalarColour, scalarDepth;
-  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
+  for (SimdPath path : test::supportedPaths())
   {
-    if (!simdPathSupported(path))
-      continue;
     setSimdPath(path);
     PlanarImage c2, d2;
     warpToEyeDirections(colour, depth, in, per, out, c2, d2);
@@ -623,7 +610,6 @@ TEST(DistortionWarp, DispersedChannelsWarpAsOnTheScalarPath)
     EXPECT_TRUE(std::memcmp(d2.data.data(), scalarDepth.data.data(), d2.data.size() * sizeof(float)) == 0)
       << simdPathName(path) << ": the depth differs from the scalar path's";
   }
-  setSimdPath(saved);
 }
 
 TEST(DistortionWarp, RefilledOutputsEqualFreshOnes)
@@ -676,14 +662,12 @@ TEST(DistortionWarp, TheColourIsTheFootprintMeanPixelByPixel)
   // across and down, changing from pixel to pixel.
   const ProgressiveLens progressive;
   const DisplayGeometry out{ 53, 41, 80.0 };
-  const SimdPath saved = simdPath();
-  for (SimdPath path : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
+  const test::RestorePath restore;
+  for (SimdPath path : test::supportedPaths())
   for (const std::vector<const DeviationModel*> perChannel :
     { std::vector<const DeviationModel*>{ &dispersed[0], &dispersed[1], &dispersed[2] },
       std::vector<const DeviationModel*>{ &dispersed[1] }, std::vector<const DeviationModel*>{ &progressive.dev } })
   {
-    if (!simdPathSupported(path))
-      continue;
     const bool minus = perChannel[0] != &progressive.dev;
     setSimdPath(path);
     SCOPED_TRACE(simdPathName(path));
@@ -756,7 +740,6 @@ TEST(DistortionWarp, TheColourIsTheFootprintMeanPixelByPixel)
     if (!minus)
       EXPECT_GT(mixedGroups, 0) << "some four neighbours must take different numbers of samples";
   }
-  setSimdPath(saved);
 }
 
 TEST(DistortionWarp, ThePlanHoldsEveryPixelsDeviation)

@@ -4,6 +4,7 @@
 #include "SimdKernels.h"
 
 #include "LensError.h"
+#include "TestSimdPaths.h"
 
 #include <gtest/gtest.h>
 
@@ -15,6 +16,8 @@
 #include <vector>
 
 using namespace lenssim;
+using test::RestorePath;
+using test::supportedPaths;
 
 namespace
 {
@@ -28,26 +31,11 @@ std::vector<float> randoms(size_t n, unsigned seed)
   return v;
 }
 
-std::vector<SimdPath> supportedPaths()
-{
-  std::vector<SimdPath> p;
-  for (SimdPath s : { SimdPath::Scalar, SimdPath::AVX2, SimdPath::AVX512 })
-    if (simdPathSupported(s))
-      p.push_back(s);
-  return p;
-}
-
 // A depth weight's pair as the frame's weights hold it (i0, then t).
 struct AxisPair
 {
   int32_t i0;
   float t;
-};
-
-struct RestorePath
-{
-  SimdPath saved = simdPath();
-  ~RestorePath() { setSimdPath(saved); }
 };
 } // namespace
 
