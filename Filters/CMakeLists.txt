@@ -15,6 +15,7 @@ add_library(LensSimCore
   Core/DepthDependentConvolution.cxx
   Core/ConvolutionWeights.cxx
   Core/DirectConvolution.cxx
+  Core/AdaptiveConvolution.cxx
   Core/FFTConvolution.cxx
   Core/DepthBuffer.cxx
   Core/PSFMosaic.cxx

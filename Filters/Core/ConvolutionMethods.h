@@ -2,8 +2,9 @@
 // Inside the depth-dependent convolution: what its methods share. Each
 // method has its own file behind one small interface, convolve(engine,
 // frame): DirectConvolution.cxx (direct, the reference), FFTConvolution.cxx
-// (fft and lowrank, tiled); the weights are in ConvolutionWeights.h, the
-// tiling and the kernel spectra here. Not part of the engine's API.
+// (fft and lowrank, tiled), AdaptiveConvolution.{h,cxx} (adaptive: how each
+// of the tiled engine's tiles runs); the weights are in ConvolutionWeights.h,
+// the tiling and the kernel spectra here. Not part of the engine's API.
 #include "ConvolutionWeights.h"
 #include "DepthDependentConvolution.h"
 #include "FFTWPlans.h"
@@ -12,6 +13,8 @@
 
 #include <array>
 #include <complex>
+#include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
@@ -287,7 +290,7 @@ struct DepthDependentConvolution::Impl
   }
   // The SVD basis of a tile's n nodes over its window, made once per node
   // set and window; how many terms a tile takes is chosen per frame from its
-  // colours (tileTerms in FFTConvolution.cxx).
+  // colours (tileTerms in AdaptiveConvolution.cxx).
   //
   // A gather tile inside one angular cell may instead take the basis of its
   // box (boxBasis): the PSFs its pixels actually mix, not its nodes'.
@@ -481,12 +484,12 @@ struct DepthDependentConvolution::Impl
     return localBases.count(key) > 0;
   }
   // The basis of a tile's nodes over the window (rx, ry) and its residuals'
-  // bounds for every number of terms (FFTConvolution.cxx).
+  // bounds for every number of terms (AdaptiveConvolution.cxx).
   // `made`: set when this call made it (it was not kept from an earlier tile or frame).
   std::shared_ptr<const LocalBasis> localBasis(const std::vector<int>& nodes, int rx, int ry, bool* made = nullptr);
   // The basis of a tile's box (code as in LocalKey) over the window (rx, ry):
   // the SVD of the PSFs at the box's corners, which every PSF its pixels mix
-  // lies between (FFTConvolution.cxx). Its nodes are the cell nodes with a
+  // lies between (AdaptiveConvolution.cxx). Its nodes are the cell nodes with a
   // weight at some corner.
   std::shared_ptr<const LocalBasis> boxBasis(const std::vector<int>& box, int nh, int nv, int rx, int ry, bool* made = nullptr);
 
@@ -572,19 +575,34 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f);
 // (FFTConvolution.cxx); returns the bound on |error| / max|colour|.
 double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank);
 
-// Adaptive's colour axes (FFTConvolution.cxx): one way to run an axis, its
-// cost in transforms and the bound on its error it gives (relative to the
-// brightest colour); K: -1 the nodes, 0 flat, else that many terms.
-struct AxisOption
+// A tile's nodes (indices into `nodes`) grouped by (h, d): a group's nodes
+// differ only in v, so their weights differ only by the row factor row_v(y),
+// which the split transforms apply between the column and row passes.
+struct NodeGroup
 {
-  double cost = 0, bound = 0;
-  int K = -1;
-  bool keepSum = false;
+  int h, d;
+  std::vector<std::pair<size_t, int>> members; // (index in nodes, v)
 };
-// The cheapest choice of one option per axis whose bounds, weighted by
-// absA[j][c] = |A(j, c)|, stay within `budget` on every colour channel c:
-// the index of each axis's choice in its list, or an empty vector where no
-// choice fits.
-std::vector<size_t> cheapestAxesPlan(
-  const std::array<std::vector<AxisOption>, 3>& options, const double (&absA)[3][3], double budget);
+std::vector<NodeGroup> nodeGroups(const std::vector<int>& nodes, int nh, int nv);
+// What exact costs a tile per colour channel, in whole 2D transforms
+// (FFTConvolution.cxx).
+double exactTransformCost(const std::vector<NodeGroup>& groups);
+
+// Which of an axis weight's two nodes weigh, as bits: 1 for node i0 (unless
+// t = 1: 1 - t is 0 exactly there only), 2 for i0 + 1 (unless t = 0).
+// Without branches: two per pixel, on NaN-aware compares, were 4% of an
+// adaptive frame in the node list.
+static_assert(sizeof(AxisWeight) % sizeof(int32_t) == 0 && offsetof(AxisWeight, t) == sizeof(int32_t),
+  "weighingPlaneBits reads AxisWeight's i0 and t as a strided array of 32-bit words");
+inline unsigned weighingPair(const AxisWeight& a)
+{
+  return static_cast<unsigned>(a.t != 1.0f) | static_cast<unsigned>(a.t != 0.0f) << 1;
+}
+
+// A node's factor along one axis: 1 - t for node i0, t for i0 + 1, else 0
+// (factorRow, SimdKernels.h, makes a row of them in vectors, the same bits).
+inline float nodeFactor(const AxisWeight& a, int idx)
+{
+  return (a.i0 == idx ? 1.0f - a.t : 0.0f) + (a.i0 + 1 == idx ? a.t : 0.0f);
+}
 } // namespace lenssim
