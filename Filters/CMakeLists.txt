@@ -17,6 +17,7 @@ add_library(LensSimCore
   Core/DirectConvolution.cxx
   Core/AdaptiveConvolution.cxx
   Core/FFTConvolution.cxx
+  Core/LowRankConvolution.cxx
   Core/DepthBuffer.cxx
   Core/PSFMosaic.cxx
   Core/ColorScale.cxx

@@ -2,9 +2,11 @@
 // Inside the depth-dependent convolution: what its methods share. Each
 // method has its own file behind one small interface, convolve(engine,
 // frame): DirectConvolution.cxx (direct, the reference), FFTConvolution.cxx
-// (fft and lowrank, tiled), AdaptiveConvolution.{h,cxx} (adaptive: how each
-// of the tiled engine's tiles runs); the weights are in ConvolutionWeights.h,
-// the tiling and the kernel spectra here. Not part of the engine's API.
+// (the tiled engine: exact fft, and the terms of lowrank and adaptive),
+// LowRankConvolution.cxx (lowrank's basis), AdaptiveConvolution.{h,cxx}
+// (adaptive: how each of the tiled engine's tiles runs); the weights are in
+// ConvolutionWeights.h, the tiling and the kernel spectra here. Not part of
+// the engine's API.
 #include "ConvolutionWeights.h"
 #include "DepthDependentConvolution.h"
 #include "FFTWPlans.h"
@@ -572,7 +574,7 @@ struct DepthDependentConvolution::Impl
 void convolveDirect(const DepthDependentConvolution::Impl& I, ConvolutionFrame& f);
 void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f);
 // Lowrank: the K-term basis of each PSF channel and its coefficients
-// (FFTConvolution.cxx); returns the bound on |error| / max|colour|.
+// (LowRankConvolution.cxx); returns the bound on |error| / max|colour|.
 double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank);
 
 // A tile's nodes (indices into `nodes`) grouped by (h, d): a group's nodes

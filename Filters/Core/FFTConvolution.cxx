@@ -1,5 +1,6 @@
-// The tiled FFT methods: fft (exact), lowrank (a K-term PSF basis) and the
-// tiles adaptive runs (how each runs: AdaptiveConvolution.cxx).
+// The tiled FFT methods: fft (exact), lowrank (a K-term PSF basis:
+// LowRankConvolution.cxx) and the tiles adaptive runs (how each runs:
+// AdaptiveConvolution.cxx).
 // Tiles aligned to the grid's angular cells; per tile only the nodes whose
 // weight is non-zero there, each on the smallest transform that holds the
 // tile with its own support's apron; kernel spectra prepared once and reused
@@ -27,65 +28,6 @@
 
 namespace lenssim
 {
-double buildLowRankBasis(DepthDependentConvolution::Impl& I, int rank)
-{
-  double bound = 0;
-  if (rank < 1)
-    throw LensError("--rank " + std::to_string(rank) + ": expected at least 1");
-  I.lowRank = true;
-  const size_t n = I.g.nodeCount();
-  I.K = static_cast<int>(std::min<size_t>(rank, n));
-  const size_t S = static_cast<size_t>(I.Sw) * I.Sh;
-  I.basis.assign(static_cast<size_t>(I.Cp) * I.K, std::vector<float>(S));
-  I.coeff.assign(I.Cp, std::vector<double>(n * I.K));
-  bound = 0;
-  for (int cp = 0; cp < I.Cp; ++cp)
-  {
-    // SVD through the Gram matrix of the PSFs (n x n, n = nodes): the
-    // left singular vectors are its eigenvectors.
-    Eigen::MatrixXd M(n, S);
-    for (size_t k = 0; k < n; ++k)
-    {
-      const float* p = I.g.psf(k, cp);
-      for (size_t i = 0; i < S; ++i)
-        M(k, i) = p[i];
-    }
-    Eigen::MatrixXd G = M * M.transpose();
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(G);
-    double channelBound = 0;
-    Eigen::MatrixXd B(I.K, S);
-    for (int k = 0; k < I.K; ++k)
-    {
-      const int col = static_cast<int>(n) - 1 - k; // eigenvalues ascend
-      const double sigma2 = std::max(es.eigenvalues()(col), 0.0);
-      Eigen::VectorXd u = es.eigenvectors().col(col);
-      if (sigma2 <= 1e-30)
-      {
-        B.row(k).setZero();
-        continue;
-      }
-      B.row(k) = (M.transpose() * u / std::sqrt(sigma2)).transpose();
-      for (size_t i = 0; i < S; ++i)
-        I.basis[cp * I.K + k][i] = static_cast<float>(B(k, i));
-    }
-    // Coefficients by projection (exact least squares on the orthonormal basis).
-    Eigen::MatrixXd A = M * B.transpose(); // n x K
-    for (size_t c = 0; c < n; ++c)
-    {
-      double l1 = 0;
-      Eigen::RowVectorXd approx = A.row(c) * B;
-      for (size_t i = 0; i < S; ++i)
-        l1 += std::abs(M(c, i) - approx(i));
-      channelBound = std::max(channelBound, l1);
-      for (int k = 0; k < I.K; ++k)
-        I.coeff[cp][c * I.K + k] = A(c, k);
-    }
-    // Float basis and rounding add a little: a margin of 1e-5.
-    bound = std::max(bound, channelBound + 1e-5);
-  }
-  return bound;
-}
-
 std::vector<NodeGroup> nodeGroups(const std::vector<int>& nodes, int nh, int nv)
 {
   // Room reserved up front: a tile's lists are short, but made per tile,

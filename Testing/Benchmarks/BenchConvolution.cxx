@@ -181,6 +181,26 @@ void run(benchmark::State& state, const std::string& which, BlurMethod method, B
   }
 }
 
+// A single image's first frame, as `lenssim apply` of one image waits for
+// it: a fresh engine each iteration, so each makes its kernel spectra and
+// (adaptive) its tiles' bases again, on fresh memory. The FFTW plans stay
+// with the process, as the wisdom file keeps them across runs of apply.
+void firstFrame(benchmark::State& state, const std::string& which, BlurMethod method, double tolerance = 0)
+{
+  const int size = static_cast<int>(state.range(0));
+  Setup& s = setup(which, size);
+  BlurOptions o;
+  o.method = method;
+  o.tolerance = tolerance;
+  DepthDependentConvolution(s.grid, s.display, o).apply(s.color, s.depth); // the plans, once
+  for (auto _ : state)
+  {
+    DepthDependentConvolution engine(s.grid, s.display, o);
+    PlanarImage out = engine.apply(s.color, s.depth);
+    benchmark::DoNotOptimize(out.data.data());
+  }
+}
+
 // The reference: one spatially invariant convolution of the same RGB image
 // with one PSF of the same support, by whole-image FFT (FFTW r2c/c2r).
 void invariantFFT(benchmark::State& state, const std::string& which)
@@ -225,6 +245,8 @@ BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3, std::string("optometry_eps")
 BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3_no_flat, std::string("optometry_eps"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3, true, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(run, optometry_eps_adaptive_1e-3_bases_only, std::string("optometry_eps"), BlurMethod::Adaptive, BlurMode::Gather, 1e-3, false, false)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(invariantFFT, optometry_invariant, std::string("optometry"))->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(firstFrame, optometry_fft, std::string("optometry"), BlurMethod::FFT)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(firstFrame, optometry_eps_adaptive_1e-3, std::string("optometry_eps"), BlurMethod::Adaptive, 1e-3)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 
 int main(int argc, char** argv)
 {

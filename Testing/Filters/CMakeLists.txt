@@ -1,4 +1,4 @@
-foreach(name TestPixelPSF TestPSFMoments TestDisplayGeometry TestZernike TestRefraction TestWavefrontPSF TestLensSurface TestLensDesign TestDistortion TestDistortionWarp TestLensGenerator TestDepthDependentConvolution TestFFTConvolution TestAdaptiveConvolution TestDepthBuffer TestPSFMosaic TestDepthDependentConvolutionExtremes TestFFTWPlans TestColorScale TestFigureLayout TestBinocular TestImageQuality TestLensFigures TestSimdKernels TestConvolutionWeights TestInvariantConvolution)
+foreach(name TestPixelPSF TestPSFMoments TestDisplayGeometry TestZernike TestRefraction TestWavefrontPSF TestLensSurface TestLensDesign TestDistortion TestDistortionWarp TestLensGenerator TestDepthDependentConvolution TestFFTConvolution TestLowRankConvolution TestAdaptiveConvolution TestDepthBuffer TestPSFMosaic TestDepthDependentConvolutionExtremes TestFFTWPlans TestColorScale TestFigureLayout TestBinocular TestImageQuality TestLensFigures TestSimdKernels TestConvolutionWeights TestInvariantConvolution)
   add_executable(${name} Core/${name}.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensSimCore GTest::gtest_main)
@@ -6,7 +6,7 @@ foreach(name TestPixelPSF TestPSFMoments TestDisplayGeometry TestZernike TestRef
 endforeach()
 # The engine's tests once more on the scalar path (the default run takes
 # the default vector path; TestSimdKernels compares every path).
-foreach(name TestDepthDependentConvolution TestFFTConvolution TestAdaptiveConvolution)
+foreach(name TestDepthDependentConvolution TestFFTConvolution TestLowRankConvolution TestAdaptiveConvolution)
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST TEST_PREFIX "simd-scalar."
     PROPERTIES LABELS "unit" ENVIRONMENT "LENSSIM_SIMD=scalar")
 endforeach()

@@ -1,6 +1,6 @@
-// The tiled engine's own methods (FFTConvolution.cxx): exact fft's split
-// transforms, its pruning and per-tile supports, lowrank's basis and bound,
-// each against direct and the brute-force reference.
+// The tiled engine (FFTConvolution.cxx): exact fft's split transforms, its
+// pruning and per-tile supports, against direct and the brute-force
+// reference.
 #include "ConvolutionMethods.h"
 #include "ConvolutionCases.h"
 #include "DepthDependentConvolution.h"
@@ -19,43 +19,6 @@
 
 using namespace lenssim;
 using namespace lenssim::test;
-
-TEST(FFTConvolution, LowRankErrorFallsWithKAndStaysWithinItsBound)
-{
-  std::mt19937 rng(3);
-  Case k = randomCase(rng, 48, 40, 40, 3, 3, 2, 11, 11, 1, DepthAxis::VergenceD);
-  PlanarImage color = randomImage(rng, 48, 40, 1, 0, 2);
-  PlanarImage depth = randomDepth(rng, 48, 40);
-  BlurOptions exact;
-  exact.method = BlurMethod::Direct;
-  const PlanarImage ref = DepthDependentConvolution(k.grid, k.display, exact).apply(color, depth);
-  // The bound holds at every K; the error itself falls over coarse steps
-  // (the maximum need not fall at every single K).
-  double previous = INFINITY;
-  for (int K : { 1, 4, 12, 18 })
-  {
-    BlurOptions o;
-    o.method = BlurMethod::LowRank;
-    o.rank = K;
-    DepthDependentConvolution engine(k.grid, k.display, o);
-    BlurStats s;
-    const PlanarImage out = engine.apply(color, depth, &s);
-    double err = 0, sq = 0;
-    for (size_t i = 0; i < out.data.size(); ++i)
-    {
-      const double e = std::abs(out.data[i] - ref.data[i]);
-      err = std::max(err, e);
-      sq += e * e;
-    }
-    const double rms = std::sqrt(sq / out.data.size());
-    const double bound = s.lowRankErrorBound * maxAbs(color);
-    EXPECT_LE(err, bound) << K;
-    EXPECT_LT(rms, previous) << K;
-    previous = rms;
-    if (K == 18)
-      EXPECT_LT(err, 1e-4); // all 18 nodes: exact to rounding
-  }
-}
 
 // Model only what the scene requires: pruning the nodes with zero weight is
 // exact (within 1e-6 of the peak), and the energy threshold's error stays
