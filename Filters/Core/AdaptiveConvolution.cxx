@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 
 namespace lenssim
@@ -40,23 +41,103 @@ Eigen::MatrixXd windowMatrix(
 // correction moves a kernel's approximation by (sum R / S) T, with T =
 // sum_{l<=k} s_l term_l and S = sum_{l<=k} s_l^2, so its residual is
 // R - (sum R / S) T, which sums to zero (up to rounding, which sumMaxKept
-// holds). A residual is a column, contiguous, and the kept one an
-// expression, not a vector: as rows of R with a vector each, these sums
-// were three quarters of making a box basis (180 000 cycles of 240 000).
-void recordResiduals(DepthDependentConvolution::Impl::LocalBasis& e, int cp, int k, const Eigen::MatrixXd& Rt,
-  const Eigen::VectorXd& T, double S)
+// holds). With `term` (k's, of Rt.rows() samples), the residuals first lose
+// its part, column j w[j] term (the update Eigen's outer product Rt -= term^T
+// w^T makes, element for element: the same bits), in the pass that sums
+// them: a residual is a column, contiguous, and each column is read twice
+// (its sums, then the kept sums), with four sums side by side (vectors). As
+// Eigen expressions, the update and four reductions a column had been half
+// of making a box basis.
+// Two doubles in a vector register (GCC's vector extension: SSE2 on
+// baseline x86-64), loaded and stored wherever they lie.
+typedef double Double2 __attribute__((vector_size(16)));
+typedef long long Long2 __attribute__((vector_size(16)));
+inline Double2 load2(const double* p)
 {
+  Double2 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store2(double* p, Double2 v)
+{
+  std::memcpy(p, &v, sizeof v);
+}
+inline Double2 abs2(Double2 v)
+{
+  const Long2 magnitude = { 0x7fffffffffffffffLL, 0x7fffffffffffffffLL };
+  return reinterpret_cast<Double2>(reinterpret_cast<Long2>(v) & magnitude);
+}
+inline double total(Double2 a, Double2 b)
+{
+  const Double2 s = a + b;
+  return s[0] + s[1];
+}
+
+void recordResiduals(DepthDependentConvolution::Impl::LocalBasis& e, int cp, int k, Eigen::MatrixXd& Rt,
+  const double* term, const double* w, const Eigen::VectorXd& T, double S)
+{
+  const Eigen::Index n = Rt.rows();
+  const double* t = T.data();
   for (Eigen::Index j = 0; j < Rt.cols(); ++j)
   {
-    const auto r = Rt.col(j);
-    const double l1 = r.cwiseAbs().sum(), sum = r.sum();
+    double* r = Rt.col(j).data();
+    Double2 a0 = { 0, 0 }, a1 = a0, s0 = a0, s1 = a0;
+    Eigen::Index i = 0;
+    if (term)
+    {
+      const Double2 wj = { w[j], w[j] };
+      for (; i + 4 <= n; i += 4)
+      {
+        const Double2 x0 = load2(r + i) - wj * load2(term + i), x1 = load2(r + i + 2) - wj * load2(term + i + 2);
+        store2(r + i, x0);
+        store2(r + i + 2, x1);
+        a0 += abs2(x0);
+        a1 += abs2(x1);
+        s0 += x0;
+        s1 += x1;
+      }
+      for (Eigen::Index q = i; q < n; ++q)
+        r[q] -= w[j] * term[q];
+    }
+    else
+      for (; i + 4 <= n; i += 4)
+      {
+        const Double2 x0 = load2(r + i), x1 = load2(r + i + 2);
+        a0 += abs2(x0);
+        a1 += abs2(x1);
+        s0 += x0;
+        s1 += x1;
+      }
+    double l1 = total(a0, a1), sum = total(s0, s1);
+    for (Eigen::Index q = i; q < n; ++q)
+    {
+      l1 += std::abs(r[q]);
+      sum += r[q];
+    }
     e.l1Max[cp][k] = std::max(e.l1Max[cp][k], l1);
     e.sumMax[cp][k] = std::max(e.sumMax[cp][k], std::abs(sum));
     e.l1Sum[cp][k] += l1;
     // Without a term that sums to anything, nothing to keep: as R.
     const double c = S > 0 ? sum / S : 0.0;
-    e.l1MaxKept[cp][k] = std::max(e.l1MaxKept[cp][k], (r - c * T).cwiseAbs().sum());
-    e.sumMaxKept[cp][k] = std::max(e.sumMaxKept[cp][k], std::abs((r - c * T).sum()));
+    const Double2 c2 = { c, c };
+    Double2 k0 = { 0, 0 }, k1 = k0, ks0 = k0, ks1 = k0;
+    for (i = 0; i + 4 <= n; i += 4)
+    {
+      const Double2 x0 = load2(r + i) - c2 * load2(t + i), x1 = load2(r + i + 2) - c2 * load2(t + i + 2);
+      k0 += abs2(x0);
+      k1 += abs2(x1);
+      ks0 += x0;
+      ks1 += x1;
+    }
+    double keptL1 = total(k0, k1), keptSum = total(ks0, ks1);
+    for (; i < n; ++i)
+    {
+      const double x = r[i] - c * t[i];
+      keptL1 += std::abs(x);
+      keptSum += x;
+    }
+    e.l1MaxKept[cp][k] = std::max(e.l1MaxKept[cp][k], keptL1);
+    e.sumMaxKept[cp][k] = std::max(e.sumMaxKept[cp][k], std::abs(keptSum));
   }
 }
 
@@ -121,10 +202,12 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
         const int col = n - 1 - k; // eigenvalues ascend
         const double sigma = std::sqrt(std::max(es.eigenvalues()(col), 0.0));
         const Eigen::VectorXd u = es.eigenvectors().col(col);
+        Eigen::RowVectorXd term;
+        Eigen::VectorXd w; // term k's weight in each node
         if (sigma > 0)
         {
-          const Eigen::RowVectorXd term = (M.transpose() * u / sigma).transpose();
-          Rt -= term.transpose() * (sigma * u).transpose();
+          term = (M.transpose() * u / sigma).transpose();
+          w = sigma * u;
           addTermSum(*e, cp, k, term, T, S);
           for (int j = 0; j < n; ++j)
           {
@@ -132,7 +215,7 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
             e->coeff[cp][static_cast<size_t>(j) * n + k] = sigma * u(j);
           }
         }
-        recordResiduals(*e, cp, k, Rt, T, S);
+        recordResiduals(*e, cp, k, Rt, sigma > 0 ? term.data() : nullptr, w.data(), T, S);
       }
     }
   });
@@ -211,15 +294,18 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
       {
         const int col = m - 1 - k; // eigenvalues ascend
         const double sigma = std::sqrt(std::max(es.eigenvalues()(col), 0.0));
-        if (sigma > 1e-12 * std::sqrt(std::max(es.eigenvalues()(m - 1), 0.0)))
+        const bool kept = sigma > 1e-12 * std::sqrt(std::max(es.eigenvalues()(m - 1), 0.0));
+        Eigen::RowVectorXd term;
+        Eigen::VectorXd cornerCoeff; // term k's weight in each corner
+        if (kept)
         {
           const Eigen::VectorXd u = es.eigenvectors().col(col);
           const Eigen::VectorXd mixK = Wc.transpose() * u / sigma; // term k over the nodes
-          const Eigen::RowVectorXd term = mixK.transpose() * M;
+          term = mixK.transpose() * M;
           // Projections: the nodes' (what the pixels' term weights sum) and
           // the corners' (what the bound is of), by the same formula.
           const Eigen::VectorXd nodeCoeff = M * term.transpose();
-          Rt -= term.transpose() * (P * term.transpose()).transpose();
+          cornerCoeff = P * term.transpose();
           addTermSum(*e, cp, k, term, T, S);
           for (int j = 0; j < nb; ++j)
           {
@@ -227,7 +313,7 @@ std::shared_ptr<const DepthDependentConvolution::Impl::LocalBasis> DepthDependen
             e->coeff[cp][static_cast<size_t>(j) * n + k] = nodeCoeff(j);
           }
         }
-        recordResiduals(*e, cp, k, Rt, T, S);
+        recordResiduals(*e, cp, k, Rt, kept ? term.data() : nullptr, cornerCoeff.data(), T, S);
       }
     }
   });

@@ -14,6 +14,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <string>
+#include <utility>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -724,4 +727,158 @@ TEST(AdaptiveConvolution, AdaptiveBoxBasesAfterTheFirstFrameTakeCoarseSteps)
   EXPECT_LE(maxDifference(secondMoved, ref) / maxAbs(color), second.adaptiveErrorBound);
   EXPECT_LE(maxDifference(thirdMoved, ref) / maxAbs(color), third.adaptiveErrorBound);
   EXPECT_LE(third.adaptiveErrorBound, T);
+}
+
+namespace
+{
+// A basis's residual bounds recomputed from the basis itself, in plain
+// loops: `kernels` are the PSFs it stands for (its nodes, or its box's
+// points) as weights over b.nodes; with K = k + 1 terms each kernel's
+// projection is sum_l c_l term_l, c_l = sum_i w_i coeff[i n + l], term_l =
+// sum_i mix[l nodes + i] node_i, over the window (rx, ry). Returns, per k,
+// {largest |R|_1, largest |sum R|, sum of |R|_1, and the same two with
+// kept sums}.
+std::vector<std::array<double, 5>> residualBounds(const PixelPSFGrid& g,
+  const DepthDependentConvolution::Impl::LocalBasis& b, int cp, int rx, int ry,
+  const std::vector<std::vector<double>>& kernels)
+{
+  const int nb = static_cast<int>(b.nodes.size()), n = b.n, w = 2 * rx + 1, h = 2 * ry + 1;
+  const int Rx = g.radiusX(), Ry = g.radiusY();
+  auto sample = [&](int node, int i) {
+    return static_cast<double>(g.psf(static_cast<size_t>(node), cp)[static_cast<size_t>(Ry - ry + i / w) * g.width + (Rx - rx + i % w)]);
+  };
+  const int S = w * h;
+  std::vector<std::vector<double>> terms(n, std::vector<double>(S, 0.0));
+  for (int l = 0; l < n; ++l)
+    for (int i = 0; i < S; ++i)
+      for (int j = 0; j < nb; ++j)
+        terms[l][i] += b.mix[cp][static_cast<size_t>(l) * nb + j] * sample(b.nodes[j], i);
+  std::vector<std::array<double, 5>> out(n, { 0, 0, 0, 0, 0 });
+  for (const auto& weights : kernels)
+  {
+    std::vector<double> P(S, 0.0), R(S);
+    for (int i = 0; i < S; ++i)
+      for (int j = 0; j < nb; ++j)
+        P[i] += weights[j] * sample(b.nodes[j], i);
+    R = P;
+    std::vector<double> T(S, 0.0);
+    double TS = 0;
+    for (int k = 0; k < n; ++k)
+    {
+      double c = 0;
+      for (int j = 0; j < nb; ++j)
+        c += weights[j] * b.coeff[cp][static_cast<size_t>(j) * n + k];
+      double sk = 0;
+      for (int i = 0; i < S; ++i)
+      {
+        R[i] -= c * terms[k][i];
+        sk += terms[k][i];
+      }
+      for (int i = 0; i < S; ++i)
+        T[i] += sk * terms[k][i];
+      TS += sk * sk;
+      double l1 = 0, sum = 0;
+      for (int i = 0; i < S; ++i)
+      {
+        l1 += std::abs(R[i]);
+        sum += R[i];
+      }
+      const double kc = TS > 0 ? sum / TS : 0.0;
+      double kl1 = 0, ksum = 0;
+      for (int i = 0; i < S; ++i)
+      {
+        kl1 += std::abs(R[i] - kc * T[i]);
+        ksum += R[i] - kc * T[i];
+      }
+      out[k] = { std::max(out[k][0], l1), std::max(out[k][1], std::abs(sum)), out[k][2] + l1,
+        std::max(out[k][3], kl1), std::max(out[k][4], std::abs(ksum)) };
+    }
+  }
+  return out;
+}
+} // namespace
+
+// The bounds a basis records for each number of terms (LocalBasis: l1Max,
+// sumMax, l1Sum, l1MaxKept, sumMaxKept; what every adaptive tile's bound is
+// made of) are those of its residuals, recomputed in plain loops from its
+// terms and coefficients: a node basis's over its nodes, a box basis's over
+// its box's corners, and no point inside the box has a larger residual
+// (multilinear in the box's weights, convex along each). Windows of 63, 15
+// and 35 samples: the vector loops' ends too.
+TEST(AdaptiveConvolution, BasesRecordTheBoundsOfTheirResiduals)
+{
+  std::mt19937 rng(29);
+  std::uniform_real_distribution<double> u(0, 1);
+  Case k = randomCase(rng, 40, 30, 30, 2, 2, 2, 9, 7, 2, DepthAxis::DistanceM);
+  const PixelPSFGrid& g = *k.grid;
+  DepthDependentConvolution::Impl I(g, k.display);
+  auto expectBounds = [&](const DepthDependentConvolution::Impl::LocalBasis& b, int cp,
+                        const std::vector<std::array<double, 5>>& want, const std::string& what) {
+    ASSERT_EQ(want.size(), static_cast<size_t>(b.n)) << what;
+    for (int kk = 0; kk < b.n; ++kk)
+    {
+      const double scale = 1e-12 * std::max(1.0, want[0][0]);
+      EXPECT_NEAR(b.l1Max[cp][kk], want[kk][0], scale) << what << " K " << kk + 1;
+      EXPECT_NEAR(b.sumMax[cp][kk], want[kk][1], scale) << what << " K " << kk + 1;
+      EXPECT_NEAR(b.l1Sum[cp][kk], want[kk][2], 8 * scale) << what << " K " << kk + 1;
+      EXPECT_NEAR(b.l1MaxKept[cp][kk], want[kk][3], scale) << what << " K " << kk + 1;
+      EXPECT_NEAR(b.sumMaxKept[cp][kk], want[kk][4], scale) << what << " K " << kk + 1;
+    }
+  };
+  for (const auto& [rx, ry] : { std::pair{ 4, 3 }, std::pair{ 2, 1 }, std::pair{ 3, 2 } })
+  {
+    const std::string window = "window " + std::to_string(2 * rx + 1) + " x " + std::to_string(2 * ry + 1);
+    // A node basis: its residuals are its nodes'.
+    const auto nb = I.localBasis({ 0, 1, 3, 5, 6 }, rx, ry);
+    for (int cp = 0; cp < g.channels; ++cp)
+    {
+      std::vector<std::vector<double>> kernels;
+      for (size_t j = 0; j < nb->nodes.size(); ++j)
+      {
+        kernels.emplace_back(nb->nodes.size(), 0.0);
+        kernels.back()[j] = 1;
+      }
+      expectBounds(*nb, cp, residualBounds(g, *nb, cp, rx, ry, kernels), "node basis, " + window);
+    }
+    // A box basis of cell (0, 0), depth cell 0: t_h in [10, 40] / 64, t_v in
+    // [0, 64] / 64, t_d in [20, 24] / 64. Its residuals are its corners'.
+    const std::vector<int> box{ 0, 0, 10, 40, 0, 64, 0, 20, 24 };
+    const auto bb = I.boxBasis(box, 2, 2, rx, ry);
+    auto weightsAt = [&](double th, double tv, double td) {
+      std::vector<double> w(bb->nodes.size(), 0.0);
+      for (int c = 0; c < 2; ++c)
+        for (int b = 0; b < 2; ++b)
+          for (int a = 0; a < 2; ++a)
+          {
+            const int node = (c * 2 + b) * 2 + a;
+            const auto at = std::find(bb->nodes.begin(), bb->nodes.end(), node);
+            const double wt = (a ? th : 1 - th) * (b ? tv : 1 - tv) * (c ? td : 1 - td);
+            if (at == bb->nodes.end())
+            {
+              EXPECT_EQ(wt, 0.0) << "a node that weighs in the box is not in its basis";
+              continue;
+            }
+            w[static_cast<size_t>(at - bb->nodes.begin())] += wt;
+          }
+      return w;
+    };
+    for (int cp = 0; cp < g.channels; ++cp)
+    {
+      std::vector<std::vector<double>> corners;
+      for (double th : { 10 / 64.0, 40 / 64.0 })
+        for (double tv : { 0.0, 1.0 })
+          for (double td : { 20 / 64.0, 24 / 64.0 })
+            corners.push_back(weightsAt(th, tv, td));
+      expectBounds(*bb, cp, residualBounds(g, *bb, cp, rx, ry, corners), "box basis, " + window);
+      std::vector<std::vector<double>> inside;
+      for (int p = 0; p < 40; ++p)
+        inside.push_back(weightsAt((10 + 30 * u(rng)) / 64, u(rng), (20 + 4 * u(rng)) / 64));
+      const auto points = residualBounds(g, *bb, cp, rx, ry, inside);
+      for (int kk = 0; kk < bb->n; ++kk)
+      {
+        EXPECT_LE(points[kk][0], bb->l1Max[cp][kk] * (1 + 1e-12) + 1e-15) << window << " K " << kk + 1;
+        EXPECT_LE(points[kk][3], bb->l1MaxKept[cp][kk] * (1 + 1e-12) + 1e-15) << window << " K " << kk + 1;
+      }
+    }
+  }
 }
