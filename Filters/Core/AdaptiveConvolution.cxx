@@ -706,6 +706,8 @@ AdaptiveTile chooseAdaptiveTile(DepthDependentConvolution::Impl& I, const Convol
   const int W = f.W, H = f.H, C = f.C;
   const bool fwdScatter = f.scatter(), tileSupport = ownWindows;
   AdaptiveTile tile(C, I.Cp);
+  // The decision fills the tile's fields through these names (references,
+  // which the lambdas below may capture; structured bindings may not be).
   auto& local = tile.local;
   TileTerms& terms = tile.terms;
   bool& onAxes = tile.onAxes;
