@@ -698,13 +698,13 @@ std::vector<int> boxCode(const TileRanges& b, int depthSteps)
 } // namespace
 
 AdaptiveTile chooseAdaptiveTile(DepthDependentConvolution::Impl& I, const ConvolutionFrame& f, const Tile& t,
-  const std::vector<int>& nodes, const std::vector<NodeGroup>& groups, int rx, int ry, bool ownWindows)
+  const std::vector<int>& nodes, const std::vector<NodeGroup>& groups, int rx, int ry, bool tileSupport)
 {
   const PixelPSFGrid& g = I.g;
   const PlanarImage& color = f.color;
   const FrameWeights& fw = f.fw;
   const int W = f.W, H = f.H, C = f.C;
-  const bool fwdScatter = f.scatter(), tileSupport = ownWindows;
+  const bool fwdScatter = f.scatter();
   AdaptiveTile tile(C, I.Cp);
   // The decision fills the tile's fields through these names (references,
   // which the lambdas below may capture; structured bindings may not be).

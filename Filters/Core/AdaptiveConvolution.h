@@ -103,11 +103,11 @@ struct AdaptiveTile
 
 // How adaptive runs tile t of frame f: `nodes` are those that weigh in it
 // (sorted), `groups` them by (h, d) (nodeGroups), (rx, ry) its window;
-// `ownWindows`: the window is the largest own support of its nodes (each
+// `tileSupport`: the window is the largest own support of its nodes (each
 // node's own support is known and the frame prunes). Makes (or finds) the
 // tile's basis in the engine's cache.
 AdaptiveTile chooseAdaptiveTile(DepthDependentConvolution::Impl& I, const ConvolutionFrame& f, const Tile& t,
-  const std::vector<int>& nodes, const std::vector<NodeGroup>& groups, int rx, int ry, bool ownWindows);
+  const std::vector<int>& nodes, const std::vector<NodeGroup>& groups, int rx, int ry, bool tileSupport);
 
 // Adaptive's colour axes: one way to run an axis, its cost in transforms
 // and the bound on its error it gives (relative to the brightest colour);

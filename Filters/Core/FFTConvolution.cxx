@@ -308,10 +308,10 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
     // where it decides nothing else, exact.
     AdaptiveTile adaptiveTile =
       I.adaptive ? chooseAdaptiveTile(I, f, t, nodes, groups, rx, ry, tileSupport) : AdaptiveTile(C, I.Cp);
-    auto& local = adaptiveTile.local;
-    TileTerms& terms = adaptiveTile.terms;
+    const auto& local = adaptiveTile.local;
+    const TileTerms& terms = adaptiveTile.terms;
     const bool onAxes = adaptiveTile.onAxes;
-    auto& axisReal = adaptiveTile.axisReal;
+    const auto& axisReal = adaptiveTile.axisReal;
     const AxesTerms& axes = adaptiveTile.axes;
     const double* const axisMid = adaptiveTile.axisMid;
     const Eigen::Matrix3f& axesMatrix = adaptiveTile.axesMatrix;

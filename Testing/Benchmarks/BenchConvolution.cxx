@@ -183,8 +183,9 @@ void run(benchmark::State& state, const std::string& which, BlurMethod method, B
 
 // A single image's first frame, as `lenssim apply` of one image waits for
 // it: a fresh engine each iteration, so each makes its kernel spectra and
-// (adaptive) its tiles' bases again, on fresh memory. The FFTW plans stay
-// with the process, as the wisdom file keeps them across runs of apply.
+// (adaptive) its tiles' bases again. The FFTW plans stay with the process,
+// as the wisdom file keeps them across runs of apply; the memory comes back
+// from the engine before (a fresh process would also fault it in).
 void firstFrame(benchmark::State& state, const std::string& which, BlurMethod method, double tolerance = 0)
 {
   const int size = static_cast<int>(state.range(0));

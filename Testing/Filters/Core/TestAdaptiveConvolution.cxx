@@ -756,11 +756,11 @@ std::vector<std::array<double, 5>> residualBounds(const PixelPSFGrid& g,
   std::vector<std::array<double, 5>> out(n, { 0, 0, 0, 0, 0 });
   for (const auto& weights : kernels)
   {
-    std::vector<double> P(S, 0.0), R(S);
+    std::vector<double> P(S, 0.0);
     for (int i = 0; i < S; ++i)
       for (int j = 0; j < nb; ++j)
         P[i] += weights[j] * sample(b.nodes[j], i);
-    R = P;
+    std::vector<double> R = P;
     std::vector<double> T(S, 0.0);
     double TS = 0;
     for (int k = 0; k < n; ++k)
