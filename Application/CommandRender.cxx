@@ -304,7 +304,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
   // the PSF spectra, the others are what an interactive session sees.
   if (r.frames < 1 || r.frames > 100000)
     throw LensError("--frames " + std::to_string(r.frames) + ": expected 1 to 100000");
-  std::vector<double> tRender, tCapture, tDepth, tWarp, tBlur, tFrame;
+  std::vector<double> tRender, tCapture, tDepth, tWarp, tBlur, tPictures, tFrame;
   // A head path: its frames and video are written into the staging folder
   // as they come, then everything is moved into place at the end.
   std::optional<HeadPath> headPath;
@@ -369,6 +369,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
       tDepth.push_back(fr.depthSeconds);
       tWarp.push_back(fr.warpSeconds);
       tBlur.push_back(fr.blurSeconds);
+      tPictures.push_back(fr.picturesSeconds);
       tFrame.push_back(fr.totalSeconds);
     }
   }
@@ -458,7 +459,8 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
     else
       s["distortion"] = { { "off", r.sim.distortion ? "the lens has no deviation map" : "--no-distortion" } };
     s["time_s"] = { { "render", median(tRender) }, { "capture", median(tCapture) }, { "depth", median(tDepth) },
-      { "warp", median(tWarp) }, { "blur", median(tBlur) }, { "frame", median(tFrame) }, { "frames_timed", tFrame.size() },
+      { "warp", median(tWarp) }, { "blur", median(tBlur) }, { "pictures", median(tPictures) }, { "frame", median(tFrame) },
+      { "frames_timed", tFrame.size() },
       { "statistic", r.frames > 1 ? "median over the frames after the first" : "the only frame" } };
     // The calibrated display and the head path belong in the file too (they
     // were once added after it was written).
@@ -489,7 +491,7 @@ std::string runRender(RenderRequest r, const std::string& commandLine)
        << (approximationText(f.stats).empty() ? "" : " (" + approximationText(f.stats) + ")") << "; " << (r.frames > 1 ? "median frame " : "frame ") << median(tFrame) << " s (render "
        << median(tRender) << ", capture " << median(tCapture) << ", depth " << median(tDepth) << ", warp "
        << median(tWarp) << ", blur "
-       << median(tBlur) << ")" << (headPath ? "; path: " + std::to_string(r.frames) + " frames at " + std::to_string(r.fps) + " fps into frames/ and video.mp4" : std::string()) << "; total "
+       << median(tBlur) << ", pictures " << median(tPictures) << ")" << (headPath ? "; path: " + std::to_string(r.frames) + " frames at " + std::to_string(r.fps) + " fps into frames/ and video.mp4" : std::string()) << "; total "
        << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s";
   if (!shown.line.empty())
     line << "\n" << shown.line;

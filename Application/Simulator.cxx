@@ -182,31 +182,32 @@ const SimulatorFrame& Simulator::renderFrame()
   }
   mFrame.warpSeconds = since(t1);
   t1 = std::chrono::steady_clock::now();
-  P.blur->Update();
+  // With distortion the blur takes the warp's pictures as they are: through
+  // VTK's interleaved, bottom-up arrays between them (written by the warp,
+  // read back by the blur, its output written and read back again below)
+  // they were a tenth of the blur stage of render's pan at 512 x 512.
+  if (mMargin > 0)
+    P.blur->BlurPicture(P.warp->GetColorOutputPicture(), P.warp->GetDepthOutputPicture());
+  else
+    P.blur->Update();
   mFrame.blurSeconds = since(t1);
-  mFrame.totalSeconds = since(t0);
   mFrame.stats = P.blur->GetLastStats();
 
   // The frame's pictures refill last frame's (fresh ones cost a page fault
-  // per 4 KB: a tenth of a view's frame).
-  vtkImageToPicture(P.color->GetOutput(), 1.0 / 255.0, mFrame.originalSRGB, mMargin);
-  mFrame.original = mFrame.originalSRGB;
-  // A pow per 8-bit code, not per sample; in blocks on every core (each
-  // block keeps its own codes: the same values).
-  float* linear = mFrame.original.data.data();
-  vtkSMPTools::For(vtkIdType(0), static_cast<vtkIdType>(mFrame.original.data.size()), vtkIdType(1) << 16,
-    [linear](vtkIdType begin, vtkIdType end) { decodeSrgbInPlace(linear + begin, static_cast<size_t>(end - begin)); });
+  // per 4 KB: a tenth of a view's frame), and count in the frame's time.
+  t1 = std::chrono::steady_clock::now();
+  vtkSrgbImageToPictures(P.color->GetOutput(), mMargin, mFrame.originalSRGB, mFrame.original);
   if (mMargin > 0)
   {
-    vtkImageToPicture(P.warp->GetOutput(0), 1.0, mFrame.distorted);
-    vtkImageToPicture(P.warp->GetOutput(1), 1.0, mFrame.depth);
+    mFrame.distorted = P.warp->GetColorOutputPicture();
+    mFrame.depth = P.warp->GetDepthOutputPicture();
   }
   else
   {
     mFrame.distorted = PlanarImage();
     vtkImageToPicture(P.distance->GetOutput(), 1.0, mFrame.depth);
   }
-  vtkImageToPicture(P.blur->GetOutput(), 1.0, mFrame.blurred);
+  mFrame.blurred = P.blur->GetOutputPicture();
   mFrame.nearestM = std::numeric_limits<double>::infinity();
   mFrame.farthestM = 0;
   for (float d : mFrame.depth.data)
@@ -215,6 +216,8 @@ const SimulatorFrame& Simulator::renderFrame()
       mFrame.nearestM = std::min(mFrame.nearestM, static_cast<double>(d));
       mFrame.farthestM = std::max(mFrame.farthestM, static_cast<double>(d));
     }
+  mFrame.picturesSeconds = since(t1);
+  mFrame.totalSeconds = since(t0);
   if (!std::isfinite(mFrame.nearestM))
     throw LensError("the scene has nothing visible from this viewpoint (check --eye and --look)");
   // After this frame's own clipping range, which does not count as a change.

@@ -56,7 +56,10 @@ struct SimulatorFrame
   WarpStats warp;
   BlurStats stats;
   double clippingRange[2] = { 0, 0 };
-  double renderSeconds = 0, captureSeconds = 0, depthSeconds = 0, warpSeconds = 0, blurSeconds = 0, totalSeconds = 0;
+  // Each stage's time; pictures: the frame's pictures above made from the
+  // pipeline's outputs; total: the whole frame, pictures included.
+  double renderSeconds = 0, captureSeconds = 0, depthSeconds = 0, warpSeconds = 0, blurSeconds = 0,
+         picturesSeconds = 0, totalSeconds = 0;
   double nearestM = 0, farthestM = 0; // of the geometry in this frame (finite depths)
 };
 

@@ -1,6 +1,9 @@
 #include "WindowCapture.h"
 
+#include "ColorImage.h"
+
 #include <algorithm>
+#include <array>
 #include <type_traits>
 
 #include <vtkDataArray.h>
@@ -82,6 +85,56 @@ void vtkImageToPicture(vtkImageData* img, double scale, PlanarImage& p, int m)
         for (int k = 0; k < C; ++k)
           p.at(k, r, i) = static_cast<float>(
             a->GetComponent(static_cast<vtkIdType>(dims[1] - 1 - m - r) * dims[0] + m + i, k) * scale);
+}
+
+void vtkSrgbImageToPictures(vtkImageData* img, int m, PlanarImage& codes, PlanarImage& linear)
+{
+  vtkUnsignedCharArray* u = vtkUnsignedCharArray::SafeDownCast(img->GetPointData()->GetScalars());
+  if (!u || u->GetNumberOfComponents() != 3)
+  {
+    vtkImageToPicture(img, 1.0 / 255.0, codes, m);
+    linear = codes;
+    decodeSrgbInPlace(linear.data.data(), linear.data.size());
+    return;
+  }
+  // Per code, the two calls' values: k / 255 as vtkImageToPicture forms it
+  // (a double times the scale, to float), and decodeSrgbInPlace's value of
+  // that float (srgbToLinear of it, whichever branch it takes). Three
+  // passes over 12 MB (convert, copy, decode) were 3.9 ms of a 1024 x 1024
+  // frame, uncounted after its blur.
+  static const auto tables = [] {
+    std::array<std::array<float, 256>, 2> t{};
+    for (int k = 0; k < 256; ++k)
+    {
+      t[0][static_cast<size_t>(k)] = static_cast<float>(static_cast<double>(k) * (1.0 / 255.0));
+      t[1][static_cast<size_t>(k)] = static_cast<float>(srgbToLinear(t[0][static_cast<size_t>(k)]));
+    }
+    return t;
+  }();
+  int dims[3];
+  img->GetDimensions(dims);
+  m = std::clamp(m, 0, std::min(dims[0], dims[1]) / 2);
+  const int w = dims[0] - 2 * m, h = dims[1] - 2 * m;
+  codes.reshape(w, h, 3);
+  linear.reshape(w, h, 3);
+  const unsigned char* s = u->GetPointer(0);
+  vtkSMPTools::For(0, h, [&](int r0, int r1) {
+    for (int r = r0; r < r1; ++r)
+    {
+      const unsigned char* row = s + (static_cast<size_t>(dims[1] - 1 - m - r) * dims[0] + m) * 3;
+      for (int k = 0; k < 3; ++k)
+      {
+        float* c = codes.channel(k) + static_cast<size_t>(r) * w;
+        float* l = linear.channel(k) + static_cast<size_t>(r) * w;
+        for (int i = 0; i < w; ++i)
+        {
+          const unsigned char code = row[static_cast<size_t>(i) * 3 + k];
+          c[i] = tables[0][code];
+          l[i] = tables[1][code];
+        }
+      }
+    }
+  });
 }
 
 PlanarImage captureWindow(vtkRenderWindow* window)

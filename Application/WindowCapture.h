@@ -14,6 +14,11 @@ PlanarImage vtkImageToPicture(vtkImageData* image, double scale = 1.0);
 // refills the same pictures), without `margin` pixels on each side; rows in
 // parallel.
 void vtkImageToPicture(vtkImageData* image, double scale, PlanarImage& into, int margin = 0);
+// 8-bit sRGB colour (the render window's) into two pictures in one pass:
+// `codes`, its values / 255 (as vtkImageToPicture with scale 1 / 255), and
+// `linear`, those decoded (decodeSrgbInPlace of them, the same floats), by
+// tables of the 256 codes; other images take those two calls.
+void vtkSrgbImageToPictures(vtkImageData* image, int margin, PlanarImage& codes, PlanarImage& linear);
 // The window's back buffer as last rendered, RGB, 8-bit values / 255 (sRGB as
 // displayed): render the window first; this does not render it again.
 PlanarImage captureWindow(vtkRenderWindow* window);

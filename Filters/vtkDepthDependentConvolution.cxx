@@ -92,6 +92,48 @@ int vtkDepthDependentConvolution::RequestUpdateExtent(
   return 1;
 }
 
+void vtkDepthDependentConvolution::RunEngine(
+  const lenssim::PlanarImage& colour, const lenssim::PlanarImage& depth, int ox, int oy)
+{
+  this->Engine->setProgressCallback([this](double f) {
+    this->UpdateProgress(f);
+    return !this->GetAbortExecute();
+  });
+  // The last picture's storage back to the engine: the frame blurs into
+  // memory it already holds (a fresh picture is faulted in page by page).
+  this->Engine->recycle(std::move(this->OutputPicture));
+  this->OutputPicture = lenssim::PlanarImage();
+  this->OutputPicture = this->Engine->applyRegion(colour, depth, ox, oy, &this->LastStats);
+}
+
+bool vtkDepthDependentConvolution::BlurPicture(const lenssim::PlanarImage& colour, const lenssim::PlanarImage& depth)
+{
+  if (!this->Lens)
+    throw lenssim::LensError("vtkDepthDependentConvolution: no lens set");
+  if (colour.width != depth.width || colour.height != depth.height || depth.channels != 1)
+    throw lenssim::LensError("vtkDepthDependentConvolution: the colour picture is " + std::to_string(colour.width) +
+      " x " + std::to_string(colour.height) + ", the depth " + std::to_string(depth.width) + " x " +
+      std::to_string(depth.height) + " with " + std::to_string(depth.channels) +
+      " channels; expected the same size and one depth channel");
+  this->PrepareEngine(colour.width, colour.height);
+  const lenssim::PlanarImage* d = &depth;
+  if (this->DepthKind == 1) // z-depth: along the line of sight, as RequestData converts it
+  {
+    this->DepthIn = depth;
+    lenssim::zDepthToDistance(this->DepthIn, lenssim::DisplayGeometry{ colour.width, colour.height, this->FieldOfViewH });
+    d = &this->DepthIn;
+  }
+  try
+  {
+    this->RunEngine(colour, *d, 0, 0);
+  }
+  catch (const lenssim::BlurAborted&)
+  {
+    return false;
+  }
+  return true;
+}
+
 void vtkDepthDependentConvolution::PrepareEngine(int width, int height)
 {
   if (this->Engine && this->EngineTime >= this->GetMTime() && this->EngineSize[0] == width &&
@@ -216,11 +258,8 @@ int vtkDepthDependentConvolution::RequestData(
         }
       }
     });
-    this->Engine->setProgressCallback([this](double f) {
-      this->UpdateProgress(f);
-      return !this->GetAbortExecute();
-    });
-    lenssim::PlanarImage blurred = this->Engine->applyRegion(c, d, ox, oy, &this->LastStats);
+    this->RunEngine(c, d, ox, oy);
+    const lenssim::PlanarImage& blurred = this->OutputPicture;
 
     out->SetExtent(outExt);
     const bool encode = srgb && !this->OutputLinearFloat;
@@ -284,7 +323,6 @@ int vtkDepthDependentConvolution::RequestData(
         }
       }
     }
-    this->Engine->recycle(std::move(blurred)); // the next frame blurs into its storage
   }
   catch (const lenssim::BlurAborted&)
   {

@@ -70,6 +70,21 @@ public:
 
   // What the last execution used (nodes, planes, time, clamped shares).
   const lenssim::BlurStats& GetLastStats() const { return this->LastStats; }
+
+  // Pictures in, a picture out, for a caller that holds the frame as the
+  // core's pictures (rows top-down; vtkDistortionWarp's output pictures):
+  // the same blur as RequestData of the whole image with these knobs,
+  // without VTK's interleaved arrays on either side, whose conversions
+  // were a tenth of the blur stage of render's pan (Benchmarks.md). The
+  // colour is linear light, the depth as DepthKind says (inf = optical
+  // infinity). The output port is not touched. Throws lenssim::LensError
+  // (no lens, bad input); false where AbortExecute stopped it (then no
+  // picture).
+  bool BlurPicture(const lenssim::PlanarImage& colour, const lenssim::PlanarImage& depth);
+  // The last blurred picture (RequestData's region or BlurPicture's
+  // whole image), linear light: the values the output port holds after
+  // RequestData.
+  const lenssim::PlanarImage& GetOutputPicture() const { return this->OutputPicture; }
   // The pixel PSFs in use (null before the first execution).
   std::shared_ptr<const lenssim::PixelPSFGrid> GetPixelPSFGrid() const { return this->Grid; }
 
@@ -98,6 +113,9 @@ private:
   void operator=(const vtkDepthDependentConvolution&) = delete;
   // Rebuilds the pixel PSFs and engine when the lens, size or a knob changed.
   void PrepareEngine(int width, int height);
+  // Blurs colour and depth (distances), the region at (ox, oy) of the whole
+  // image, into OutputPicture; throws lenssim::BlurAborted on AbortExecute.
+  void RunEngine(const lenssim::PlanarImage& colour, const lenssim::PlanarImage& depth, int ox, int oy);
 
   std::shared_ptr<const lenssim::PixelPSFGrid> Grid;
   std::unique_ptr<lenssim::DepthDependentConvolution> Engine;
@@ -107,4 +125,5 @@ private:
   // The core's pictures of the inputs, refilled frame after frame (fresh
   // ones cost a page fault per 4 KB on every frame).
   lenssim::PlanarImage ColourIn, DepthIn;
+  lenssim::PlanarImage OutputPicture;
 };

@@ -55,6 +55,12 @@ public:
   static int MarginFor(const lenssim::LensModel& lens, int width, int height, double fovHDeg);
 
   const lenssim::WarpStats& GetLastStats() const { return this->LastStats; }
+  // The last outputs as the core's pictures (rows top-down, linear light and
+  // metres): the values the output ports hold, for a caller that works on
+  // pictures (vtkDepthDependentConvolution::BlurPicture) without
+  // converting them back.
+  const lenssim::PlanarImage& GetColorOutputPicture() const { return this->ColourOut; }
+  const lenssim::PlanarImage& GetDepthOutputPicture() const { return this->DepthOut; }
 
 protected:
   vtkDistortionWarp();

@@ -6,10 +6,14 @@
 #include "Scenes.h"
 #include "Simulator.h"
 #include "ColorImage.h"
+#include "vtkDepthDependentConvolution.h"
 
 #include <gtest/gtest.h>
 
 #include <vtkCamera.h>
+#include <vtkImageData.h>
+#include <vtkNew.h>
+#include <vtkSmartPointer.h>
 
 #include <cmath>
 #include <cstring>
@@ -132,4 +136,81 @@ TEST(Simulator, TellsWhetherTheCameraChangedSinceTheLastFrame)
   sim.camera()->GetPosition(p);
   sim.camera()->SetPosition(p[0] + 0.031, p[1], p[2]); // stereo's right eye
   EXPECT_TRUE(sim.cameraChangedSinceLastFrame());
+}
+
+namespace
+{
+// A picture as a float VTK image (VTK's rows bottom-up), as a pipeline holds it.
+vtkSmartPointer<vtkImageData> floatImage(const PlanarImage& p)
+{
+  auto img = vtkSmartPointer<vtkImageData>::New();
+  img->SetDimensions(p.width, p.height, 1);
+  img->AllocateScalars(VTK_FLOAT, p.channels);
+  auto* d = static_cast<float*>(img->GetScalarPointer());
+  for (int j = 0; j < p.height; ++j)
+    for (int i = 0; i < p.width; ++i)
+      for (int k = 0; k < p.channels; ++k)
+        d[(static_cast<size_t>(j) * p.width + i) * p.channels + k] = p.at(k, p.height - 1 - j, i);
+  return img;
+}
+} // namespace
+
+TEST(Simulator, ADistortedFramesPicturesAreThePipelinesValues)
+{
+  // With distortion the blur takes the warp's pictures (BlurPicture) and the
+  // frame's pictures come from the filters' own: the frame must hold what
+  // the VTK pipeline gives, to the bit. The blur filter fed the frame's
+  // distorted picture and depth through VTK arrays gives its blurred
+  // picture; its original is its sRGB decoded (here with a margin cropped);
+  // the frame's time counts its pictures.
+  SimulatorOptions so;
+  so.scene.scene = "builtin:optometry";
+  so.lens = "builtin:progressive";
+  so.width = 160;
+  so.height = 120;
+  for (const std::string method : { "fft", "adaptive" })
+  {
+    so.method = method;
+    so.tolerance = method == "adaptive" ? 1e-3 : 0.0;
+    // The first frame: adaptive's later frames take bases kept from earlier
+    // ones (ConvolutionMethods.h), which a fresh filter lacks.
+    Simulator sim(so, nullptr);
+    ASSERT_GT(sim.distortionMargin(), 0);
+    const SimulatorFrame& f = sim.renderFrame();
+    ASSERT_EQ(f.distorted.width, 160);
+    ASSERT_EQ(f.depth.width, 160);
+    ASSERT_EQ(f.blurred.width, 160);
+    ASSERT_EQ(f.blurred.height, 120);
+
+    vtkNew<vtkDepthDependentConvolution> blur;
+    vtkDepthDependentConvolution* used = sim.blurFilter();
+    blur->SetColorInputData(floatImage(f.distorted));
+    blur->SetDepthInputData(floatImage(f.depth));
+    blur->SetLens(used->GetLens());
+    blur->SetFieldOfViewH(used->GetFieldOfViewH());
+    blur->SetMethod(used->GetMethod());
+    blur->SetMode(used->GetMode());
+    blur->SetTolerance(used->GetTolerance());
+    blur->SetEnergyThreshold(used->GetEnergyThreshold());
+    blur->SetPSFScale(used->GetPSFScale());
+    blur->OutputLinearFloatOn();
+    blur->Update();
+    vtkImageData* out = blur->GetOutput();
+    for (int j = 0; j < 120; ++j)
+      for (int i = 0; i < 160; ++i)
+        for (int k = 0; k < 3; ++k)
+          ASSERT_EQ(out->GetScalarComponentAsFloat(i, j, 0, k), f.blurred.at(k, 119 - j, i))
+            << method << " at " << i << ", " << j;
+    EXPECT_EQ(f.stats.method, method == "fft" ? BlurMethod::FFT : BlurMethod::Adaptive);
+
+    std::vector<float> expected = f.originalSRGB.data;
+    decodeSrgbInPlace(expected.data(), expected.size());
+    ASSERT_EQ(f.original.data.size(), expected.size());
+    EXPECT_EQ(std::memcmp(f.original.data.data(), expected.data(), expected.size() * sizeof(float)), 0);
+    EXPECT_EQ(f.originalSRGB.width, 160);
+
+    EXPECT_GT(f.picturesSeconds, 0.0);
+    EXPECT_GE(f.totalSeconds,
+      f.renderSeconds + f.captureSeconds + f.depthSeconds + f.warpSeconds + f.blurSeconds + f.picturesSeconds);
+  }
 }

@@ -793,6 +793,63 @@ TEST(Views, PicturesConvertToAndFromVTKAsTheFormulasSay)
     }
 }
 
+TEST(Views, SrgbImagesBecomeTheirCodesAndLinearLightInOnePass)
+{
+  // vtkSrgbImageToPictures: the two calls it replaces (vtkImageToPicture with
+  // scale 1 / 255, decodeSrgbInPlace of a copy), to the bit, for every code
+  // in each channel and with margins; other arrays (float, one component)
+  // take those calls themselves.
+  const int W = 37, H = 29;
+  for (const int type : { VTK_UNSIGNED_CHAR, VTK_FLOAT })
+    for (const int nc : { 3, 1 })
+    {
+      vtkNew<vtkImageData> img;
+      img->SetDimensions(W, H, 1);
+      img->AllocateScalars(type, nc);
+      vtkDataArray* a = img->GetPointData()->GetScalars();
+      for (vtkIdType i = 0; i < a->GetNumberOfTuples(); ++i)
+        for (int k = 0; k < nc; ++k)
+          a->SetComponent(i, k, type == VTK_UNSIGNED_CHAR ? (i * 7 + k * 85) % 256 : ((i * 7 + k * 85) % 256) / 255.0);
+      for (const int m : { 0, 3 })
+      {
+        PlanarImage codes(5, 5, 1), linear;
+        vtkSrgbImageToPictures(img, m, codes, linear);
+        PlanarImage wantCodes;
+        vtkImageToPicture(img, 1.0 / 255.0, wantCodes, m);
+        std::vector<float> wantLinear = wantCodes.data;
+        decodeSrgbInPlace(wantLinear.data(), wantLinear.size());
+        ASSERT_EQ(codes.width, W - 2 * m);
+        ASSERT_EQ(codes.height, H - 2 * m);
+        ASSERT_EQ(codes.channels, nc);
+        ASSERT_EQ(linear.width, codes.width);
+        ASSERT_EQ(linear.channels, nc);
+        ASSERT_EQ(codes.data.size(), wantCodes.data.size());
+        EXPECT_EQ(std::memcmp(codes.data.data(), wantCodes.data.data(), codes.data.size() * sizeof(float)), 0)
+          << "type " << type << ", " << nc << " components, margin " << m;
+        EXPECT_EQ(std::memcmp(linear.data.data(), wantLinear.data(), wantLinear.size() * sizeof(float)), 0)
+          << "type " << type << ", " << nc << " components, margin " << m;
+      }
+    }
+  // Every code reaches its own value in each of the three channels (the
+  // image above holds all 256 in each).
+  vtkNew<vtkImageData> img;
+  img->SetDimensions(256, 1, 1);
+  img->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
+  for (int i = 0; i < 256; ++i)
+    for (int k = 0; k < 3; ++k)
+      img->SetScalarComponentFromDouble(i, 0, 0, k, (i + 100 * k) % 256);
+  PlanarImage codes, linear;
+  vtkSrgbImageToPictures(img, 0, codes, linear);
+  for (int i = 0; i < 256; ++i)
+    for (int k = 0; k < 3; ++k)
+    {
+      const int code = (i + 100 * k) % 256;
+      const float v = static_cast<float>(code * (1.0 / 255.0));
+      ASSERT_EQ(codes.at(k, 0, i), v) << code;
+      ASSERT_EQ(linear.at(k, 0, i), static_cast<float>(srgbToLinear(v))) << code;
+    }
+}
+
 TEST(Views, CaptureReadsTheFrameLastRendered)
 {
   // captureWindow reads what the window last rendered and does not render it

@@ -1,3 +1,4 @@
+#include "LensError.h"
 #include "LensGenerator.h"
 #include "TestLenses.h"
 #include "vtkDepthDependentConvolution.h"
@@ -257,4 +258,81 @@ TEST(vtkDepthDependentConvolution, KnobsAndLensReexecuteAndProgressIsReported)
   filter->SetLens(std::make_shared<LensModel>(test::gaussianLens(2, 2, 2, 9)));
   filter->Update();
   EXPECT_GT(filter->GetOutput()->GetMTime(), t2);
+}
+
+TEST(vtkDepthDependentConvolution, BlurPictureIsTheWholeImagesRequestData)
+{
+  // Pictures in, a picture out: the same floats as the pipeline's output
+  // (and GetOutputPicture after RequestData holds them too), for distances
+  // and z-depths, exact and adaptive; the output port is left alone.
+  auto lens = smallProgressive();
+  const int W = 88, H = 60;
+  Frame f(W, H, VTK_FLOAT);
+  for (int method : { 2, 4 })
+    for (int kind : { 0, 1 })
+    {
+      vtkNew<vtkDepthDependentConvolution> pipeline, pictures;
+      for (vtkDepthDependentConvolution* filter : { pipeline.GetPointer(), pictures.GetPointer() })
+      {
+        setUpFFT(filter, f, lens);
+        filter->SetMethod(method);
+        filter->SetTolerance(method == 4 ? 1e-3 : 0.0);
+        filter->SetDepthKind(kind);
+      }
+      pipeline->Update();
+      vtkImageData* out = pipeline->GetOutput();
+      const PlanarImage& kept = pipeline->GetOutputPicture();
+      ASSERT_TRUE(pictures->BlurPicture(f.picture, f.depthPicture));
+      const PlanarImage& blurred = pictures->GetOutputPicture();
+      ASSERT_EQ(blurred.width, W);
+      ASSERT_EQ(blurred.height, H);
+      ASSERT_EQ(blurred.channels, 3);
+      EXPECT_EQ(pictures->GetLastStats().method, method == 4 ? BlurMethod::Adaptive : BlurMethod::FFT);
+      for (int j = 0; j < H; ++j)
+        for (int i = 0; i < W; ++i)
+          for (int k = 0; k < 3; ++k)
+          {
+            const float v = out->GetScalarComponentAsFloat(i, j, 0, k);
+            ASSERT_EQ(v, blurred.at(k, H - 1 - j, i)) << "method " << method << ", depth kind " << kind;
+            ASSERT_EQ(v, kept.at(k, H - 1 - j, i)) << "method " << method << ", depth kind " << kind;
+          }
+      EXPECT_EQ(pictures->GetOutput()->GetNumberOfPoints(), 0);
+      // A second frame blurs into the first one's storage (handed back to
+      // the engine): the same picture again.
+      const std::vector<float> first = blurred.data;
+      ASSERT_TRUE(pictures->BlurPicture(f.picture, f.depthPicture));
+      EXPECT_EQ(pictures->GetOutputPicture().data, first);
+    }
+}
+
+TEST(vtkDepthDependentConvolution, BlurPictureRefusesPicturesThatDoNotMatch)
+{
+  Frame f(40, 30, VTK_FLOAT);
+  vtkNew<vtkDepthDependentConvolution> filter;
+  try
+  {
+    filter->BlurPicture(f.picture, f.depthPicture);
+    FAIL() << "no lens: expected an error";
+  }
+  catch (const LensError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("no lens"), std::string::npos) << e.what();
+  }
+  setUpFFT(filter, f, smallProgressive());
+  const PlanarImage smaller(40, 29, 1), twoChannels(40, 30, 2);
+  for (const PlanarImage* depth : { &smaller, &twoChannels })
+    try
+    {
+      filter->BlurPicture(f.picture, *depth);
+      FAIL() << "expected an error";
+    }
+    catch (const LensError& e)
+    {
+      EXPECT_NE(std::string(e.what()).find("expected the same size and one depth channel"), std::string::npos)
+        << e.what();
+    }
+  // A bad depth is the core's error, named as for any caller.
+  PlanarImage negative = f.depthPicture;
+  negative.at(0, 3, 5) = -1.0f;
+  EXPECT_THROW(filter->BlurPicture(f.picture, negative), LensError);
 }

@@ -97,6 +97,11 @@ TEST(vtkDistortionWarp, MatchesTheCoreFlipsRowsAndKeepsItsPlan)
   for (size_t i = 0; i < c2.data.size(); ++i)
     ASSERT_NEAR(vc.data[i], c2.data[i], 1e-6) << i;
   EXPECT_EQ(vd.data, d2.data);
+  // The output pictures hold what the ports hold, rows top-down (what
+  // vtkDepthDependentConvolution::BlurPicture takes from the warp).
+  EXPECT_EQ(warp->GetColorOutputPicture().data, vc.data);
+  EXPECT_EQ(warp->GetDepthOutputPicture().data, vd.data);
+  EXPECT_EQ(warp->GetColorOutputPicture().channels, 3);
   EXPECT_EQ(warp->GetLastStats().outsideShare, 0.0);
   // New input, same lens and geometry: the kept plan gives what a fresh warp gives.
   makeInputs(in.width, in.height, colour, depth, 7);
