@@ -209,6 +209,19 @@ TEST(Simulator, ADistortedFramesPicturesAreThePipelinesValues)
     EXPECT_EQ(std::memcmp(f.original.data.data(), expected.data(), expected.size() * sizeof(float)), 0);
     EXPECT_EQ(f.originalSRGB.width, 160);
 
+    // The nearest and farthest finite depths (taken in blocks on every core).
+    double nearest = INFINITY, farthest = 0;
+    for (float d : f.depth.data)
+      if (std::isfinite(d))
+      {
+        nearest = std::min(nearest, static_cast<double>(d));
+        farthest = std::max(farthest, static_cast<double>(d));
+      }
+    EXPECT_EQ(f.nearestM, nearest);
+    EXPECT_EQ(f.farthestM, farthest);
+    EXPECT_LT(f.nearestM, 0.5); // the reading card at 40 cm
+    EXPECT_GT(f.farthestM, 4.0); // the chart at 5 m
+
     EXPECT_GT(f.picturesSeconds, 0.0);
     EXPECT_GE(f.totalSeconds,
       f.renderSeconds + f.captureSeconds + f.depthSeconds + f.warpSeconds + f.blurSeconds + f.picturesSeconds);
