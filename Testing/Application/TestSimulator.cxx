@@ -97,9 +97,10 @@ TEST(Simulator, AdaptiveStaysWithinItsBoundOnEveryBuiltinScene)
 
 TEST(Simulator, TheFramesLinearOriginalIsItsSRGBDecoded)
 {
-  // The simulator decodes the frame in blocks on every core; each value must
-  // be the one the whole picture decoded at once gives, to the bit (a frame
-  // of more than one block: 400 x 300 x 3 samples).
+  // The simulator decodes the frame by a table of the 256 codes, rows on
+  // every core (vtkSrgbImageToPictures); each value must be the one
+  // decodeSrgbInPlace gives the whole picture at once, to the bit (a frame
+  // of many rows a thread: 400 x 300 x 3 samples).
   SimulatorOptions so;
   so.scene.scene = "builtin:optometry";
   so.lens = "builtin:paper";
