@@ -35,6 +35,21 @@ inline vtkSmartPointer<vtkImageData> toVTK8(const PlanarImage& p)
   return img;
 }
 
+// A picture as a float VTK image (VTK's rows bottom-up), as a pipeline of
+// linear light or depths holds it: every channel, each value as it is.
+inline vtkSmartPointer<vtkImageData> toVTKFloat(const PlanarImage& p)
+{
+  auto img = vtkSmartPointer<vtkImageData>::New();
+  img->SetDimensions(p.width, p.height, 1);
+  img->AllocateScalars(VTK_FLOAT, p.channels);
+  auto* d = static_cast<float*>(img->GetScalarPointer());
+  for (int j = 0; j < p.height; ++j)
+    for (int i = 0; i < p.width; ++i)
+      for (int k = 0; k < p.channels; ++k)
+        d[(static_cast<size_t>(j) * p.width + i) * p.channels + k] = p.at(k, p.height - 1 - j, i);
+  return img;
+}
+
 // Returns an empty string when the picture matches, else what went wrong.
 inline std::string compareWithBaseline(const PlanarImage& picture, const std::string& name, double threshold = 10.0)
 {

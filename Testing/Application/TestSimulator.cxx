@@ -1,6 +1,7 @@
 // The simulator's frames through the blur engine: on every built-in scene
 // (real depth layouts, occlusion edges, textures) the adaptive method stays
 // within the bound it states against the blur of the uncropped PSFs.
+#include "BaselineCompare.h"
 #include "DepthDependentConvolution.h"
 #include "PixelPSF.h"
 #include "Scenes.h"
@@ -13,7 +14,6 @@
 #include <vtkCamera.h>
 #include <vtkImageData.h>
 #include <vtkNew.h>
-#include <vtkSmartPointer.h>
 
 #include <cmath>
 #include <cstring>
@@ -139,23 +139,6 @@ TEST(Simulator, TellsWhetherTheCameraChangedSinceTheLastFrame)
   EXPECT_TRUE(sim.cameraChangedSinceLastFrame());
 }
 
-namespace
-{
-// A picture as a float VTK image (VTK's rows bottom-up), as a pipeline holds it.
-vtkSmartPointer<vtkImageData> floatImage(const PlanarImage& p)
-{
-  auto img = vtkSmartPointer<vtkImageData>::New();
-  img->SetDimensions(p.width, p.height, 1);
-  img->AllocateScalars(VTK_FLOAT, p.channels);
-  auto* d = static_cast<float*>(img->GetScalarPointer());
-  for (int j = 0; j < p.height; ++j)
-    for (int i = 0; i < p.width; ++i)
-      for (int k = 0; k < p.channels; ++k)
-        d[(static_cast<size_t>(j) * p.width + i) * p.channels + k] = p.at(k, p.height - 1 - j, i);
-  return img;
-}
-} // namespace
-
 TEST(Simulator, ADistortedFramesPicturesAreThePipelinesValues)
 {
   // With distortion the blur takes the warp's pictures (BlurPicture) and the
@@ -185,8 +168,8 @@ TEST(Simulator, ADistortedFramesPicturesAreThePipelinesValues)
 
     vtkNew<vtkDepthDependentConvolution> blur;
     vtkDepthDependentConvolution* used = sim.blurFilter();
-    blur->SetColorInputData(floatImage(f.distorted));
-    blur->SetDepthInputData(floatImage(f.depth));
+    blur->SetColorInputData(test::toVTKFloat(f.distorted));
+    blur->SetDepthInputData(test::toVTKFloat(f.depth));
     blur->SetLens(used->GetLens());
     blur->SetFieldOfViewH(used->GetFieldOfViewH());
     blur->SetMethod(used->GetMethod());

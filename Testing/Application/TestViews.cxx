@@ -403,19 +403,9 @@ TEST(FilterBaselines, TestCardThroughThePaperLens)
 {
   const PlanarImage color = readColorImage(std::string(LENSSIM_SOURCE_DIR) + "/Data/Images/testcard.png");
   const PlanarImage depth = readDepthImage(std::string(LENSSIM_SOURCE_DIR) + "/Data/Images/testcard-depth.exr");
-  auto toVTKFloat = [](const PlanarImage& p) {
-    vtkNew<vtkImageData> img;
-    img->SetDimensions(p.width, p.height, 1);
-    img->AllocateScalars(VTK_FLOAT, p.channels);
-    for (int j = 0; j < p.height; ++j)
-      for (int i = 0; i < p.width; ++i)
-        for (int k = 0; k < p.channels; ++k)
-          img->SetScalarComponentFromFloat(i, j, 0, k, p.at(k, p.height - 1 - j, i));
-    return vtkSmartPointer<vtkImageData>(img);
-  };
   vtkNew<vtkDepthDependentConvolution> f;
-  f->SetColorInputData(toVTKFloat(color));
-  f->SetDepthInputData(toVTKFloat(depth));
+  f->SetColorInputData(test::toVTKFloat(color));
+  f->SetDepthInputData(test::toVTKFloat(depth));
   f->SetLens(std::make_shared<LensModel>(loadLens("builtin:paper", nullptr)));
   f->SetFieldOfViewH(20);
   f->Update();
