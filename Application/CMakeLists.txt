@@ -15,6 +15,7 @@ configure_file(${PROJECT_BINARY_DIR}/generated/BuiltinScenes.inc.new
 
 add_library(LensSimApp STATIC
   CommandApply.cxx
+  CommandLine.cxx
   CommandBench.cxx
   CommandInfo.cxx
   CommandMakeLens.cxx

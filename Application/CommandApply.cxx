@@ -1,4 +1,5 @@
 #include "CommandApply.h"
+#include "CommandLine.h"
 
 #include "AtomicFile.h"
 
@@ -394,7 +395,7 @@ void addApplyCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     ->check(fileOrPattern);
   cmd->add_option("--fov-h", c->fovH, "horizontal field of view of the image in degrees (0 < F < 180)")
     ->required()
-    ->check(CLI::Range(1e-6, 179.999999));
+    ->check(numberIn(1e-6, 179.999999));
   cmd->add_option("--out", c->out, "output image: .exr/.tif float32 linear, .png 8-bit sRGB; or a pattern: out/blurred_%04d.png");
   cmd->add_option("--list", c->list,
        "a sequence as a file of color,depth,out lines (paths relative to the file; # comments), instead of\n"
@@ -410,11 +411,11 @@ void addApplyCommand(CLI::App& app, int& exitCode, const std::string& commandLin
        "| lowrank (K-term PSF basis, approximate, reports its error bound) | adaptive (per tile the fewest terms\n"
        "of a basis of the PSFs its pixels mix whose proven error bound stays within --tolerance; auto with a tolerance)")
     ->check(CLI::IsMember({ "auto", "direct", "fft", "lowrank", "adaptive" }));
-  cmd->add_option("--rank", c->rank, "lowrank: basis terms K (default 8)")->check(CLI::Range(1, 100000));
+  cmd->add_option("--rank", c->rank, "lowrank: basis terms K (default 8)")->check(wholeNumberIn(1, 100000));
   CLI::Option* toleranceOpt = cmd->add_option("--tolerance", c->tolerance,
        "adaptive: the largest error allowed, relative to the brightest colour, the PSF crop included (e.g. 1e-3;\n"
        "with --method auto it selects adaptive; without --psf-eps the crop takes a twentieth: eps = T/60)")
-    ->check(CLI::Range(1e-9, 1.0));
+    ->check(numberIn(1e-9, 1.0));
   cmd->add_option("--mode", c->mode,
        "gather (the paper's: the receiving pixel's PSF, default) | scatter (each source spreads by its own PSF)\n"
        "| layered (depth bands blurred with their coverage, composited back to front)")
@@ -423,16 +424,16 @@ void addApplyCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     ->check(CLI::IsMember({ "local", "uniform" }));
   CLI::Option* epsOpt = cmd->add_option("--psf-eps", c->eps,
        "fraction of PSF energy the pixel support may drop (default 1e-4; with --tolerance T: T/60)")
-    ->check(CLI::Range(0.0, 0.999999));
+    ->check(numberIn(0.0, 0.999999));
   cmd->add_option("--depth-kind", c->depthKind, "distance (along the ray, default) | z (along the view axis)")
     ->check(CLI::IsMember({ "distance", "z" }));
   cmd->add_flag("--no-distortion{false}", c->distortion,
     "blur only: do not warp through the lens's deviation map (lens format version 2) first");
   cmd->add_option("--display-width-mm", c->displayWidthMm,
        "the output's shown width in mm: apply says where to sit so that it subtends the input's field of view")
-    ->check(CLI::Range(1.0, 100000.0));
+    ->check(numberIn(1.0, 100000.0));
   cmd->add_option("--threads", c->threads, "threads (default all cores); the output is the same bits for any")
-    ->check(CLI::Range(0, 256));
+    ->check(wholeNumberIn(0, 256));
   cmd->callback([c, &exitCode, commandLine, toleranceOpt, epsOpt]() {
     checkToleranceOptions(c->method, toleranceOpt->count() > 0);
     if (toleranceOpt->count() && !epsOpt->count())

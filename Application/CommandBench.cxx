@@ -1,4 +1,5 @@
 #include "CommandBench.h"
+#include "CommandLine.h"
 
 #include "InvariantConvolution.h"
 
@@ -336,17 +337,17 @@ void addBenchCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     "256 and 512 (unless --sizes says otherwise), at most 3 repetitions and 64 pupil points");
   CLI::Option* repsOpt =
     cmd->add_option("--repetitions", c->repetitions, "timed runs per entry, the median is reported (default 5)")
-      ->check(CLI::Range(1, 1000));
+      ->check(wholeNumberIn(1, 1000));
   cmd->add_option("--out", c->out, "output folder for bench.csv and pareto.png (default ./lenssim-bench)");
   cmd->add_flag("!--no-ground-truth", c->groundTruth,
     "skip the occlusion-correct ground truth (accumulation over the pupil, the eye alone, geometric optics)");
   CLI::Option* samplesOpt = cmd->add_option("--samples", c->samples, "ground truth: pupil points (default 128; --quick 64)")
-    ->check(CLI::Range(1, 100000));
+    ->check(wholeNumberIn(1, 100000));
   cmd->add_option("--pupil-mm", c->pupilMm,
        "ground truth: pupil diameter (default 4 mm; larger pupils blur more and stress occlusion edges)")
-    ->check(CLI::Range(0.5, 12.0));
+    ->check(numberIn(0.5, 12.0));
   cmd->add_option("--focus-m", c->focusM, "ground truth: the distance the eye is focused at (default 1 m)")
-    ->check(CLI::Range(0.1, 1000.0));
+    ->check(numberIn(0.1, 1000.0));
   cmd->callback([c, &exitCode, commandLine, sizesOpt, repsOpt, samplesOpt]() {
     namespace fs = std::filesystem;
     std::vector<int> sizes;

@@ -1,4 +1,5 @@
 #include "CommandInfo.h"
+#include "CommandLine.h"
 #include "Distortion.h"
 
 #include "LensManifest.h"
@@ -240,15 +241,15 @@ void addInfoCommand(CLI::App& app, int& exitCode)
   cmd->add_flag("--json", opts->json, "print the same as JSON");
   auto* display = cmd->add_option("--display", opts->display,
     "also report the pixel PSF support for a display this many pixels wide");
-  display->check(CLI::Range(1, 65536));
+  display->check(wholeNumberIn(1, 65536));
   auto* fov = cmd->add_option("--fov-h", opts->fovH,
     "horizontal field of view of that display in degrees (0 < F < 180); needs --display");
-  fov->check(CLI::Range(1e-9, 179.999999999));
+  fov->check(numberIn(1e-9, 179.999999999));
   display->needs(fov);
   fov->needs(display);
   cmd->add_option("--psf-eps", opts->eps,
        "fraction of each PSF's energy the common pixel support may drop (default 1e-4)")
-    ->check(CLI::Range(0.0, 0.999999));
+    ->check(numberIn(0.0, 0.999999));
   cmd->add_option("--psf-scale", opts->scale,
        "local: exact scale at each node (default); uniform: the paper's single central scale")
     ->check(CLI::IsMember({ "local", "uniform" }));

@@ -1,4 +1,5 @@
 #include "CommandMakeLens.h"
+#include "CommandLine.h"
 
 #include "Distortion.h"
 #include "LensError.h"
@@ -161,10 +162,10 @@ void addMakeLensCommand(CLI::App& app, int& exitCode, const std::string& command
   cmd->add_flag("--rgb", c->rgb, "three channels at 610/550/465 nm with the eye's longitudinal chromatic aberration")
     ->group(g);
   cmd->add_option("--age", c->age, "age in years, sets the amplitude of accommodation (Hofstetter; default 60)")
-    ->check(CLI::Range(0.0, 120.0))
+    ->check(numberIn(0.0, 120.0))
     ->group(g);
   cmd->add_option("--accommodation-D", c->accommodation, "amplitude of accommodation in D (instead of --age)")
-    ->check(CLI::Range(0.0, 20.0))
+    ->check(numberIn(0.0, 20.0))
     ->group(g);
   cmd->add_option("--focus", c->focus,
        "best: the eye accommodates to each object; fixed:METRES: it keeps the accommodation that makes a\n"
@@ -189,18 +190,18 @@ void addMakeLensCommand(CLI::App& app, int& exitCode, const std::string& command
        "PSF width and height in samples (default: paper 80; others the smallest odd size that holds the blur)")
     ->group(g);
   cmd->add_flag("--geometric", c->geometric, "ray-optics PSFs without diffraction")->group(g);
-  cmd->add_option("--threads", c->threads, "threads (default: all cores)")->check(CLI::Range(0, 256))->group(g);
+  cmd->add_option("--threads", c->threads, "threads (default: all cores)")->check(wholeNumberIn(0, 256))->group(g);
   g = "Presets";
   cmd->add_option("--near-m", c->nearM, "paper: distance of the perfect-vision plane in m (default 1)")->group(g);
   cmd->add_option("--sphere", c->sphere, "single-vision: sphere beyond the distance correction, D")->group(g);
   cmd->add_option("--cylinder", c->cylinder, "single-vision: cylinder, D")->group(g);
-  cmd->add_option("--axis", c->axis, "single-vision: cylinder axis, TABO degrees")->check(CLI::Range(0.0, 180.0))->group(g);
+  cmd->add_option("--axis", c->axis, "single-vision: cylinder axis, TABO degrees")->check(numberIn(0.0, 180.0))->group(g);
   g = "Lens material and prism (distortion)";
   cmd->add_option("--index", c->index,
        "refractive index n_d of the lens material (default 1.5; single-vision also uses it for its\n"
-       "oblique astigmatism)")->check(CLI::Range(1.3, 2.0))->group(g);
+       "oblique astigmatism)")->check(numberIn(1.3, 2.0))->group(g);
   cmd->add_option("--abbe", c->abbe, "Abbe number V_d of the lens material (default 58): colour fringes, and with\n"
-       "--rgb the lens's own chromatic power")->check(CLI::Range(15.0, 100.0))->group(g);
+       "--rgb the lens's own chromatic power")->check(numberIn(15.0, 100.0))->group(g);
   cmd->add_option("--material", c->material, "cr39 (1.498, 58) | polycarbonate (1.586, 30) | 1.67 (32) | 1.74 (33): sets\n"
        "--index and --abbe; explicit --index or --abbe win")
     ->check(CLI::IsMember({ "cr39", "polycarbonate", "1.67", "1.74" }))->group(g);

@@ -1,4 +1,5 @@
 #include "CommandRender.h"
+#include "CommandLine.h"
 
 #include "AtomicFile.h"
 #include "DisplayGeometry.h"
@@ -84,7 +85,7 @@ void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
   cmd->add_flag("--list-cameras", r.listCameras, "print the model file's cameras (name, field of view, position) and stop");
   cmd->add_option("--import-timeout", r.sim.scene.importTimeoutS,
        "seconds a model file's import may take before it is stopped (default 120; memory: --max-memory)")
-    ->check(CLI::Range(0.1, 86400.0));
+    ->check(numberIn(0.1, 86400.0));
   cmd->add_option("--lens", r.sim.lens, "LENS: builtin:NAME, a lens.json or its folder (default builtin:progressive)");
   cmd->add_option("--size", r.size, "image size WxH in pixels (default 768x768)");
   cmd->add_option_function<double>("--fov-h", [&r](double v) { r.sim.fovH = v; r.fovGiven = true; },
@@ -96,12 +97,12 @@ void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
   cmd->add_option_function<double>("--tolerance", [&r](double v) { r.sim.tolerance = v; r.toleranceGiven = true; },
        "adaptive: the largest error allowed, relative to the brightest colour, the PSF crop included (e.g. 1e-3;\n"
        "with --method auto it selects adaptive; without --psf-eps, eps = T/60)")
-    ->check(CLI::Range(1e-9, 1.0));
+    ->check(numberIn(1e-9, 1.0));
   cmd->add_option("--mode", r.sim.mode, "gather | scatter | layered")->check(CLI::IsMember({ "gather", "scatter", "layered" }));
-  cmd->add_option("--rank", r.sim.rank, "lowrank: basis terms (default 8)")->check(CLI::Range(1, 100000));
+  cmd->add_option("--rank", r.sim.rank, "lowrank: basis terms (default 8)")->check(wholeNumberIn(1, 100000));
   cmd->add_option_function<double>("--psf-eps", [&r](double v) { r.sim.eps = v; r.epsGiven = true; },
        "fraction of PSF energy the pixel support may drop (default 1e-4; with --tolerance T: T/60)")
-    ->check(CLI::Range(0.0, 0.999999));
+    ->check(numberIn(0.0, 0.999999));
   cmd->add_option("--psf-scale", r.sim.psfScale, "local | uniform")->check(CLI::IsMember({ "local", "uniform" }));
   cmd->add_option("--units", r.sim.scene.units,
        "a model file's units: m | cm | mm | in (default: as the file states, else m)")
@@ -113,16 +114,16 @@ void addSimulatorOptions(CLI::App* cmd, RenderRequest& r)
   cmd->add_option("--display-width-mm", r.displayWidthMm,
        "a calibrated display: the picture's shown width in mm (with --display-px and --viewing-distance-mm:\n"
        "the field of view becomes 2 atan(W / 2D), overriding --fov-h, so the picture subtends the wearer's angles)")
-    ->check(CLI::Range(1.0, 100000.0));
+    ->check(numberIn(1.0, 100000.0));
   cmd->add_option("--display-px", r.displayPx, "a calibrated display: its pixels across, N or WxH (sets --size)");
   cmd->add_option("--viewing-distance-mm", r.viewingDistanceMm, "a calibrated display: the viewer's eye to the screen, mm")
-    ->check(CLI::Range(10.0, 100000.0));
+    ->check(numberIn(10.0, 100000.0));
   cmd->add_flag("--no-distortion{false}", r.sim.distortion,
     "blur only: do not warp through the lens's deviation map (lens format version 2; a lens without\n"
     "one, such as builtin:paper, never distorts)");
   cmd->add_option("--distance-m", r.sim.scene.distanceM,
        "imported models: distance of their nearest point ahead of the eye (default 1 m)")
-    ->check(CLI::Range(0.05, 1000.0));
+    ->check(numberIn(0.05, 1000.0));
 }
 
 // "WxH", 16 to 8192 pixels a side; errors name the option and what it takes.
@@ -730,7 +731,7 @@ void addRenderCommand(CLI::App& app, int& exitCode, const std::string& commandLi
   cmd->add_option("--path", r->path,
     "a head path (CSV '# lenssim-path 1': time_s, yaw_deg, pitch_deg, roll_deg[, eye_x_m, eye_y_m,\n"
     "eye_z_m]; Documentation/Application.md): writes frames/NNNNN.png and video.mp4 (H.264) along it");
-  cmd->add_option("--fps", r->fps, "frames per second along --path (default 25)")->check(CLI::Range(1, 240));
+  cmd->add_option("--fps", r->fps, "frames per second along --path (default 25)")->check(wholeNumberIn(1, 240));
   cmd->add_flag("--as-recorded", r->asRecorded,
     "with --path: one frame per row of the file, at its pose (replaying a session of `view --record`)");
   cmd->add_option("--path-image", r->pathImage, "what the path's frames show: blurred (default) | distorted (sharp)")

@@ -1,4 +1,5 @@
 #include "CommandSweep.h"
+#include "CommandLine.h"
 
 #include "AtomicFile.h"
 #include "HeadlessDisplay.h"
@@ -869,9 +870,9 @@ void addSweepCommand(CLI::App& app, int& exitCode, const std::string& commandLin
   cmd->add_option("STUDY", c->study, "the study file (.json, format lenssim-study)")->required();
   cmd->add_option("--out", c->out, "the sweep's folder (made if missing; a rerun resumes it)")->required();
   cmd->add_option("--jobs", c->jobs, "local workers, each running one task at a time (default 1; under MPI each\n"
-                                     "rank is one worker)")->check(CLI::Range(1, 1024));
+                                     "rank is one worker)")->check(wholeNumberIn(1, 1024));
   cmd->add_option("--threads", c->threads, "threads per task (default: the cores divided among the workers)")
-    ->check(CLI::Range(1, 1024));
+    ->check(wholeNumberIn(1, 1024));
   cmd->add_flag("--dry-run", c->dryRun, "list the tasks, which are finished, and the estimated time and disk; write nothing");
   cmd->callback([c, &exitCode]() {
     const bool mpi = launchedByMPI() && !c->dryRun;

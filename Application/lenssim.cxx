@@ -3,6 +3,7 @@
 #include "CommandApply.h"
 #include "CommandBench.h"
 #include "CommandInfo.h"
+#include "CommandLine.h"
 #include "CommandMakeLens.h"
 #include "CommandRender.h"
 #include "CommandSweep.h"
@@ -36,7 +37,7 @@ int main(int argc, char** argv)
   app.add_option_function<double>("--max-memory",
        [](double mb) { lenssim::setMemoryLimitBytes(static_cast<size_t>(mb * 1048576.0)); },
        "memory a run may use, MB (default 80% of physical memory); larger jobs are refused up front")
-    ->check(CLI::Range(1.0, 1e9));
+    ->check(lenssim::numberIn(1.0, 1e9));
   // The command line as typed, for the metadata of every output.
   std::string commandLine;
   for (int i = 0; i < argc; ++i)
@@ -51,6 +52,7 @@ int main(int argc, char** argv)
   lenssim::addRenderCommand(app, exitCode, commandLine);
   lenssim::addSweepCommand(app, exitCode, commandLine);
   lenssim::addViewCommand(app, exitCode, commandLine);
+  lenssim::refuseNonFiniteNumbers(app);
   try
   {
     app.parse(argc, argv);

@@ -46,7 +46,7 @@ foreach(dir ${bad_cases})
   endif()
 endforeach()
 
-foreach(name TestCommandApply TestHeadPath TestLensSource)
+foreach(name TestCommandApply TestCommandLine TestHeadPath TestLensSource)
   add_executable(${name} ${name}.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensSimApp PkgConfig::OIIO GTest::gtest_main)
@@ -87,6 +87,11 @@ lenssim_cli_test(apply-tolerance-below-crop 1 "--tolerance 0.0001 is below what 
 lenssim_cli_test(apply-size-mismatch 1 "depth map is 320 x 240.*must match" apply --lens builtin:paper --color ${DATA}/Lenses/paper/psf_h0_v0_d1.exr --depth ${IMG}/testcard-depth.exr --fov-h 20 --out x.exr)
 lenssim_cli_test(apply-color-as-depth 1 "depth map has one channel" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard.png --fov-h 20 --out x.exr)
 lenssim_cli_test(apply-bad-fov 2 "fov-h" apply --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 200 --out x.exr)
+# Numbers that are not finite, on options with a range and without (Application/CommandLine.h).
+lenssim_cli_test(apply-tolerance-nan 2 "--tolerance: nan is not a finite number" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --tolerance nan --out x.exr)
+lenssim_cli_test(apply-tolerance-zero 2 "--tolerance: 0 is not in \\[1e-09, 1\\]" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --tolerance 0 --out x.exr)
+lenssim_cli_test(make-lens-sphere-nan 2 "--sphere: nan is not a finite number" make-lens single-vision --sphere nan --out sphere-nan-lens)
+lenssim_cli_test(render-fov-inf 2 "--fov-h: inf is not a finite number" render --fov-h inf --out x)
 lenssim_cli_test(apply-missing-color 2 "File does not exist" apply --color nope.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out x.exr)
 lenssim_cli_test(apply-overwrite-input 1 "never overwrites its inputs" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out ${IMG}/testcard.png)
 
@@ -277,7 +282,7 @@ add_test(NAME cli.sweep COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/Sweep.sh $<TARGET_FI
 set_tests_properties(cli.sweep PROPERTIES LABELS "cli" TIMEOUT 600
   ENVIRONMENT "LENSSIM_CACHE_DIR=${CMAKE_CURRENT_BINARY_DIR}/lens-cache")
 lenssim_cli_test(sweep-no-study 2 "STUDY is required" sweep --out sweep-none)
-lenssim_cli_test(sweep-bad-jobs 2 "--jobs: Value 0 not in range" sweep ${DATA}/Studies/adds-and-designs.json --jobs 0 --out sweep-bad-jobs)
+lenssim_cli_test(sweep-bad-jobs 2 "--jobs: 0 is not in \\[1, 1024\\]" sweep ${DATA}/Studies/adds-and-designs.json --jobs 0 --out sweep-bad-jobs)
 lenssim_cli_test(sweep-dry-run 0 "sweep --dry-run: .*adds-and-designs.json: study adds-and-designs, 12 jobs .*to do +lens +lenses/prog_add_D-1_design-soft-.*to do +reference +references/optometry__reading__512x512-.*nothing written" sweep ${DATA}/Studies/adds-and-designs.json --dry-run --out sweep-dry-run)
 
 # The corpus of bad study files: NAME.expected.txt holds the message that
