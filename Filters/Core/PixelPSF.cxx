@@ -1,9 +1,12 @@
 #include "PixelPSF.h"
 
 #include "LensError.h"
+#include "MemoryLimit.h"
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
+#include <sstream>
 
 namespace lenssim
 {
@@ -22,6 +25,14 @@ struct AxisMap
   int radius = 0;
   std::vector<std::vector<Tap>> taps; // per input sample
 };
+
+// The side of n samples resampled by k (axisMap's 2 radius + 1), in double.
+double resampledSide(int n, double k)
+{
+  if (n % 2 == 1 && std::abs(k - 1.0) <= 1e-6)
+    return n;
+  return 2.0 * std::max(0.0, std::ceil(n * k / 2.0 - 0.5 - 1e-9)) + 1.0;
+}
 
 AxisMap axisMap(int n, double k)
 {
@@ -190,14 +201,38 @@ PixelPSFGrid makePixelPSFs(const LensModel& lens, const DisplayGeometry& display
   grid.scaleY.resize(n);
   grid.energyKept.resize(n);
 
-  std::vector<PlanarImage> resampled(n);
-  int rx = 0, ry = 0;
+  // The resampled pictures' sides, before any is made: a tiny field of view
+  // or a huge display makes a sample span thousands of pixels, and the
+  // pictures (all kept until the common support is known), the resampling's
+  // work arrays and the grid would not fit (`apply --fov-h 1e-5` had ended
+  // in std::bad_alloc, an internal error). In double: the side overflows an
+  // int long before the memory runs out.
+  double resampledBytes = 0, workBytes = 0, largestW = 0, largestH = 0;
   for (size_t node = 0; node < n; ++node)
   {
     size_t h, v, d;
     lens.nodeCoords(node, h, v, d);
     pixelScale(lens.samplePitchRad(node), lens.hAnglesDeg[h], lens.vAnglesDeg[v], display,
       options.scale, grid.scaleX[node], grid.scaleY[node]);
+    const PlanarImage& psf = lens.psfs[node];
+    const double ow = resampledSide(psf.width, grid.scaleX[node]), oh = resampledSide(psf.height, grid.scaleY[node]);
+    resampledBytes += ow * oh * psf.channels * sizeof(float);
+    workBytes = std::max(workBytes, (static_cast<double>(psf.height) + oh) * ow * sizeof(double));
+    largestW = std::max(largestW, ow);
+    largestH = std::max(largestH, oh);
+  }
+  // The grid's pictures are cropped from them, at most the largest sides each.
+  const double gridBytes = static_cast<double>(n) * largestW * largestH * grid.channels * sizeof(float);
+  std::ostringstream what;
+  what << "making the lens's PSFs at the pixel size of a display " << display.width << " px wide over "
+       << display.fovHDeg << " deg (up to " << std::fixed << std::setprecision(0) << largestW << " x " << largestH
+       << " px each; a wider field of view or fewer pixels makes them smaller)";
+  checkMemory(resampledBytes + workBytes + gridBytes, what.str());
+
+  std::vector<PlanarImage> resampled(n);
+  int rx = 0, ry = 0;
+  for (size_t node = 0; node < n; ++node)
+  {
     resampled[node] = resamplePSF(lens.psfs[node], grid.scaleX[node], grid.scaleY[node]);
     int nrx, nry;
     energySupport(resampled[node], options.eps, nrx, nry);

@@ -91,6 +91,8 @@ lenssim_cli_test(apply-bad-fov 2 "fov-h" apply --color ${IMG}/testcard.png --dep
 lenssim_cli_test(apply-tolerance-nan 2 "--tolerance: nan is not a finite number" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --tolerance nan --out x.exr)
 lenssim_cli_test(apply-tolerance-zero 2 "--tolerance: 0 is not in \\[1e-09, 1\\]" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --tolerance 0 --out x.exr)
 lenssim_cli_test(make-lens-sphere-nan 2 "--sphere: nan is not a finite number" make-lens single-vision --sphere nan --out sphere-nan-lens)
+# A field of view so narrow that the pixel PSFs would not fit: refused up front, not std::bad_alloc.
+lenssim_cli_test(apply-fov-tiny 1 "making the lens's PSFs at the pixel size of a display 320 px wide over 1e-05 deg \\(up to [0-9]+ x [0-9]+ px each.*more than the limit" apply --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 1e-5 --out x.exr)
 lenssim_cli_test(render-fov-inf 2 "--fov-h: inf is not a finite number" render --fov-h inf --out x)
 lenssim_cli_test(apply-missing-color 2 "File does not exist" apply --color nope.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out x.exr)
 lenssim_cli_test(apply-overwrite-input 1 "never overwrites its inputs" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out ${IMG}/testcard.png)

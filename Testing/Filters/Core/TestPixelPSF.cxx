@@ -1,4 +1,5 @@
 #include "LensError.h"
+#include "MemoryLimit.h"
 #include "PSFMoments.h"
 #include "PixelPSF.h"
 #include "TestLenses.h"
@@ -6,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 using namespace lenssim;
 
@@ -219,4 +221,40 @@ TEST(PixelPSF, BadKnobsAreErrors)
   EXPECT_THROW(makePixelPSFs(lens, { 100, 100, 200 }), LensError);
   EXPECT_THROW(makePixelPSFs(lens, { 100, 100, 40 }, { -1.0, PSFScale::Local }), LensError);
   EXPECT_THROW(makePixelPSFs(lens, { 100, 100, 40 }, { 1.0, PSFScale::Local }), LensError);
+}
+
+// A field of view so narrow that one PSF sample spans thousands of pixels
+// (`apply --fov-h 1e-5`) is refused up front with the sizes and the memory
+// limit, before any picture is made (it had ended in std::bad_alloc); a
+// grid that fits is made as before, and one refused under a limit below
+// its need is made again under the default.
+TEST(PixelPSF, PicturesBeyondTheMemoryLimitAreRefusedUpFront)
+{
+  const LensModel lens = test::gaussianLens(3, 3, 2, 81, 3);
+  auto messageOf = [&](const DisplayGeometry& d) {
+    try
+    {
+      makePixelPSFs(lens, d, { 1e-4, PSFScale::Local });
+    }
+    catch (const LensError& e)
+    {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  for (double fov : { 1e-6, 1e-3 })
+  {
+    const std::string m = messageOf({ 320, 240, fov });
+    EXPECT_NE(m.find("at the pixel size of a display 320 px wide over"), std::string::npos) << m;
+    EXPECT_NE(m.find("more than the limit"), std::string::npos) << m;
+    EXPECT_NE(m.find("--max-memory"), std::string::npos) << m;
+  }
+  const DisplayGeometry fits{ 1024, 1024, 40.0 };
+  EXPECT_EQ(messageOf(fits), "");
+  const size_t limit = memoryLimitBytes();
+  setMemoryLimitBytes(size_t(1) << 16); // 64 KB: less than 18 pictures of 81 x 81 floats
+  const std::string m = messageOf(fits);
+  setMemoryLimitBytes(limit);
+  EXPECT_NE(m.find("more than the limit of 0 MB"), std::string::npos) << m;
+  EXPECT_EQ(messageOf(fits), "");
 }
