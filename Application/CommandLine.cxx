@@ -1,9 +1,10 @@
 #include "CommandLine.h"
 
+#include "LensError.h"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <iomanip>
 #include <sstream>
 
 namespace lenssim
@@ -24,17 +25,14 @@ bool readNumber(const std::string& text, double& value)
 
 std::string bounds(double lo, double hi)
 {
-  std::ostringstream s;
-  s << std::setprecision(12) << "[" << lo << ", " << hi << "]";
-  return s.str();
+  return "[" + messageNumber(lo) + ", " + messageNumber(hi) + "]";
 }
 } // namespace
 
 CLI::Validator numberIn(double lo, double hi)
 {
   // Twelve digits: the bounds as written (179.999999, not 180).
-  std::ostringstream description;
-  description << std::setprecision(12) << "FLOAT in [" << lo << " - " << hi << "]";
+  const std::string description = "FLOAT in [" + messageNumber(lo) + " - " + messageNumber(hi) + "]";
   return CLI::Validator(
     [lo, hi](std::string& input) -> std::string {
       double v = 0;
@@ -46,7 +44,7 @@ CLI::Validator numberIn(double lo, double hi)
         return input + " is not in " + bounds(lo, hi);
       return {};
     },
-    description.str());
+    description);
 }
 
 CLI::Validator wholeNumberIn(long long lo, long long hi)

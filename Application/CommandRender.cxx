@@ -535,7 +535,7 @@ std::string runStereoRender(RenderRequest r, const std::string& commandLine)
   if (r.frames != 1)
     throw LensError("--stereo renders one frame per eye, or a --path; --frames is for one eye");
   if (!(r.ipdMm >= 40 && r.ipdMm <= 80))
-    throw LensError("--ipd-mm " + std::to_string(r.ipdMm) + ": expected 40 to 80 mm");
+    throw LensError("--ipd-mm " + messageNumber(r.ipdMm) + ": expected 40 to 80 mm");
   HeadlessDisplay display;
   // The cyclopean view: --eye/--look, else the scene's.
   double eye[3], look[3];

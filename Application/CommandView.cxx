@@ -1,4 +1,5 @@
 #include "CommandView.h"
+#include "CommandLine.h"
 
 #include "ColorImage.h"
 #include "CommandRender.h"
@@ -314,7 +315,8 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
   addSimulatorOptions(cmd, *r);
   cmd->add_option("--screenshot", *script,
     "render --frames frames turning the head, save the window to this PNG and quit (for tests and figures)");
-  cmd->add_option("--frames", r->frames, "with --screenshot: frames to render first (default 1)");
+  cmd->add_option("--frames", r->frames, "with --screenshot: frames to render first (default 1)")
+    ->check(wholeNumberIn(1, 100000));
   cmd->add_option("--record", r->record,
     "log the session into this file (the head path format, '# lenssim-path 1', plus lens, method and event\n"
     "columns: every frame, ratings 1-9, space 'seen', lens toggles); `render --path FILE --as-recorded` replays it");
@@ -331,7 +333,7 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
   cmd->callback([r, script, mode, &exitCode, commandLine]() {
     finishSimulatorOptions(*r);
     if (r->stereo && !(r->ipdMm >= 40 && r->ipdMm <= 80))
-      throw LensError("--ipd-mm " + std::to_string(r->ipdMm) + ": expected 40 to 80 mm");
+      throw LensError("--ipd-mm " + messageNumber(r->ipdMm) + ": expected 40 to 80 mm");
     if (r->stereo && !r->compareLens.empty())
       throw LensError("--stereo and --compare: not together yet (compare lenses one eye at a time)");
     if (r->stereo && !r->lensRight.empty())

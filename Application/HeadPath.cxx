@@ -127,7 +127,7 @@ HeadPath readHeadPath(const std::string& path)
   if (p.keys.size() < 2)
     throw LensError(path + ": a head path needs at least two poses, found " + std::to_string(p.keys.size()));
   if (p.duration() > 3600)
-    throw LensError(path + ": the path lasts " + std::to_string(p.duration()) + " s; the limit is one hour");
+    throw LensError(path + ": the path lasts " + messageNumber(p.duration()) + " s; the limit is one hour");
   return p;
 }
 

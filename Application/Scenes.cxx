@@ -538,7 +538,7 @@ const SceneCamera& pickCamera(const SceneImport& imp, const std::string& which)
   if (found->orthographic)
     throw LensError("--camera " + which + ": an orthographic camera; lenssim renders what an eye sees (perspective)");
   if (!(found->fovHDeg > 1 && found->fovHDeg < 170))
-    throw LensError("--camera " + which + ": its field of view (" + std::to_string(found->fovHDeg) +
+    throw LensError("--camera " + which + ": its field of view (" + messageNumber(found->fovHDeg) +
       " degrees) is outside 1 to 170 degrees");
   return *found;
 }

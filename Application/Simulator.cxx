@@ -19,7 +19,6 @@
 #include <vtkWindowToImageFilter.h>
 
 #include <algorithm>
-#include <sstream>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -53,11 +52,7 @@ Simulator::Simulator(const SimulatorOptions& o, std::vector<std::string>* warnin
     throw LensError("--size " + std::to_string(o.width) + "x" + std::to_string(o.height) +
       ": expected 16 to 8192 pixels a side");
   if (!(o.fovH > 1 && o.fovH < 170))
-  {
-    std::ostringstream m; // the number as given (std::to_string wrote 1e-05 as 0.000010)
-    m << "--fov-h " << o.fovH << ": expected more than 1 and less than 170 degrees";
-    throw LensError(m.str());
-  }
+    throw LensError("--fov-h " + messageNumber(o.fovH) + ": expected more than 1 and less than 170 degrees");
   mLens = o.lensModel ? o.lensModel : std::make_shared<const LensModel>(loadLens(o.lens, warnings));
   Pipeline& P = *mP;
   // The scene first: it may bring its own field of view (a scene file's

@@ -26,7 +26,7 @@ PlanarImage zBufferToDistance(
   const PlanarImage& zb, const DisplayGeometry& display, const ClippingRange& clip, bool parallel)
 {
   if (!(clip.nearM > 0 && clip.farM > clip.nearM && std::isfinite(clip.farM)))
-    throw LensError("clipping range (" + std::to_string(clip.nearM) + ", " + std::to_string(clip.farM) +
+    throw LensError("clipping range (" + messageNumber(clip.nearM) + ", " + messageNumber(clip.farM) +
       ") m: expected 0 < near < far");
   PlanarImage out;
   out.reshape(zb.width, zb.height, 1); // every sample written below

@@ -194,7 +194,7 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
   // needs the cost below.
   mMethod = options.method;
   if (options.tolerance != 0 && !(options.tolerance > 0 && std::isfinite(options.tolerance)))
-    throw LensError("--tolerance " + std::to_string(options.tolerance) + ": expected a number > 0");
+    throw LensError("--tolerance " + messageNumber(options.tolerance) + ": expected a number > 0");
   if (mMethod == BlurMethod::Auto && options.tolerance > 0)
     mMethod = BlurMethod::Adaptive;
   int bestN = options.fftSize;

@@ -20,7 +20,7 @@ void validateDisplay(const DisplayGeometry& d)
   }
   if (!(d.fovHDeg > 0.0 && d.fovHDeg < 180.0))
   {
-    throw LensError("horizontal field of view " + std::to_string(d.fovHDeg) +
+    throw LensError("horizontal field of view " + messageNumber(d.fovHDeg) +
       " deg: expected strictly between 0 and 180");
   }
 }

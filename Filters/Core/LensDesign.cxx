@@ -210,11 +210,11 @@ ProgressiveDesign::ProgressiveDesign(const ProgressiveParams& p)
   : mP(p)
 {
   if (!(p.addD >= 0 && p.addD <= 4.5))
-    throw LensError("--add " + std::to_string(p.addD) + ": expected 0 to 4.5 D");
+    throw LensError("--add " + messageNumber(p.addD) + ": expected 0 to 4.5 D");
   if (!(p.corridorMm >= 5 && p.corridorMm <= 30))
-    throw LensError("--corridor-mm " + std::to_string(p.corridorMm) + ": expected 5 to 30 mm");
+    throw LensError("--corridor-mm " + messageNumber(p.corridorMm) + ": expected 5 to 30 mm");
   if (!(std::abs(p.insetMm) <= 6))
-    throw LensError("--inset-mm " + std::to_string(p.insetMm) + ": expected -6 to 6 mm");
+    throw LensError("--inset-mm " + messageNumber(p.insetMm) + ": expected -6 to 6 mm");
   if (!(p.fittingCrossYMm - p.nearPointYMm > 1))
     throw LensError("progressive design: the near point must lie below the fitting cross");
   const StyleWeights w = styleWeights(p.style);

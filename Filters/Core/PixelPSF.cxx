@@ -185,7 +185,7 @@ PixelPSFGrid makePixelPSFs(const LensModel& lens, const DisplayGeometry& display
   validateDisplay(display);
   if (!(options.eps >= 0.0 && options.eps < 1.0))
   {
-    throw LensError("PSF energy threshold (--psf-eps) " + std::to_string(options.eps) +
+    throw LensError("PSF energy threshold (--psf-eps) " + messageNumber(options.eps) +
       ": expected 0 <= eps < 1");
   }
   PixelPSFGrid grid;

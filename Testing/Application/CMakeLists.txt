@@ -93,6 +93,7 @@ lenssim_cli_test(apply-tolerance-zero 2 "--tolerance: 0 is not in \\[1e-09, 1\\]
 lenssim_cli_test(make-lens-sphere-nan 2 "--sphere: nan is not a finite number" make-lens single-vision --sphere nan --out sphere-nan-lens)
 # A field of view so narrow that the pixel PSFs would not fit: refused up front, not std::bad_alloc.
 lenssim_cli_test(apply-fov-tiny 1 "making the lens's PSFs at the pixel size of a display 320 px wide over 1e-05 deg \\(up to [0-9]+ x [0-9]+ px each.*more than the limit" apply --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 1e-5 --out x.exr)
+lenssim_cli_test(view-frames-zero 2 "--frames: 0 is not in \\[1, 100000\\]" view --screenshot x.png --frames 0)
 lenssim_cli_test(render-fov-inf 2 "--fov-h: inf is not a finite number" render --fov-h inf --out x)
 lenssim_cli_test(apply-missing-color 2 "File does not exist" apply --color nope.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out x.exr)
 lenssim_cli_test(apply-overwrite-input 1 "never overwrites its inputs" apply --lens builtin:paper --color ${IMG}/testcard.png --depth ${IMG}/testcard-depth.exr --fov-h 20 --out ${IMG}/testcard.png)
@@ -192,7 +193,7 @@ lenssim_cli_test(scene-screen-lights 0 "scene screen and lights through eye, 96x
 
 # Both eyes: the pair's outputs and what each eye looks through.
 lenssim_cli_test(render-stereo 0 "render --stereo: wrote render-stereo/ \\(left/, right/, side-by-side.png, anaglyph.png, summary.json\\): IPD 62.00 mm, fixation 0.00,-0.19,-0.35 m; lens points left \\([0-9.]+, -[0-9.]+\\) mm, right \\(-[0-9.]+, -[0-9.]+\\) mm" render --stereo --ipd-mm 62 --fixation 0,-0.19,-0.35 --size 96x64 --out render-stereo)
-lenssim_cli_test(render-stereo-bad-ipd 1 "--ipd-mm 20.000000: expected 40 to 80 mm" render --stereo --ipd-mm 20 --size 64x64 --out render-stereo-bad)
+lenssim_cli_test(render-stereo-bad-ipd 1 "--ipd-mm 20: expected 40 to 80 mm" render --stereo --ipd-mm 20 --size 64x64 --out render-stereo-bad)
 lenssim_cli_test(render-stereo-fixation-behind 1 "--fixation: the point is not in front of the eyes" render --stereo --fixation 0,0,1 --lens builtin:eye --size 64x64 --out render-stereo-behind)
 
 # A calibrated display: where to sit, the pixel angle, and the warning when
