@@ -156,7 +156,7 @@ void validateDepth(const PlanarImage& depth, int width, int height, const std::s
     for (int c = 0; c < width; ++c)
       if (!(row[c] > 0.0f))
         throw LensError(label + ": depth at pixel (row " + std::to_string(r) + ", col " + std::to_string(c) +
-          ") is " + std::to_string(row[c]) + "; depths are distances in metres > 0 (inf for optical infinity)");
+          ") is " + messageNumber(row[c]) + "; depths are distances in metres > 0 (inf for optical infinity)");
   }
 }
 

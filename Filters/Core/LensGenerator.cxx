@@ -67,12 +67,6 @@ SphereCylinder lensPrescription(const LensGeneratorOptions& o)
   return o.lensRx ? *o.lensRx : o.eyeRx;
 }
 
-std::string fmt(double v)
-{
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
 } // namespace
 
 const char* lensPresetName(LensPreset p)
@@ -167,20 +161,20 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
   const std::function<void(size_t, size_t)>& progress, const LensDesign* given)
 {
   if (!(o.pupilMm > 0.5 && o.pupilMm <= 10))
-    throw LensError("--pupil-mm " + fmt(o.pupilMm) + ": expected 0.5 to 10 mm");
+    throw LensError("--pupil-mm " + messageNumber(o.pupilMm) + ": expected 0.5 to 10 mm");
   if (!(o.pitchArcmin > 0.01 && o.pitchArcmin <= 60))
-    throw LensError("--pitch-arcmin " + fmt(o.pitchArcmin) + ": expected 0.01 to 60 arcmin");
+    throw LensError("--pitch-arcmin " + messageNumber(o.pitchArcmin) + ": expected 0.01 to 60 arcmin");
   if (o.psfSize < 0 || o.psfSize > 1024)
     throw LensError("--psf-size " + std::to_string(o.psfSize) + ": expected 1 to 1024 samples");
   if (o.wavelengthsNm.size() != 1 && o.wavelengthsNm.size() != 3)
     throw LensError("wavelengths: one, or three (R, G, B)");
   for (double wl : o.wavelengthsNm)
     if (!(wl >= 380 && wl <= 780))
-      throw LensError("--wavelength-nm " + fmt(wl) + ": expected 380 to 780 nm");
+      throw LensError("--wavelength-nm " + messageNumber(wl) + ": expected 380 to 780 nm");
   if (!(o.accommodationD >= 0 && o.accommodationD <= 20))
-    throw LensError("--accommodation-D " + fmt(o.accommodationD) + ": expected 0 to 20 D");
+    throw LensError("--accommodation-D " + messageNumber(o.accommodationD) + ": expected 0 to 20 D");
   if (o.fixationM && !(*o.fixationM > (o.vertexMm + o.rotationCentreMm) * 1e-3))
-    throw LensError("--focus fixed:" + fmt(*o.fixationM) + ": the fixation point must lie beyond the lens");
+    throw LensError("--focus fixed:" + messageNumber(*o.fixationM) + ": the fixation point must lie beyond the lens");
   if (!(o.vertexMm >= 0 && o.vertexMm <= 40) || !(o.rotationCentreMm >= 0 && o.rotationCentreMm <= 25))
     throw LensError("--vertex-mm expects 0 to 40 mm, --rotation-centre-mm 0 to 25 mm");
 
@@ -249,7 +243,7 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
       E = n.focusError;
       zone = n.zonePower;
       if (!n.covered && d == 0)
-        uncovered.push_back("(" + fmt(m.hAnglesDeg[h]) + ", " + fmt(m.vAnglesDeg[v]) + ")");
+        uncovered.push_back("(" + messageNumber(m.hAnglesDeg[h]) + ", " + messageNumber(m.vAnglesDeg[v]) + ")");
     }
     for (double wl : o.wavelengthsNm)
     {
@@ -292,10 +286,10 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
     if (jobs[node].waves.empty() || needed(jobs[node]) <= size)
       continue;
     const double pitchNeeded = (jobs[node].blur + 2 * 2.44 * lambdaMax / (o.pupilMm * 1e-3)) / (size - 4) / kArcmin;
-    throw LensError(m.describeNode(node) + ": its blur (" + fmt(jobs[node].blur / kArcmin) +
-      " arcmin across) does not fit a " + std::to_string(size) + "-sample PSF at " + fmt(o.pitchArcmin) +
+    throw LensError(m.describeNode(node) + ": its blur (" + messageNumber(jobs[node].blur / kArcmin) +
+      " arcmin across) does not fit a " + std::to_string(size) + "-sample PSF at " + messageNumber(o.pitchArcmin) +
       " arcmin; use --psf-size " + std::to_string(needed(jobs[node])) + " or more, or --pitch-arcmin " +
-      fmt(std::ceil(pitchNeeded * 100) / 100) + " or more");
+      messageNumber(std::ceil(pitchNeeded * 100) / 100) + " or more");
   }
 
   m.psfs.resize(m.nodeCount());
@@ -370,7 +364,7 @@ LensModel generateLens(const LensGeneratorOptions& o, std::vector<std::string>* 
   const SphereCylinder lrx = lensPrescription(o);
   prov["lens_rx"] = { lrx.sphere, lrx.cylinder, lrx.axisDeg };
   prov["accommodation_D"] = o.accommodationD;
-  prov["focus"] = o.fixationM ? "fixed:" + fmt(*o.fixationM) : std::string("best");
+  prov["focus"] = o.fixationM ? "fixed:" + messageNumber(*o.fixationM) : std::string("best");
   prov["vertex_mm"] = o.vertexMm;
   prov["rotation_centre_mm"] = o.rotationCentreMm;
   prov["psf_model"] = o.model == PSFModel::Geometric ? "geometric" : "diffraction";
