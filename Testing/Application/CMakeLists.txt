@@ -256,6 +256,8 @@ lenssim_cli_test(apply-max-memory 1 "blurring a 320 x 240 frame .* needs about [
 
 # The committed corpus of bad colour images and depth maps (cases.txt).
 file(STRINGS ${PROJECT_SOURCE_DIR}/Testing/Data/BadImages/cases.txt bad_images REGEX "^[^#]")
+# Read when configuring: an edited case configures again on the next build.
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/Testing/Data/BadImages/cases.txt)
 foreach(line ${bad_images})
   string(REPLACE "|" ";" parts "${line}")
   list(GET parts 0 file)
