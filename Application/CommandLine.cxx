@@ -18,7 +18,6 @@ bool readNumber(const std::string& text, double& value)
   if (text.empty())
     return false;
   char* end = nullptr;
-  errno = 0;
   value = std::strtod(text.c_str(), &end);
   return end == text.c_str() + text.size();
 }

@@ -528,14 +528,19 @@ void StagedFolder::commit()
   committed = true;
 }
 
+void checkIpdMm(double ipdMm)
+{
+  if (!(ipdMm >= 40 && ipdMm <= 80))
+    throw LensError("--ipd-mm " + messageNumber(ipdMm) + ": expected 40 to 80 mm");
+}
+
 std::string runStereoRender(RenderRequest r, const std::string& commandLine)
 {
   namespace fs = std::filesystem;
   finishSimulatorOptions(r);
   if (r.frames != 1)
     throw LensError("--stereo renders one frame per eye, or a --path; --frames is for one eye");
-  if (!(r.ipdMm >= 40 && r.ipdMm <= 80))
-    throw LensError("--ipd-mm " + messageNumber(r.ipdMm) + ": expected 40 to 80 mm");
+  checkIpdMm(r.ipdMm);
   HeadlessDisplay display;
   // The cyclopean view: --eye/--look, else the scene's.
   double eye[3], look[3];

@@ -79,6 +79,8 @@ struct StagedFolder
 // Both eyes: left/ and right/ (each what a one-eye render writes),
 // side-by-side.png, anaglyph.png and summary.json into r.out.
 std::string runStereoRender(RenderRequest r, const std::string& commandLine);
+// --stereo's --ipd-mm: 40 to 80 mm (render's and view's one check).
+void checkIpdMm(double ipdMm);
 // Renders headless and writes the outputs into r.out; returns the summary line.
 std::string runRender(RenderRequest r, const std::string& commandLine);
 

@@ -332,8 +332,8 @@ void addViewCommand(CLI::App& app, int& exitCode, const std::string& commandLine
     "fill the screen (with a calibrated display: --display-width-mm, --display-px, --viewing-distance-mm)");
   cmd->callback([r, script, mode, &exitCode, commandLine]() {
     finishSimulatorOptions(*r);
-    if (r->stereo && !(r->ipdMm >= 40 && r->ipdMm <= 80))
-      throw LensError("--ipd-mm " + messageNumber(r->ipdMm) + ": expected 40 to 80 mm");
+    if (r->stereo)
+      checkIpdMm(r->ipdMm);
     if (r->stereo && !r->compareLens.empty())
       throw LensError("--stereo and --compare: not together yet (compare lenses one eye at a time)");
     if (r->stereo && !r->lensRight.empty())

@@ -5,6 +5,7 @@ add_library(LensIO
   ExrCodec.cxx
   ImageFile.cxx
   ImageFormats.cxx
+  LensError.cxx
   PngCodec.cxx
   LensManifest.cxx
   LensModel.cxx

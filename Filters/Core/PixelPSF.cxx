@@ -5,8 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <iomanip>
-#include <sstream>
 
 namespace lenssim
 {
@@ -26,22 +24,28 @@ struct AxisMap
   std::vector<std::vector<Tap>> taps; // per input sample
 };
 
-// The side of n samples resampled by k (axisMap's 2 radius + 1), in double.
-double resampledSide(int n, double k)
+// An odd count at scale 1: the cells coincide with the pixels (an exact copy).
+bool exactCopy(int n, double k)
 {
-  if (n % 2 == 1 && std::abs(k - 1.0) <= 1e-6)
-    return n;
-  return 2.0 * std::max(0.0, std::ceil(n * k / 2.0 - 0.5 - 1e-9)) + 1.0;
+  return n % 2 == 1 && std::abs(k - 1.0) <= 1e-6;
+}
+
+// The radius of n samples resampled by k, in double (makePixelPSFs sizes
+// the pictures before any is made: it overflows an int long before memory
+// runs out).
+double resampledRadius(int n, double k)
+{
+  // The input spans [-n k / 2, n k / 2] pixels about the centre pixel.
+  return exactCopy(n, k) ? (n - 1) / 2 : std::max(0.0, std::ceil(n * k / 2.0 - 0.5 - 1e-9));
 }
 
 AxisMap axisMap(int n, double k)
 {
   AxisMap map;
   map.taps.resize(n);
-  if (n % 2 == 1 && std::abs(k - 1.0) <= 1e-6)
+  map.radius = static_cast<int>(resampledRadius(n, k));
+  if (exactCopy(n, k))
   {
-    // Exact copy: the cells coincide with the pixels.
-    map.radius = (n - 1) / 2;
     for (int i = 0; i < n; ++i)
     {
       map.taps[i].push_back({ i, 1.0 });
@@ -49,8 +53,6 @@ AxisMap axisMap(int n, double k)
     return map;
   }
   const double c = (n - 1) / 2.0;
-  // The input spans [-n k / 2, n k / 2] pixels about the centre pixel.
-  map.radius = std::max(0, static_cast<int>(std::ceil(n * k / 2.0 - 0.5 - 1e-9)));
   for (int i = 0; i < n; ++i)
   {
     const double lo = (i - c - 0.5) * k, hi = lo + k;
@@ -215,7 +217,8 @@ PixelPSFGrid makePixelPSFs(const LensModel& lens, const DisplayGeometry& display
     pixelScale(lens.samplePitchRad(node), lens.hAnglesDeg[h], lens.vAnglesDeg[v], display,
       options.scale, grid.scaleX[node], grid.scaleY[node]);
     const PlanarImage& psf = lens.psfs[node];
-    const double ow = resampledSide(psf.width, grid.scaleX[node]), oh = resampledSide(psf.height, grid.scaleY[node]);
+    const double ow = 2 * resampledRadius(psf.width, grid.scaleX[node]) + 1,
+                 oh = 2 * resampledRadius(psf.height, grid.scaleY[node]) + 1;
     resampledBytes += ow * oh * psf.channels * sizeof(float);
     workBytes = std::max(workBytes, (static_cast<double>(psf.height) + oh) * ow * sizeof(double));
     largestW = std::max(largestW, ow);
@@ -223,11 +226,10 @@ PixelPSFGrid makePixelPSFs(const LensModel& lens, const DisplayGeometry& display
   }
   // The grid's pictures are cropped from them, at most the largest sides each.
   const double gridBytes = static_cast<double>(n) * largestW * largestH * grid.channels * sizeof(float);
-  std::ostringstream what;
-  what << "making the lens's PSFs at the pixel size of a display " << display.width << " px wide over "
-       << display.fovHDeg << " deg (up to " << std::fixed << std::setprecision(0) << largestW << " x " << largestH
-       << " px each; a wider field of view or fewer pixels makes them smaller)";
-  checkMemory(resampledBytes + workBytes + gridBytes, what.str());
+  checkMemory(resampledBytes + workBytes + gridBytes,
+    "making the lens's PSFs at the pixel size of a display " + std::to_string(display.width) + " px wide over " +
+      messageNumber(display.fovHDeg) + " deg (up to " + messageNumber(largestW) + " x " + messageNumber(largestH) +
+      " px each; a wider field of view or fewer pixels makes them smaller)");
 
   std::vector<PlanarImage> resampled(n);
   int rx = 0, ry = 0;
