@@ -102,16 +102,14 @@ std::vector<ApplyFrame> applyFrames(const ApplyRequest& req)
     auto resolve = [&](const std::string& p) { return fs::path(p).is_absolute() ? p : (base / p).string(); };
     std::string line;
     int n = 0;
-    while (std::getline(in, line))
+    while (readTextLine(in, line, n))
     {
-      ++n;
-      if (!line.empty() && line.back() == '\r')
-        line.pop_back();
       if (line.find_first_not_of(" \t") == std::string::npos || line[line.find_first_not_of(" \t")] == '#')
         continue;
-      const auto cells = splitCsvLine(line);
+      const std::string where = req.list + ": line " + std::to_string(n);
+      const auto cells = splitCsvLine(line, where);
       if (cells.size() != 3 || cells[0].empty() || cells[1].empty() || cells[2].empty())
-        throw LensError(req.list + ": line " + std::to_string(n) + ": expected color,depth,out");
+        throw LensError(where + ": expected color,depth,out");
       frames.push_back({ n, resolve(cells[0]), resolve(cells[1]), resolve(cells[2]) });
     }
     if (frames.empty())
@@ -127,6 +125,8 @@ std::vector<ApplyFrame> applyFrames(const ApplyRequest& req)
     const std::string head = fs::path(c.prefix).filename().string();
     std::error_code ec;
     std::vector<long long> numbers;
+    std::string otherSpelling; // a name that is the pattern's but for its digits' padding
+    size_t otherSpellings = 0;
     for (const auto& e : fs::directory_iterator(dir.empty() ? fs::path(".") : dir, ec))
     {
       const std::string name = e.path().filename().string();
@@ -139,10 +139,22 @@ std::vector<ApplyFrame> applyFrames(const ApplyRequest& req)
       const long long number = std::stoll(mid);
       if (fs::path(c.format(number)).filename().string() == name) // the pattern's own spelling
         numbers.push_back(number);
+      else if (otherSpellings++ == 0 || name < otherSpelling)
+        otherSpelling = name;
     }
     if (ec)
       throw LensError("--color " + req.color + ": cannot list the folder " + dir.string() + " (" + ec.message() + ")");
     std::sort(numbers.begin(), numbers.end());
+    if (numbers.empty() && otherSpellings)
+    {
+      // c_%d.png finds c_0001.png as ffmpeg does, not at all: say which
+      // pattern would (the digits of the first such name, zero-padded or not).
+      const std::string digits = otherSpelling.substr(head.size(), otherSpelling.size() - head.size() - c.suffix.size());
+      const std::string spec = digits.size() > 1 && digits[0] == '0' ? "%0" + std::to_string(digits.size()) + "d" : "%d";
+      throw LensError("--color " + req.color + ": no file matches the pattern; " + otherSpelling +
+        (otherSpellings > 1 ? " and " + std::to_string(otherSpellings - 1) + " more" : std::string()) + " would match " +
+        c.prefix + spec + c.suffix);
+    }
     if (numbers.empty())
       throw LensError("--color " + req.color + ": no file matches the pattern");
     for (long long n : numbers)
@@ -398,7 +410,7 @@ void addApplyCommand(CLI::App& app, int& exitCode, const std::string& commandLin
     ->check(numberIn(1e-6, 179.999999));
   cmd->add_option("--out", c->out, "output image: .exr/.tif float32 linear, .png 8-bit sRGB; or a pattern: out/blurred_%04d.png");
   cmd->add_option("--list", c->list,
-       "a sequence as a file of color,depth,out lines (paths relative to the file; # comments), instead of\n"
+       "a sequence as a file of color,depth,out lines (paths relative to the file; cells may be \"quoted\"; # comments), instead of\n"
        "--color, --depth and --out. A sequence is blurred in one process: PSFs, plans and spectra made once,\n"
        "each frame written while the next is blurred, each output staged and renamed")
     ->check(CLI::ExistingFile);

@@ -53,11 +53,8 @@ HeadPath readHeadPath(const std::string& path)
   static const std::vector<std::string> required = { "time_s", "yaw_deg", "pitch_deg", "roll_deg" };
   static const std::vector<std::string> eyeCols = { "eye_x_m", "eye_y_m", "eye_z_m" };
   std::vector<int> col(7, -1);
-  while (std::getline(in, line))
+  while (readTextLine(in, line, lineNo))
   {
-    ++lineNo;
-    if (!line.empty() && line.back() == '\r')
-      line.pop_back();
     const std::string where = path + ": line " + std::to_string(lineNo);
     if (line.rfind("# lenssim-path", 0) == 0)
     {
@@ -68,7 +65,7 @@ HeadPath readHeadPath(const std::string& path)
     }
     if (line.empty() || line[0] == '#')
       continue;
-    const std::vector<std::string> cells = splitCsvLine(line);
+    const std::vector<std::string> cells = splitCsvLine(line, where);
     if (header.empty())
     {
       if (!versioned)

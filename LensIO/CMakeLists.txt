@@ -2,6 +2,7 @@
 add_library(LensIO
   AtomicFile.cxx
   ColorImage.cxx
+  CsvLine.cxx
   ExrCodec.cxx
   ImageFile.cxx
   ImageFormats.cxx

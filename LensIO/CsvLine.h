@@ -1,23 +1,22 @@
 #pragma once
-// One line of the simple CSV files lenssim reads (power maps, head paths):
-// comma-separated cells, blanks around each cell trimmed, no quoting.
-#include <sstream>
+// The CSV text files lenssim reads (apply's --list, power maps, head paths):
+// one record a line, comma-separated cells with the blanks around each cell
+// trimmed. A cell may be quoted as spreadsheets write it ("a, b" holds a
+// comma, "" a quote), and a file may start with the UTF-8 byte order mark
+// that spreadsheets put before a CSV file; lines may end in \r\n.
+#include <istream>
 #include <string>
 #include <vector>
 
 namespace lenssim
 {
-inline std::vector<std::string> splitCsvLine(const std::string& line)
-{
-  std::vector<std::string> cells;
-  std::stringstream ss(line);
-  std::string cell;
-  while (std::getline(ss, cell, ','))
-  {
-    cell.erase(0, cell.find_first_not_of(" \t"));
-    cell.erase(cell.find_last_not_of(" \t") + 1);
-    cells.push_back(cell);
-  }
-  return cells;
-}
+// The next line of `in` into `line`, without its \r of a Windows line end
+// and, on the first line, without a UTF-8 byte order mark; `lineNumber`
+// counts the lines read. False at the end of the file.
+bool readTextLine(std::istream& in, std::string& line, int& lineNumber);
+
+// The cells of one line. A quote that is not closed, or text between a
+// closing quote and the next comma, is an error (LensError naming `where`,
+// e.g. "frames.txt: line 3").
+std::vector<std::string> splitCsvLine(const std::string& line, const std::string& where);
 } // namespace lenssim

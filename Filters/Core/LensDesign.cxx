@@ -355,14 +355,11 @@ PowerMapDesign::PowerMapDesign(const std::string& path, double leverMm, double f
   int lineNo = 0;
   int col[5] = { -1, -1, -1, -1, -1 };
   const char* names[5] = { "x_mm", "y_mm", "sphere_D", "cylinder_D", "axis_deg" };
-  while (std::getline(in, line))
+  while (readTextLine(in, line, lineNo))
   {
-    ++lineNo;
-    if (!line.empty() && line.back() == '\r')
-      line.pop_back();
     if (line.empty() || line[0] == '#')
       continue;
-    const std::vector<std::string> cells = splitCsvLine(line);
+    const std::vector<std::string> cells = splitCsvLine(line, path + ": line " + std::to_string(lineNo));
     if (col[0] < 0)
     {
       for (int k = 0; k < 5; ++k)

@@ -297,6 +297,25 @@ TEST(CommandApply, AListFileIsTheSameSequence)
   r.list = dir.str("frames.txt");
   EXPECT_NE(runApply(r, "x").find("apply: 2 frames"), std::string::npos);
   EXPECT_TRUE(readImageFile(dir.str("listed/b.exr")).data == readImageFile(dir.str("out/blurred_0002.exr")).data);
+  // As a spreadsheet exports it: a byte order mark, \r\n, a quoted path
+  // with a comma in it.
+  std::filesystem::copy_file(dir.str("frames/color_0002.exr"), dir.str("frames/two, again.exr"));
+  std::ofstream(dir.str("excel.csv")) << "\xEF\xBB\xBF\"frames/two, again.exr\",frames/depth_0002.exr,listed/c.exr\r\n";
+  r.list = dir.str("excel.csv");
+  EXPECT_NE(runApply(r, "x").find("apply: 1 frames"), std::string::npos);
+  EXPECT_TRUE(readImageFile(dir.str("listed/c.exr")).data == readImageFile(dir.str("out/blurred_0002.exr")).data);
+  std::ofstream(dir.str("open.txt")) << "\"frames/color_0001.exr,frames/depth_0001.exr,listed/d.exr\n";
+  r.list = dir.str("open.txt");
+  try
+  {
+    runApply(r, "x");
+    ADD_FAILURE() << "an open quote was accepted";
+  }
+  catch (const LensError& e)
+  {
+    EXPECT_NE(std::string(e.what()).find("open.txt: line 1: the quote opened at column 1 is not closed"), std::string::npos)
+      << e.what();
+  }
   std::ofstream(dir.str("bad.txt")) << "frames/color_0001.exr,frames/depth_0001.exr\n";
   r.list = dir.str("bad.txt");
   try
@@ -352,4 +371,17 @@ TEST(CommandApply, SequenceErrorsNameTheFrame)
     << message(r);
   r.color = dir.str("frames/colour_%d%d.exr");
   EXPECT_NE(message(r).find("a frame pattern holds one %d or %0Nd"), std::string::npos);
+  // %d finds color_1.exr, not color_0001.exr (as FFmpeg): the error says
+  // which pattern would find what the folder holds.
+  r.color = dir.str("frames/color_%d.exr");
+  EXPECT_NE(message(r).find("no file matches the pattern; color_0001.exr and 2 more would match " +
+              dir.str("frames/color_%04d.exr")),
+    std::string::npos)
+    << message(r);
+  r.color = dir.str("frames/color_%05d.exr");
+  EXPECT_NE(message(r).find("would match " + dir.str("frames/color_%04d.exr")), std::string::npos) << message(r);
+  std::filesystem::copy_file(dir.str("frames/color_0001.exr"), dir.str("frames/plain_7.exr"));
+  r.color = dir.str("frames/plain_%03d.exr");
+  EXPECT_NE(message(r).find("plain_7.exr would match " + dir.str("frames/plain_%d.exr")), std::string::npos)
+    << message(r);
 }

@@ -50,6 +50,11 @@ TEST(HeadPath, ReadsAndInterpolatesPoses)
   const HeadPath q = readHeadPath(dir.str("q.csv"));
   EXPECT_FALSE(q.at(0.5).hasEye);
   EXPECT_DOUBLE_EQ(q.at(0.5).yawDeg, 2.5); // columns found by name, in any order
+  // Saved by a spreadsheet as "CSV UTF-8": a byte order mark before the
+  // version line, \r\n, quoted cells.
+  std::ofstream(dir.str("excel.csv")) << "\xEF\xBB\xBF# lenssim-path 1\r\n\"time_s\",\"yaw_deg\",pitch_deg,roll_deg\r\n"
+                                         "0,0,0,0\r\n\"1\",\"5\",0,0\r\n";
+  EXPECT_DOUBLE_EQ(readHeadPath(dir.str("excel.csv")).at(0.5).yawDeg, 2.5);
 }
 
 TEST(HeadPath, BadFilesNameFileLineAndColumn)

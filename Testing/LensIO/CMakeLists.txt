@@ -1,4 +1,4 @@
-foreach(name TestLensError TestLensModel TestLensManifest TestImageFile TestZemaxPSF TestAtomicFile TestMemoryLimit TestVideoFile TestModelImport TestSceneFile TestStudyFile TestColorImage TestImageFormats TestPngCodec TestExrCodec)
+foreach(name TestLensError TestCsvLine TestLensModel TestLensManifest TestImageFile TestZemaxPSF TestAtomicFile TestMemoryLimit TestVideoFile TestModelImport TestSceneFile TestStudyFile TestColorImage TestImageFormats TestPngCodec TestExrCodec)
   add_executable(${name} ${name}.cxx)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/Testing)
   target_link_libraries(${name} PRIVATE LensIO GTest::gtest_main)
