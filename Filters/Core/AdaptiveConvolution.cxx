@@ -416,8 +416,15 @@ TileTerms tileTerms(const DepthDependentConvolution::Impl::LocalBasis& b, const 
 // first. (Every third sample, each column clamped, had cost 2% of an
 // adaptive frame; every fourth sample of those rows, in double one at a
 // time, 0.8 ms of a frame at 1024 x 1024 on one thread: the whole rows, in
-// vectors, read the same cache lines.)
-Eigen::Matrix3d principalAxes(const PlanarImage& color, int x0, int y0, int w, int h)
+// vectors, read the same cache lines.) With them, the samples' variance
+// along each axis.
+struct PrincipalAxes
+{
+  Eigen::Matrix3d A;
+  double variance[3] = { 0, 0, 0 };
+};
+
+PrincipalAxes principalAxes(const PlanarImage& color, int x0, int y0, int w, int h)
 {
   // Every fourth row of the block, whole (colorMoments3: its part inside
   // the image, each pixel once).
@@ -442,7 +449,11 @@ Eigen::Matrix3d principalAxes(const PlanarImage& color, int x0, int y0, int w, i
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
   es.computeDirect(cov); // closed form for 3 x 3
   // Eigen orders the eigenvalues increasing: reversed, as rows.
-  return es.eigenvectors().rowwise().reverse().transpose();
+  PrincipalAxes p;
+  p.A = es.eigenvectors().rowwise().reverse().transpose();
+  for (int j = 0; j < 3; ++j)
+    p.variance[j] = std::max(0.0, es.eigenvalues()(2 - j));
+  return p;
 }
 
 } // namespace
@@ -1021,69 +1032,96 @@ AdaptiveTile chooseAdaptiveTile(DepthDependentConvolution::Impl& I, const Convol
       // The tile on its colour axes (principalAxes): the block's colours
       // along them, and the terms each axis takes.
       const int bw0 = t.w + 2 * rx, bh0 = t.h + 2 * ry;
-      const Eigen::Matrix3d A = principalAxes(color, t.x0 - rx, t.y0 - ry, bw0, bh0);
-      for (auto& plane : axisReal)
-        plane = std::make_unique<FFTWBuffer<float>>(static_cast<size_t>(NRt) * NWt);
-      float m[9], lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
+      const PrincipalAxes pa = principalAxes(color, t.x0 - rx, t.y0 - ry, bw0, bh0);
+      const Eigen::Matrix3d& A = pa.A;
+      // Before the block is turned (a pass over it and three planes of the
+      // transform's size, which a tile whose axes lose throws away: on
+      // random colours every tile, and adaptive ran 10% slower than fft
+      // where it ran exact), the cheapest the axes could be: an axis's
+      // colours over the block span at least those of the samples, whose
+      // half-range is at least their standard deviation, and each
+      // option's bound grows with the half-range and the mid (taken as 0
+      // here), so the plan on these can only be cheaper than the real
+      // one. Where even it costs what the channels do, the axes lose. The
+      // moments are summed in float along each row (up to n / 8 terms a
+      // lane: a relative error of about 1e-5 for n = 1024), so a variance
+      // may be off by some 1e-4 of the brightest colour squared, more than
+      // a nearly flat axis's own: it is lowered by 1e-3 of that first.
+      const double slack = 1e-3 * f.maxColour * f.maxColour;
+      std::vector<double> leastHalf(3), noMid(3, 0.0);
       for (int j = 0; j < 3; ++j)
-        for (int ch = 0; ch < 3; ++ch)
-          m[3 * j + ch] = static_cast<float>(A(j, ch));
-      // The block's rows (clamped to the image), turned in one call.
-      const bool inside = t.x0 - rx >= 0 && t.x0 - rx + bw0 <= W;
-      std::vector<float> clampedRows(inside ? 0 : static_cast<size_t>(3) * bh0 * bw0);
-      std::vector<const float*> src(static_cast<size_t>(3) * bh0);
-      for (int r = 0; r < bh0; ++r)
+        leastHalf[j] = std::sqrt(std::max(0.0, pa.variance[j] - slack));
+      tile.axesRuledOut = I.axesLeastCost &&
+        axesTerms(*local, A, leastHalf, noMid, I.keptSums, f.maxColour, I.residualBudget, exactCost,
+          flatAxes ? &flatAxis : nullptr)
+              .cost +
+            kAxesCost >=
+          rgbCost;
+      if (!tile.axesRuledOut)
       {
-        const int sr = clampi(t.y0 - ry + r, 0, H - 1);
-        for (int ch = 0; ch < 3; ++ch)
+        for (auto& plane : axisReal)
+          plane = std::make_unique<FFTWBuffer<float>>(static_cast<size_t>(NRt) * NWt);
+        float m[9], lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
+        for (int j = 0; j < 3; ++j)
+          for (int ch = 0; ch < 3; ++ch)
+            m[3 * j + ch] = static_cast<float>(A(j, ch));
+        // The block's rows (clamped to the image), turned in one call.
+        const bool inside = t.x0 - rx >= 0 && t.x0 - rx + bw0 <= W;
+        std::vector<float> clampedRows(inside ? 0 : static_cast<size_t>(3) * bh0 * bw0);
+        std::vector<const float*> src(static_cast<size_t>(3) * bh0);
+        for (int r = 0; r < bh0; ++r)
         {
-          const size_t k = static_cast<size_t>(3) * r + ch;
-          if (inside)
-            src[k] = color.channel(ch) + static_cast<size_t>(sr) * W + (t.x0 - rx);
-          else
+          const int sr = clampi(t.y0 - ry + r, 0, H - 1);
+          for (int ch = 0; ch < 3; ++ch)
           {
-            float* row = clampedRows.data() + k * bw0;
-            Channel{ color.channel(ch), W, H }.copyRow(sr, t.x0 - rx, bw0, row);
-            src[k] = row;
+            const size_t k = static_cast<size_t>(3) * r + ch;
+            if (inside)
+              src[k] = color.channel(ch) + static_cast<size_t>(sr) * W + (t.x0 - rx);
+            else
+            {
+              float* row = clampedRows.data() + k * bw0;
+              Channel{ color.channel(ch), W, H }.copyRow(sr, t.x0 - rx, bw0, row);
+              src[k] = row;
+            }
           }
         }
-      }
-      float* dst[3] = { axisReal[0]->p, axisReal[1]->p, axisReal[2]->p };
-      turnColors3(src.data(), static_cast<size_t>(bh0), m, dst, static_cast<size_t>(NWt), static_cast<size_t>(bw0),
-        static_cast<size_t>(NWt), lo, hi);
-      for (int j = 0; j < 3; ++j)
-        std::fill(axisReal[j]->p + static_cast<size_t>(bh0) * NWt, axisReal[j]->p + static_cast<size_t>(NRt) * NWt,
-          0.0f);
-      std::vector<double> half(3), mid(3);
-      for (int j = 0; j < 3; ++j)
-      {
-        half[j] = 0.5 * (static_cast<double>(hi[j]) - lo[j]);
-        mid[j] = 0.5 * std::abs(static_cast<double>(hi[j]) + lo[j]);
-      }
-      AxesTerms at = axesTerms(*local, A, half, mid, I.keptSums, f.maxColour, I.residualBudget, exactCost,
-        flatAxes ? &flatAxis : nullptr);
-      bool anyTerms = false;
-      int mostAxisTerms = 0;
-      for (int k : at.K)
-      {
-        anyTerms |= k >= 0;
-        mostAxisTerms = std::max(mostAxisTerms, k);
-      }
-      // Charged as the channels' own bases are (above), and for the
-      // extra term weights and the pass over the block: measured,
-      // kAxesCost.
-      double cost = at.cost + kAxesCost;
-      if (made && I.frame > 1)
-        cost += mostAxisTerms;
-      if (anyTerms && cost < rgbCost)
-      {
-        onAxes = true;
-        axes = std::move(at);
+        float* dst[3] = { axisReal[0]->p, axisReal[1]->p, axisReal[2]->p };
+        turnColors3(src.data(), static_cast<size_t>(bh0), m, dst, static_cast<size_t>(NWt), static_cast<size_t>(bw0),
+          static_cast<size_t>(NWt), lo, hi);
         for (int j = 0; j < 3; ++j)
-          axisMid[j] = 0.5 * (static_cast<double>(hi[j]) + lo[j]);
-        axesMatrix = A.cast<float>();
-        terms.exact = false;
-        basisTransforms = axes.cost + kAxesCost;
+          std::fill(axisReal[j]->p + static_cast<size_t>(bh0) * NWt, axisReal[j]->p + static_cast<size_t>(NRt) * NWt,
+            0.0f);
+        std::vector<double> half(3), mid(3);
+        for (int j = 0; j < 3; ++j)
+        {
+          half[j] = 0.5 * (static_cast<double>(hi[j]) - lo[j]);
+          mid[j] = 0.5 * std::abs(static_cast<double>(hi[j]) + lo[j]);
+        }
+        AxesTerms at = axesTerms(*local, A, half, mid, I.keptSums, f.maxColour, I.residualBudget, exactCost,
+          flatAxes ? &flatAxis : nullptr);
+        bool anyTerms = false;
+        int mostAxisTerms = 0;
+        for (int k : at.K)
+        {
+          anyTerms |= k >= 0;
+          mostAxisTerms = std::max(mostAxisTerms, k);
+        }
+        // Charged as the channels' own bases are (above), and for the
+        // extra term weights and the pass over the block: measured,
+        // kAxesCost.
+        double cost = at.cost + kAxesCost;
+        if (made && I.frame > 1)
+          cost += mostAxisTerms;
+        if (anyTerms && cost < rgbCost)
+        {
+          onAxes = true;
+          axes = std::move(at);
+          for (int j = 0; j < 3; ++j)
+            axisMid[j] = 0.5 * (static_cast<double>(hi[j]) + lo[j]);
+          axesMatrix = A.cast<float>();
+          terms.exact = false;
+          basisTransforms = axes.cost + kAxesCost;
+        }
       }
     }
     if (terms.exact)

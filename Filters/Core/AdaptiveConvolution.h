@@ -82,6 +82,7 @@ struct AdaptiveTile
   // block, zero-padded to the transform: turned straight into it, a copy
   // less per axis).
   bool onAxes = false;
+  bool axesRuledOut = false; // its axes lost before its block was turned (BlurOptions::axesLeastCost)
   std::array<std::unique_ptr<FFTWBuffer<float>>, 3> axisReal;
   AxesTerms axes;
   double axisMid[3] = { 0, 0, 0 }; // per axis, the middle of its colours over the block (flat axes)

@@ -218,7 +218,8 @@ struct ConvolutionFrame
   static constexpr int kRangeCell = 16;
   int cellsX = 0, cellsY = 0;
   std::vector<float> cellLo, cellHi;
-  size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0, spatialTiles = 0, flatTiles = 0, axesTiles = 0, flatAxes = 0;
+  size_t inverseUsed = 0, inverseExact = 0, basisTiles = 0, spatialTiles = 0, flatTiles = 0, axesTiles = 0, flatAxes = 0,
+         axesRuledOut = 0;
   // Layered: the depth bands (nd + 1) in compositing order, back to front.
   std::vector<int> bandOrder;
   bool layered() const { return mode == BlurMode::Layered; }
@@ -251,6 +252,7 @@ struct DepthDependentConvolution::Impl
   bool boxBases = true;      // gather tiles inside one angular cell take their box's basis
   bool keptSums = true;      // gather basis tiles may keep each pixel's PSF sum (LocalBasis)
   bool colorAxes = true;     // gather basis tiles may run on their colours' principal axes
+  bool axesLeastCost = true; // BlurOptions::axesLeastCost
   // Flat tiles and axes (gather): per node and PSF channel, summed-area
   // tables of the PSF and of |PSF|, (Sw + 1) x (Sh + 1) each, so that a
   // tile's nodes' sums over its window are four lookups each (summed

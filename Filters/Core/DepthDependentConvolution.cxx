@@ -265,6 +265,7 @@ DepthDependentConvolution::DepthDependentConvolution(std::shared_ptr<const Pixel
     I.boxBases = options.boxBases;
     I.keptSums = options.keptSums;
     I.colorAxes = options.colorAxes;
+    I.axesLeastCost = options.axesLeastCost;
     if (I.flatTiles)
       I.prepareWindowSums();
     if (I.residualBudget < 0)
@@ -541,6 +542,7 @@ PlanarImage DepthDependentConvolution::applyRegion(const PlanarImage& color, con
       stats->adaptiveFlatTiles = frame.flatTiles;
       stats->adaptiveAxesTiles = frame.axesTiles;
       stats->adaptiveFlatAxes = frame.flatAxes;
+      stats->adaptiveAxesRuledOut = frame.axesRuledOut;
     }
   }
   return out;

@@ -105,6 +105,11 @@ struct BlurOptions
   // each channel), where its minor axes, having little range, take fewer
   // terms (default). Off: for measuring what it saves.
   bool colorAxes = true;
+  // adaptive gather, with colorAxes: a tile turns its block onto its axes
+  // only where the cheapest plan its sampled colours allow beats its own
+  // channels (default): the same decisions, without the pass and three
+  // transform-sized planes where the axes lose. Off: for testing that.
+  bool axesLeastCost = true;
 };
 
 // Float rounding in the FFT paths and the float basis, added to the bounds of
@@ -173,6 +178,7 @@ struct BlurStats
   size_t adaptiveFlatTiles = 0;    // gather tiles flat enough to take no convolution
   size_t adaptiveAxesTiles = 0;    // basis tiles that ran on their colour axes
   size_t adaptiveFlatAxes = 0;     // their axes flat enough to take no transform (all such tiles together)
+  size_t adaptiveAxesRuledOut = 0; // basis tiles whose axes lost before their block was turned (axesLeastCost)
 };
 
 // The PSF windows a frame used, in pixels, for people: "21 x 23" or

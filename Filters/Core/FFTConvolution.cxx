@@ -1211,6 +1211,7 @@ void convolveTiled(DepthDependentConvolution::Impl& I, ConvolutionFrame& f)
       for (int ch = 0; ch < C; ++ch)
         f.inverseUsed += spatial || flat ? 0 : local && channelTermsK[ch] >= 0 ? channelTermsK[ch] : nodes.size();
       f.axesTiles += onAxes;
+      f.axesRuledOut += adaptiveTile.axesRuledOut;
       for (int ch = 0; onAxes && ch < C; ++ch)
         f.flatAxes += channelTermsK[ch] == 0;
       f.spatialTiles += spatial;

@@ -548,6 +548,67 @@ TEST(AdaptiveConvolution, AdaptiveColourAxesTakeFewerTransformsOnFewHues)
   EXPECT_EQ(s3.adaptiveAxesTiles, 0u);
 }
 
+// The axes' least cost (BlurOptions::axesLeastCost) only spares the turn of
+// blocks whose axes lose: on scenes where the axes win on some tiles and
+// lose on others (two hues, three independent channels, the two side by
+// side; with flat tiles and spatial tiles on too) the frame is the same bit
+// for bit, and so are its counts, with and without it; it rules some tiles
+// out where the channels are independent. A least cost that overstated the
+// axes' ranges (3 standard deviations instead of 1) sends two-hue tiles
+// back to their channels and fails the comparison.
+TEST(AdaptiveConvolution, TheAxesLeastCostDecidesAsTheAxesDo)
+{
+  std::mt19937 rng(91);
+  std::uniform_real_distribution<double> u(0, 1);
+  const int W = 192, H = 144;
+  const DisplayGeometry d{ W, H, 10 };
+  const LensModel lens = gaussianGridLens(rng, 1);
+  PlanarImage twoHues(W, H, 3), mixed(W, H, 3);
+  const float warm[3] = { 0.9f, 0.6f, 0.3f }, cool[3] = { 0.1f, 0.2f, 0.5f };
+  const PlanarImage threeChannels = randomImage(rng, W, H, 3, 0, 1);
+  for (int r = 0; r < H; ++r)
+    for (int x = 0; x < W; ++x)
+    {
+      const float t = static_cast<float>(u(rng));
+      for (int c = 0; c < 3; ++c)
+      {
+        const float hue = warm[c] + t * (cool[c] - warm[c]) + static_cast<float>(1e-3 * (u(rng) - 0.5));
+        twoHues.at(c, r, x) = hue;
+        mixed.at(c, r, x) = x < W / 2 ? hue : threeChannels.at(c, r, x);
+      }
+    }
+  size_t ruledOut = 0, onAxes = 0;
+  for (double T : { 1e-3, 1e-2 })
+  {
+    const auto grid =
+      std::make_shared<PixelPSFGrid>(makePixelPSFs(lens, d, { psfEpsForTolerance(T), PSFScale::Local }));
+    const PlanarImage depth = surfaceDepth(*grid, W, H);
+    for (const bool all : { false, true })
+      for (const PlanarImage* color : std::initializer_list<const PlanarImage*>{ &twoHues, &threeChannels, &mixed })
+      {
+        BlurOptions o = basesOnly(T);
+        o.flatTiles = o.spatialTiles = all;
+        BlurStats with, without;
+        const PlanarImage a = DepthDependentConvolution(grid, d, o).apply(*color, depth, &with);
+        o.axesLeastCost = false;
+        const PlanarImage b = DepthDependentConvolution(grid, d, o).apply(*color, depth, &without);
+        const std::string what = "T " + std::to_string(T) + (all ? " flat and spatial tiles" : " bases only") +
+          (color == &twoHues ? ", two hues" : color == &mixed ? ", mixed" : ", three channels");
+        EXPECT_TRUE(a.data == b.data) << what;
+        EXPECT_EQ(with.adaptiveAxesTiles, without.adaptiveAxesTiles) << what;
+        EXPECT_EQ(with.adaptiveFlatAxes, without.adaptiveFlatAxes) << what;
+        EXPECT_EQ(with.adaptiveTransformShare, without.adaptiveTransformShare) << what;
+        EXPECT_EQ(without.adaptiveAxesRuledOut, 0u) << what;
+        if (color == &threeChannels)
+          EXPECT_GT(with.adaptiveAxesRuledOut, 0u) << what;
+        ruledOut += with.adaptiveAxesRuledOut;
+        onAxes += with.adaptiveAxesTiles;
+      }
+  }
+  EXPECT_GT(onAxes, 0u);
+  EXPECT_GT(ruledOut, 0u);
+}
+
 // The colour axes' plan is the cheapest combination of the axes' options
 // that fits the budget on every channel: against every combination tried,
 // on random options (flat, terms, nodes; bounds that need not fall as costs
