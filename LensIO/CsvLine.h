@@ -1,5 +1,6 @@
 #pragma once
-// The CSV text files lenssim reads (apply's --list, power maps, head paths):
+// The text files lenssim reads line by line (apply's --list, power maps, head
+// paths, Zemax PSF exports) and the CSV cells of the first three:
 // one record a line, comma-separated cells with the blanks around each cell
 // trimmed. A cell may be quoted as spreadsheets write it ("a, b" holds a
 // comma, "" a quote), and a file may start with the UTF-8 byte order mark

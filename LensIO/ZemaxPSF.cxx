@@ -1,5 +1,6 @@
 #include "ZemaxPSF.h"
 
+#include "CsvLine.h"
 #include "LensError.h"
 
 #include <algorithm>
@@ -83,13 +84,8 @@ PSFImage parseZemaxListing(const std::string& bytes, const std::string& label)
   const std::regex centreRe(R"(Center point is\s*:\s*row\s*(\d+)\s*,\s*column\s*(\d+))");
   bool headerDone = false;
   int lineNo = 0;
-  while (std::getline(in, line))
+  while (readTextLine(in, line, lineNo))
   {
-    ++lineNo;
-    if (!line.empty() && line.back() == '\r')
-    {
-      line.pop_back();
-    }
     std::smatch m;
     if (!headerDone)
     {
