@@ -456,6 +456,50 @@ PrincipalAxes principalAxes(const PlanarImage& color, int x0, int y0, int w, int
   return p;
 }
 
+// The block at (x0, y0), bw x bh (its rows and columns clamped to the
+// image), turned onto the axes A (rows) in one call, into planes of the
+// transform's NR x NW, zero-padded: each axis's forward transform input.
+// lo and hi: each axis's range over the block.
+void turnBlockOntoAxes(const PlanarImage& color, int x0, int y0, int bw, int bh, const Eigen::Matrix3d& A, int NR,
+  int NW, std::array<std::unique_ptr<FFTWBuffer<float>>, 3>& planes, float (&lo)[3], float (&hi)[3])
+{
+  const int W = color.width, H = color.height;
+  for (auto& plane : planes)
+    plane = std::make_unique<FFTWBuffer<float>>(static_cast<size_t>(NR) * NW);
+  float m[9];
+  for (int j = 0; j < 3; ++j)
+  {
+    lo[j] = INFINITY;
+    hi[j] = -INFINITY;
+    for (int ch = 0; ch < 3; ++ch)
+      m[3 * j + ch] = static_cast<float>(A(j, ch));
+  }
+  const bool inside = x0 >= 0 && x0 + bw <= W;
+  std::vector<float> clampedRows(inside ? 0 : static_cast<size_t>(3) * bh * bw);
+  std::vector<const float*> src(static_cast<size_t>(3) * bh);
+  for (int r = 0; r < bh; ++r)
+  {
+    const int sr = clampi(y0 + r, 0, H - 1);
+    for (int ch = 0; ch < 3; ++ch)
+    {
+      const size_t k = static_cast<size_t>(3) * r + ch;
+      if (inside)
+        src[k] = color.channel(ch) + static_cast<size_t>(sr) * W + x0;
+      else
+      {
+        float* row = clampedRows.data() + k * bw;
+        Channel{ color.channel(ch), W, H }.copyRow(sr, x0, bw, row);
+        src[k] = row;
+      }
+    }
+  }
+  float* dst[3] = { planes[0]->p, planes[1]->p, planes[2]->p };
+  turnColors3(src.data(), static_cast<size_t>(bh), m, dst, static_cast<size_t>(NW), static_cast<size_t>(bw),
+    static_cast<size_t>(NW), lo, hi);
+  for (int j = 0; j < 3; ++j)
+    std::fill(planes[j]->p + static_cast<size_t>(bh) * NW, planes[j]->p + static_cast<size_t>(NR) * NW, 0.0f);
+}
+
 } // namespace
 
 // The axes' plan: every combination of the axes' options whose weighted
@@ -1059,38 +1103,8 @@ AdaptiveTile chooseAdaptiveTile(DepthDependentConvolution::Impl& I, const Convol
           rgbCost;
       if (!tile.axesRuledOut)
       {
-        for (auto& plane : axisReal)
-          plane = std::make_unique<FFTWBuffer<float>>(static_cast<size_t>(NRt) * NWt);
-        float m[9], lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
-        for (int j = 0; j < 3; ++j)
-          for (int ch = 0; ch < 3; ++ch)
-            m[3 * j + ch] = static_cast<float>(A(j, ch));
-        // The block's rows (clamped to the image), turned in one call.
-        const bool inside = t.x0 - rx >= 0 && t.x0 - rx + bw0 <= W;
-        std::vector<float> clampedRows(inside ? 0 : static_cast<size_t>(3) * bh0 * bw0);
-        std::vector<const float*> src(static_cast<size_t>(3) * bh0);
-        for (int r = 0; r < bh0; ++r)
-        {
-          const int sr = clampi(t.y0 - ry + r, 0, H - 1);
-          for (int ch = 0; ch < 3; ++ch)
-          {
-            const size_t k = static_cast<size_t>(3) * r + ch;
-            if (inside)
-              src[k] = color.channel(ch) + static_cast<size_t>(sr) * W + (t.x0 - rx);
-            else
-            {
-              float* row = clampedRows.data() + k * bw0;
-              Channel{ color.channel(ch), W, H }.copyRow(sr, t.x0 - rx, bw0, row);
-              src[k] = row;
-            }
-          }
-        }
-        float* dst[3] = { axisReal[0]->p, axisReal[1]->p, axisReal[2]->p };
-        turnColors3(src.data(), static_cast<size_t>(bh0), m, dst, static_cast<size_t>(NWt), static_cast<size_t>(bw0),
-          static_cast<size_t>(NWt), lo, hi);
-        for (int j = 0; j < 3; ++j)
-          std::fill(axisReal[j]->p + static_cast<size_t>(bh0) * NWt, axisReal[j]->p + static_cast<size_t>(NRt) * NWt,
-            0.0f);
+        float lo[3], hi[3];
+        turnBlockOntoAxes(color, t.x0 - rx, t.y0 - ry, bw0, bh0, A, NRt, NWt, axisReal, lo, hi);
         std::vector<double> half(3), mid(3);
         for (int j = 0; j < 3; ++j)
         {
