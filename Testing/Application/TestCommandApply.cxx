@@ -304,29 +304,26 @@ TEST(CommandApply, AListFileIsTheSameSequence)
   r.list = dir.str("excel.csv");
   EXPECT_NE(runApply(r, "x").find("apply: 1 frames"), std::string::npos);
   EXPECT_TRUE(readImageFile(dir.str("listed/c.exr")).data == readImageFile(dir.str("out/blurred_0002.exr")).data);
-  std::ofstream(dir.str("open.txt")) << "\"frames/color_0001.exr,frames/depth_0001.exr,listed/d.exr\n";
-  r.list = dir.str("open.txt");
-  try
-  {
-    runApply(r, "x");
-    ADD_FAILURE() << "an open quote was accepted";
-  }
-  catch (const LensError& e)
-  {
-    EXPECT_NE(std::string(e.what()).find("open.txt: line 1: the quote opened at column 1 is not closed"), std::string::npos)
-      << e.what();
-  }
-  std::ofstream(dir.str("bad.txt")) << "frames/color_0001.exr,frames/depth_0001.exr\n";
-  r.list = dir.str("bad.txt");
-  try
-  {
-    runApply(r, "x");
-    ADD_FAILURE() << "a line without its output was accepted";
-  }
-  catch (const LensError& e)
-  {
-    EXPECT_NE(std::string(e.what()).find("bad.txt: line 1: expected color,depth,out"), std::string::npos) << e.what();
-  }
+  // A list refused: its message ("" where it was accepted).
+  auto refusal = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir.str(name)) << text;
+    r.list = dir.str(name);
+    try
+    {
+      runApply(r, "x");
+    }
+    catch (const LensError& e)
+    {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const std::string open = refusal("open.txt", "\"frames/color_0001.exr,frames/depth_0001.exr,listed/d.exr\n");
+  EXPECT_NE(open.find("open.txt: line 1: the quote opened at column 1 is not closed"), std::string::npos)
+    << "an open quote: " << open;
+  const std::string bad = refusal("bad.txt", "frames/color_0001.exr,frames/depth_0001.exr\n");
+  EXPECT_NE(bad.find("bad.txt: line 1: expected color,depth,out"), std::string::npos)
+    << "a line without its output: " << bad;
 }
 
 TEST(CommandApply, SkipExistingLeavesFinishedFramesAlone)
