@@ -27,7 +27,7 @@ set(SAN -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-f
 add_library(LensIOFuzz STATIC
   ${ROOT}/LensIO/AtomicFile.cxx ${ROOT}/LensIO/ColorImage.cxx ${ROOT}/LensIO/ImageFile.cxx
   ${ROOT}/LensIO/ImageFormats.cxx ${ROOT}/LensIO/PngCodec.cxx ${ROOT}/LensIO/ExrCodec.cxx ${ROOT}/LensIO/OIIOModule.cxx
-  ${ROOT}/LensIO/LensManifest.cxx ${ROOT}/LensIO/LensModel.cxx ${ROOT}/LensIO/MemoryLimit.cxx ${ROOT}/LensIO/ZemaxPSF.cxx)
+  ${ROOT}/LensIO/LensManifest.cxx ${ROOT}/LensIO/LensModel.cxx ${ROOT}/LensIO/MemoryLimit.cxx ${ROOT}/LensIO/ZemaxPSF.cxx ${ROOT}/LensIO/CsvLine.cxx)
 target_include_directories(LensIOFuzz PUBLIC ${ROOT}/LensIO ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(LensIOFuzz PUBLIC nlohmann_json::nlohmann_json PkgConfig::OPENEXR PkgConfig::PNG PkgConfig::DEFLATE ${CMAKE_DL_LIBS})
 # The formats lenssim does not read itself, through OpenImageIO's module as
